@@ -1,0 +1,42 @@
+//! Typed errors of the library. Every message is one sentence that names the
+//! field or file at fault and, where it applies, the allowed range.
+
+use std::path::PathBuf;
+
+/// Any error the library reports.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A scene value is out of range, of the wrong type, or unknown.
+    #[error("{0}")]
+    Scene(String),
+    /// A file could not be read or written.
+    #[error("cannot {action} '{}': {source}", path.display())]
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// An input file (positions CSV, checkpoint) has bad content.
+    #[error("{0}")]
+    Input(String),
+    /// Geometry failed (triangulation of a degenerate point set, ...).
+    #[error("{0}")]
+    Geometry(String),
+    /// The integration failed (non-finite state, step-size collapse, singular matrix).
+    #[error("{0}")]
+    Solver(String),
+}
+
+/// Shorthand for `Result<T, capfilm::Error>`.
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// An I/O error on `path` while doing `action` ("read", "write", "create").
+    pub fn io(action: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            action,
+            path: path.into(),
+            source,
+        }
+    }
+}
