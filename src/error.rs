@@ -22,9 +22,17 @@ pub enum Error {
     /// Geometry failed (triangulation of a degenerate point set, ...).
     #[error("{0}")]
     Geometry(String),
-    /// The integration failed (non-finite state, step-size collapse, singular matrix).
+    /// The integration failed (step-size collapse, singular matrix, ...).
     #[error("{0}")]
     Solver(String),
+    /// A component of the state became non-finite in a step.
+    #[error("{method}: the state became non-finite in the step from t = {t:e} s with h = {h:e} s (component {component} of the state)")]
+    NonFinite {
+        method: &'static str,
+        t: f64,
+        h: f64,
+        component: usize,
+    },
 }
 
 /// Shorthand for `Result<T, capfilm::Error>`.

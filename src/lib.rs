@@ -5,7 +5,14 @@
 //!
 //! Data flows scene → system → solver → observers → outputs.
 
+pub mod dynamics;
 pub mod error;
+pub mod forces;
+pub mod init;
+pub mod neighbors;
+pub mod scene;
+pub mod setup;
+pub mod solvers;
 pub mod system;
 
 pub use error::{Error, Result};

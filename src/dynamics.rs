@@ -1,0 +1,330 @@
+//! The first-order ODE right-hand side y' = f(t, y) of the particle system
+//! (DESIGN §2, §4), for the two dynamics models:
+//!
+//! - inertial (the paper): y = (x, v), 4N unknowns, x' = v, m v' = ΣF(x, v)
+//!   including Stokes drag −ζv;
+//! - overdamped: y = x, 2N unknowns, ζ x' = ΣF(x). The velocity-dependent
+//!   pair forces (contact dashpot, lubrication) have no place in ζ r' = ΣF
+//!   without a resistance-matrix solve per evaluation; this model therefore
+//!   drops them (logged in the summary). It is valid when m/ζ ≈ 3 ns is far
+//!   below the time scale of interest.
+//!
+//! The pair list is frozen while a step runs and replaced between steps only.
+
+use crate::forces::{ForceField, PairBlocks};
+use crate::neighbors::pairlist::{PairList, SHORT};
+use crate::scene::DynamicsModel;
+use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
+use crate::system::{as_points, Particles, SimBox};
+
+/// The particle system as an ODE.
+pub struct ParticleSystem {
+    pub particles: Particles,
+    pub bbox: SimBox,
+    pub forces: ForceField,
+    pub model: DynamicsModel,
+    pub pairs: PairList,
+    /// Incremented whenever `pairs` is replaced (Jacobian pattern id).
+    pub pattern: u64,
+    pair_buf: Vec<[f64; 2]>,
+    force: Vec<[f64; 2]>,
+    blocks: Vec<PairBlocks>,
+}
+
+impl ParticleSystem {
+    pub fn new(
+        particles: Particles,
+        bbox: SimBox,
+        forces: ForceField,
+        model: DynamicsModel,
+    ) -> Self {
+        let n = particles.len();
+        ParticleSystem {
+            particles,
+            bbox,
+            forces,
+            model,
+            pairs: PairList::from_sets(n, &[], &[]),
+            pattern: 0,
+            pair_buf: Vec::new(),
+            force: vec![[0.0; 2]; n],
+            blocks: Vec::new(),
+        }
+    }
+
+    pub fn n(&self) -> usize {
+        self.particles.len()
+    }
+
+    /// Number of unknowns per model.
+    pub fn dim_for(model: DynamicsModel, n: usize) -> usize {
+        match model {
+            DynamicsModel::Inertial => 4 * n,
+            DynamicsModel::Overdamped => 2 * n,
+        }
+    }
+
+    /// Replace the frozen pair list (between steps only).
+    pub fn set_pairs(&mut self, pairs: PairList) {
+        self.pairs = pairs;
+        self.pattern += 1;
+    }
+
+    /// Positions of a state.
+    pub fn positions<'a>(&self, y: &'a [f64]) -> &'a [[f64; 2]] {
+        as_points(&y[..2 * self.n()])
+    }
+
+    /// Velocities of a state (inertial model).
+    pub fn velocities<'a>(&self, y: &'a [f64]) -> Option<&'a [[f64; 2]]> {
+        match self.model {
+            DynamicsModel::Inertial => Some(as_points(&y[2 * self.n()..])),
+            DynamicsModel::Overdamped => None,
+        }
+    }
+
+    /// Total force on every particle at state y (drag included in the
+    /// inertial model).
+    pub fn total_force(&mut self, y: &[f64]) -> &[[f64; 2]] {
+        let n = self.n();
+        let x = as_points(&y[..2 * n]);
+        let v = match self.model {
+            DynamicsModel::Inertial => Some(as_points(&y[2 * n..])),
+            DynamicsModel::Overdamped => None,
+        };
+        self.forces.eval(
+            &self.particles,
+            &self.bbox,
+            &self.pairs,
+            x,
+            v,
+            &mut self.force,
+            &mut self.pair_buf,
+        );
+        &self.force
+    }
+
+    /// Potential energy of the conservative forces at y.
+    pub fn potential(&self, y: &[f64]) -> f64 {
+        self.forces.potential(
+            &self.particles,
+            &self.bbox,
+            &self.pairs,
+            as_points(&y[..2 * self.n()]),
+        )
+    }
+
+    /// Drag time m/ζ of the smallest particle and the velocity scale
+    /// V0 = R_min/(m/ζ) of the error norm.
+    pub fn velocity_scale(&self) -> f64 {
+        let p = &self.particles;
+        let (mut best_r, mut v0) = (f64::INFINITY, 1.0);
+        for i in 0..p.len() {
+            if p.radius[i] < best_r {
+                best_r = p.radius[i];
+                v0 = p.radius[i] * p.zeta[i] / p.mass[i];
+            }
+        }
+        v0
+    }
+}
+
+impl OdeSystem for ParticleSystem {
+    fn dim(&self) -> usize {
+        Self::dim_for(self.model, self.n())
+    }
+
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        let n = self.n();
+        self.total_force(y);
+        let p = &self.particles;
+        match self.model {
+            DynamicsModel::Inertial => {
+                dy[..2 * n].copy_from_slice(&y[2 * n..]);
+                let a = &mut dy[2 * n..];
+                for i in 0..n {
+                    let inv = 1.0 / p.mass[i];
+                    a[2 * i] = self.force[i][0] * inv;
+                    a[2 * i + 1] = self.force[i][1] * inv;
+                }
+            }
+            DynamicsModel::Overdamped => {
+                for i in 0..n {
+                    let inv = 1.0 / p.zeta[i];
+                    dy[2 * i] = self.force[i][0] * inv;
+                    dy[2 * i + 1] = self.force[i][1] * inv;
+                }
+            }
+        }
+    }
+
+    fn second_order(&self) -> Option<usize> {
+        match self.model {
+            DynamicsModel::Inertial => Some(2 * self.n()),
+            DynamicsModel::Overdamped => None,
+        }
+    }
+
+    fn conservative_accel(&mut self, x: &[f64], a: &mut [f64]) -> bool {
+        let n = self.n();
+        self.forces.eval(
+            &self.particles,
+            &self.bbox,
+            &self.pairs,
+            as_points(x),
+            None,
+            &mut self.force,
+            &mut self.pair_buf,
+        );
+        for i in 0..n {
+            let inv = 1.0 / self.particles.mass[i];
+            a[2 * i] = self.force[i][0] * inv;
+            a[2 * i + 1] = self.force[i][1] * inv;
+        }
+        true
+    }
+
+    fn damp(&mut self, x: &[f64], v: &mut [f64], tau: f64, reverse: bool) -> bool {
+        let p = &self.particles;
+        let n = self.n();
+        let drag = |v: &mut [f64]| {
+            if self.forces.drag {
+                for i in 0..n {
+                    let f = (-p.zeta[i] * tau / p.mass[i]).exp();
+                    v[2 * i] *= f;
+                    v[2 * i + 1] *= f;
+                }
+            }
+        };
+        if !reverse {
+            drag(v);
+        }
+        let np = self.pairs.len();
+        for kk in 0..np {
+            let k = if reverse { np - 1 - kk } else { kk };
+            let flags = self.pairs.flags[k];
+            if flags & SHORT == 0 {
+                continue;
+            }
+            let [i, j] = self.pairs.pairs[k];
+            let (i, j) = (i as usize, j as usize);
+            let xi = [x[2 * i], x[2 * i + 1]];
+            let xj = [x[2 * j], x[2 * j + 1]];
+            let r = self.bbox.delta(xi, xj);
+            let l = r[0].hypot(r[1]);
+            if l == 0.0 {
+                continue;
+            }
+            let c = self.forces.pair_damping(p, flags, i, j, l);
+            if c == 0.0 {
+                continue;
+            }
+            let nrm = [r[0] / l, r[1] / l];
+            let (mi, mj) = (p.mass[i], p.mass[j]);
+            let m_red = mi * mj / (mi + mj);
+            // exact flow of w' = −(c/m_ij) w for the normal relative velocity w
+            let w = (v[2 * j] - v[2 * i]) * nrm[0] + (v[2 * j + 1] - v[2 * i + 1]) * nrm[1];
+            let dw = w * ((-c * tau / m_red).exp() - 1.0);
+            let alpha = -m_red * dw;
+            v[2 * i] += alpha * nrm[0] / mi;
+            v[2 * i + 1] += alpha * nrm[1] / mi;
+            v[2 * j] -= alpha * nrm[0] / mj;
+            v[2 * j + 1] -= alpha * nrm[1] / mj;
+        }
+        if reverse {
+            drag(v);
+        }
+        true
+    }
+
+    fn jacobian(&mut self, _t: f64, y: &[f64], kind: JacobianKind, jac: &mut Jacobian) -> bool {
+        let n = self.n();
+        let x = as_points(&y[..2 * n]);
+        let v = match self.model {
+            DynamicsModel::Inertial => Some(as_points(&y[2 * n..])),
+            DynamicsModel::Overdamped => None,
+        };
+        self.forces.pair_blocks(
+            &self.particles,
+            &self.bbox,
+            &self.pairs,
+            x,
+            v,
+            kind == JacobianKind::SpdApprox,
+            &mut self.blocks,
+        );
+        let np = self.pairs.len();
+        let nt = 4 * n + 8 * np;
+        if jac.pattern != self.pattern || jac.idx.len() != nt || jac.m != 2 * n {
+            jac.idx.clear();
+            for i in 0..n as u32 {
+                for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    jac.idx.push((2 * i + a, 2 * i + b));
+                }
+            }
+            for &[i, j] in &self.pairs.pairs {
+                for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    jac.idx.push((2 * i + a, 2 * j + b));
+                }
+                for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    jac.idx.push((2 * j + a, 2 * i + b));
+                }
+            }
+            jac.pattern = self.pattern;
+            jac.m = 2 * n;
+        }
+        jac.second_order = self.model == DynamicsModel::Inertial;
+        jac.mass.clear();
+        jac.mass.resize(nt, 0.0);
+        jac.kx.clear();
+        jac.kx.resize(nt, 0.0);
+        jac.kv.clear();
+        jac.kv.resize(nt, 0.0);
+        let p = &self.particles;
+        for i in 0..n {
+            let m = match self.model {
+                DynamicsModel::Inertial => p.mass[i],
+                DynamicsModel::Overdamped => p.zeta[i],
+            };
+            jac.mass[4 * i] = m;
+            jac.mass[4 * i + 3] = m;
+            if self.model == DynamicsModel::Inertial && self.forces.drag {
+                jac.kv[4 * i] = -p.zeta[i];
+                jac.kv[4 * i + 3] = -p.zeta[i];
+            }
+        }
+        for (k, &[i, j]) in self.pairs.pairs.iter().enumerate() {
+            let b = &self.blocks[k];
+            let (i, j) = (i as usize, j as usize);
+            let off = 4 * n + 8 * k;
+            for e in 0..4 {
+                // ∂F_i/∂x_j = K, ∂F_j/∂x_i = K, ∂F_i/∂x_i = ∂F_j/∂x_j = −K
+                jac.kx[off + e] = b.k[e];
+                jac.kx[off + 4 + e] = b.k[e];
+                jac.kx[4 * i + e] -= b.k[e];
+                jac.kx[4 * j + e] -= b.k[e];
+                jac.kv[off + e] = b.d[e];
+                jac.kv[off + 4 + e] = b.d[e];
+                jac.kv[4 * i + e] -= b.d[e];
+                jac.kv[4 * j + e] -= b.d[e];
+            }
+        }
+        true
+    }
+
+    fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
+        let n = self.n();
+        let r = self.particles.min_radius();
+        for q in 0..2 * n {
+            scale[q] = r;
+            relative[q] = 0.0;
+        }
+        if self.model == DynamicsModel::Inertial {
+            let v0 = self.velocity_scale();
+            for q in 2 * n..4 * n {
+                scale[q] = v0;
+                relative[q] = 1.0;
+            }
+        }
+    }
+}

@@ -1,0 +1,173 @@
+//! Lateral (immersion) capillary force between partially immersed particles
+//! (Kralchevsky & Nagayama, linear superposition, r_k ≪ L, small meniscus
+//! slope):
+//!
+//! F = 2π γ Q_i Q_j q K1(q L)            (paper Eq. 3), attractive,
+//!
+//! with capillary charge Q_k = R_k sin φ_k (φ the filling angle, as the paper
+//! writes it) and q = sqrt(ρ_l g / γ). For qL ≪ 1, K1(x) → 1/x and
+//!
+//! F = 2π γ Q_i Q_j / L                  (paper Eq. 4, corrected: the paper's
+//! extra factor q is stray and its "qL ≫ 1" should read qL ≪ 1; DESIGN §9).
+//!
+//! The potential is U = −2πγ Q_i Q_j K0(qL) (Bessel) or 2πγ Q_i Q_j ln L
+//! (asymptote), so that F = −dU/dL along the line of centres.
+//!
+//! K0 and K1 come from `puruspe` (`Kn(0, x)`, `Kn(1, x)`), measured against
+//! mpmath at 40 digits (`data/reference/k1_mpmath.csv`) to ≤ 1.6e-15
+//! relative on [1e-8, 60] (test `k1_matches_mpmath`).
+
+use super::PairTerm;
+
+/// Which form of the force is evaluated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CapillaryForm {
+    Bessel,
+    Asymptotic,
+}
+
+/// Lateral capillary pair force.
+#[derive(Clone, Debug)]
+pub struct Capillary {
+    /// 2π γ in N/m.
+    pub two_pi_gamma: f64,
+    /// q = sqrt(ρ_l g / γ) in 1/m (or the scene's override).
+    pub q: f64,
+    /// Capillary charge Q_k = R_k sin φ of each particle, m.
+    pub charge: Vec<f64>,
+    pub form: CapillaryForm,
+}
+
+/// K1(x) (puruspe).
+#[inline]
+pub fn k1(x: f64) -> f64 {
+    puruspe::Kn(1, x)
+}
+
+/// K0(x) (puruspe).
+#[inline]
+pub fn k0(x: f64) -> f64 {
+    puruspe::Kn(0, x)
+}
+
+/// Relative error of the 1/L asymptote against the Bessel form at x = qL:
+/// |x K1(x) − 1| (increases monotonically with x).
+pub fn asymptote_error(x: f64) -> f64 {
+    if x <= 0.0 {
+        0.0
+    } else {
+        (x * k1(x) - 1.0).abs()
+    }
+}
+
+impl Capillary {
+    /// Scalar attraction s (N) and ds/dL at centre distance `l` for charges
+    /// product `qq` = Q_i Q_j.
+    #[inline]
+    pub fn term_qq(&self, qq: f64, l: f64) -> PairTerm {
+        let p = self.two_pi_gamma * qq;
+        match self.form {
+            CapillaryForm::Asymptotic => {
+                let s = p / l;
+                PairTerm {
+                    s,
+                    ds_dl: -s / l,
+                    ds_dvn: 0.0,
+                }
+            }
+            CapillaryForm::Bessel => {
+                let x = self.q * l;
+                let kk1 = k1(x);
+                let kk0 = k0(x);
+                PairTerm {
+                    s: p * self.q * kk1,
+                    // d/dL [q K1(qL)] = q² K1'(qL) = −q² (K0 + K1/x)
+                    ds_dl: -p * self.q * self.q * (kk0 + kk1 / x),
+                    ds_dvn: 0.0,
+                }
+            }
+        }
+    }
+
+    /// Pair term between particles `i` and `j` at distance `l`.
+    #[inline]
+    pub fn term(&self, i: usize, j: usize, l: f64) -> PairTerm {
+        self.term_qq(self.charge[i] * self.charge[j], l)
+    }
+
+    /// Pair potential U(L) (J), with F = −dU/dL.
+    pub fn potential(&self, i: usize, j: usize, l: f64) -> f64 {
+        let p = self.two_pi_gamma * self.charge[i] * self.charge[j];
+        match self.form {
+            CapillaryForm::Asymptotic => p * l.ln(),
+            CapillaryForm::Bessel => -p * k0(self.q * l),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cap(form: CapillaryForm, q: f64) -> Capillary {
+        Capillary {
+            two_pi_gamma: 2.0 * std::f64::consts::PI * 0.072,
+            q,
+            charge: vec![5e-8, 5e-8],
+            form,
+        }
+    }
+
+    #[test]
+    fn k1_matches_mpmath() {
+        let text = include_str!("../../data/reference/k1_mpmath.csv");
+        let mut worst = 0.0f64;
+        let mut worst0 = 0.0f64;
+        for line in text.lines().skip(1) {
+            let v: Vec<f64> = line.split(',').map(|s| s.parse().unwrap()).collect();
+            worst = worst.max((k1(v[0]) - v[2]).abs() / v[2]);
+            worst0 = worst0.max((k0(v[0]) - v[1]).abs() / v[1]);
+        }
+        // puruspe's K1 is accurate to a few ulp over [1e-8, 60].
+        assert!(worst <= 1e-12, "worst relative K1 error {worst:e}");
+        assert!(worst0 <= 1e-12, "worst relative K0 error {worst0:e}");
+    }
+
+    #[test]
+    fn value_at_hand_computed_points() {
+        // 2π·0.072·(5e-8)²/1e-6 = 1.1309733552923256e-9 N
+        let c = cap(CapillaryForm::Asymptotic, 369.0);
+        let t = c.term(0, 1, 1e-6);
+        assert!((t.s - 1.1309733552923256e-9).abs() < 1e-24);
+        assert!((t.ds_dl + 1.1309733552923256e-3).abs() < 1e-18);
+        // Bessel at qL = 1: K1(1) = 0.6019072301972346 (A&S table 9.8)
+        let b = cap(CapillaryForm::Bessel, 1e6);
+        let t = b.term(0, 1, 1e-6);
+        let expect = 2.0 * std::f64::consts::PI * 0.072 * 2.5e-15 * 1e6 * 0.6019072301972346;
+        assert!((t.s - expect).abs() < 1e-14 * expect);
+        assert!(t.s > 0.0, "attractive");
+    }
+
+    #[test]
+    fn derivative_matches_finite_difference() {
+        for form in [CapillaryForm::Asymptotic, CapillaryForm::Bessel] {
+            let c = cap(form, 1.5e6);
+            let l = 7e-7;
+            let h = 1e-13;
+            let fd = (c.term(0, 1, l + h).s - c.term(0, 1, l - h).s) / (2.0 * h);
+            let an = c.term(0, 1, l).ds_dl;
+            assert!((fd - an).abs() < 1e-6 * an.abs(), "{form:?}: {fd} vs {an}");
+            // F = −dU/dL
+            let du = (c.potential(0, 1, l + h) - c.potential(0, 1, l - h)) / (2.0 * h);
+            assert!((du - c.term(0, 1, l).s).abs() < 1e-6 * du.abs());
+        }
+    }
+
+    #[test]
+    fn asymptote_error_matches_design_table() {
+        // DESIGN §9: qL K1(qL) = 0.99999 at 1e-3, 0.985 at 0.1, 0.60 at 1.
+        assert!((asymptote_error(1e-3) - 3.8e-6).abs() < 1e-6);
+        assert!((asymptote_error(0.1) - 0.0151).abs() < 5e-4);
+        assert!((asymptote_error(1.0) - 0.398).abs() < 1e-3);
+    }
+}

@@ -1,0 +1,317 @@
+//! The force field: one file per force (its equation in the doc comment),
+//! assembled here into the total force on each particle and its Jacobian.
+//!
+//! All pair forces act along the line of centres. With r = x_j − x_i
+//! (minimum image), L = |r|, n = r/L and v_n = (v_j − v_i)·n, each pair
+//! contributes F_i = s n, F_j = −s n, where the scalar s (> 0 attracts) is
+//! the sum of the forces' [`PairTerm`]s. Newton's third law holds exactly
+//! (the same number is added and subtracted).
+//!
+//! Evaluation is two passes, both deterministic whatever the thread count:
+//! a pass over pairs writes s·n of each pair into a buffer (pairs are
+//! independent), then a pass over particles sums the pair vectors incident on
+//! each particle in the fixed order of the pair list.
+
+pub mod brownian;
+pub mod capillary;
+pub mod contact;
+pub mod drag;
+pub mod lubrication;
+pub mod vdw;
+pub mod vertical;
+
+use crate::neighbors::pairlist::{PairList, CAPILLARY, SHORT};
+use crate::system::{Particles, SimBox};
+use rayon::prelude::*;
+
+pub use brownian::Brownian;
+pub use capillary::{Capillary, CapillaryForm};
+pub use contact::Contact;
+pub use lubrication::Lubrication;
+pub use vdw::Vdw;
+
+/// Scalar pair force along n (s > 0 attracts i towards j) and its
+/// derivatives with respect to L and v_n.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairTerm {
+    pub s: f64,
+    pub ds_dl: f64,
+    pub ds_dvn: f64,
+}
+
+impl std::ops::AddAssign for PairTerm {
+    #[inline]
+    fn add_assign(&mut self, o: PairTerm) {
+        self.s += o.s;
+        self.ds_dl += o.ds_dl;
+        self.ds_dvn += o.ds_dvn;
+    }
+}
+
+/// Below this many pairs the passes run serially (same arithmetic either way).
+const PAR_MIN_PAIRS: usize = 16_384;
+
+/// The forces a scene switched on.
+#[derive(Clone, Debug, Default)]
+pub struct ForceField {
+    pub capillary: Option<Capillary>,
+    pub contact: Option<Contact>,
+    pub vdw: Option<Vdw>,
+    pub lubrication: Option<Lubrication>,
+    /// Stokes drag −ζv in the force sum (inertial model).
+    pub drag: bool,
+}
+
+/// 2×2 blocks of one pair: K = ∂F_i/∂r (r = x_j − x_i) and D = ∂F_i/∂(v_j − v_i),
+/// row-major [a00, a01, a10, a11].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PairBlocks {
+    pub k: [f64; 4],
+    pub d: [f64; 4],
+}
+
+impl ForceField {
+    /// Largest surface gap at which any short-range force acts, for a pair
+    /// with reduced radius `r_red` (the pair-list range).
+    pub fn short_range_gap(&self, r_red_max: f64) -> f64 {
+        let mut g: f64 = 0.0;
+        if let Some(v) = &self.vdw {
+            g = g.max(v.cutoff_gap);
+        }
+        if let Some(l) = &self.lubrication {
+            g = g.max(l.range_factor * r_red_max);
+        }
+        g
+    }
+
+    /// Whether any short-range force is on.
+    pub fn has_short_range(&self) -> bool {
+        self.contact.is_some() || self.vdw.is_some() || self.lubrication.is_some()
+    }
+
+    /// The summed pair term of pair (i, j) at distance `l` and normal
+    /// velocity `vn`.
+    #[inline]
+    pub fn pair_term(
+        &self,
+        p: &Particles,
+        flags: u8,
+        i: usize,
+        j: usize,
+        l: f64,
+        vn: f64,
+    ) -> PairTerm {
+        let mut t = PairTerm::default();
+        if flags & CAPILLARY != 0 {
+            if let Some(c) = &self.capillary {
+                t += c.term(i, j, l);
+            }
+        }
+        if flags & SHORT != 0 {
+            let (ri, rj) = (p.radius[i], p.radius[j]);
+            let rsum = ri + rj;
+            let gap = l - rsum;
+            let r_red = ri * rj / rsum;
+            if let Some(c) = &self.contact {
+                let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+                t += c.term(gap, vn, m_red);
+            }
+            if let Some(v) = &self.vdw {
+                t += v.term(gap, r_red);
+            }
+            if let Some(lu) = &self.lubrication {
+                t += lu.term(gap, vn, r_red);
+            }
+        }
+        t
+    }
+
+    /// Total force on every particle. `v` is `None` in the overdamped model
+    /// (velocity-dependent pair terms and drag then vanish). `buf` is scratch
+    /// of the pair-list length (resized when needed).
+    #[allow(clippy::too_many_arguments)]
+    pub fn eval(
+        &self,
+        p: &Particles,
+        bbox: &SimBox,
+        pl: &PairList,
+        x: &[[f64; 2]],
+        v: Option<&[[f64; 2]]>,
+        out: &mut [[f64; 2]],
+        buf: &mut Vec<[f64; 2]>,
+    ) {
+        buf.resize(pl.pairs.len(), [0.0; 2]);
+        let pair_force = |k: usize, slot: &mut [f64; 2]| {
+            let [i, j] = pl.pairs[k];
+            let (i, j) = (i as usize, j as usize);
+            let r = bbox.delta(x[i], x[j]);
+            let l = r[0].hypot(r[1]);
+            if l == 0.0 {
+                *slot = [0.0; 2];
+                return;
+            }
+            let n = [r[0] / l, r[1] / l];
+            let vn = match v {
+                Some(v) => (v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1],
+                None => 0.0,
+            };
+            let s = self.pair_term(p, pl.flags[k], i, j, l, vn).s;
+            *slot = [s * n[0], s * n[1]];
+        };
+        if pl.pairs.len() >= PAR_MIN_PAIRS {
+            buf.par_iter_mut()
+                .enumerate()
+                .with_min_len(4096)
+                .for_each(|(k, s)| pair_force(k, s));
+        } else {
+            buf.iter_mut()
+                .enumerate()
+                .for_each(|(k, s)| pair_force(k, s));
+        }
+        let buf = &*buf;
+        let gather = |i: usize, f: &mut [f64; 2]| {
+            let mut acc = [0.0; 2];
+            for &e in pl.incident(i) {
+                let fe = buf[(e >> 1) as usize];
+                if e & 1 == 0 {
+                    acc[0] += fe[0];
+                    acc[1] += fe[1];
+                } else {
+                    acc[0] -= fe[0];
+                    acc[1] -= fe[1];
+                }
+            }
+            if let (true, Some(v)) = (self.drag, v) {
+                let d = drag::force(p.zeta[i], v[i]);
+                acc[0] += d[0];
+                acc[1] += d[1];
+            }
+            *f = acc;
+        };
+        if pl.pairs.len() >= PAR_MIN_PAIRS {
+            out.par_iter_mut()
+                .enumerate()
+                .with_min_len(2048)
+                .for_each(|(i, f)| gather(i, f));
+        } else {
+            out.iter_mut().enumerate().for_each(|(i, f)| gather(i, f));
+        }
+    }
+
+    /// Jacobian blocks of every pair (see [`PairBlocks`]):
+    /// K = s_L n nᵀ + (s/L)(I − n nᵀ) + (s_v/L) n v_tᵀ, D = s_v n nᵀ,
+    /// where v_t = v_rel − v_n n. Drag adds −ζ I to ∂F_i/∂v_i (not included).
+    /// With `psd`, K is replaced by its positive semi-definite part
+    /// max(s_L, 0) n nᵀ + max(s/L, 0)(I − n nᵀ) (the tangential-velocity term
+    /// dropped), which makes M − hγKv − (hγ)²Kx symmetric positive definite
+    /// (a W-method Jacobian for a Cholesky factorisation).
+    #[allow(clippy::too_many_arguments)]
+    pub fn pair_blocks(
+        &self,
+        p: &Particles,
+        bbox: &SimBox,
+        pl: &PairList,
+        x: &[[f64; 2]],
+        v: Option<&[[f64; 2]]>,
+        psd: bool,
+        out: &mut Vec<PairBlocks>,
+    ) {
+        out.resize(pl.pairs.len(), PairBlocks::default());
+        let block = |k: usize, b: &mut PairBlocks| {
+            let [i, j] = pl.pairs[k];
+            let (i, j) = (i as usize, j as usize);
+            let r = bbox.delta(x[i], x[j]);
+            let l = r[0].hypot(r[1]);
+            if l == 0.0 {
+                *b = PairBlocks::default();
+                return;
+            }
+            let n = [r[0] / l, r[1] / l];
+            let (vn, vrel) = match v {
+                Some(v) => {
+                    let vr = [v[j][0] - v[i][0], v[j][1] - v[i][1]];
+                    (vr[0] * n[0] + vr[1] * n[1], vr)
+                }
+                None => (0.0, [0.0; 2]),
+            };
+            let t = self.pair_term(p, pl.flags[k], i, j, l, vn);
+            let (a, b_, c, vt) = if psd {
+                (t.ds_dl.max(0.0), (t.s / l).max(0.0), 0.0, [0.0; 2])
+            } else {
+                (
+                    t.ds_dl,
+                    t.s / l,
+                    t.ds_dvn / l,
+                    [vrel[0] - vn * n[0], vrel[1] - vn * n[1]],
+                )
+            };
+            let nn = [n[0] * n[0], n[0] * n[1], n[1] * n[0], n[1] * n[1]];
+            b.k = [
+                a * nn[0] + b_ * (1.0 - nn[0]) + c * n[0] * vt[0],
+                a * nn[1] - b_ * nn[1] + c * n[0] * vt[1],
+                a * nn[2] - b_ * nn[2] + c * n[1] * vt[0],
+                a * nn[3] + b_ * (1.0 - nn[3]) + c * n[1] * vt[1],
+            ];
+            let sv = t.ds_dvn.max(0.0);
+            b.d = [sv * nn[0], sv * nn[1], sv * nn[2], sv * nn[3]];
+        };
+        if pl.pairs.len() >= PAR_MIN_PAIRS {
+            out.par_iter_mut()
+                .enumerate()
+                .with_min_len(4096)
+                .for_each(|(k, b)| block(k, b));
+        } else {
+            out.iter_mut().enumerate().for_each(|(k, b)| block(k, b));
+        }
+    }
+
+    /// Velocity-damping coefficient of pair k (dashpot in overlap plus
+    /// lubrication), kg/s: ∂s/∂v_n. Used by the implicit damping splitting.
+    #[inline]
+    pub fn pair_damping(&self, p: &Particles, flags: u8, i: usize, j: usize, l: f64) -> f64 {
+        if flags & SHORT == 0 {
+            return 0.0;
+        }
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let rsum = ri + rj;
+        let gap = l - rsum;
+        let mut c = 0.0;
+        if let Some(ct) = &self.contact {
+            if gap < 0.0 {
+                c += ct.damping(p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]));
+            }
+        }
+        if let Some(lu) = &self.lubrication {
+            c += lu.coefficient(gap, ri * rj / rsum);
+        }
+        c
+    }
+
+    /// Potential energy of the conservative forces (capillary, contact
+    /// spring, vdW) over the pair list, J.
+    pub fn potential(&self, p: &Particles, bbox: &SimBox, pl: &PairList, x: &[[f64; 2]]) -> f64 {
+        let mut u = 0.0;
+        for (k, &[i, j]) in pl.pairs.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let r = bbox.delta(x[i], x[j]);
+            let l = r[0].hypot(r[1]);
+            let flags = pl.flags[k];
+            if flags & CAPILLARY != 0 {
+                if let Some(c) = &self.capillary {
+                    u += c.potential(i, j, l);
+                }
+            }
+            if flags & SHORT != 0 {
+                let rsum = p.radius[i] + p.radius[j];
+                let gap = l - rsum;
+                if let Some(c) = &self.contact {
+                    u += c.potential(gap);
+                }
+                if let Some(v) = &self.vdw {
+                    u += v.potential(gap, p.radius[i] * p.radius[j] / rsum);
+                }
+            }
+        }
+        u
+    }
+}

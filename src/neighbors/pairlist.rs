@@ -1,0 +1,117 @@
+//! The frozen pair list of one neighbour build: the union of the capillary
+//! pairs (screened periodic Delaunay edges) and the short-range pairs (cell
+//! list with a skin), each pair once with flags saying which forces it
+//! feels, plus the particle → incident-pair index (CSR) used to sum pair
+//! forces per particle in a fixed order.
+
+/// The pair feels the lateral capillary force.
+pub const CAPILLARY: u8 = 1;
+/// The pair feels the short-range forces (contact, vdW, lubrication).
+pub const SHORT: u8 = 2;
+
+/// Pairs (i < j, sorted), their flags and the incidence index.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PairList {
+    pub pairs: Vec<[u32; 2]>,
+    pub flags: Vec<u8>,
+    /// `inc[inc_start[i]..inc_start[i+1]]` are `(pair << 1) | side`, side 0
+    /// when i is the pair's first particle, 1 when second; ascending pair.
+    inc_start: Vec<u32>,
+    inc: Vec<u32>,
+}
+
+impl PairList {
+    /// Merge two sorted, deduplicated pair lists (i < j in each pair).
+    pub fn from_sets(n: usize, capillary: &[[u32; 2]], short: &[[u32; 2]]) -> Self {
+        let mut pairs = Vec::with_capacity(capillary.len() + short.len());
+        let mut flags = Vec::with_capacity(capillary.len() + short.len());
+        let (mut a, mut b) = (0, 0);
+        while a < capillary.len() || b < short.len() {
+            let take = match (capillary.get(a), short.get(b)) {
+                (Some(p), Some(q)) => p.cmp(q),
+                (Some(_), None) => std::cmp::Ordering::Less,
+                (None, _) => std::cmp::Ordering::Greater,
+            };
+            match take {
+                std::cmp::Ordering::Less => {
+                    pairs.push(capillary[a]);
+                    flags.push(CAPILLARY);
+                    a += 1;
+                }
+                std::cmp::Ordering::Greater => {
+                    pairs.push(short[b]);
+                    flags.push(SHORT);
+                    b += 1;
+                }
+                std::cmp::Ordering::Equal => {
+                    pairs.push(capillary[a]);
+                    flags.push(CAPILLARY | SHORT);
+                    a += 1;
+                    b += 1;
+                }
+            }
+        }
+        let mut count = vec![0u32; n + 1];
+        for &[i, j] in &pairs {
+            count[i as usize + 1] += 1;
+            count[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            count[k + 1] += count[k];
+        }
+        let inc_start = count.clone();
+        let mut fill = count;
+        let mut inc = vec![0u32; 2 * pairs.len()];
+        for (k, &[i, j]) in pairs.iter().enumerate() {
+            inc[fill[i as usize] as usize] = (k as u32) << 1;
+            fill[i as usize] += 1;
+            inc[fill[j as usize] as usize] = ((k as u32) << 1) | 1;
+            fill[j as usize] += 1;
+        }
+        PairList {
+            pairs,
+            flags,
+            inc_start,
+            inc,
+        }
+    }
+
+    /// Number of particles the list was built for.
+    pub fn n(&self) -> usize {
+        self.inc_start.len().saturating_sub(1)
+    }
+
+    /// Incident pair entries of particle `i` (see the field doc).
+    #[inline]
+    pub fn incident(&self, i: usize) -> &[u32] {
+        &self.inc[self.inc_start[i] as usize..self.inc_start[i + 1] as usize]
+    }
+
+    pub fn len(&self) -> usize {
+        self.pairs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pairs.is_empty()
+    }
+
+    /// Number of pairs with the given flag.
+    pub fn count(&self, flag: u8) -> usize {
+        self.flags.iter().filter(|&&f| f & flag != 0).count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn merge_and_incidence() {
+        let pl = PairList::from_sets(4, &[[0, 1], [1, 2]], &[[0, 1], [2, 3]]);
+        assert_eq!(pl.pairs, vec![[0, 1], [1, 2], [2, 3]]);
+        assert_eq!(pl.flags, vec![CAPILLARY | SHORT, CAPILLARY, SHORT]);
+        assert_eq!(pl.incident(1), &[1, 2]);
+        assert_eq!(pl.incident(2), &[3, 4]);
+        assert_eq!(pl.count(SHORT), 2);
+    }
+}

@@ -1,0 +1,255 @@
+//! Scene → system: the force field with the model level each force needs,
+//! the particle system, its initial state, and the solver. Every model
+//! choice made here is recorded in [`ModelChoices`] (written to
+//! `summary.json` and printed by `scene show`).
+
+use crate::dynamics::ParticleSystem;
+use crate::error::{Error, Result};
+use crate::forces::{
+    capillary, contact, vertical, Capillary, CapillaryForm, Contact, ForceField, Lubrication, Vdw,
+};
+use crate::init::initial_positions;
+use crate::neighbors::Screening;
+use crate::scene::{CapillaryModel, DynamicsModel, Method, Resolved, ScreeningSpec};
+use crate::solvers::erk::Erk;
+use crate::solvers::rosenbrock::{Rosenbrock, Scheme};
+use crate::solvers::tableau::{DOP853, DOPRI5, EULER, HEUN, RK4};
+use crate::solvers::verlet::Verlet;
+use crate::solvers::Solver;
+use crate::system::{Particles, SimBox};
+use serde::Serialize;
+
+/// The model levels chosen for a scene and why.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModelChoices {
+    pub dynamics: DynamicsModel,
+    /// "bessel", "asymptotic" or "off".
+    pub capillary: String,
+    /// q in 1/m.
+    pub q_per_m: f64,
+    /// Largest centre distance a pair can have (bound used by `auto`), m.
+    pub max_pair_distance_m: f64,
+    /// q times that distance.
+    pub max_ql: f64,
+    /// |qL K1(qL) − 1| at the largest qL: worst relative error of 1/L.
+    pub asymptote_worst_rel_error: f64,
+    /// Solver actually used (e.g. `verlet` maps to `heun` when overdamped).
+    pub method: String,
+    /// Vertical capillary force of each species, N (reported, not integrated).
+    pub vertical_force_n: Vec<(f64, f64)>,
+    /// Free-text notes on every reduction of the model.
+    pub notes: Vec<String>,
+}
+
+/// Build the force field and the particle system of a resolved scene.
+pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
+    let s = &r.scene;
+    let particles = Particles::new(
+        r.radii.clone(),
+        r.species.clone(),
+        s.particles.density_kg_m3,
+        s.liquid.viscosity_pa_s,
+    );
+    let bbox = SimBox::new(r.side, s.bbox.boundary);
+    let model = s.dynamics.model;
+    let inertial = model == DynamicsModel::Inertial;
+    let mut notes = Vec::new();
+    let gamma = s.liquid.surface_tension_n_m;
+    let q = s
+        .capillary
+        .inverse_capillary_length_per_m
+        .unwrap_or_else(|| (s.liquid.density_kg_m3 * s.liquid.gravity_m_s2 / gamma).sqrt());
+    let l_max = bbox
+        .max_pair_distance()
+        .unwrap_or(r.side * std::f64::consts::SQRT_2);
+    let max_ql = q * l_max;
+    let worst = capillary::asymptote_error(max_ql);
+    let mut ff = ForceField::default();
+    let cap_name;
+    if s.capillary.enabled {
+        let form = match s.capillary.model {
+            CapillaryModel::Bessel => CapillaryForm::Bessel,
+            CapillaryModel::Asymptotic => CapillaryForm::Asymptotic,
+            CapillaryModel::Auto => {
+                let f = if q == 0.0 || worst < s.capillary.auto_tolerance {
+                    CapillaryForm::Asymptotic
+                } else {
+                    CapillaryForm::Bessel
+                };
+                notes.push(format!(
+                    "capillary.model = auto chose {}: the largest qL is {max_ql:.3e} (q = {q:.4e} /m, L ≤ {l_max:.3e} m{}), where 1/L differs from K1 by {worst:.2e} relative ({} the tolerance {:.1e})",
+                    if f == CapillaryForm::Asymptotic { "asymptotic (1/L)" } else { "bessel (K1)" },
+                    if bbox.is_periodic() { ", half the box diagonal" } else { ", the box diagonal" },
+                    if worst < s.capillary.auto_tolerance { "below" } else { "not below" },
+                    s.capillary.auto_tolerance
+                ));
+                f
+            }
+        };
+        if form == CapillaryForm::Bessel && q == 0.0 {
+            return Err(Error::Scene("capillary.model = \"bessel\" needs q > 0 (liquid.gravity_m_s2 > 0 or capillary.inverse_capillary_length_per_m)".into()));
+        }
+        let sin_phi = s.capillary.filling_angle_deg.to_radians().sin();
+        ff.capillary = Some(Capillary {
+            two_pi_gamma: 2.0 * std::f64::consts::PI * gamma,
+            q,
+            charge: r.radii.iter().map(|&rad| rad * sin_phi).collect(),
+            form,
+        });
+        cap_name = match form {
+            CapillaryForm::Bessel => "bessel",
+            CapillaryForm::Asymptotic => "asymptotic",
+        }
+        .to_string();
+    } else {
+        cap_name = "off".into();
+    }
+    if s.contact.enabled {
+        let damped = s.contact.damping && inertial;
+        ff.contact = Some(Contact {
+            spring: s.contact.spring_n_m,
+            beta: if damped {
+                contact::beta_from_restitution(s.contact.restitution)
+            } else {
+                0.0
+            },
+        });
+        if s.contact.damping && !inertial {
+            notes.push("overdamped model: the contact dashpot (a velocity-dependent pair force) is not represented in ζ r' = ΣF and is off".into());
+        }
+    }
+    if s.vdw.enabled && s.vdw.hamaker_j > 0.0 {
+        ff.vdw = Some(Vdw {
+            hamaker: s.vdw.hamaker_j,
+            min_gap: s.vdw.min_gap_m,
+            cutoff_gap: s.vdw.cutoff_gap_m.unwrap_or(particles.min_radius()),
+        });
+    }
+    if s.lubrication.enabled {
+        if inertial {
+            ff.lubrication = Some(Lubrication {
+                six_pi_mu: 6.0 * std::f64::consts::PI * s.liquid.viscosity_pa_s,
+                min_gap: s.lubrication.min_gap_m,
+                range_factor: s.lubrication.range_over_reduced_radius,
+                through_contact: s.lubrication.through_contact,
+            });
+        } else {
+            notes.push("overdamped model: lubrication (a velocity-dependent pair force) is not represented in ζ r' = ΣF and is off".into());
+        }
+    }
+    ff.drag = inertial;
+    let vertical_force_n = r
+        .species_radii
+        .iter()
+        .map(|&rad| {
+            (
+                rad,
+                vertical::force(
+                    gamma,
+                    rad,
+                    s.capillary.filling_angle_deg,
+                    s.capillary.contact_angle_deg,
+                ),
+            )
+        })
+        .collect();
+    let method = effective_method(s.solver.method, model);
+    if method != s.solver.method {
+        notes.push(format!(
+            "solver.method = {} on the overdamped model: there are no velocities to stagger, so the second-order explicit {} is used",
+            s.solver.method.name(),
+            method.name()
+        ));
+    }
+    let sys = ParticleSystem::new(particles, bbox, ff, model);
+    Ok((
+        sys,
+        ModelChoices {
+            dynamics: model,
+            capillary: cap_name,
+            q_per_m: q,
+            max_pair_distance_m: l_max,
+            max_ql,
+            asymptote_worst_rel_error: worst,
+            method: method.name().to_string(),
+            vertical_force_n,
+            notes,
+        },
+    ))
+}
+
+/// The method actually run: `verlet` on the overdamped model is Heun.
+pub fn effective_method(m: Method, model: DynamicsModel) -> Method {
+    match (m, model) {
+        (Method::Verlet, DynamicsModel::Overdamped) => Method::Heun,
+        (m, _) => m,
+    }
+}
+
+/// Screening rule of the scene.
+pub fn screening(r: &Resolved) -> Screening {
+    match r.scene.capillary.screening {
+        ScreeningSpec::None => Screening::None,
+        ScreeningSpec::Gabriel => Screening::Gabriel,
+    }
+}
+
+/// The initial state y0 of a resolved scene.
+pub fn initial_state(r: &Resolved) -> Result<Vec<f64>> {
+    let pos = initial_positions(r)?;
+    let n = r.n;
+    let mut y = Vec::with_capacity(4 * n);
+    for p in &pos {
+        y.push(p[0]);
+        y.push(p[1]);
+    }
+    if r.scene.dynamics.model == DynamicsModel::Inertial {
+        match &r.scene.particles.velocities_m_s {
+            Some(v) => {
+                for q in v {
+                    y.push(q[0]);
+                    y.push(q[1]);
+                }
+            }
+            None => y.extend(std::iter::repeat_n(0.0, 2 * n)),
+        }
+    }
+    Ok(y)
+}
+
+/// The solver of a scene.
+pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
+    let s = &r.scene.solver;
+    let m = effective_method(s.method, r.scene.dynamics.model);
+    let h_max = s.h_max_s.unwrap_or(f64::INFINITY);
+    Ok(match m {
+        Method::Euler => Box::new(Erk::fixed(EULER, s.dt_s)),
+        Method::Heun => Box::new(Erk::fixed(HEUN, s.dt_s)),
+        Method::Rk4 => Box::new(Erk::fixed(RK4, s.dt_s)),
+        Method::Verlet => Box::new(Verlet::new(s.dt_s, true)),
+        Method::VerletExplicit => Box::new(Verlet::new(s.dt_s, false)),
+        Method::Dopri5 => Box::new(Erk::adaptive(DOPRI5, s.rtol, h_max, s.h_min_s, s.h_init_s)),
+        Method::Dop853 => Box::new(Erk::adaptive(DOP853, s.rtol, h_max, s.h_min_s, s.h_init_s)),
+        Method::Rosenbrock | Method::Ros34pw2 => Box::new(Rosenbrock::new(
+            Scheme::Ros34pw2,
+            s.rtol,
+            h_max,
+            s.h_min_s,
+            s.h_init_s,
+        )),
+        Method::Ros3p => Box::new(Rosenbrock::new(
+            Scheme::Ros3p,
+            s.rtol,
+            h_max,
+            s.h_min_s,
+            s.h_init_s,
+        )),
+        Method::Rodas4 => Box::new(Rosenbrock::new(
+            Scheme::Rodas4,
+            s.rtol,
+            h_max,
+            s.h_min_s,
+            s.h_init_s,
+        )),
+    })
+}

@@ -1,0 +1,140 @@
+//! Step-size control: a PI controller (Gustafsson; Hairer & Wanner II §IV.2)
+//! on a scaled RMS error norm, and Hairer's starting-step heuristic.
+//!
+//! Error norm: err = sqrt( (1/n) Σ (e_i / w_i)² ), with the weight
+//! w_i = rtol · (scale_i + relative_i · max(|y_i|, |ŷ_i|)). The problem sets
+//! `scale` and `relative` (`OdeSystem::error_scale`): for particles,
+//! positions get a pure absolute tolerance rtol·R_min (a coordinate's value
+//! is arbitrary, so it must not widen its own tolerance) and velocities
+//! rtol·(V0 + |v|) with V0 = R_min/(m/ζ).
+
+/// PI step-size controller.
+#[derive(Clone, Debug)]
+pub struct Controller {
+    /// Exponent denominator k (lower order of the pair + 1).
+    pub k: f64,
+    /// PI memory exponent (Hairer's β = 0.04 for DOPRI5; 0 gives I control).
+    pub beta: f64,
+    pub safety: f64,
+    pub fac_min: f64,
+    pub fac_max: f64,
+    pub h_max: f64,
+    pub h_min: f64,
+}
+
+impl Controller {
+    /// A controller for an error estimator of order `k − 1`.
+    pub fn new(k: u32, h_max: f64, h_min: f64) -> Self {
+        Controller {
+            k: k as f64,
+            beta: if k >= 4 { 0.04 } else { 0.0 },
+            safety: 0.9,
+            fac_min: 0.2,
+            fac_max: 10.0,
+            h_max,
+            h_min,
+        }
+    }
+
+    /// Next step after an accepted step of size `h` with error `err` ≤ 1.
+    pub fn accepted(&self, h: f64, err: f64, err_prev: f64, after_reject: bool) -> f64 {
+        let alpha = 1.0 / self.k - 0.75 * self.beta;
+        let e = err.max(1e-10);
+        let fac = self.safety * e.powf(-alpha) * err_prev.max(1e-4).powf(self.beta);
+        let mut fac = fac.clamp(self.fac_min, self.fac_max);
+        if after_reject {
+            fac = fac.min(1.0);
+        }
+        (h * fac).min(self.h_max)
+    }
+
+    /// Next trial after a rejected step of size `h` with error `err` > 1.
+    pub fn rejected(&self, h: f64, err: f64) -> f64 {
+        let fac = if err.is_finite() {
+            (self.safety * err.powf(-1.0 / self.k)).clamp(self.fac_min, 1.0)
+        } else {
+            self.fac_min
+        };
+        h * fac
+    }
+}
+
+/// Weighted RMS norm of `e` with weights from `y0`, `y1`.
+#[inline]
+pub fn error_norm(
+    e: &[f64],
+    y0: &[f64],
+    y1: &[f64],
+    rtol: f64,
+    scale: &[f64],
+    relative: &[f64],
+) -> f64 {
+    let mut sum = 0.0;
+    for i in 0..e.len() {
+        let w = rtol * (scale[i] + relative[i] * y0[i].abs().max(y1[i].abs()));
+        let r = e[i] / w;
+        sum += r * r;
+    }
+    (sum / e.len().max(1) as f64).sqrt()
+}
+
+/// Hairer's initial step (Solving ODEs I, §II.4): from ‖y0‖, ‖f0‖ and a
+/// second derivative estimate. `f1` is f at y0 + h0 f0 (the caller evaluates
+/// it); returns (h0, h).
+pub fn initial_step_h0(y0: &[f64], f0: &[f64], rtol: f64, scale: &[f64], relative: &[f64]) -> f64 {
+    let zero = vec![0.0; y0.len()];
+    let d0 = error_norm(y0, y0, &zero, rtol, scale, relative) * rtol;
+    let d1 = error_norm(f0, y0, &zero, rtol, scale, relative) * rtol;
+    if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6 * d0.max(1e-12) / d1.max(1e-300)
+    } else {
+        0.01 * d0 / d1
+    }
+}
+
+/// Second half of Hairer's initial step given f1 = f(y0 + h0 f0).
+#[allow(clippy::too_many_arguments)]
+pub fn initial_step_finish(
+    h0: f64,
+    y0: &[f64],
+    f0: &[f64],
+    f1: &[f64],
+    order: u32,
+    rtol: f64,
+    scale: &[f64],
+    relative: &[f64],
+) -> f64 {
+    let zero = vec![0.0; y0.len()];
+    let diff: Vec<f64> = f1.iter().zip(f0).map(|(a, b)| a - b).collect();
+    let d1 = error_norm(f0, y0, &zero, rtol, scale, relative) * rtol;
+    let d2 = error_norm(&diff, y0, &zero, rtol, scale, relative) * rtol / h0;
+    let h1 = if d1.max(d2) <= 1e-15 {
+        (h0 * 1e-3).max(1e-6 * h0)
+    } else {
+        (0.01 / d1.max(d2)).powf(1.0 / (order as f64 + 1.0))
+    };
+    (100.0 * h0).min(h1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grows_on_small_error_and_shrinks_on_large() {
+        let c = Controller::new(5, 1.0, 1e-20);
+        assert!(c.accepted(1e-3, 1e-3, 1e-3, false) > 1e-3);
+        assert!(c.accepted(1e-3, 1e-3, 1e-3, true) <= 1e-3);
+        assert!(c.rejected(1e-3, 10.0) < 1e-3);
+        assert_eq!(c.rejected(1e-3, f64::NAN), 2e-4);
+        assert!(c.accepted(0.9, 1e-8, 1e-8, false) <= 1.0, "h_max");
+    }
+
+    #[test]
+    fn norm_is_weighted_rms() {
+        let e = [1e-6, 2e-6];
+        let y = [0.0, 0.0];
+        let n = error_norm(&e, &y, &y, 1e-6, &[1.0, 1.0], &[1.0, 1.0]);
+        assert!((n - (2.5f64).sqrt()).abs() < 1e-12);
+    }
+}
