@@ -16,6 +16,14 @@ use crate::neighbors::pairlist::{PairList, SHORT};
 use crate::scene::DynamicsModel;
 use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
 use crate::system::{as_points, Particles, SimBox};
+use std::time::{Duration, Instant};
+
+/// Wall time spent evaluating forces and Jacobians.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SysTiming {
+    pub rhs: Duration,
+    pub jacobian: Duration,
+}
 
 /// The particle system as an ODE.
 pub struct ParticleSystem {
@@ -26,6 +34,7 @@ pub struct ParticleSystem {
     pub pairs: PairList,
     /// Incremented whenever `pairs` is replaced (Jacobian pattern id).
     pub pattern: u64,
+    pub timing: SysTiming,
     pair_buf: Vec<[f64; 2]>,
     force: Vec<[f64; 2]>,
     blocks: Vec<PairBlocks>,
@@ -46,6 +55,7 @@ impl ParticleSystem {
             model,
             pairs: PairList::from_sets(n, &[], &[]),
             pattern: 0,
+            timing: SysTiming::default(),
             pair_buf: Vec::new(),
             force: vec![[0.0; 2]; n],
             blocks: Vec::new(),
@@ -104,6 +114,14 @@ impl ParticleSystem {
         &self.force
     }
 
+    /// Per-force magnitudes on particle `i` at state y (fault messages).
+    pub fn force_breakdown(&self, y: &[f64], i: usize) -> Vec<(&'static str, f64)> {
+        let n = self.n();
+        let x = as_points(&y[..2 * n]);
+        let v = self.velocities(y);
+        self.forces.breakdown(&self.particles, &self.bbox, &self.pairs, x, v, i)
+    }
+
     /// Potential energy of the conservative forces at y.
     pub fn potential(&self, y: &[f64]) -> f64 {
         self.forces.potential(
@@ -135,6 +153,7 @@ impl OdeSystem for ParticleSystem {
     }
 
     fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        let start = Instant::now();
         let n = self.n();
         self.total_force(y);
         let p = &self.particles;
@@ -156,6 +175,7 @@ impl OdeSystem for ParticleSystem {
                 }
             }
         }
+        self.timing.rhs += start.elapsed();
     }
 
     fn second_order(&self) -> Option<usize> {
@@ -166,6 +186,7 @@ impl OdeSystem for ParticleSystem {
     }
 
     fn conservative_accel(&mut self, x: &[f64], a: &mut [f64]) -> bool {
+        let start = Instant::now();
         let n = self.n();
         self.forces.eval(
             &self.particles,
@@ -181,6 +202,7 @@ impl OdeSystem for ParticleSystem {
             a[2 * i] = self.force[i][0] * inv;
             a[2 * i + 1] = self.force[i][1] * inv;
         }
+        self.timing.rhs += start.elapsed();
         true
     }
 
@@ -238,6 +260,7 @@ impl OdeSystem for ParticleSystem {
     }
 
     fn jacobian(&mut self, _t: f64, y: &[f64], kind: JacobianKind, jac: &mut Jacobian) -> bool {
+        let start = Instant::now();
         let n = self.n();
         let x = as_points(&y[..2 * n]);
         let v = match self.model {
@@ -309,6 +332,7 @@ impl OdeSystem for ParticleSystem {
                 jac.kv[4 * j + e] -= b.d[e];
             }
         }
+        self.timing.jacobian += start.elapsed();
         true
     }
 

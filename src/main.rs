@@ -1,1 +1,162 @@
-fn main() {}
+//! The `capfilm` command line: parse arguments, call the library, print.
+
+use anyhow::Result;
+use capfilm::scene;
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "capfilm", version, about = "Nanoparticles in a thin liquid film self-assembling under lateral capillary forces (DEM), with the verification that proves its numbers")]
+struct Cli {
+    /// Override a scene key: --set key.path=VALUE (VALUE parsed as TOML; a bare word is a string). Repeatable.
+    #[arg(long = "set", global = true, value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Print one JSON object with the command's figures on stdout.
+    #[arg(long, global = true)]
+    json: bool,
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scene (default: the embedded mono 100 nm paper scene).
+    Run {
+        /// Scene file (TOML).
+        scene: Option<PathBuf>,
+        /// Output directory (default: out/<scene name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue the run in DIR from its last checkpoint, bit-identically.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out"])]
+        resume: Option<PathBuf>,
+    },
+    /// Show or check a scene.
+    Scene {
+        #[command(subcommand)]
+        cmd: SceneCmd,
+    },
+    /// Structure measures (IOF, NBL, coordination, g(r)) of a configuration.
+    Analyze {
+        /// CSV with columns x_m, y_m, radius_m.
+        positions: PathBuf,
+        /// Box side in m.
+        #[arg(long = "box", value_name = "SIDE_M")]
+        side: f64,
+        /// Bond tolerance ε: bond when L ≤ (1+ε)(R_i+R_j).
+        #[arg(long, default_value_t = 0.05)]
+        bond_tolerance: f64,
+        /// Open boundary instead of periodic.
+        #[arg(long)]
+        open: bool,
+        /// Output directory for rdf.csv (default: out/analyze).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum SceneCmd {
+    /// Print the resolved scene with every default.
+    Show { scene: Option<PathBuf> },
+    /// Validate a scene file only.
+    Check { scene: PathBuf },
+}
+
+fn progress_bar(t_end: f64) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(1000);
+    pb.set_style(
+        ProgressStyle::with_template("{bar:40} {percent:>3}% {msg} ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    pb.set_message(format!("t = 0 / {t_end:.2e} s"));
+    pb
+}
+
+fn main() {
+    let cli = Cli::parse();
+    if let Err(e) = dispatch(cli) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Run { scene, out, resume } => {
+            let mut pb: Option<ProgressBar> = None;
+            let mut cb = |p: capfilm::run::Progress| {
+                let bar = pb.get_or_insert_with(|| progress_bar(p.t_end));
+                bar.set_position((1000.0 * p.t / p.t_end) as u64);
+                bar.set_message(format!("t = {:.3e} / {:.2e} s, {:.0} steps/s", p.t, p.t_end, p.steps as f64 / p.wall_s.max(1e-9)));
+            };
+            let report = match resume {
+                Some(dir) => capfilm::run::resume(&dir, &mut cb)?,
+                None => {
+                    let sc = scene::load(scene.as_deref(), &cli.sets)?;
+                    let r = sc.resolve()?;
+                    let out = out.unwrap_or_else(|| PathBuf::from("out").join(&r.scene.name));
+                    capfilm::run::run(&r, &out, &mut cb)?
+                }
+            };
+            if let Some(bar) = pb {
+                bar.finish_and_clear();
+            }
+            if cli.json {
+                println!("{}", report.summary);
+            } else {
+                let s = &report.summary;
+                println!("wrote {}", report.out_dir.display());
+                println!(
+                    "{} particles to t = {:e} s with {} ({} steps, {} f-evals) in {:.2} s wall",
+                    s["n"], s["t_end_s"], s["solver"]["method"], s["steps"], s["solver"]["f_evals"], s["wall_time_s"].as_f64().unwrap_or(0.0)
+                );
+                println!(
+                    "final IOF = {:.4}, NBL = {:.4}, mean coordination = {:.3}, clusters = {}",
+                    report.final_structure.iof, report.final_structure.nbl, report.final_structure.mean_coordination, report.final_structure.n_clusters
+                );
+            }
+        }
+        Cmd::Scene { cmd } => match cmd {
+            SceneCmd::Show { scene } => {
+                let sc = scene::load(scene.as_deref(), &cli.sets)?;
+                let r = sc.resolve()?;
+                let (_, choices) = capfilm::setup::build_system(&r)?;
+                if cli.json {
+                    println!("{}", serde_json::json!({"scene": r.scene, "model": choices}));
+                } else {
+                    print!("{}", r.scene.to_toml());
+                    println!("\n# model choices");
+                    println!("# dynamics = {:?}, capillary = {}, method = {}", choices.dynamics, choices.capillary, choices.method);
+                    for n in &choices.notes {
+                        println!("# {n}");
+                    }
+                }
+            }
+            SceneCmd::Check { scene } => {
+                let sc = scene::load(Some(&scene), &cli.sets)?;
+                let r = sc.resolve()?;
+                if cli.json {
+                    println!("{}", serde_json::json!({"valid": true, "n": r.n, "box_side_m": r.side}));
+                } else {
+                    println!("{}: valid ({} particles, box side {:e} m)", scene.display(), r.n, r.side);
+                }
+            }
+        },
+        Cmd::Analyze { positions, side, bond_tolerance, open, out } => {
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join("analyze"));
+            let a = capfilm::studies::analyze::analyze(&positions, side, bond_tolerance, !open, &out)?;
+            if cli.json {
+                println!("{}", a);
+            } else {
+                println!("n = {}, IOF = {:.4}, NBL = {:.4}, mean coordination = {:.3}; wrote {}", a["n"], a["iof"].as_f64().unwrap_or(0.0), a["nbl"].as_f64().unwrap_or(0.0), a["mean_coordination"].as_f64().unwrap_or(0.0), out.join("rdf.csv").display());
+            }
+        }
+    }
+    Ok(())
+}

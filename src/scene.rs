@@ -683,3 +683,15 @@ mod tests {
 
 mod validate;
 pub use validate::{largest_remainder, Resolved};
+
+/// Load a scene file (or the embedded default when `path` is `None`) and
+/// apply `--set` overrides.
+pub fn load(path: Option<&std::path::Path>, sets: &[String]) -> Result<Scene> {
+    match path {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| Error::io("read the scene file", p, e))?;
+            Scene::from_toml_with_sets(&text, &p.display().to_string(), sets)
+        }
+        None => Scene::from_toml_with_sets(DEFAULT_SCENE, "the embedded default scene", sets),
+    }
+}

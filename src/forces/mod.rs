@@ -287,6 +287,67 @@ impl ForceField {
         c
     }
 
+    /// Magnitude of each force family's total on particle `i` (fault
+    /// messages): capillary, contact, vdW, lubrication, drag.
+    #[allow(clippy::too_many_arguments)]
+    pub fn breakdown(
+        &self,
+        p: &Particles,
+        bbox: &SimBox,
+        pl: &PairList,
+        x: &[[f64; 2]],
+        v: Option<&[[f64; 2]]>,
+        i: usize,
+    ) -> Vec<(&'static str, f64)> {
+        let mut acc = [[0.0f64; 2]; 5];
+        for &e in pl.incident(i) {
+            let k = (e >> 1) as usize;
+            let [a, b] = pl.pairs[k];
+            let (a, b) = (a as usize, b as usize);
+            let r = bbox.delta(x[a], x[b]);
+            let l = r[0].hypot(r[1]);
+            if l == 0.0 {
+                continue;
+            }
+            let sign = if e & 1 == 0 { 1.0 } else { -1.0 };
+            let n = [sign * r[0] / l, sign * r[1] / l];
+            let vn = v.map_or(0.0, |v| (v[b][0] - v[a][0]) * r[0] / l + (v[b][1] - v[a][1]) * r[1] / l);
+            let (ra, rb) = (p.radius[a], p.radius[b]);
+            let gap = l - ra - rb;
+            let r_red = ra * rb / (ra + rb);
+            let flags = pl.flags[k];
+            let mut terms = [0.0; 4];
+            if flags & CAPILLARY != 0 {
+                if let Some(c) = &self.capillary {
+                    terms[0] = c.term(a, b, l).s;
+                }
+            }
+            if flags & SHORT != 0 {
+                if let Some(c) = &self.contact {
+                    terms[1] = c.term(gap, vn, p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b])).s;
+                }
+                if let Some(w) = &self.vdw {
+                    terms[2] = w.term(gap, r_red).s;
+                }
+                if let Some(lu) = &self.lubrication {
+                    terms[3] = lu.term(gap, vn, r_red).s;
+                }
+            }
+            for (f, s) in terms.iter().enumerate() {
+                acc[f][0] += s * n[0];
+                acc[f][1] += s * n[1];
+            }
+        }
+        if let (true, Some(v)) = (self.drag, v) {
+            acc[4] = drag::force(p.zeta[i], v[i]);
+        }
+        ["capillary", "contact", "vdw", "lubrication", "drag"]
+            .iter()
+            .zip(acc.iter())
+            .map(|(name, f)| (*name, f[0].hypot(f[1])))
+            .collect()
+    }
+
     /// Potential energy of the conservative forces (capillary, contact
     /// spring, vdW) over the pair list, J.
     pub fn potential(&self, p: &Particles, bbox: &SimBox, pl: &PairList, x: &[[f64; 2]]) -> f64 {

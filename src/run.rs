@@ -1,0 +1,410 @@
+//! `capfilm run`: the main job. Drives a [`Simulation`] to `t_end`, observes
+//! the structure at the output times, and writes the outputs of DESIGN §6:
+//! `scene.resolved.toml`, `timeseries.csv`, `trajectory.xyz`, `final.csv`,
+//! `rdf.csv`, `summary.json`, SVG figures and checkpoints.
+//!
+//! Every file is written so that a run killed at any moment leaves only
+//! parseable files: whole-file outputs go through a temporary name and a
+//! rename; `timeseries.csv` rows and `trajectory.xyz` frames are appended
+//! whole. `run --resume DIR` truncates them to what the last checkpoint had
+//! written and continues bit-identically.
+
+use crate::analysis::{self, Structure};
+use crate::error::{Error, Result};
+use crate::neighbors::delaunay;
+use crate::output::atomic::{write_atomic, AppendCsv};
+use crate::output::checkpoint::{self, CheckpointMeta};
+use crate::output::csv_out::{read_table, write_positions, write_table};
+use crate::output::plots::{line_chart, snapshot, Axis, Series};
+use crate::output::summary::write_json;
+use crate::output::xyz::{species_symbol, XyzWriter};
+use crate::scene::{OutputSpec, Resolved, Scene, TimeGrid};
+use crate::simulation::Simulation;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Columns of `timeseries.csv`.
+pub const TIMESERIES_HEADER: [&str; 15] = [
+    "t_s",
+    "iof",
+    "nbl",
+    "mean_coordination",
+    "clusters",
+    "largest_cluster",
+    "psi6",
+    "accepted_steps",
+    "rejected_steps",
+    "h_s",
+    "f_evals",
+    "jac_evals",
+    "factorizations",
+    "rebuilds",
+    "potential_J",
+];
+
+/// Name of the scheduled checkpoint in a run directory.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+/// Name of the checkpoint written when a run fails.
+pub const CHECKPOINT_LAST_GOOD: &str = "checkpoint-last-good.bin";
+
+/// What the progress callback sees.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    pub t: f64,
+    pub t_end: f64,
+    pub steps: u64,
+    pub wall_s: f64,
+}
+
+/// Result of a run.
+#[derive(Clone, Debug)]
+pub struct RunReport {
+    pub out_dir: PathBuf,
+    pub summary: serde_json::Value,
+    pub final_structure: Structure,
+}
+
+/// Output times: linear (every `interval_s`, plus `t_end_s`) or log
+/// (`points_per_decade` from `interval_s` to `t_end_s`), always starting at 0.
+pub fn output_times(o: &OutputSpec) -> Vec<f64> {
+    let mut t = vec![0.0];
+    match o.time_grid {
+        TimeGrid::Linear => {
+            let k = (o.t_end_s / o.interval_s).round().max(1.0) as u64;
+            for i in 1..=k {
+                let ti = i as f64 * o.interval_s;
+                if ti < o.t_end_s * (1.0 - 1e-12) {
+                    t.push(ti);
+                }
+            }
+        }
+        TimeGrid::Log => {
+            let decades = (o.t_end_s / o.interval_s).log10();
+            let m = (decades * o.points_per_decade as f64).ceil().max(0.0) as u64;
+            for i in 0..m {
+                let ti = o.interval_s * 10f64.powf(i as f64 / o.points_per_decade as f64);
+                if ti < o.t_end_s * (1.0 - 1e-12) {
+                    t.push(ti);
+                }
+            }
+        }
+    }
+    t.push(o.t_end_s);
+    t
+}
+
+/// Which output indices also get a trajectory frame.
+fn frame_stride(o: &OutputSpec) -> Option<u64> {
+    match (o.trajectory_interval_s, o.time_grid) {
+        (Some(ti), _) if ti <= 0.0 => None,
+        (Some(ti), TimeGrid::Linear) => Some((ti / o.interval_s).round().max(1.0) as u64),
+        (_, _) => Some(1),
+    }
+}
+
+fn checkpoint_time(o: &OutputSpec, k: u64) -> f64 {
+    match o.checkpoint_interval_s {
+        Some(c) => (k + 1) as f64 * c,
+        None => f64::INFINITY,
+    }
+}
+
+/// Structure measures of the current configuration.
+pub fn observe(sim: &Simulation) -> Result<Structure> {
+    let x = sim.positions();
+    let tri = delaunay(x, &sim.sys.bbox)?;
+    let p = &sim.sys.particles;
+    analysis::measure(x, &p.radius, &p.species, &sim.sys.bbox, &tri, sim.resolved.scene.analysis.bond_tolerance)
+}
+
+struct Writers {
+    ts: AppendCsv,
+    xyz: Option<XyzWriter>,
+    rows: Vec<Vec<f64>>,
+}
+
+fn row(sim: &Simulation, s: &Structure) -> Vec<f64> {
+    let st = sim.stats();
+    vec![
+        sim.t,
+        s.iof,
+        s.nbl,
+        s.mean_coordination,
+        s.n_clusters as f64,
+        s.largest_cluster as f64,
+        s.psi6,
+        st.accepted as f64,
+        st.rejected as f64,
+        sim.solver.save().h,
+        st.f_evals as f64,
+        st.jac_evals as f64,
+        st.factorizations as f64,
+        sim.rebuilder.builds as f64,
+        sim.sys.potential(&sim.y),
+    ]
+}
+
+fn record(sim: &mut Simulation, w: &mut Writers, index: u64, stride: Option<u64>) -> Result<Structure> {
+    let s = observe(sim)?;
+    let r = row(sim, &s);
+    w.ts.push_values(&r)?;
+    w.rows.push(r);
+    if let (Some(xyz), Some(k)) = (&mut w.xyz, stride) {
+        if index % k == 0 {
+            let p = &sim.sys.particles;
+            xyz.write_frame(sim.t, sim.positions(), &p.radius, &p.species, &sim.sys.bbox)?;
+        }
+    }
+    Ok(s)
+}
+
+fn ensure_dir(out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| Error::io("create the output directory", out, e))?;
+    let probe = out.join(".capfilm-write-test");
+    std::fs::write(&probe, b"").map_err(|e| Error::io("write into the output directory", out, e))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Run a resolved scene from t = 0 into `out`.
+pub fn run(r: &Resolved, out: &Path, progress: &mut dyn FnMut(Progress)) -> Result<RunReport> {
+    let mut sim = Simulation::new(r)?;
+    ensure_dir(out)?;
+    write_atomic(&out.join("scene.resolved.toml"), r.scene.to_toml().as_bytes())?;
+    for stale in [CHECKPOINT, CHECKPOINT_LAST_GOOD] {
+        let _ = std::fs::remove_file(out.join(stale));
+    }
+    let o = &r.scene.output;
+    let stride = frame_stride(o);
+    let mut w = Writers {
+        ts: AppendCsv::create(&out.join("timeseries.csv"), &TIMESERIES_HEADER)?,
+        xyz: match stride {
+            Some(_) => Some(XyzWriter::create(&out.join("trajectory.xyz"))?),
+            None => None,
+        },
+        rows: Vec::new(),
+    };
+    sim.rebuild()?;
+    record(&mut sim, &mut w, 0, stride)?;
+    drive(sim, out, w, 1, 0, Duration::ZERO, progress)
+}
+
+/// Continue a run from the checkpoint in `dir`.
+pub fn resume(dir: &Path, progress: &mut dyn FnMut(Progress)) -> Result<RunReport> {
+    let path = [CHECKPOINT, CHECKPOINT_LAST_GOOD]
+        .iter()
+        .map(|n| dir.join(n))
+        .find(|p| p.exists())
+        .ok_or_else(|| Error::Input(format!("run --resume: no checkpoint ('{CHECKPOINT}') in '{}'; set output.checkpoint_interval_s to write checkpoints", dir.display())))?;
+    let (meta, y) = checkpoint::read(&path)?;
+    let scene = Scene::from_toml(&meta.scene_toml, &path.display().to_string())?;
+    let r = scene.resolve()?;
+    let mut sim = Simulation::with_state(&r, meta.t, y)?;
+    sim.steps = meta.steps;
+    sim.step_sizes = meta.step_sizes.clone();
+    if let (Some(noise), Some(state)) = (&mut sim.noise, &meta.noise) {
+        noise.source = crate::solvers::noise::NoiseSource::from_state(state);
+    }
+    sim.rebuild()?;
+    sim.solver.restore(&meta.solver);
+    sim.rebuilder.builds = meta.rebuilds;
+    let stride = frame_stride(&r.scene.output);
+    let ts_path = dir.join("timeseries.csv");
+    let ts = AppendCsv::open_truncated(&ts_path, &TIMESERIES_HEADER, meta.rows_written)?;
+    let xyz = match stride {
+        Some(_) => Some(XyzWriter::open_truncated(&dir.join("trajectory.xyz"), meta.frames_written)?),
+        None => None,
+    };
+    let (_, rows) = read_table(&ts_path)?;
+    let w = Writers { ts, xyz, rows };
+    drive(sim, dir, w, meta.next_output, meta.next_checkpoint, Duration::from_secs_f64(meta.wall_s), progress)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn drive(
+    mut sim: Simulation,
+    out: &Path,
+    mut w: Writers,
+    mut next_out: u64,
+    mut next_ckpt: u64,
+    wall_before: Duration,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<RunReport> {
+    let start = Instant::now();
+    let o = sim.resolved.scene.output.clone();
+    let times = output_times(&o);
+    let stride = frame_stride(&o);
+    let mut out_time = Duration::ZERO;
+    let mut last_progress = Instant::now();
+    while (next_out as usize) < times.len() {
+        let t_out = times[next_out as usize];
+        let t_ck = checkpoint_time(&o, next_ckpt);
+        let t_stop = t_out.min(t_ck);
+        while sim.t < t_stop {
+            if let Err(e) = sim.step(t_stop) {
+                return Err(fail(&mut sim, out, &w, next_out, next_ckpt, wall_before + start.elapsed(), e));
+            }
+            if last_progress.elapsed().as_secs_f64() > 0.2 {
+                last_progress = Instant::now();
+                progress(Progress {
+                    t: sim.t,
+                    t_end: o.t_end_s,
+                    steps: sim.steps,
+                    wall_s: (wall_before + start.elapsed()).as_secs_f64(),
+                });
+            }
+        }
+        let t0 = Instant::now();
+        if sim.t >= t_out {
+            record(&mut sim, &mut w, next_out, stride)?;
+            next_out += 1;
+        }
+        if sim.t >= t_ck {
+            sim.rebuild()?;
+            next_ckpt += 1;
+            write_checkpoint(&sim, &out.join(CHECKPOINT), &w, next_out, next_ckpt, wall_before + start.elapsed())?;
+        }
+        out_time += t0.elapsed();
+    }
+    let wall = wall_before + start.elapsed();
+    finish(&mut sim, out, &w, wall, out_time)
+}
+
+fn write_checkpoint(sim: &Simulation, path: &Path, w: &Writers, next_out: u64, next_ckpt: u64, wall: Duration) -> Result<()> {
+    w.ts.sync()?;
+    if let Some(x) = &w.xyz {
+        x.sync()?;
+    }
+    let meta = CheckpointMeta {
+        version: checkpoint::VERSION,
+        scene_toml: sim.resolved.scene.to_toml(),
+        t: sim.t,
+        steps: sim.steps,
+        solver: sim.solver.save(),
+        noise: sim.noise.as_ref().map(|n| n.source.state()),
+        rebuilds: sim.rebuilder.builds,
+        rows_written: w.ts.rows(),
+        frames_written: w.xyz.as_ref().map_or(0, |x| x.frames()),
+        next_output: next_out,
+        next_checkpoint: next_ckpt,
+        step_sizes: sim.step_sizes.clone(),
+        wall_s: wall.as_secs_f64(),
+    };
+    checkpoint::write(path, &meta, &sim.y)
+}
+
+/// Turn a step failure into one sentence naming time, particle and force,
+/// after saving the last good state.
+fn fail(sim: &mut Simulation, out: &Path, w: &Writers, next_out: u64, next_ckpt: u64, wall: Duration, e: Error) -> Error {
+    let saved = write_checkpoint(sim, &out.join(CHECKPOINT_LAST_GOOD), w, next_out, next_ckpt, wall);
+    let where_saved = match saved {
+        Ok(()) => format!("the last good state (t = {:e} s) is in '{}'", sim.t, out.join(CHECKPOINT_LAST_GOOD).display()),
+        Err(s) => format!("the last good state could not be saved ({s})"),
+    };
+    match e {
+        Error::NonFinite { method, t, h, component } => Error::Solver(format!(
+            "the run stopped at t = {t:e} s: {method} produced a non-finite value in the step of h = {h:e} s at {}; {where_saved}",
+            sim.describe_component(component)
+        )),
+        other => Error::Solver(format!("the run stopped at t = {:e} s: {other}; {where_saved}", sim.t)),
+    }
+}
+
+fn finish(sim: &mut Simulation, out: &Path, w: &Writers, wall: Duration, out_time: Duration) -> Result<RunReport> {
+    let t_fin = Instant::now();
+    let p = sim.sys.particles.clone();
+    let bbox = sim.sys.bbox;
+    let x = sim.positions().to_vec();
+    write_positions(&out.join("final.csv"), &x, &p.radius, &bbox)?;
+    let structure = observe(sim)?;
+    let a = &sim.resolved.scene.analysis;
+    let d_mean = 2.0 * p.mean_radius();
+    let mut r_max = a.rdf_max_over_d * d_mean;
+    if bbox.is_periodic() {
+        r_max = r_max.min(0.5 * bbox.side * (1.0 - 1e-12));
+    }
+    let rdf = analysis::rdf(&x, &p.radius, &p.species, &bbox, r_max, a.rdf_bins)?;
+    let mut header = vec!["r_over_d".to_string(), "g".to_string()];
+    for ((sa, sb), _) in &rdf.partial {
+        header.push(format!("g_{}{}", species_symbol(*sa), species_symbol(*sb)));
+    }
+    let rows: Vec<Vec<f64>> = (0..rdf.r_over_d.len())
+        .map(|k| {
+            let mut r = vec![rdf.r_over_d[k], rdf.g[k]];
+            r.extend(rdf.partial.iter().map(|(_, g)| g[k]));
+            r
+        })
+        .collect();
+    let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
+    write_table(&out.join("rdf.csv"), &hdr, &rows)?;
+    // figures
+    let name = &sim.resolved.scene.name;
+    let tpts = |col: usize| -> Vec<(f64, f64)> { w.rows.iter().map(|r| (r[0] * 1e6, r[col])).collect() };
+    line_chart(
+        &out.join("iof_nbl.svg"),
+        &format!("{name}: IOF and NBL"),
+        &Axis::linear("t (µs)"),
+        &Axis::linear("IOF, NBL").with_range(0.0, 1.05),
+        &[Series::new("IOF", tpts(1)), Series::new("NBL", tpts(2)).dashed()],
+    )?;
+    let mut series = vec![Series::new("g(r)", rdf.r_over_d.iter().cloned().zip(rdf.g.iter().cloned()).collect())];
+    for ((sa, sb), g) in &rdf.partial {
+        series.push(Series::new(format!("g_{}{}", species_symbol(*sa), species_symbol(*sb)), rdf.r_over_d.iter().cloned().zip(g.iter().cloned()).collect()).dashed());
+    }
+    line_chart(&out.join("rdf.svg"), &format!("{name}: g(r) at t = {:.3e} s", sim.t), &Axis::linear("r / mean diameter"), &Axis::linear("g(r)"), &series)?;
+    snapshot(&out.join("snapshot.svg"), &x, &p.radius, &p.species, &bbox, &format!("{name} at t = {:.3e} s", sim.t))?;
+    let out_time = out_time + t_fin.elapsed();
+    let st = sim.stats();
+    let tm = sim.timers;
+    let sys_t = sim.sys.timing;
+    let step_s = tm.step.as_secs_f64();
+    let forces_s = sys_t.rhs.as_secs_f64();
+    let jac_s = sys_t.jacobian.as_secs_f64();
+    let s = &sim.resolved.scene;
+    let summary = json!({
+        "capfilm_version": env!("CARGO_PKG_VERSION"),
+        "scene": s.name,
+        "seed": s.seed,
+        "n": sim.n(),
+        "box_side_m": bbox.side,
+        "boundary": format!("{:?}", bbox.boundary).to_lowercase(),
+        "model": sim.choices,
+        "solver": {
+            "method": sim.solver.name(),
+            "dt_s": s.solver.dt_s,
+            "rtol": s.solver.rtol,
+            "h_max_s": s.solver.h_max_s,
+            "f_evals": st.f_evals,
+            "jac_evals": st.jac_evals,
+            "factorizations": st.factorizations,
+            "solves": st.solves,
+            "accepted_steps": st.accepted,
+            "rejected_steps": st.rejected,
+            "h_min_s": sim.step_sizes.min,
+            "h_median_s": sim.step_sizes.median(),
+            "h_max_used_s": sim.step_sizes.max,
+        },
+        "steps": sim.steps,
+        "rebuilds": sim.rebuilder.builds,
+        "t_end_s": sim.t,
+        "final": structure,
+        "wall_time_s": wall.as_secs_f64() + t_fin.elapsed().as_secs_f64(),
+        "time_split_s": {
+            "forces": forces_s,
+            "jacobian": jac_s,
+            "linear_algebra_and_solver_overhead": (step_s - forces_s - jac_s).max(0.0),
+            "triangulation_and_pair_lists": tm.rebuild.as_secs_f64(),
+            "noise": tm.noise.as_secs_f64(),
+            "output_and_analysis": out_time.as_secs_f64(),
+        },
+        "per_step_us": if sim.steps > 0 { 1e6 * wall.as_secs_f64() / sim.steps as f64 } else { 0.0 },
+        "particle_steps_per_s": if wall.as_secs_f64() > 0.0 { sim.n() as f64 * sim.steps as f64 / wall.as_secs_f64() } else { 0.0 },
+    });
+    write_json(&out.join("summary.json"), &summary)?;
+    Ok(RunReport {
+        out_dir: out.to_path_buf(),
+        summary,
+        final_structure: structure,
+    })
+}

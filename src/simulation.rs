@@ -1,0 +1,185 @@
+//! The one run loop that ties geometry (neighbour rebuilds), dynamics (the
+//! ODE), the solver and the noise together (rapier's pipeline idea): each
+//! call to [`Simulation::step`] rebuilds the frozen pair list if the policy
+//! asks, takes one accepted deterministic step, then adds the Brownian
+//! increment of that step (Euler–Maruyama splitting, DESIGN §4).
+//! Observers and outputs sit outside (`run.rs`, `studies/`).
+
+use crate::dynamics::ParticleSystem;
+use crate::error::{Error, Result};
+use crate::forces::brownian::{Brownian, K_B};
+use crate::neighbors::rebuild::Rebuilder;
+use crate::output::checkpoint::StepSizeStats;
+use crate::scene::{DynamicsModel, Resolved};
+use crate::setup::{build_solver, build_system, initial_state, screening, ModelChoices};
+use crate::solvers::noise::NoiseSource;
+use crate::solvers::{Solver, StepInfo, StepStats};
+use std::time::{Duration, Instant};
+
+/// Wall time spent in each part of the loop.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Timers {
+    pub rebuild: Duration,
+    pub step: Duration,
+    pub noise: Duration,
+}
+
+/// Brownian forcing: source and per-component amplitudes.
+pub struct Noise {
+    pub source: NoiseSource,
+    /// Amplitude per particle (velocity kick in the inertial model, position
+    /// kick in the overdamped one).
+    pub brownian: Brownian,
+    dw: Vec<f64>,
+}
+
+/// A running simulation: state, system, solver, neighbours and noise.
+pub struct Simulation {
+    pub resolved: Resolved,
+    pub sys: ParticleSystem,
+    pub choices: ModelChoices,
+    pub solver: Box<dyn Solver>,
+    pub rebuilder: Rebuilder,
+    pub noise: Option<Noise>,
+    pub t: f64,
+    pub y: Vec<f64>,
+    pub steps: u64,
+    pub step_sizes: StepSizeStats,
+    pub timers: Timers,
+}
+
+impl Simulation {
+    /// Set up a resolved scene at t = 0.
+    pub fn new(r: &Resolved) -> Result<Self> {
+        let y = initial_state(r)?;
+        Self::with_state(r, 0.0, y)
+    }
+
+    /// Set up a resolved scene at a given state (resume, studies).
+    pub fn with_state(r: &Resolved, t: f64, y: Vec<f64>) -> Result<Self> {
+        let (sys, choices) = build_system(r)?;
+        let solver = build_solver(r)?;
+        let s = &r.scene;
+        let threshold = s.neighbors.displacement_fraction * sys.particles.min_radius();
+        let rebuilder = Rebuilder::new(s.neighbors.rebuild, threshold, screening(r));
+        let noise = if s.brownian.enabled {
+            let kt = K_B * s.liquid.temperature_k;
+            let p = &sys.particles;
+            let brownian = match s.dynamics.model {
+                DynamicsModel::Inertial => Brownian::inertial(kt, &p.zeta, &p.mass),
+                DynamicsModel::Overdamped => Brownian::overdamped(kt, &p.zeta),
+            };
+            let source = if s.brownian.replayable {
+                NoiseSource::path(s.seed, s.output.t_end_s, 2 * r.n)
+            } else {
+                NoiseSource::stream(s.seed)
+            };
+            Some(Noise {
+                source,
+                brownian,
+                dw: vec![0.0; 2 * r.n],
+            })
+        } else {
+            None
+        };
+        if y.len() != ParticleSystem::dim_for(s.dynamics.model, r.n) {
+            return Err(Error::Input(format!(
+                "state has {} values but the scene needs {}",
+                y.len(),
+                ParticleSystem::dim_for(s.dynamics.model, r.n)
+            )));
+        }
+        Ok(Simulation {
+            resolved: r.clone(),
+            sys,
+            choices,
+            solver,
+            rebuilder,
+            noise,
+            t,
+            y,
+            steps: 0,
+            step_sizes: StepSizeStats::default(),
+            timers: Timers::default(),
+        })
+    }
+
+    pub fn n(&self) -> usize {
+        self.resolved.n
+    }
+
+    /// Current positions.
+    pub fn positions(&self) -> &[[f64; 2]] {
+        self.sys.positions(&self.y)
+    }
+
+    /// Rebuild the pair list now (also used before checkpoints, so a resumed
+    /// run starts from the same list as the uninterrupted one).
+    pub fn rebuild(&mut self) -> Result<()> {
+        let t0 = Instant::now();
+        let x = crate::system::as_points(&self.y[..2 * self.n()]);
+        let pl = self.rebuilder.build(x, &self.sys.particles, &self.sys.bbox, &self.sys.forces)?;
+        self.sys.set_pairs(pl);
+        self.solver.invalidate_pattern();
+        self.timers.rebuild += t0.elapsed();
+        Ok(())
+    }
+
+    /// One accepted step, never past `t_stop`, with rebuild and noise.
+    pub fn step(&mut self, t_stop: f64) -> Result<StepInfo> {
+        let x = crate::system::as_points(&self.y[..2 * self.n()]);
+        if self.rebuilder.needs_rebuild(x) {
+            self.rebuild()?;
+        }
+        let t0 = self.t;
+        let start = Instant::now();
+        let info = self.solver.step(&mut self.sys, &mut self.t, &mut self.y, t_stop)?;
+        self.timers.step += start.elapsed();
+        if let Some(noise) = &mut self.noise {
+            let start = Instant::now();
+            let n = self.resolved.n;
+            noise.source.increments(t0, info.h, &mut noise.dw);
+            let (off, velocities) = match self.sys.model {
+                DynamicsModel::Inertial => (2 * n, true),
+                DynamicsModel::Overdamped => (0, false),
+            };
+            let amp = &noise.brownian.amplitude;
+            for q in 0..2 * n {
+                self.y[off + q] += amp[q / 2] * noise.dw[q];
+            }
+            if velocities {
+                self.solver.invalidate_velocities();
+            } else {
+                self.solver.invalidate();
+            }
+            self.timers.noise += start.elapsed();
+        }
+        self.steps += 1;
+        self.step_sizes.push(info.h);
+        Ok(info)
+    }
+
+    /// Step until `t == t_target`.
+    pub fn advance_to(&mut self, t_target: f64) -> Result<()> {
+        while self.t < t_target {
+            self.step(t_target)?;
+        }
+        Ok(())
+    }
+
+    pub fn stats(&self) -> StepStats {
+        self.solver.stats()
+    }
+
+    /// Describe component `q` of the state (particle and kind) and the
+    /// forces acting on that particle at the current state, for fault
+    /// messages.
+    pub fn describe_component(&mut self, q: usize) -> String {
+        let n = self.n();
+        let (kind, rest) = if q < 2 * n { ("position", q) } else { ("velocity", q - 2 * n) };
+        let i = (rest / 2).min(n.saturating_sub(1));
+        let breakdown = self.sys.force_breakdown(&self.y, i);
+        let parts: Vec<String> = breakdown.iter().map(|(name, f)| format!("{name} {f:.3e} N")).collect();
+        format!("particle {i} ({kind} {}); forces on it at the last good state: {}", if rest % 2 == 0 { "x" } else { "y" }, parts.join(", "))
+    }
+}

@@ -1,0 +1,2 @@
+//! Studies: data producers that write CSV + SVG + Markdown reports.
+pub mod analyze;
