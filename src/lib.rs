@@ -6,6 +6,7 @@
 //! Data flows scene → system → solver → observers → outputs.
 
 pub mod error;
+pub mod output;
 pub mod system;
 
 pub use error::{Error, Result};
