@@ -5,14 +5,19 @@
 //!
 //! Data flows scene → system → solver → observers → outputs.
 
+pub mod analysis;
 pub mod dynamics;
 pub mod error;
 pub mod forces;
 pub mod init;
 pub mod neighbors;
+pub mod output;
+pub mod run;
 pub mod scene;
 pub mod setup;
+pub mod simulation;
 pub mod solvers;
+pub mod studies;
 pub mod system;
 
 pub use error::{Error, Result};
