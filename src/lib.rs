@@ -5,7 +5,9 @@
 //!
 //! Data flows scene → system → solver → observers → outputs.
 
+pub mod analysis;
 pub mod error;
+pub mod neighbors;
 pub mod system;
 
 pub use error::{Error, Result};

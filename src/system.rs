@@ -137,7 +137,11 @@ impl Particles {
 
     /// Number of species (largest species index + 1).
     pub fn n_species(&self) -> usize {
-        self.species.iter().map(|&s| s as usize + 1).max().unwrap_or(0)
+        self.species
+            .iter()
+            .map(|&s| s as usize + 1)
+            .max()
+            .unwrap_or(0)
     }
 }
 

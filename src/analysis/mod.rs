@@ -1,0 +1,1 @@
+//! Structure measures (DESIGN §5).

@@ -1,0 +1,75 @@
+//! Which pairs interact (DESIGN §3): the Delaunay triangulation of the
+//! particle centres (capillary neighbours, with optional screening) and a
+//! cell list (short-range pairs: contact, van der Waals, lubrication).
+//!
+//! This module answers "which pairs" only; `forces/` answers "what force".
+//!
+//! - [`delaunay`]: spade's Delaunay triangulation, periodic by ghost copies,
+//!   every edge and triangle of the periodic tiling counted once.
+//! - [`capillary_edges`]: the Delaunay edges that carry a capillary force,
+//!   after [`Screening`].
+//! - [`pairs_within`] / [`CellList`]: all pairs closer than a cut-off, O(N).
+//!
+//! ## Screening rule (DESIGN §3, after Uzi, Ostrovski & Levy)
+//!
+//! Uzi, Ostrovski & Levy screen the lateral capillary interaction of two
+//! Delaunay neighbours when a third particle stands between them; their
+//! exact criterion cannot be recovered from the paper we reproduce, so the
+//! rule used here is stated as an assumption. [`Screening::Gabriel`] keeps a
+//! Delaunay edge (i, j) only if it is an edge of the *Gabriel graph*: no
+//! third particle k lies in the closed disk whose diameter is the segment
+//! ij. Rationale: a particle lying between two others, on or near the
+//! segment joining them, sits in the meniscus region through which their
+//! interaction is transmitted and deforms the interface there, so it shields
+//! the pair; the diametral disk is the natural "between" region (every point
+//! of it sees ij under an angle ≥ 90°), and the rule has no free parameter.
+//! [`Screening::None`] keeps every Delaunay edge (the un-screened variant
+//! DESIGN §3 asks to keep as an option).
+
+mod cells;
+mod delaunay;
+mod screening;
+
+#[cfg(test)]
+mod tests_cells;
+#[cfg(test)]
+mod tests_delaunay;
+
+pub use cells::{pairs_within, CellList};
+pub use delaunay::{delaunay, delaunay_with_info, DelaunayInfo};
+pub use screening::{capillary_edges, Screening};
+
+/// A Delaunay triangulation of particle centres, as flat sorted index lists
+/// (DESIGN §3).
+///
+/// - `edges`: every Delaunay neighbour pair once, `[i, j]` with `i < j`,
+///   sorted lexicographically (flat and sorted for locality in force loops).
+/// - `triangles`: every triangle of the (periodic) tiling once, counter-
+///   clockwise, rotated so that the smallest particle index comes first;
+///   sorted lexicographically.
+///
+/// With a periodic box the tiling lives on the torus: for N points in
+/// general position there are exactly 2N triangles and 3N edges (Euler
+/// characteristic 0: V − E + F = 0 with 3F = 2E). For very small N (box
+/// side of only a few spacings) the tiling may contain an edge from a
+/// particle to its own image, or two edges joining different images of the
+/// same pair; `edges` keeps each pair once and drops self-edges, `triangles`
+/// keeps them all (a triple may then repeat or repeat an index), and
+/// [`DelaunayInfo`] reports the exact tiling counts. Pair vectors are meant
+/// to be taken by the minimum image (`SimBox::delta`);
+/// [`DelaunayInfo::is_simplicial`] says whether that is exact.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Triangulation {
+    /// Neighbour pairs `[i, j]`, `i < j`, sorted, each once.
+    pub edges: Vec<[u32; 2]>,
+    /// Triangles `[a, b, c]`, counter-clockwise, `a` the smallest index.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl Triangulation {
+    /// Index of edge `[i, j]` (either order) in `edges`, by binary search.
+    pub fn edge_index(&self, i: u32, j: u32) -> Option<usize> {
+        let key = if i < j { [i, j] } else { [j, i] };
+        self.edges.binary_search(&key).ok()
+    }
+}
