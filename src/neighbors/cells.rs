@@ -11,7 +11,7 @@
 //! pair is visited only from the lower of its two storage slots, so every
 //! pair is reported exactly once whatever the number of cells. Open boxes
 //! grid the bounding box of the points (which may lie anywhere). The number
-//! of cells is capped at ~4N (cells then exceed r_c, which stays correct).
+//! of cells is capped at ~N (cells then exceed r_c, which stays correct).
 
 use crate::system::SimBox;
 
@@ -67,7 +67,8 @@ impl CellList {
     /// O(N); call at every neighbour-list rebuild.
     pub fn rebuild(&mut self, points: &[[f64; 2]]) {
         let n = points.len();
-        let max_per_side = ((4 * n.max(1)) as f64).sqrt().ceil().max(1.0);
+        // At most ~N cells: finer grids only add empty cells to visit.
+        let max_per_side = (n.max(1) as f64).sqrt().ceil().max(1.0);
         let per_side = |extent: f64| -> usize {
             // The factor keeps cells strictly wider than the cut-off under rounding.
             let k = (extent / (self.cutoff * (1.0 + 1e-12))).floor();
@@ -195,6 +196,9 @@ impl CellList {
         for cy in 0..ny {
             for cx in 0..nx {
                 let c = cy * nx + cx;
+                if self.start[c] == self.start[c + 1] {
+                    continue;
+                }
                 let (stencil, len) = self.stencil(cx, cy);
                 for a in self.start[c] as usize..self.start[c + 1] as usize {
                     let pa = self.pos[a];
