@@ -1,3 +1,4 @@
+<<<<<<< HEAD
 //! The `capfilm` command line: parse arguments, call the library, print.
 
 use anyhow::Result;
@@ -160,3 +161,6 @@ fn dispatch(cli: Cli) -> Result<()> {
     }
     Ok(())
 }
+=======
+fn main() {}
+>>>>>>> geom
