@@ -119,7 +119,8 @@ impl ParticleSystem {
         let n = self.n();
         let x = as_points(&y[..2 * n]);
         let v = self.velocities(y);
-        self.forces.breakdown(&self.particles, &self.bbox, &self.pairs, x, v, i)
+        self.forces
+            .breakdown(&self.particles, &self.bbox, &self.pairs, x, v, i)
     }
 
     /// Potential energy of the conservative forces at y.

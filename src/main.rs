@@ -1,4 +1,3 @@
-<<<<<<< HEAD
 //! The `capfilm` command line: parse arguments, call the library, print.
 
 use anyhow::Result;
@@ -9,7 +8,11 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "capfilm", version, about = "Nanoparticles in a thin liquid film self-assembling under lateral capillary forces (DEM), with the verification that proves its numbers")]
+#[command(
+    name = "capfilm",
+    version,
+    about = "Nanoparticles in a thin liquid film self-assembling under lateral capillary forces (DEM), with the verification that proves its numbers"
+)]
 struct Cli {
     /// Override a scene key: --set key.path=VALUE (VALUE parsed as TOML; a bare word is a string). Repeatable.
     #[arg(long = "set", global = true, value_name = "KEY=VALUE")]
@@ -94,7 +97,12 @@ fn dispatch(cli: Cli) -> Result<()> {
             let mut cb = |p: capfilm::run::Progress| {
                 let bar = pb.get_or_insert_with(|| progress_bar(p.t_end));
                 bar.set_position((1000.0 * p.t / p.t_end) as u64);
-                bar.set_message(format!("t = {:.3e} / {:.2e} s, {:.0} steps/s", p.t, p.t_end, p.steps as f64 / p.wall_s.max(1e-9)));
+                bar.set_message(format!(
+                    "t = {:.3e} / {:.2e} s, {:.0} steps/s",
+                    p.t,
+                    p.t_end,
+                    p.steps as f64 / p.wall_s.max(1e-9)
+                ));
             };
             let report = match resume {
                 Some(dir) => capfilm::run::resume(&dir, &mut cb)?,
@@ -115,11 +123,19 @@ fn dispatch(cli: Cli) -> Result<()> {
                 println!("wrote {}", report.out_dir.display());
                 println!(
                     "{} particles to t = {:e} s with {} ({} steps, {} f-evals) in {:.2} s wall",
-                    s["n"], s["t_end_s"], s["solver"]["method"], s["steps"], s["solver"]["f_evals"], s["wall_time_s"].as_f64().unwrap_or(0.0)
+                    s["n"],
+                    s["t_end_s"].as_f64().unwrap_or(0.0),
+                    s["solver"]["method"],
+                    s["steps"],
+                    s["solver"]["f_evals"],
+                    s["wall_time_s"].as_f64().unwrap_or(0.0)
                 );
                 println!(
                     "final IOF = {:.4}, NBL = {:.4}, mean coordination = {:.3}, clusters = {}",
-                    report.final_structure.iof, report.final_structure.nbl, report.final_structure.mean_coordination, report.final_structure.n_clusters
+                    report.final_structure.iof,
+                    report.final_structure.nbl,
+                    report.final_structure.mean_coordination,
+                    report.final_structure.n_clusters
                 );
             }
         }
@@ -129,11 +145,17 @@ fn dispatch(cli: Cli) -> Result<()> {
                 let r = sc.resolve()?;
                 let (_, choices) = capfilm::setup::build_system(&r)?;
                 if cli.json {
-                    println!("{}", serde_json::json!({"scene": r.scene, "model": choices}));
+                    println!(
+                        "{}",
+                        serde_json::json!({"scene": r.scene, "model": choices})
+                    );
                 } else {
                     print!("{}", r.scene.to_toml());
                     println!("\n# model choices");
-                    println!("# dynamics = {:?}, capillary = {}, method = {}", choices.dynamics, choices.capillary, choices.method);
+                    println!(
+                        "# dynamics = {:?}, capillary = {}, method = {}",
+                        choices.dynamics, choices.capillary, choices.method
+                    );
                     for n in &choices.notes {
                         println!("# {n}");
                     }
@@ -143,24 +165,43 @@ fn dispatch(cli: Cli) -> Result<()> {
                 let sc = scene::load(Some(&scene), &cli.sets)?;
                 let r = sc.resolve()?;
                 if cli.json {
-                    println!("{}", serde_json::json!({"valid": true, "n": r.n, "box_side_m": r.side}));
+                    println!(
+                        "{}",
+                        serde_json::json!({"valid": true, "n": r.n, "box_side_m": r.side})
+                    );
                 } else {
-                    println!("{}: valid ({} particles, box side {:e} m)", scene.display(), r.n, r.side);
+                    println!(
+                        "{}: valid ({} particles, box side {:e} m)",
+                        scene.display(),
+                        r.n,
+                        r.side
+                    );
                 }
             }
         },
-        Cmd::Analyze { positions, side, bond_tolerance, open, out } => {
+        Cmd::Analyze {
+            positions,
+            side,
+            bond_tolerance,
+            open,
+            out,
+        } => {
             let out = out.unwrap_or_else(|| PathBuf::from("out").join("analyze"));
-            let a = capfilm::studies::analyze::analyze(&positions, side, bond_tolerance, !open, &out)?;
+            let a =
+                capfilm::studies::analyze::analyze(&positions, side, bond_tolerance, !open, &out)?;
             if cli.json {
                 println!("{}", a);
             } else {
-                println!("n = {}, IOF = {:.4}, NBL = {:.4}, mean coordination = {:.3}; wrote {}", a["n"], a["iof"].as_f64().unwrap_or(0.0), a["nbl"].as_f64().unwrap_or(0.0), a["mean_coordination"].as_f64().unwrap_or(0.0), out.join("rdf.csv").display());
+                println!(
+                    "n = {}, IOF = {:.4}, NBL = {:.4}, mean coordination = {:.3}; wrote {}",
+                    a["n"],
+                    a["iof"].as_f64().unwrap_or(0.0),
+                    a["nbl"].as_f64().unwrap_or(0.0),
+                    a["mean_coordination"].as_f64().unwrap_or(0.0),
+                    out.join("rdf.csv").display()
+                );
             }
         }
     }
     Ok(())
 }
-=======
-fn main() {}
->>>>>>> geom

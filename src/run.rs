@@ -115,7 +115,14 @@ pub fn observe(sim: &Simulation) -> Result<Structure> {
     let x = sim.positions();
     let tri = delaunay(x, &sim.sys.bbox)?;
     let p = &sim.sys.particles;
-    analysis::measure(x, &p.radius, &p.species, &sim.sys.bbox, &tri, sim.resolved.scene.analysis.bond_tolerance)
+    analysis::measure(
+        x,
+        &p.radius,
+        &p.species,
+        &sim.sys.bbox,
+        &tri,
+        sim.resolved.scene.analysis.bond_tolerance,
+    )
 }
 
 struct Writers {
@@ -145,7 +152,12 @@ fn row(sim: &Simulation, s: &Structure) -> Vec<f64> {
     ]
 }
 
-fn record(sim: &mut Simulation, w: &mut Writers, index: u64, stride: Option<u64>) -> Result<Structure> {
+fn record(
+    sim: &mut Simulation,
+    w: &mut Writers,
+    index: u64,
+    stride: Option<u64>,
+) -> Result<Structure> {
     let s = observe(sim)?;
     let r = row(sim, &s);
     w.ts.push_values(&r)?;
@@ -162,7 +174,8 @@ fn record(sim: &mut Simulation, w: &mut Writers, index: u64, stride: Option<u64>
 fn ensure_dir(out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).map_err(|e| Error::io("create the output directory", out, e))?;
     let probe = out.join(".capfilm-write-test");
-    std::fs::write(&probe, b"").map_err(|e| Error::io("write into the output directory", out, e))?;
+    std::fs::write(&probe, b"")
+        .map_err(|e| Error::io("write into the output directory", out, e))?;
     let _ = std::fs::remove_file(&probe);
     Ok(())
 }
@@ -171,7 +184,10 @@ fn ensure_dir(out: &Path) -> Result<()> {
 pub fn run(r: &Resolved, out: &Path, progress: &mut dyn FnMut(Progress)) -> Result<RunReport> {
     let mut sim = Simulation::new(r)?;
     ensure_dir(out)?;
-    write_atomic(&out.join("scene.resolved.toml"), r.scene.to_toml().as_bytes())?;
+    write_atomic(
+        &out.join("scene.resolved.toml"),
+        r.scene.to_toml().as_bytes(),
+    )?;
     for stale in [CHECKPOINT, CHECKPOINT_LAST_GOOD] {
         let _ = std::fs::remove_file(out.join(stale));
     }
@@ -213,12 +229,23 @@ pub fn resume(dir: &Path, progress: &mut dyn FnMut(Progress)) -> Result<RunRepor
     let ts_path = dir.join("timeseries.csv");
     let ts = AppendCsv::open_truncated(&ts_path, &TIMESERIES_HEADER, meta.rows_written)?;
     let xyz = match stride {
-        Some(_) => Some(XyzWriter::open_truncated(&dir.join("trajectory.xyz"), meta.frames_written)?),
+        Some(_) => Some(XyzWriter::open_truncated(
+            &dir.join("trajectory.xyz"),
+            meta.frames_written,
+        )?),
         None => None,
     };
     let (_, rows) = read_table(&ts_path)?;
     let w = Writers { ts, xyz, rows };
-    drive(sim, dir, w, meta.next_output, meta.next_checkpoint, Duration::from_secs_f64(meta.wall_s), progress)
+    drive(
+        sim,
+        dir,
+        w,
+        meta.next_output,
+        meta.next_checkpoint,
+        Duration::from_secs_f64(meta.wall_s),
+        progress,
+    )
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -243,7 +270,15 @@ fn drive(
         let t_stop = t_out.min(t_ck);
         while sim.t < t_stop {
             if let Err(e) = sim.step(t_stop) {
-                return Err(fail(&mut sim, out, &w, next_out, next_ckpt, wall_before + start.elapsed(), e));
+                return Err(fail(
+                    &mut sim,
+                    out,
+                    &w,
+                    next_out,
+                    next_ckpt,
+                    wall_before + start.elapsed(),
+                    e,
+                ));
             }
             if last_progress.elapsed().as_secs_f64() > 0.2 {
                 last_progress = Instant::now();
@@ -263,7 +298,14 @@ fn drive(
         if sim.t >= t_ck {
             sim.rebuild()?;
             next_ckpt += 1;
-            write_checkpoint(&sim, &out.join(CHECKPOINT), &w, next_out, next_ckpt, wall_before + start.elapsed())?;
+            write_checkpoint(
+                &sim,
+                &out.join(CHECKPOINT),
+                &w,
+                next_out,
+                next_ckpt,
+                wall_before + start.elapsed(),
+            )?;
         }
         out_time += t0.elapsed();
     }
@@ -271,7 +313,14 @@ fn drive(
     finish(&mut sim, out, &w, wall, out_time)
 }
 
-fn write_checkpoint(sim: &Simulation, path: &Path, w: &Writers, next_out: u64, next_ckpt: u64, wall: Duration) -> Result<()> {
+fn write_checkpoint(
+    sim: &Simulation,
+    path: &Path,
+    w: &Writers,
+    next_out: u64,
+    next_ckpt: u64,
+    wall: Duration,
+) -> Result<()> {
     w.ts.sync()?;
     if let Some(x) = &w.xyz {
         x.sync()?;
@@ -296,10 +345,29 @@ fn write_checkpoint(sim: &Simulation, path: &Path, w: &Writers, next_out: u64, n
 
 /// Turn a step failure into one sentence naming time, particle and force,
 /// after saving the last good state.
-fn fail(sim: &mut Simulation, out: &Path, w: &Writers, next_out: u64, next_ckpt: u64, wall: Duration, e: Error) -> Error {
-    let saved = write_checkpoint(sim, &out.join(CHECKPOINT_LAST_GOOD), w, next_out, next_ckpt, wall);
+fn fail(
+    sim: &mut Simulation,
+    out: &Path,
+    w: &Writers,
+    next_out: u64,
+    next_ckpt: u64,
+    wall: Duration,
+    e: Error,
+) -> Error {
+    let saved = write_checkpoint(
+        sim,
+        &out.join(CHECKPOINT_LAST_GOOD),
+        w,
+        next_out,
+        next_ckpt,
+        wall,
+    );
     let where_saved = match saved {
-        Ok(()) => format!("the last good state (t = {:e} s) is in '{}'", sim.t, out.join(CHECKPOINT_LAST_GOOD).display()),
+        Ok(()) => format!(
+            "the last good state (t = {:e} s) is in '{}'",
+            sim.t,
+            out.join(CHECKPOINT_LAST_GOOD).display()
+        ),
         Err(s) => format!("the last good state could not be saved ({s})"),
     };
     match e {
@@ -311,7 +379,13 @@ fn fail(sim: &mut Simulation, out: &Path, w: &Writers, next_out: u64, next_ckpt:
     }
 }
 
-fn finish(sim: &mut Simulation, out: &Path, w: &Writers, wall: Duration, out_time: Duration) -> Result<RunReport> {
+fn finish(
+    sim: &mut Simulation,
+    out: &Path,
+    w: &Writers,
+    wall: Duration,
+    out_time: Duration,
+) -> Result<RunReport> {
     let t_fin = Instant::now();
     let p = sim.sys.particles.clone();
     let bbox = sim.sys.bbox;
@@ -340,20 +414,54 @@ fn finish(sim: &mut Simulation, out: &Path, w: &Writers, wall: Duration, out_tim
     write_table(&out.join("rdf.csv"), &hdr, &rows)?;
     // figures
     let name = &sim.resolved.scene.name;
-    let tpts = |col: usize| -> Vec<(f64, f64)> { w.rows.iter().map(|r| (r[0] * 1e6, r[col])).collect() };
+    let tpts =
+        |col: usize| -> Vec<(f64, f64)> { w.rows.iter().map(|r| (r[0] * 1e6, r[col])).collect() };
     line_chart(
         &out.join("iof_nbl.svg"),
         &format!("{name}: IOF and NBL"),
         &Axis::linear("t (µs)"),
         &Axis::linear("IOF, NBL").with_range(0.0, 1.05),
-        &[Series::new("IOF", tpts(1)), Series::new("NBL", tpts(2)).dashed()],
+        &[
+            Series::new("IOF", tpts(1)),
+            Series::new("NBL", tpts(2)).dashed(),
+        ],
     )?;
-    let mut series = vec![Series::new("g(r)", rdf.r_over_d.iter().cloned().zip(rdf.g.iter().cloned()).collect())];
+    let mut series = vec![Series::new(
+        "g(r)",
+        rdf.r_over_d
+            .iter()
+            .cloned()
+            .zip(rdf.g.iter().cloned())
+            .collect(),
+    )];
     for ((sa, sb), g) in &rdf.partial {
-        series.push(Series::new(format!("g_{}{}", species_symbol(*sa), species_symbol(*sb)), rdf.r_over_d.iter().cloned().zip(g.iter().cloned()).collect()).dashed());
+        series.push(
+            Series::new(
+                format!("g_{}{}", species_symbol(*sa), species_symbol(*sb)),
+                rdf.r_over_d
+                    .iter()
+                    .cloned()
+                    .zip(g.iter().cloned())
+                    .collect(),
+            )
+            .dashed(),
+        );
     }
-    line_chart(&out.join("rdf.svg"), &format!("{name}: g(r) at t = {:.3e} s", sim.t), &Axis::linear("r / mean diameter"), &Axis::linear("g(r)"), &series)?;
-    snapshot(&out.join("snapshot.svg"), &x, &p.radius, &p.species, &bbox, &format!("{name} at t = {:.3e} s", sim.t))?;
+    line_chart(
+        &out.join("rdf.svg"),
+        &format!("{name}: g(r) at t = {:.3e} s", sim.t),
+        &Axis::linear("r / mean diameter"),
+        &Axis::linear("g(r)"),
+        &series,
+    )?;
+    snapshot(
+        &out.join("snapshot.svg"),
+        &x,
+        &p.radius,
+        &p.species,
+        &bbox,
+        &format!("{name} at t = {:.3e} s", sim.t),
+    )?;
     let out_time = out_time + t_fin.elapsed();
     let st = sim.stats();
     let tm = sim.timers;

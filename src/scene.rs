@@ -689,7 +689,8 @@ pub use validate::{largest_remainder, Resolved};
 pub fn load(path: Option<&std::path::Path>, sets: &[String]) -> Result<Scene> {
     match path {
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| Error::io("read the scene file", p, e))?;
+            let text =
+                std::fs::read_to_string(p).map_err(|e| Error::io("read the scene file", p, e))?;
             Scene::from_toml_with_sets(&text, &p.display().to_string(), sets)
         }
         None => Scene::from_toml_with_sets(DEFAULT_SCENE, "the embedded default scene", sets),

@@ -118,7 +118,9 @@ impl Simulation {
     pub fn rebuild(&mut self) -> Result<()> {
         let t0 = Instant::now();
         let x = crate::system::as_points(&self.y[..2 * self.n()]);
-        let pl = self.rebuilder.build(x, &self.sys.particles, &self.sys.bbox, &self.sys.forces)?;
+        let pl = self
+            .rebuilder
+            .build(x, &self.sys.particles, &self.sys.bbox, &self.sys.forces)?;
         self.sys.set_pairs(pl);
         self.solver.invalidate_pattern();
         self.timers.rebuild += t0.elapsed();
@@ -133,7 +135,9 @@ impl Simulation {
         }
         let t0 = self.t;
         let start = Instant::now();
-        let info = self.solver.step(&mut self.sys, &mut self.t, &mut self.y, t_stop)?;
+        let info = self
+            .solver
+            .step(&mut self.sys, &mut self.t, &mut self.y, t_stop)?;
         self.timers.step += start.elapsed();
         if let Some(noise) = &mut self.noise {
             let start = Instant::now();
@@ -176,10 +180,21 @@ impl Simulation {
     /// messages.
     pub fn describe_component(&mut self, q: usize) -> String {
         let n = self.n();
-        let (kind, rest) = if q < 2 * n { ("position", q) } else { ("velocity", q - 2 * n) };
+        let (kind, rest) = if q < 2 * n {
+            ("position", q)
+        } else {
+            ("velocity", q - 2 * n)
+        };
         let i = (rest / 2).min(n.saturating_sub(1));
         let breakdown = self.sys.force_breakdown(&self.y, i);
-        let parts: Vec<String> = breakdown.iter().map(|(name, f)| format!("{name} {f:.3e} N")).collect();
-        format!("particle {i} ({kind} {}); forces on it at the last good state: {}", if rest % 2 == 0 { "x" } else { "y" }, parts.join(", "))
+        let parts: Vec<String> = breakdown
+            .iter()
+            .map(|(name, f)| format!("{name} {f:.3e} N"))
+            .collect();
+        format!(
+            "particle {i} ({kind} {}); forces on it at the last good state: {}",
+            if rest % 2 == 0 { "x" } else { "y" },
+            parts.join(", ")
+        )
     }
 }

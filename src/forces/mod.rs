@@ -311,7 +311,9 @@ impl ForceField {
             }
             let sign = if e & 1 == 0 { 1.0 } else { -1.0 };
             let n = [sign * r[0] / l, sign * r[1] / l];
-            let vn = v.map_or(0.0, |v| (v[b][0] - v[a][0]) * r[0] / l + (v[b][1] - v[a][1]) * r[1] / l);
+            let vn = v.map_or(0.0, |v| {
+                (v[b][0] - v[a][0]) * r[0] / l + (v[b][1] - v[a][1]) * r[1] / l
+            });
             let (ra, rb) = (p.radius[a], p.radius[b]);
             let gap = l - ra - rb;
             let r_red = ra * rb / (ra + rb);
@@ -324,7 +326,9 @@ impl ForceField {
             }
             if flags & SHORT != 0 {
                 if let Some(c) = &self.contact {
-                    terms[1] = c.term(gap, vn, p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b])).s;
+                    terms[1] = c
+                        .term(gap, vn, p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]))
+                        .s;
                 }
                 if let Some(w) = &self.vdw {
                     terms[2] = w.term(gap, r_red).s;

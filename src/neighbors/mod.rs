@@ -27,9 +27,9 @@
 //! DESIGN §3 asks to keep as an option).
 
 mod cells;
+mod delaunay;
 pub mod pairlist;
 pub mod rebuild;
-mod delaunay;
 mod screening;
 
 #[cfg(test)]

@@ -47,7 +47,11 @@ impl StepSizeStats {
         self.max = self.max.max(h);
         self.count += 1;
         let b = ((h.log10() + 22.0) * 100.0).floor();
-        let b = if b.is_finite() { b.clamp(0.0, (self.hist.len() - 1) as f64) as usize } else { 0 };
+        let b = if b.is_finite() {
+            b.clamp(0.0, (self.hist.len() - 1) as f64) as usize
+        } else {
+            0
+        };
         self.hist[b] += 1;
     }
 
@@ -61,7 +65,9 @@ impl StepSizeStats {
         for (b, &c) in self.hist.iter().enumerate() {
             acc += c;
             if acc >= half {
-                return 10f64.powf((b as f64 + 0.5) / 100.0 - 22.0).clamp(self.min, self.max);
+                return 10f64
+                    .powf((b as f64 + 0.5) / 100.0 - 22.0)
+                    .clamp(self.min, self.max);
             }
         }
         self.max
@@ -94,7 +100,12 @@ pub struct CheckpointMeta {
 
 /// Write a checkpoint atomically.
 pub fn write(path: &Path, meta: &CheckpointMeta, y: &[f64]) -> Result<()> {
-    let json = serde_json::to_vec(meta).map_err(|e| Error::Input(format!("cannot encode checkpoint '{}': {e}", path.display())))?;
+    let json = serde_json::to_vec(meta).map_err(|e| {
+        Error::Input(format!(
+            "cannot encode checkpoint '{}': {e}",
+            path.display()
+        ))
+    })?;
     let mut bytes = Vec::with_capacity(MAGIC.len() + 16 + json.len() + 8 * y.len());
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&(json.len() as u64).to_le_bytes());
@@ -109,7 +120,12 @@ pub fn write(path: &Path, meta: &CheckpointMeta, y: &[f64]) -> Result<()> {
 /// Read a checkpoint; errors name the file and what is wrong.
 pub fn read(path: &Path) -> Result<(CheckpointMeta, Vec<f64>)> {
     let bytes = std::fs::read(path).map_err(|e| Error::io("read", path, e))?;
-    let bad = |what: &str| Error::Input(format!("checkpoint '{}' is not a valid capfilm checkpoint: {what}", path.display()));
+    let bad = |what: &str| {
+        Error::Input(format!(
+            "checkpoint '{}' is not a valid capfilm checkpoint: {what}",
+            path.display()
+        ))
+    };
     if !bytes.starts_with(MAGIC) {
         return Err(bad("wrong header (expected format version 1)"));
     }
@@ -122,14 +138,22 @@ pub fn read(path: &Path) -> Result<(CheckpointMeta, Vec<f64>)> {
         Ok(u64::from_le_bytes(b))
     };
     let jl = take_u64(&mut at)? as usize;
-    let json = bytes.get(at..at.saturating_add(jl)).ok_or_else(|| bad("truncated metadata"))?;
+    let json = bytes
+        .get(at..at.saturating_add(jl))
+        .ok_or_else(|| bad("truncated metadata"))?;
     at += jl;
-    let meta: CheckpointMeta = serde_json::from_slice(json).map_err(|e| bad(&format!("metadata: {e}")))?;
+    let meta: CheckpointMeta =
+        serde_json::from_slice(json).map_err(|e| bad(&format!("metadata: {e}")))?;
     if meta.version != VERSION {
-        return Err(bad(&format!("version {} (this build reads {VERSION})", meta.version)));
+        return Err(bad(&format!(
+            "version {} (this build reads {VERSION})",
+            meta.version
+        )));
     }
     let n = take_u64(&mut at)? as usize;
-    let data = bytes.get(at..at.saturating_add(n.saturating_mul(8))).ok_or_else(|| bad("truncated state"))?;
+    let data = bytes
+        .get(at..at.saturating_add(n.saturating_mul(8)))
+        .ok_or_else(|| bad("truncated state"))?;
     if at + 8 * n != bytes.len() {
         return Err(bad("trailing bytes"));
     }
@@ -176,9 +200,15 @@ mod tests {
         write(&p, &meta, &y).unwrap();
         let (m2, y2) = read(&p).unwrap();
         assert_eq!(m2, meta);
-        assert_eq!(y2.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), y.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+        assert_eq!(
+            y2.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            y.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
         std::fs::write(&p, b"garbage").unwrap();
-        assert!(read(&p).unwrap_err().to_string().contains("not a valid capfilm checkpoint"));
+        assert!(read(&p)
+            .unwrap_err()
+            .to_string()
+            .contains("not a valid capfilm checkpoint"));
     }
 
     #[test]

@@ -10,20 +10,43 @@ use std::path::Path;
 
 /// Measure the configuration in `positions` (columns x_m, y_m, radius_m) in a
 /// square box of side `side`; writes `rdf.csv` (r_over_d, g) into `out`.
-pub fn analyze(positions: &Path, side: f64, bond_tolerance: f64, periodic: bool, out: &Path) -> Result<Value> {
+pub fn analyze(
+    positions: &Path,
+    side: f64,
+    bond_tolerance: f64,
+    periodic: bool,
+    out: &Path,
+) -> Result<Value> {
     if !(side.is_finite() && side > 0.0) {
-        return Err(Error::Input(format!("--box = {side} is out of range: the box side must be finite and > 0 (m)")));
+        return Err(Error::Input(format!(
+            "--box = {side} is out of range: the box side must be finite and > 0 (m)"
+        )));
     }
     if !(bond_tolerance.is_finite() && (0.0..=1.0).contains(&bond_tolerance)) {
-        return Err(Error::Input(format!("--bond-tolerance = {bond_tolerance} is out of range: allowed 0 ≤ ε ≤ 1")));
+        return Err(Error::Input(format!(
+            "--bond-tolerance = {bond_tolerance} is out of range: allowed 0 ≤ ε ≤ 1"
+        )));
     }
     let (pts, radii) = read_positions(positions)?;
     if pts.len() < 2 {
-        return Err(Error::Input(format!("positions file '{}' has {} particle(s): at least 2 are needed", positions.display(), pts.len())));
+        return Err(Error::Input(format!(
+            "positions file '{}' has {} particle(s): at least 2 are needed",
+            positions.display(),
+            pts.len()
+        )));
     }
-    let bbox = SimBox::new(side, if periodic { Boundary::Periodic } else { Boundary::Open });
+    let bbox = SimBox::new(
+        side,
+        if periodic {
+            Boundary::Periodic
+        } else {
+            Boundary::Open
+        },
+    );
     if periodic {
-        if let Some(i) = pts.iter().position(|p| !(p[0] >= -side && p[0] <= 2.0 * side && p[1] >= -side && p[1] <= 2.0 * side)) {
+        if let Some(i) = pts.iter().position(|p| {
+            !(p[0] >= -side && p[0] <= 2.0 * side && p[1] >= -side && p[1] <= 2.0 * side)
+        }) {
             return Err(Error::Input(format!(
                 "positions file '{}': particle {i} at ({:e}, {:e}) m lies more than one box side outside the box [0, {side:e}) m",
                 positions.display(),
@@ -42,7 +65,12 @@ pub fn analyze(positions: &Path, side: f64, bond_tolerance: f64, periodic: bool,
     }
     let rdf = analysis::rdf(&pts, &radii, &species, &bbox, r_max, 200)?;
     std::fs::create_dir_all(out).map_err(|e| Error::io("create the output directory", out, e))?;
-    let rows: Vec<Vec<f64>> = rdf.r_over_d.iter().zip(&rdf.g).map(|(r, g)| vec![*r, *g]).collect();
+    let rows: Vec<Vec<f64>> = rdf
+        .r_over_d
+        .iter()
+        .zip(&rdf.g)
+        .map(|(r, g)| vec![*r, *g])
+        .collect();
     write_table(&out.join("rdf.csv"), &["r_over_d", "g"], &rows)?;
     Ok(json!({
         "n": s.n,
