@@ -12,7 +12,7 @@
 //! The pair list is frozen while a step runs and replaced between steps only.
 
 use crate::forces::{ForceField, PairBlocks};
-use crate::neighbors::pairlist::{PairList, SHORT};
+use crate::neighbors::pairlist::PairList;
 use crate::scene::DynamicsModel;
 use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
 use crate::system::{as_points, Particles, SimBox};
@@ -37,6 +37,8 @@ pub struct ParticleSystem {
     pub timing: SysTiming,
     pair_buf: Vec<[f64; 2]>,
     force: Vec<[f64; 2]>,
+    /// exp(−ζ τ / m) per particle for the last τ of `damp`.
+    drag_factor: (f64, Vec<f64>),
     blocks: Vec<PairBlocks>,
 }
 
@@ -58,6 +60,7 @@ impl ParticleSystem {
             timing: SysTiming::default(),
             pair_buf: Vec::new(),
             force: vec![[0.0; 2]; n],
+            drag_factor: (f64::NAN, Vec::new()),
             blocks: Vec::new(),
         }
     }
@@ -208,33 +211,34 @@ impl OdeSystem for ParticleSystem {
     }
 
     fn damp(&mut self, x: &[f64], v: &mut [f64], tau: f64, reverse: bool) -> bool {
-        let p = &self.particles;
         let n = self.n();
+        if self.drag_factor.0 != tau {
+            let p = &self.particles;
+            self.drag_factor = (tau, (0..n).map(|i| (-p.zeta[i] * tau / p.mass[i]).exp()).collect());
+        }
+        let p = &self.particles;
+        let factors = &self.drag_factor.1;
         let drag = |v: &mut [f64]| {
             if self.forces.drag {
                 for i in 0..n {
-                    let f = (-p.zeta[i] * tau / p.mass[i]).exp();
-                    v[2 * i] *= f;
-                    v[2 * i + 1] *= f;
+                    v[2 * i] *= factors[i];
+                    v[2 * i + 1] *= factors[i];
                 }
             }
         };
         if !reverse {
             drag(v);
         }
-        let np = self.pairs.len();
-        for kk in 0..np {
-            let k = if reverse { np - 1 - kk } else { kk };
+        let ns = self.pairs.short.len();
+        for kk in 0..ns {
+            let k = self.pairs.short[if reverse { ns - 1 - kk } else { kk }] as usize;
             let flags = self.pairs.flags[k];
-            if flags & SHORT == 0 {
-                continue;
-            }
             let [i, j] = self.pairs.pairs[k];
             let (i, j) = (i as usize, j as usize);
             let xi = [x[2 * i], x[2 * i + 1]];
             let xj = [x[2 * j], x[2 * j + 1]];
             let r = self.bbox.delta(xi, xj);
-            let l = r[0].hypot(r[1]);
+            let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
             if l == 0.0 {
                 continue;
             }

@@ -145,7 +145,7 @@ impl ForceField {
             let [i, j] = pl.pairs[k];
             let (i, j) = (i as usize, j as usize);
             let r = bbox.delta(x[i], x[j]);
-            let l = r[0].hypot(r[1]);
+            let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
             if l == 0.0 {
                 *slot = [0.0; 2];
                 return;
@@ -221,7 +221,7 @@ impl ForceField {
             let [i, j] = pl.pairs[k];
             let (i, j) = (i as usize, j as usize);
             let r = bbox.delta(x[i], x[j]);
-            let l = r[0].hypot(r[1]);
+            let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
             if l == 0.0 {
                 *b = PairBlocks::default();
                 return;
@@ -305,7 +305,7 @@ impl ForceField {
             let [a, b] = pl.pairs[k];
             let (a, b) = (a as usize, b as usize);
             let r = bbox.delta(x[a], x[b]);
-            let l = r[0].hypot(r[1]);
+            let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
             if l == 0.0 {
                 continue;
             }
@@ -359,7 +359,7 @@ impl ForceField {
         for (k, &[i, j]) in pl.pairs.iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
             let r = bbox.delta(x[i], x[j]);
-            let l = r[0].hypot(r[1]);
+            let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
             let flags = pl.flags[k];
             if flags & CAPILLARY != 0 {
                 if let Some(c) = &self.capillary {

@@ -18,6 +18,8 @@ pub struct PairList {
     /// when i is the pair's first particle, 1 when second; ascending pair.
     inc_start: Vec<u32>,
     inc: Vec<u32>,
+    /// Indices of the pairs flagged SHORT, ascending.
+    pub short: Vec<u32>,
 }
 
 impl PairList {
@@ -68,11 +70,18 @@ impl PairList {
             inc[fill[j as usize] as usize] = ((k as u32) << 1) | 1;
             fill[j as usize] += 1;
         }
+        let short = flags
+            .iter()
+            .enumerate()
+            .filter(|(_, &f)| f & SHORT != 0)
+            .map(|(k, _)| k as u32)
+            .collect();
         PairList {
             pairs,
             flags,
             inc_start,
             inc,
+            short,
         }
     }
 

@@ -115,7 +115,9 @@ impl Solver for Verlet {
                 *t
             )));
         }
-        let clipped = self.dt >= remaining * (1.0 - 1e-12);
+        // within 1e-6 dt of the stop: take the exact remainder (absorbs the
+        // round-off of t accumulated over many fixed steps)
+        let clipped = remaining <= self.dt * (1.0 + 1e-6);
         let h = if clipped { remaining } else { self.dt };
         self.y0.copy_from_slice(y);
         let (x, v) = y.split_at_mut(p);
