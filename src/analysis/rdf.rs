@@ -107,18 +107,24 @@ pub fn rdf(
         )));
     }
     let dr = r_max / n_bins as f64;
-    let n_species = species.iter().map(|&s| s as usize + 1).max().unwrap_or(1);
-    let mut per_species = vec![0usize; n_species];
+    // Species present, in increasing order, and each species' slot among them.
+    let mut per_species = [0usize; 256];
     for &s in species {
         per_species[s as usize] += 1;
     }
-    let present = per_species.iter().filter(|&&c| c > 0).count();
-    // Pair-type index of (a, b), a ≤ b, in row-major upper-triangle order.
-    let pair_index = |a: usize, b: usize| a * n_species - a * (a + 1) / 2 + b;
-    let n_types = n_species * (n_species + 1) / 2;
+    let present: Vec<u8> = (0..=255u8)
+        .filter(|&s| per_species[s as usize] > 0)
+        .collect();
+    let mut slot = [0usize; 256];
+    for (k, &s) in present.iter().enumerate() {
+        slot[s as usize] = k;
+    }
+    let np = present.len();
+    // Pair-type index of slots (a, b), a ≤ b, in row-major upper-triangle order.
+    let pair_index = |a: usize, b: usize| a * np - a * (a + 1) / 2 + b;
     let mut counts = vec![0u64; n_bins];
-    let mut typed = if present >= 2 {
-        vec![0u64; n_types * n_bins]
+    let mut typed = if np >= 2 {
+        vec![0u64; np * (np + 1) / 2 * n_bins]
     } else {
         Vec::new()
     };
@@ -130,7 +136,8 @@ pub fn rdf(
         }
         counts[k] += 1;
         if !typed.is_empty() {
-            let (a, b) = (species[i as usize] as usize, species[j as usize] as usize);
+            let a = slot[species[i as usize] as usize];
+            let b = slot[species[j as usize] as usize];
             typed[pair_index(a.min(b), a.max(b)) * n_bins + k] += 1;
         }
     });
@@ -149,10 +156,11 @@ pub fn rdf(
     };
     let g = norm(nf * (nf - 1.0) / 2.0, &counts);
     let mut partial = Vec::new();
-    if present >= 2 {
-        for a in 0..n_species {
-            for b in a..n_species {
-                let (na, nb) = (per_species[a] as f64, per_species[b] as f64);
+    if np >= 2 {
+        for a in 0..np {
+            for b in a..np {
+                let na = per_species[present[a] as usize] as f64;
+                let nb = per_species[present[b] as usize] as f64;
                 // Unordered pairs of the type: N_a N_b, or N_a(N_a − 1)/2.
                 let pairs = if a == b {
                     na * (na - 1.0) / 2.0
@@ -163,7 +171,7 @@ pub fn rdf(
                     continue;
                 }
                 let t = pair_index(a, b) * n_bins;
-                partial.push(((a as u8, b as u8), norm(pairs, &typed[t..t + n_bins])));
+                partial.push(((present[a], present[b]), norm(pairs, &typed[t..t + n_bins])));
             }
         }
     }

@@ -352,3 +352,24 @@ fn bad_input_is_an_error() {
     assert!(rdf(&p, &r, &sp, &bbox, f64::NAN, 10).is_err());
     assert!(rdf(&p, &r, &sp, &bbox, 0.5, 10).is_ok());
 }
+
+#[test]
+fn partials_follow_species_labels() {
+    // Labels 2 and 9 give the same partials as 0 and 1, under their own keys.
+    let mut rng = Pcg64::seed_from_u64(51);
+    let bbox = SimBox::new(1.0, Boundary::Periodic);
+    let p: Vec<[f64; 2]> = (0..300)
+        .map(|_| [rng.random::<f64>(), rng.random::<f64>()])
+        .collect();
+    let r = vec![0.001; 300];
+    let s01: Vec<u8> = (0..300).map(|i| (i % 3 == 0) as u8).collect();
+    let s29: Vec<u8> = s01.iter().map(|&s| if s == 0 { 2 } else { 9 }).collect();
+    let a = rdf(&p, &r, &s01, &bbox, 0.5, 20).unwrap();
+    let b = rdf(&p, &r, &s29, &bbox, 0.5, 20).unwrap();
+    let keys: Vec<(u8, u8)> = b.partial.iter().map(|(k, _)| *k).collect();
+    assert_eq!(keys, vec![(2, 2), (2, 9), (9, 9)]);
+    for (x, y) in a.partial.iter().zip(&b.partial) {
+        assert_eq!(x.1, y.1);
+    }
+    assert_eq!(a.g, b.g);
+}

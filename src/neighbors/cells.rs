@@ -247,15 +247,14 @@ impl CellList {
 /// < R_i + R_j + `extra_gap`, sorted lexicographically, each once. O(N) by a
 /// [`CellList`] with cut-off 2 max R + `extra_gap`.
 ///
-/// `radii` must have one entry per point (checked in debug builds; extra
-/// entries of the longer slice are ignored). Non-finite positions never pair.
+/// `radii` should have one entry per point; if the lengths differ only the
+/// first min(len) particles are used. Non-finite positions never pair.
 pub fn pairs_within(
     points: &[[f64; 2]],
     radii: &[f64],
     bbox: &SimBox,
     extra_gap: f64,
 ) -> Vec<[u32; 2]> {
-    debug_assert_eq!(points.len(), radii.len(), "one radius per point");
     let n = points.len().min(radii.len());
     let r_max = radii[..n].iter().copied().fold(0.0, f64::max);
     let cutoff = 2.0 * r_max + extra_gap;

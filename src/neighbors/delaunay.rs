@@ -40,8 +40,11 @@
 //!   the earlier one), which would silently drop a particle. Two particles
 //!   at the same (wrapped) position have no defined pair direction either,
 //!   so this is reported as `Error::Geometry` naming both particles.
-//! - Collinear points (open box): no triangles; the edges join consecutive
-//!   points along the line. N = 0, 1, 2: no triangles, 0, 0, 1 edges.
+//! - Open box: collinear points give no triangles, the edges join
+//!   consecutive points along the line; N = 0, 1, 2 give no triangles and
+//!   0, 0, 1 edges. Periodic box: N = 0 gives nothing; any N ≥ 1 tiles the
+//!   torus (N = 1: one particle and its images, a square lattice, hence
+//!   cocircular; its edges are all self-edges, so `edges` is empty).
 //! - Cocircular points (exact lattices): the Delaunay triangulation is not
 //!   unique and spade breaks the tie by insertion order. In a periodic box
 //!   the ghost coordinates `x ± s` are rounded, so different images of a
