@@ -214,7 +214,12 @@ impl OdeSystem for ParticleSystem {
         let n = self.n();
         if self.drag_factor.0 != tau {
             let p = &self.particles;
-            self.drag_factor = (tau, (0..n).map(|i| (-p.zeta[i] * tau / p.mass[i]).exp()).collect());
+            self.drag_factor = (
+                tau,
+                (0..n)
+                    .map(|i| (-p.zeta[i] * tau / p.mass[i]).exp())
+                    .collect(),
+            );
         }
         let p = &self.particles;
         let factors = &self.drag_factor.1;

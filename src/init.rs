@@ -18,7 +18,7 @@ use rand_pcg::Pcg64;
 
 /// Placement stream of a seed (distinct from the noise stream of the same seed).
 pub fn placement_rng(seed: u64) -> Pcg64 {
-    Pcg64::seed_from_u64(seed ^ 0x5EED_0F_91AC_E000)
+    Pcg64::seed_from_u64(seed ^ 0x005E_ED0F_91AC_E000)
 }
 
 /// Initial positions of a resolved scene.

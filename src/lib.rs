@@ -5,6 +5,9 @@
 //!
 //! Data flows scene → system → solver → observers → outputs.
 
+// Numerical kernels index several arrays with one loop variable on purpose.
+#![allow(clippy::needless_range_loop)]
+
 pub mod analysis;
 pub mod dynamics;
 pub mod error;

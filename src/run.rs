@@ -163,7 +163,7 @@ fn record(
     w.ts.push_values(&r)?;
     w.rows.push(r);
     if let (Some(xyz), Some(k)) = (&mut w.xyz, stride) {
-        if index % k == 0 {
+        if index.is_multiple_of(k) {
             let p = &sim.sys.particles;
             xyz.write_frame(sim.t, sim.positions(), &p.radius, &p.species, &sim.sys.bbox)?;
         }

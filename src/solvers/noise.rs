@@ -85,7 +85,7 @@ impl BrownianPath {
         let b = mix(a ^ index.wrapping_mul(0xD6E8_FEB8_6659_FD93));
         Pcg64::new(
             ((a as u128) << 64) | b as u128,
-            0xa02b_dbf7_bb3c_0a7a_c28f_a16a_64ab_f96,
+            0x0a02_bdbf_7bb3_c0a7_ac28_fa16_a64a_bf96,
         )
     }
 
