@@ -33,7 +33,8 @@ pub struct StepSizeStats {
 impl Default for StepSizeStats {
     fn default() -> Self {
         StepSizeStats {
-            min: f64::INFINITY,
+            // f64::MAX, not ∞: JSON has no infinity
+            min: f64::MAX,
             max: 0.0,
             count: 0,
             hist: vec![0; 2400],
