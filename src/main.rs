@@ -42,6 +42,22 @@ enum Cmd {
         #[command(subcommand)]
         cmd: SceneCmd,
     },
+    /// Verification against analytic references.
+    Verify {
+        #[command(subcommand)]
+        cmd: VerifyCmd,
+    },
+    /// Run a study: two-particle, convergence, work-precision, stability, timestep, performance.
+    Study {
+        /// Study name.
+        name: String,
+        /// Output directory (default: validation/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Cheap variant (what CI runs).
+        #[arg(long)]
+        quick: bool,
+    },
     /// Structure measures (IOF, NBL, coordination, g(r)) of a configuration.
     Analyze {
         /// CSV with columns x_m, y_m, radius_m.
@@ -58,6 +74,19 @@ enum Cmd {
         /// Output directory for rdf.csv (default: out/analyze).
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum VerifyCmd {
+    /// Two particles approaching under the lateral capillary force: numeric
+    /// contact time against the analytic 1/L, K1 quadrature or stiff reference.
+    TwoParticle {
+        /// Scene with exactly two particles (default: two 100 nm particles 1 µm apart, open boundary).
+        scene: Option<PathBuf>,
+        /// Centre distance L0 in m (places the particles on a line).
+        #[arg(long)]
+        l0: Option<f64>,
     },
 }
 
@@ -179,6 +208,45 @@ fn dispatch(cli: Cli) -> Result<()> {
                 }
             }
         },
+        Cmd::Verify {
+            cmd: VerifyCmd::TwoParticle { scene, l0 },
+        } => {
+            let r = capfilm::studies::two_particle::load_scene(scene.as_deref(), &cli.sets, l0)?;
+            let v = capfilm::studies::two_particle::verify(&r)?;
+            if cli.json {
+                println!("{}", serde_json::to_string(&v)?);
+            } else {
+                println!("two particles, radii {:e} + {:e} m, L0 = {:e} m, {:?}, capillary {}, qL0 = {:.3e}", v.radii_m[0], v.radii_m[1], v.l0_m, v.dynamics, v.capillary, v.q_l0);
+                println!(
+                    "contact time {:.15e} s with {} (rtol {:e}, {} f-evals)",
+                    v.contact_time_s, v.method, v.rtol, v.f_evals
+                );
+                println!(
+                    "reference    {:.15e} s ({})",
+                    v.reference_contact_time_s, v.reference
+                );
+                println!("relative error {:.3e}", v.rel_error);
+                if let Some(c) = v.cross_check_rel {
+                    println!("ode_solvers Dop853 cross-check of the reference: {c:.2e} relative");
+                }
+            }
+        }
+        Cmd::Study { name, out, quick } => {
+            let out = out.unwrap_or_else(|| capfilm::studies::default_out(&name));
+            let opts = capfilm::studies::StudyOptions {
+                quick,
+                sets: cli.sets.clone(),
+            };
+            let v = capfilm::studies::run_study(&name, &out, &opts)?;
+            if cli.json {
+                println!("{v}");
+            } else {
+                println!("wrote {}", out.join("REPORT.md").display());
+                if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                    println!("{h}");
+                }
+            }
+        }
         Cmd::Analyze {
             positions,
             side,

@@ -25,7 +25,11 @@ fn small_run(extra: &[&str]) -> (tempfile::TempDir, std::path::PathBuf) {
     args.extend_from_slice(&SMALL);
     args.extend_from_slice(extra);
     let o = run(&args);
-    assert!(o.status.success(), "run failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "run failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     (d, out)
 }
 
@@ -53,17 +57,39 @@ fn parse_extxyz_header(line: &str) -> HashMap<String, String> {
 #[test]
 fn run_writes_every_output() {
     let (_d, out) = small_run(&[]);
-    for f in ["scene.resolved.toml", "timeseries.csv", "rdf.csv", "trajectory.xyz", "final.csv", "summary.json", "iof_nbl.svg", "rdf.svg", "snapshot.svg"] {
+    for f in [
+        "scene.resolved.toml",
+        "timeseries.csv",
+        "rdf.csv",
+        "trajectory.xyz",
+        "final.csv",
+        "summary.json",
+        "iof_nbl.svg",
+        "rdf.svg",
+        "snapshot.svg",
+    ] {
         assert!(out.join(f).is_file(), "missing {f}");
     }
     // timeseries: documented columns, one row per output time (0, 5, 10, 15, 20 ns)
     let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     let mut lines = ts.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    for c in ["t_s", "iof", "nbl", "mean_coordination", "clusters", "accepted_steps", "rejected_steps", "h_s", "f_evals"] {
+    for c in [
+        "t_s",
+        "iof",
+        "nbl",
+        "mean_coordination",
+        "clusters",
+        "accepted_steps",
+        "rejected_steps",
+        "h_s",
+        "f_evals",
+    ] {
         assert!(header.contains(&c), "timeseries.csv lacks column {c}");
     }
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
     assert_eq!(rows.len(), 5);
     assert_eq!(rows[0][0], 0.0);
     assert!((rows[4][0] - 2e-8).abs() < 1e-20);
@@ -72,7 +98,11 @@ fn run_writes_every_output() {
     // rdf: uniform bins, columns r_over_d, g
     let rdf = std::fs::read_to_string(out.join("rdf.csv")).unwrap();
     assert!(rdf.starts_with("r_over_d,g"));
-    let r: Vec<f64> = rdf.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    let r: Vec<f64> = rdf
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
     let dr = r[1] - r[0];
     assert!(r.windows(2).all(|w| ((w[1] - w[0]) - dr).abs() < 1e-9 * dr));
     // final.csv
@@ -80,7 +110,8 @@ fn run_writes_every_output() {
     assert!(fin.starts_with("id,x_m,y_m,radius_m"));
     assert_eq!(fin.lines().count(), 41);
     // summary.json
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["n"], 40);
     assert_eq!(s["solver"]["method"], "verlet");
     assert!(s["model"]["capillary"].is_string());
@@ -99,7 +130,10 @@ fn trajectory_is_extended_xyz() {
     while at < lines.len() {
         let n: usize = lines[at].trim().parse().expect("atom count");
         let h = parse_extxyz_header(lines[at + 1]);
-        let lat: Vec<f64> = h["Lattice"].split_whitespace().map(|v| v.parse().unwrap()).collect();
+        let lat: Vec<f64> = h["Lattice"]
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect();
         assert_eq!(lat.len(), 9, "Lattice has 9 numbers");
         assert_eq!(h["Properties"], "species:S:1:pos:R:3:radius:R:1:id:I:1");
         let t: f64 = h["Time"].parse().unwrap();
@@ -121,13 +155,34 @@ fn trajectory_is_extended_xyz() {
 
 #[test]
 fn iof_rises_and_nbl_falls_in_a_dense_scene() {
-    let (_d, out) = small_run(&["--set", "output.t_end_s=1e-7", "--set", "output.interval_s=5e-8", "--set", "particles.count=60"]);
+    let (_d, out) = small_run(&[
+        "--set",
+        "output.t_end_s=1e-7",
+        "--set",
+        "output.interval_s=5e-8",
+        "--set",
+        "particles.count=60",
+    ]);
     let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
-    let rows: Vec<Vec<f64>> = ts.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = ts
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
     let (first, last) = (&rows[0], &rows[rows.len() - 1]);
-    assert!(last[3] > first[3], "mean coordination grows: {} -> {}", first[3], last[3]);
+    assert!(
+        last[3] > first[3],
+        "mean coordination grows: {} -> {}",
+        first[3],
+        last[3]
+    );
     assert!(last[2] < first[2], "NBL falls: {} -> {}", first[2], last[2]);
-    assert!(last[1] >= first[1], "IOF does not fall: {} -> {}", first[1], last[1]);
+    assert!(
+        last[1] >= first[1],
+        "IOF does not fall: {} -> {}",
+        first[1],
+        last[1]
+    );
 }
 
 #[test]
@@ -138,20 +193,34 @@ fn analyze_reports_json_and_rdf() {
     let mut csv = String::from("x_m,y_m,radius_m\n");
     for i in 0..4 {
         for j in 0..4 {
-            csv.push_str(&format!("{:e},{:e},{r:e}\n", (i as f64 + 0.5) * 2.0 * r, (j as f64 + 0.5) * 2.0 * r));
+            csv.push_str(&format!(
+                "{:e},{:e},{r:e}\n",
+                (i as f64 + 0.5) * 2.0 * r,
+                (j as f64 + 0.5) * 2.0 * r
+            ));
         }
     }
     let p = path(&d, "pos.csv");
     std::fs::write(&p, csv).unwrap();
     let out = path(&d, "an");
-    let o = run(&["analyze", p.to_str().unwrap(), "--box", "8e-7", "--out", out.to_str().unwrap(), "--json"]);
+    let o = run(&[
+        "analyze",
+        p.to_str().unwrap(),
+        "--box",
+        "8e-7",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["n"], 16);
     assert_eq!(v["iof"], 0.0);
     assert!((v["nbl"].as_f64().unwrap() - 1.0 / 3.0).abs() < 1e-12);
     assert!((v["mean_coordination"].as_f64().unwrap() - 4.0).abs() < 1e-12);
-    assert!(std::fs::read_to_string(out.join("rdf.csv")).unwrap().starts_with("r_over_d,g"));
+    assert!(std::fs::read_to_string(out.join("rdf.csv"))
+        .unwrap()
+        .starts_with("r_over_d,g"));
 }
 
 #[test]
@@ -183,7 +252,10 @@ fn basic_bad_input_is_one_sentence() {
         ("[particles]\nradii_m = [-1e-7]\n", "particles.radii_m[0]"),
         ("[particles]\ncoverage = 0.9\n", "particles.coverage"),
         ("[particles]\ncount = 1\n", "particles.count"),
-        ("[particles]\nradii_m = [8e-8, 1.2e-7]\nfractions = [0.5, 0.6]\n", "particles.fractions"),
+        (
+            "[particles]\nradii_m = [8e-8, 1.2e-7]\nfractions = [0.5, 0.6]\n",
+            "particles.fractions",
+        ),
         ("[solver]\ndt_s = 0.0\n", "solver.dt_s"),
     ] {
         std::fs::write(&bad, text).unwrap();
@@ -198,5 +270,8 @@ fn basic_bad_input_is_one_sentence() {
     }
     let o = run(&["run", "/nonexistent/scene.toml"]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("/nonexistent/scene.toml"), "{err}");
+    assert!(
+        !o.status.success() && err.contains("/nonexistent/scene.toml"),
+        "{err}"
+    );
 }
