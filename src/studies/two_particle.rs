@@ -53,6 +53,14 @@ pub struct Verification {
     pub q_l0: f64,
 }
 
+/// Initial centre distance of a checked two-particle scene.
+fn l0_of(r: &Resolved) -> f64 {
+    match r.scene.particles.positions_m.as_deref() {
+        Some([a, b]) => ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt(),
+        _ => f64::NAN,
+    }
+}
+
 /// Distance between the two particles of state y.
 fn distance(y: &[f64]) -> f64 {
     let dx = y[2] - y[0];
@@ -149,13 +157,7 @@ pub fn analytic_reference(r: &Resolved) -> Result<Option<(f64, String)>> {
     let p = &sys.particles;
     let mob = 1.0 / p.zeta[0] + 1.0 / p.zeta[1];
     let qq = cap.charge[0] * cap.charge[1];
-    let pos = s
-        .particles
-        .positions_m
-        .as_ref()
-        .map(|v| v.as_slice())
-        .unwrap_or(&[]);
-    let l0 = ((pos[1][0] - pos[0][0]).powi(2) + (pos[1][1] - pos[0][1]).powi(2)).sqrt();
+    let l0 = l0_of(r);
     let lc = r.radii[0] + r.radii[1];
     Ok(Some(match cap.form {
         CapillaryForm::Asymptotic => {
@@ -323,8 +325,7 @@ pub fn verify(r: &Resolved) -> Result<Verification> {
         }
     };
     let (_, choices) = crate::setup::build_system(r)?;
-    let pos = r.scene.particles.positions_m.clone().unwrap_or_default();
-    let l0 = ((pos[1][0] - pos[0][0]).powi(2) + (pos[1][1] - pos[0][1]).powi(2)).sqrt();
+    let l0 = l0_of(r);
     Ok(Verification {
         contact_time_s: num.contact_time_s,
         reference_contact_time_s: reference,
