@@ -12,10 +12,16 @@ pub mod performance;
 pub mod quadrature;
 pub mod report;
 pub mod stability;
+pub mod stability_linear;
+pub mod stability_measure;
+pub mod stability_report;
 pub mod timestep;
 pub mod two_particle;
 pub mod two_particle_study;
 pub mod work_precision;
+pub mod work_precision_problems;
+pub mod work_precision_runner;
+pub mod work_precision_summary;
 
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
