@@ -25,6 +25,31 @@ pub struct SysTiming {
     pub jacobian: Duration,
 }
 
+/// One damped pair of the damping split at frozen positions: unit normal,
+/// exact decay factor exp(−c τ / m_ij) of the normal relative velocity, and
+/// the mass ratios m_ij/m_i, m_ij/m_j.
+#[derive(Clone, Copy, Debug)]
+struct DampedPair {
+    i: u32,
+    j: u32,
+    n: [f64; 2],
+    decay: f64,
+    ai: f64,
+    aj: f64,
+}
+
+/// The damped pairs of the last positions and τ the damping split saw. The
+/// reverse sweep ending a Verlet step and the forward sweep starting the next
+/// one see the same positions (noise changes velocities only), so the
+/// geometry and the exponentials are computed once per step.
+#[derive(Clone, Debug, Default)]
+struct DampCache {
+    pattern: u64,
+    tau: f64,
+    x: Vec<f64>,
+    pairs: Vec<DampedPair>,
+}
+
 /// The particle system as an ODE.
 pub struct ParticleSystem {
     pub particles: Particles,
@@ -39,6 +64,7 @@ pub struct ParticleSystem {
     force: Vec<[f64; 2]>,
     /// exp(−ζ τ / m) per particle for the last τ of `damp`.
     drag_factor: (f64, Vec<f64>),
+    damp_cache: DampCache,
     blocks: Vec<PairBlocks>,
 }
 
@@ -61,6 +87,7 @@ impl ParticleSystem {
             pair_buf: Vec::new(),
             force: vec![[0.0; 2]; n],
             drag_factor: (f64::NAN, Vec::new()),
+            damp_cache: DampCache::default(),
             blocks: Vec::new(),
         }
     }
@@ -221,50 +248,70 @@ impl OdeSystem for ParticleSystem {
                     .collect(),
             );
         }
-        let p = &self.particles;
-        let factors = &self.drag_factor.1;
+        let c = &mut self.damp_cache;
+        if c.pattern != self.pattern || c.tau != tau || c.x.as_slice() != x {
+            c.pattern = self.pattern;
+            c.tau = tau;
+            c.x.clear();
+            c.x.extend_from_slice(x);
+            c.pairs.clear();
+            let p = &self.particles;
+            for &k in &self.pairs.short {
+                let k = k as usize;
+                let [i, j] = self.pairs.pairs[k];
+                let (iu, ju) = (i as usize, j as usize);
+                let r = self
+                    .bbox
+                    .delta([x[2 * iu], x[2 * iu + 1]], [x[2 * ju], x[2 * ju + 1]]);
+                let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
+                if l == 0.0 {
+                    continue;
+                }
+                let coeff = self.forces.pair_damping(p, self.pairs.flags[k], iu, ju, l);
+                if coeff == 0.0 {
+                    continue;
+                }
+                let (mi, mj) = (p.mass[iu], p.mass[ju]);
+                let m_red = mi * mj / (mi + mj);
+                c.pairs.push(DampedPair {
+                    i,
+                    j,
+                    n: [r[0] / l, r[1] / l],
+                    decay: (-coeff * tau / m_red).exp(),
+                    ai: m_red / mi,
+                    aj: m_red / mj,
+                });
+            }
+        }
         let drag = |v: &mut [f64]| {
             if self.forces.drag {
-                for i in 0..n {
-                    v[2 * i] *= factors[i];
-                    v[2 * i + 1] *= factors[i];
+                for (i, f) in self.drag_factor.1.iter().enumerate() {
+                    v[2 * i] *= f;
+                    v[2 * i + 1] *= f;
                 }
             }
         };
-        if !reverse {
-            drag(v);
-        }
-        let ns = self.pairs.short.len();
-        for kk in 0..ns {
-            let k = self.pairs.short[if reverse { ns - 1 - kk } else { kk }] as usize;
-            let flags = self.pairs.flags[k];
-            let [i, j] = self.pairs.pairs[k];
-            let (i, j) = (i as usize, j as usize);
-            let xi = [x[2 * i], x[2 * i + 1]];
-            let xj = [x[2 * j], x[2 * j + 1]];
-            let r = self.bbox.delta(xi, xj);
-            let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
-            if l == 0.0 {
-                continue;
-            }
-            let c = self.forces.pair_damping(p, flags, i, j, l);
-            if c == 0.0 {
-                continue;
-            }
-            let nrm = [r[0] / l, r[1] / l];
-            let (mi, mj) = (p.mass[i], p.mass[j]);
-            let m_red = mi * mj / (mi + mj);
-            // exact flow of w' = −(c/m_ij) w for the normal relative velocity w
-            let w = (v[2 * j] - v[2 * i]) * nrm[0] + (v[2 * j + 1] - v[2 * i + 1]) * nrm[1];
-            let dw = w * ((-c * tau / m_red).exp() - 1.0);
-            let alpha = -m_red * dw;
-            v[2 * i] += alpha * nrm[0] / mi;
-            v[2 * i + 1] += alpha * nrm[1] / mi;
-            v[2 * j] -= alpha * nrm[0] / mj;
-            v[2 * j + 1] -= alpha * nrm[1] / mj;
-        }
+        // exact flow of w' = −(c/m_ij) w for the normal relative velocity w,
+        // pair by pair, momentum conserving
+        let apply = |v: &mut [f64], d: &DampedPair| {
+            let (i, j) = (d.i as usize, d.j as usize);
+            let w = (v[2 * j] - v[2 * i]) * d.n[0] + (v[2 * j + 1] - v[2 * i + 1]) * d.n[1];
+            let dw = w * (d.decay - 1.0);
+            v[2 * i] -= dw * d.ai * d.n[0];
+            v[2 * i + 1] -= dw * d.ai * d.n[1];
+            v[2 * j] += dw * d.aj * d.n[0];
+            v[2 * j + 1] += dw * d.aj * d.n[1];
+        };
         if reverse {
+            for d in self.damp_cache.pairs.iter().rev() {
+                apply(v, d);
+            }
             drag(v);
+        } else {
+            drag(v);
+            for d in &self.damp_cache.pairs {
+                apply(v, d);
+            }
         }
         true
     }

@@ -401,8 +401,9 @@ impl Default for SolverSpec {
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum RebuildPolicy {
-    /// When a particle moved more than `displacement_fraction` × smallest
-    /// radius since the last build.
+    /// Triangulate again when a particle moved more than
+    /// `displacement_fraction` × smallest radius since the last
+    /// triangulation; the short-range list has its own exact skin rule.
     Displacement,
     /// Before every step.
     EveryStep,
@@ -412,16 +413,19 @@ pub enum RebuildPolicy {
 #[serde(deny_unknown_fields, default)]
 pub struct NeighborsSpec {
     pub rebuild: RebuildPolicy,
-    /// Rebuild threshold in units of the smallest radius; the short-range pair
-    /// list carries a skin of twice this, so it is exact between rebuilds.
+    /// Re-triangulation threshold in units of the smallest radius.
     pub displacement_fraction: f64,
+    /// Skin of the short-range pair list in units of the smallest radius; the
+    /// list is rebuilt when a particle moved half of it, so it stays exact.
+    pub skin_fraction: f64,
 }
 
 impl Default for NeighborsSpec {
     fn default() -> Self {
         NeighborsSpec {
             rebuild: RebuildPolicy::Displacement,
-            displacement_fraction: 0.1,
+            displacement_fraction: 0.25,
+            skin_fraction: 0.2,
         }
     }
 }

@@ -60,8 +60,13 @@ impl Simulation {
         let (sys, choices) = build_system(r)?;
         let solver = build_solver(r)?;
         let s = &r.scene;
-        let threshold = s.neighbors.displacement_fraction * sys.particles.min_radius();
-        let rebuilder = Rebuilder::new(s.neighbors.rebuild, threshold, screening(r));
+        let r_min = sys.particles.min_radius();
+        let rebuilder = Rebuilder::new(
+            s.neighbors.rebuild,
+            s.neighbors.displacement_fraction * r_min,
+            s.neighbors.skin_fraction * r_min,
+            screening(r),
+        );
         let noise = if s.brownian.enabled {
             let kt = K_B * s.liquid.temperature_k;
             let p = &sys.particles;
@@ -113,9 +118,15 @@ impl Simulation {
         self.sys.positions(&self.y)
     }
 
-    /// Rebuild the pair list now (also used before checkpoints, so a resumed
-    /// run starts from the same list as the uninterrupted one).
+    /// Rebuild both neighbour lists now (also used before checkpoints, so a
+    /// resumed run starts from the same lists as the uninterrupted one).
     pub fn rebuild(&mut self) -> Result<()> {
+        self.rebuilder.reset();
+        self.rebuild_stale()
+    }
+
+    /// Rebuild the stale neighbour lists.
+    fn rebuild_stale(&mut self) -> Result<()> {
         let t0 = Instant::now();
         let x = crate::system::as_points(&self.y[..2 * self.n()]);
         let pl = self
@@ -131,7 +142,7 @@ impl Simulation {
     pub fn step(&mut self, t_stop: f64) -> Result<StepInfo> {
         let x = crate::system::as_points(&self.y[..2 * self.n()]);
         if self.rebuilder.needs_rebuild(x) {
-            self.rebuild()?;
+            self.rebuild_stale()?;
         }
         let t0 = self.t;
         let start = Instant::now();

@@ -90,7 +90,9 @@ impl ForceField {
     }
 
     /// The summed pair term of pair (i, j) at distance `l` and normal
-    /// velocity `vn`.
+    /// velocity `vn` (`None`: velocity-dependent terms left out, as in the
+    /// overdamped model and the conservative part of the damping split).
+    /// Each short-range force is evaluated only inside its range.
     #[inline]
     pub fn pair_term(
         &self,
@@ -99,7 +101,7 @@ impl ForceField {
         i: usize,
         j: usize,
         l: f64,
-        vn: f64,
+        vn: Option<f64>,
     ) -> PairTerm {
         let mut t = PairTerm::default();
         if flags & CAPILLARY != 0 {
@@ -111,16 +113,25 @@ impl ForceField {
             let (ri, rj) = (p.radius[i], p.radius[j]);
             let rsum = ri + rj;
             let gap = l - rsum;
-            let r_red = ri * rj / rsum;
-            if let Some(c) = &self.contact {
-                let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-                t += c.term(gap, vn, m_red);
+            if gap < 0.0 {
+                if let Some(c) = &self.contact {
+                    let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+                    t += c.term(gap, vn.unwrap_or(0.0), m_red);
+                }
             }
-            if let Some(v) = &self.vdw {
-                t += v.term(gap, r_red);
-            }
-            if let Some(lu) = &self.lubrication {
-                t += lu.term(gap, vn, r_red);
+            let in_vdw = self.vdw.is_some_and(|v| gap < v.cutoff_gap);
+            let lub = match (&self.lubrication, vn) {
+                (Some(lu), Some(vn)) => Some((lu, vn)),
+                _ => None,
+            };
+            if in_vdw || lub.is_some() {
+                let r_red = ri * rj / rsum;
+                if let (true, Some(v)) = (in_vdw, &self.vdw) {
+                    t += v.term(gap, r_red);
+                }
+                if let Some((lu, vn)) = lub {
+                    t += lu.term(gap, vn, r_red);
+                }
             }
         }
         t
@@ -151,10 +162,7 @@ impl ForceField {
                 return;
             }
             let n = [r[0] / l, r[1] / l];
-            let vn = match v {
-                Some(v) => (v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1],
-                None => 0.0,
-            };
+            let vn = v.map(|v| (v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1]);
             let s = self.pair_term(p, pl.flags[k], i, j, l, vn).s;
             *slot = [s * n[0], s * n[1]];
         };
@@ -234,7 +242,7 @@ impl ForceField {
                 }
                 None => (0.0, [0.0; 2]),
             };
-            let t = self.pair_term(p, pl.flags[k], i, j, l, vn);
+            let t = self.pair_term(p, pl.flags[k], i, j, l, v.map(|_| vn));
             let (a, b_, c, vt) = if psd {
                 (t.ds_dl.max(0.0), (t.s / l).max(0.0), 0.0, [0.0; 2])
             } else {

@@ -1,14 +1,22 @@
 //! When and how the frozen pair list is rebuilt (DESIGN §3).
 //!
-//! A build triangulates the centres (periodic Delaunay, screened → capillary
-//! pairs) and collects the short-range pairs within their range plus a skin
-//! (cell list). Policy `displacement` rebuilds when some particle has moved
-//! more than `threshold` since the last build; the skin is 2·threshold, so
-//! the short-range list is exact between builds (two particles approach by at
-//! most 2·threshold, the classic Verlet-list argument). The Delaunay edge set
-//! can change with any motion; how much the delayed rebuild matters is
-//! measured by `capfilm study timestep` (rebuild policy row) and
-//! `capfilm study performance`. Policy `every-step` rebuilds before each step.
+//! Two lists with two triggers, both checked between steps only:
+//! - the capillary pairs (periodic Delaunay of the centres, screened) are
+//!   rebuilt when some particle has moved more than `threshold`
+//!   (`neighbors.displacement_fraction` × the smallest radius) since the last
+//!   triangulation. The Delaunay edge set can change with any motion, so
+//!   this is an approximation whose effect `capfilm study timestep`
+//!   measures (against `every-step`);
+//! - the short-range pairs (contact, vdW, lubrication; cell list) are all
+//!   pairs within their range plus a skin s (`neighbors.skin_fraction` × the
+//!   smallest radius), rebuilt when some particle has moved more than s/2
+//!   since their last build. Two particles approach by at most s between
+//!   builds, so no pair within range is ever missing: the list is exact (the
+//!   classic Verlet-list argument).
+//!
+//! A triangulation costs ~2.5 ms at N = 2000 against ~0.35 ms for the cell
+//! list, so they are not tied together. Policy `every-step` rebuilds both
+//! before each step.
 
 use super::pairlist::PairList;
 use super::{capillary_edges, delaunay, pairs_within, Screening};
@@ -21,48 +29,65 @@ use crate::system::{Particles, SimBox};
 #[derive(Clone, Debug)]
 pub struct Rebuilder {
     pub policy: RebuildPolicy,
-    /// Displacement that triggers a rebuild, m.
+    /// Displacement that triggers a new triangulation, m.
     pub threshold: f64,
+    /// Skin of the short-range list, m (rebuilt at half of it).
+    pub skin: f64,
     pub screening: Screening,
-    /// Positions at the last build.
-    reference: Vec<[f64; 2]>,
-    /// Number of builds so far.
+    ref_tri: Vec<[f64; 2]>,
+    ref_short: Vec<[f64; 2]>,
+    cap: Vec<[u32; 2]>,
+    short: Vec<[u32; 2]>,
+    /// Triangulations so far.
     pub builds: u64,
+    /// Short-range list builds so far.
+    pub short_builds: u64,
+}
+
+fn moved_more_than(x: &[[f64; 2]], reference: &[[f64; 2]], d: f64) -> bool {
+    if reference.len() != x.len() {
+        return true;
+    }
+    let d2 = d * d;
+    x.iter().zip(reference).any(|(a, b)| {
+        let dx = a[0] - b[0];
+        let dy = a[1] - b[1];
+        dx * dx + dy * dy > d2
+    })
 }
 
 impl Rebuilder {
-    pub fn new(policy: RebuildPolicy, threshold: f64, screening: Screening) -> Self {
+    pub fn new(policy: RebuildPolicy, threshold: f64, skin: f64, screening: Screening) -> Self {
         Rebuilder {
             policy,
             threshold,
+            skin,
             screening,
-            reference: Vec::new(),
+            ref_tri: Vec::new(),
+            ref_short: Vec::new(),
+            cap: Vec::new(),
+            short: Vec::new(),
             builds: 0,
+            short_builds: 0,
         }
     }
 
-    /// Skin added to the short-range cut-off.
-    pub fn skin(&self) -> f64 {
-        match self.policy {
-            RebuildPolicy::Displacement => 2.0 * self.threshold,
-            RebuildPolicy::EveryStep => 0.0,
-        }
+    fn tri_stale(&self, x: &[[f64; 2]]) -> bool {
+        self.policy == RebuildPolicy::EveryStep || moved_more_than(x, &self.ref_tri, self.threshold)
+    }
+
+    fn short_stale(&self, x: &[[f64; 2]]) -> bool {
+        self.policy == RebuildPolicy::EveryStep
+            || moved_more_than(x, &self.ref_short, 0.5 * self.skin)
     }
 
     /// Whether the pair list must be rebuilt before the next step.
     pub fn needs_rebuild(&self, x: &[[f64; 2]]) -> bool {
-        if self.policy == RebuildPolicy::EveryStep || self.reference.len() != x.len() {
-            return true;
-        }
-        let t2 = self.threshold * self.threshold;
-        x.iter().zip(&self.reference).any(|(a, b)| {
-            let dx = a[0] - b[0];
-            let dy = a[1] - b[1];
-            dx * dx + dy * dy > t2
-        })
+        self.tri_stale(x) || self.short_stale(x)
     }
 
-    /// Build the pair list at positions `x` (state positions, unwrapped).
+    /// Rebuild the stale parts (both after `reset`) at positions `x` (state
+    /// positions, unwrapped) and return the merged pair list.
     pub fn build(
         &mut self,
         x: &[[f64; 2]],
@@ -71,31 +96,39 @@ impl Rebuilder {
         ff: &ForceField,
     ) -> Result<PairList> {
         let n = x.len();
-        let cap = if ff.capillary.is_some() {
-            let tri = delaunay(x, bbox)?;
-            capillary_edges(&tri, x, bbox, self.screening)
-        } else {
-            Vec::new()
-        };
-        let short = if ff.has_short_range() {
-            let r_red_max = 0.5 * p.max_radius();
-            pairs_within(
-                x,
-                &p.radius,
-                bbox,
-                ff.short_range_gap(r_red_max) + self.skin(),
-            )
-        } else {
-            Vec::new()
-        };
-        self.reference.clear();
-        self.reference.extend_from_slice(x);
-        self.builds += 1;
-        Ok(PairList::from_sets(n, &cap, &short))
+        if self.tri_stale(x) {
+            self.cap = if ff.capillary.is_some() {
+                let tri = delaunay(x, bbox)?;
+                capillary_edges(&tri, x, bbox, self.screening)
+            } else {
+                Vec::new()
+            };
+            self.ref_tri.clear();
+            self.ref_tri.extend_from_slice(x);
+            self.builds += 1;
+        }
+        if self.short_stale(x) {
+            self.short = if ff.has_short_range() {
+                let r_red_max = 0.5 * p.max_radius();
+                let skin = if self.policy == RebuildPolicy::EveryStep {
+                    0.0
+                } else {
+                    self.skin
+                };
+                pairs_within(x, &p.radius, bbox, ff.short_range_gap(r_red_max) + skin)
+            } else {
+                Vec::new()
+            };
+            self.ref_short.clear();
+            self.ref_short.extend_from_slice(x);
+            self.short_builds += 1;
+        }
+        Ok(PairList::from_sets(n, &self.cap, &self.short))
     }
 
-    /// Forget the reference positions (forces a rebuild).
+    /// Forget the reference positions: the next build redoes both lists.
     pub fn reset(&mut self) {
-        self.reference.clear();
+        self.ref_tri.clear();
+        self.ref_short.clear();
     }
 }

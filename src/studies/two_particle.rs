@@ -227,16 +227,8 @@ impl ode_solvers::System<f64, ode_solvers::DVector<f64>> for OdeWrap {
 /// `t_ref` and convert the gap left there into a time difference
 /// Δt = (L(t_ref) − L_c)/|dL/dt|. Returns Δt / t_ref.
 pub fn dop853_cross_check(r: &Resolved, t_ref: f64) -> Result<f64> {
-    let (mut sys, _) = crate::setup::build_system(r)?;
     let y0 = crate::setup::initial_state(r)?;
-    let x = crate::system::as_points(&y0[..4]).to_vec();
-    let mut rb = crate::neighbors::rebuild::Rebuilder::new(
-        crate::scene::RebuildPolicy::Displacement,
-        1.0,
-        crate::setup::screening(r),
-    );
-    let pl = rb.build(&x, &sys.particles, &sys.bbox, &sys.forces)?;
-    sys.set_pairs(pl);
+    let sys = system_at(r, &y0)?;
     let len = distance(&y0);
     let half = 4;
     let dim = y0.len();
@@ -289,17 +281,25 @@ pub fn dop853_cross_check(r: &Resolved, t_ref: f64) -> Result<f64> {
     Ok(gap / wrap.abs() / t_ref)
 }
 
-/// dL/dt at state y.
-fn solver_system(r: &Resolved, y: &[f64]) -> Result<f64> {
+/// The particle system of a two-particle scene with its pair list built at
+/// state y (the list never changes for two particles).
+fn system_at(r: &Resolved, y: &[f64]) -> Result<crate::dynamics::ParticleSystem> {
     let (mut sys, _) = crate::setup::build_system(r)?;
     let x = crate::system::as_points(&y[..4]).to_vec();
     let mut rb = crate::neighbors::rebuild::Rebuilder::new(
         crate::scene::RebuildPolicy::Displacement,
         1.0,
+        1.0,
         crate::setup::screening(r),
     );
     let pl = rb.build(&x, &sys.particles, &sys.bbox, &sys.forces)?;
     sys.set_pairs(pl);
+    Ok(sys)
+}
+
+/// dL/dt at state y.
+fn solver_system(r: &Resolved, y: &[f64]) -> Result<f64> {
+    let mut sys = system_at(r, y)?;
     let mut dy = vec![0.0; y.len()];
     sys.rhs(0.0, y, &mut dy);
     let d = [y[2] - y[0], y[3] - y[1]];
