@@ -11,7 +11,7 @@
 //!
 //! The pair list is frozen while a step runs and replaced between steps only.
 
-use crate::forces::{ForceField, PairBlocks};
+use crate::forces::{ForceField, PairBlocks, PairConst};
 use crate::neighbors::pairlist::PairList;
 use crate::scene::DynamicsModel;
 use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
@@ -60,6 +60,8 @@ pub struct ParticleSystem {
     /// Incremented whenever `pairs` is replaced (Jacobian pattern id).
     pub pattern: u64,
     pub timing: SysTiming,
+    /// Constants of each pair of `pairs`.
+    consts: Vec<PairConst>,
     pair_buf: Vec<[f64; 2]>,
     force: Vec<[f64; 2]>,
     /// exp(−ζ τ / m) per particle for the last τ of `damp`.
@@ -84,6 +86,7 @@ impl ParticleSystem {
             pairs: PairList::from_sets(n, &[], &[]),
             pattern: 0,
             timing: SysTiming::default(),
+            consts: Vec::new(),
             pair_buf: Vec::new(),
             force: vec![[0.0; 2]; n],
             drag_factor: (f64::NAN, Vec::new()),
@@ -106,6 +109,7 @@ impl ParticleSystem {
 
     /// Replace the frozen pair list (between steps only).
     pub fn set_pairs(&mut self, pairs: PairList) {
+        self.consts = self.forces.pair_consts(&self.particles, &pairs);
         self.pairs = pairs;
         self.pattern += 1;
     }
@@ -136,6 +140,7 @@ impl ParticleSystem {
             &self.particles,
             &self.bbox,
             &self.pairs,
+            &self.consts,
             x,
             v,
             &mut self.force,
@@ -223,6 +228,7 @@ impl OdeSystem for ParticleSystem {
             &self.particles,
             &self.bbox,
             &self.pairs,
+            &self.consts,
             as_points(x),
             None,
             &mut self.force,

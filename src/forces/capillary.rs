@@ -89,6 +89,22 @@ impl Capillary {
         }
     }
 
+    /// 2πγ Q_i Q_j, the pair's prefactor (per pair constant).
+    #[inline]
+    pub fn prefactor(&self, i: usize, j: usize) -> f64 {
+        self.two_pi_gamma * self.charge[i] * self.charge[j]
+    }
+
+    /// The force alone (no derivative) from the prefactor, L and 1/L: the
+    /// hot path of the force loop; same formula as [`Capillary::term_qq`].
+    #[inline]
+    pub fn force(&self, prefactor: f64, l: f64, inv_l: f64) -> f64 {
+        match self.form {
+            CapillaryForm::Asymptotic => prefactor * inv_l,
+            CapillaryForm::Bessel => prefactor * self.q * k1(self.q * l),
+        }
+    }
+
     /// Pair term between particles `i` and `j` at distance `l`.
     #[inline]
     pub fn term(&self, i: usize, j: usize, l: f64) -> PairTerm {

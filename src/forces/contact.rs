@@ -45,6 +45,17 @@ impl Contact {
         }
     }
 
+    /// The force alone (s > 0 attracts) given the pair's dashpot
+    /// coefficient `c` (0 without damping): the hot path of the force loop.
+    #[inline]
+    pub fn force(&self, gap: f64, vn: f64, c: f64) -> f64 {
+        if gap >= 0.0 {
+            0.0
+        } else {
+            self.spring * gap + c * vn
+        }
+    }
+
     /// ½ k_p δ² in overlap.
     pub fn potential(&self, gap: f64) -> f64 {
         if gap < 0.0 {

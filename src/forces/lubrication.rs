@@ -32,6 +32,21 @@ impl Lubrication {
         self.six_pi_mu * r_red * r_red / gap.max(self.min_gap)
     }
 
+    /// 6πμ R_ij², the pair's prefactor, and its range d_lub.
+    #[inline]
+    pub fn prefactor(&self, r_red: f64) -> (f64, f64) {
+        (self.six_pi_mu * r_red * r_red, self.range_factor * r_red)
+    }
+
+    /// The force alone from the prefactor and range: the hot path.
+    #[inline]
+    pub fn force(&self, gap: f64, vn: f64, prefactor: f64, range: f64) -> f64 {
+        if gap >= range || (gap <= 0.0 && !self.through_contact) {
+            return 0.0;
+        }
+        prefactor * vn / gap.max(self.min_gap)
+    }
+
     /// Pair term (s > 0 attracts) at gap `gap`, normal velocity `vn`.
     #[inline]
     pub fn term(&self, gap: f64, vn: f64, r_red: f64) -> PairTerm {

@@ -62,6 +62,24 @@ pub struct ForceField {
     pub drag: bool,
 }
 
+/// Constants of one pair, computed once per neighbour build so the force
+/// loop does no division that does not depend on the positions.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairConst {
+    /// 2πγ Q_i Q_j (capillary).
+    pub capillary: f64,
+    /// R_i + R_j.
+    pub rsum: f64,
+    /// Dashpot coefficient 2β sqrt(m_ij k_p).
+    pub dashpot: f64,
+    /// A R_ij / 6 (vdW).
+    pub vdw: f64,
+    /// 6πμ R_ij² (lubrication).
+    pub lubrication: f64,
+    /// Lubrication range d_lub.
+    pub lubrication_range: f64,
+}
+
 /// 2×2 blocks of one pair: K = ∂F_i/∂r (r = x_j − x_i) and D = ∂F_i/∂(v_j − v_i),
 /// row-major [a00, a01, a10, a11].
 #[derive(Clone, Copy, Debug, Default)]
@@ -137,6 +155,54 @@ impl ForceField {
         t
     }
 
+    /// Per-pair constants of a pair list.
+    pub fn pair_consts(&self, p: &Particles, pl: &PairList) -> Vec<PairConst> {
+        pl.pairs
+            .iter()
+            .map(|&[i, j]| {
+                let (i, j) = (i as usize, j as usize);
+                let (ri, rj) = (p.radius[i], p.radius[j]);
+                let r_red = ri * rj / (ri + rj);
+                let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+                let (lub, range) = self.lubrication.map_or((0.0, 0.0), |l| l.prefactor(r_red));
+                PairConst {
+                    capillary: self.capillary.as_ref().map_or(0.0, |c| c.prefactor(i, j)),
+                    rsum: ri + rj,
+                    dashpot: self.contact.map_or(0.0, |c| c.damping(m_red)),
+                    vdw: self.vdw.map_or(0.0, |v| v.prefactor(r_red)),
+                    lubrication: lub,
+                    lubrication_range: range,
+                }
+            })
+            .collect()
+    }
+
+    /// The scalar pair force s (> 0 attracts) alone, from the pair's
+    /// constants: the hot path of [`ForceField::eval`], the same formulas as
+    /// [`ForceField::pair_term`] without the derivatives.
+    #[inline]
+    pub fn pair_force(&self, c: &PairConst, flags: u8, l: f64, inv_l: f64, vn: Option<f64>) -> f64 {
+        let mut s = 0.0;
+        if flags & CAPILLARY != 0 {
+            if let Some(cap) = &self.capillary {
+                s += cap.force(c.capillary, l, inv_l);
+            }
+        }
+        if flags & SHORT != 0 {
+            let gap = l - c.rsum;
+            if let Some(ct) = &self.contact {
+                s += ct.force(gap, vn.unwrap_or(0.0), c.dashpot);
+            }
+            if let Some(v) = &self.vdw {
+                s += v.force(gap, c.vdw);
+            }
+            if let (Some(lu), Some(vn)) = (&self.lubrication, vn) {
+                s += lu.force(gap, vn, c.lubrication, c.lubrication_range);
+            }
+        }
+        s
+    }
+
     /// Total force on every particle. `v` is `None` in the overdamped model
     /// (velocity-dependent pair terms and drag then vanish). `buf` is scratch
     /// of the pair-list length (resized when needed).
@@ -146,6 +212,7 @@ impl ForceField {
         p: &Particles,
         bbox: &SimBox,
         pl: &PairList,
+        consts: &[PairConst],
         x: &[[f64; 2]],
         v: Option<&[[f64; 2]]>,
         out: &mut [[f64; 2]],
@@ -161,9 +228,10 @@ impl ForceField {
                 *slot = [0.0; 2];
                 return;
             }
-            let n = [r[0] / l, r[1] / l];
+            let inv_l = 1.0 / l;
+            let n = [r[0] * inv_l, r[1] * inv_l];
             let vn = v.map(|v| (v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1]);
-            let s = self.pair_term(p, pl.flags[k], i, j, l, vn).s;
+            let s = self.pair_force(&consts[k], pl.flags[k], l, inv_l, vn);
             *slot = [s * n[0], s * n[1]];
         };
         if pl.pairs.len() >= PAR_MIN_PAIRS {

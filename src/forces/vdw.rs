@@ -44,6 +44,22 @@ impl Vdw {
         }
     }
 
+    /// A R_ij / 6, the pair's prefactor.
+    #[inline]
+    pub fn prefactor(&self, r_red: f64) -> f64 {
+        self.hamaker * r_red / 6.0
+    }
+
+    /// The force alone from the prefactor: the hot path of the force loop.
+    #[inline]
+    pub fn force(&self, gap: f64, prefactor: f64) -> f64 {
+        if gap >= self.cutoff_gap {
+            return 0.0;
+        }
+        let d = gap.max(self.min_gap);
+        prefactor / (d * d)
+    }
+
     /// Potential (J), zero at the cut-off.
     pub fn potential(&self, gap: f64, r_red: f64) -> f64 {
         if gap >= self.cutoff_gap {
