@@ -382,6 +382,20 @@ pub struct SolverSpec {
     pub h_init_s: Option<f64>,
     /// A step below this stops the run as a step-size collapse.
     pub h_min_s: f64,
+    /// Jacobian of the Rosenbrock schemes: `auto` (ros34pw2: exact with LU
+    /// up to 50 particles, the SPD approximation with sparse Cholesky above;
+    /// ros3p, rodas4: exact with LU),
+    /// `exact` or `spd-approx` (W-methods only: ros34pw2).
+    pub jacobian: JacobianChoice,
+}
+
+/// Which Jacobian the Rosenbrock schemes use.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum JacobianChoice {
+    Auto,
+    Exact,
+    SpdApprox,
 }
 
 impl Default for SolverSpec {
@@ -393,6 +407,7 @@ impl Default for SolverSpec {
             h_max_s: None,
             h_init_s: None,
             h_min_s: 1.0e-18,
+            jacobian: JacobianChoice::Auto,
         }
     }
 }

@@ -10,7 +10,9 @@ use crate::forces::{
 };
 use crate::init::initial_positions;
 use crate::neighbors::Screening;
-use crate::scene::{CapillaryModel, DynamicsModel, Method, Resolved, ScreeningSpec};
+use crate::scene::{
+    CapillaryModel, DynamicsModel, JacobianChoice, Method, Resolved, ScreeningSpec,
+};
 use crate::solvers::erk::Erk;
 use crate::solvers::rosenbrock::{Rosenbrock, Scheme};
 use crate::solvers::tableau::{DOP853, DOPRI5, EULER, HEUN, RK4};
@@ -217,6 +219,10 @@ pub fn initial_state(r: &Resolved) -> Result<Vec<f64>> {
     Ok(y)
 }
 
+/// Largest particle count for which `solver.jacobian = "auto"` picks the
+/// exact Jacobian for ros34pw2.
+pub const SMALL_SYSTEM: usize = 50;
+
 /// The solver of a scene.
 pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
     let s = &r.scene.solver;
@@ -230,26 +236,28 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
         Method::VerletExplicit => Box::new(Verlet::new(s.dt_s, false)),
         Method::Dopri5 => Box::new(Erk::adaptive(DOPRI5, s.rtol, h_max, s.h_min_s, s.h_init_s)),
         Method::Dop853 => Box::new(Erk::adaptive(DOP853, s.rtol, h_max, s.h_min_s, s.h_init_s)),
-        Method::Rosenbrock | Method::Ros34pw2 => Box::new(Rosenbrock::new(
-            Scheme::Ros34pw2,
-            s.rtol,
-            h_max,
-            s.h_min_s,
-            s.h_init_s,
-        )),
-        Method::Ros3p => Box::new(Rosenbrock::new(
-            Scheme::Ros3p,
-            s.rtol,
-            h_max,
-            s.h_min_s,
-            s.h_init_s,
-        )),
-        Method::Rodas4 => Box::new(Rosenbrock::new(
-            Scheme::Rodas4,
-            s.rtol,
-            h_max,
-            s.h_min_s,
-            s.h_init_s,
-        )),
+        Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 => {
+            let scheme = match m {
+                Method::Ros3p => Scheme::Ros3p,
+                Method::Rodas4 => Scheme::Rodas4,
+                _ => Scheme::Ros34pw2,
+            };
+            let ros = Rosenbrock::new(scheme, s.rtol, h_max, s.h_min_s, s.h_init_s);
+            // auto: the exact Jacobian (LU) for small systems, where it costs
+            // nothing and keeps the error within 10·rtol on the stiff contact
+            // case E (the SPD approximation gave 12–16·rtol there at
+            // rtol ≤ 1e-8); the SPD approximation (Cholesky, ~2.5× cheaper)
+            // from 50 particles up
+            let exact = match s.jacobian {
+                JacobianChoice::Exact => true,
+                JacobianChoice::SpdApprox => false,
+                JacobianChoice::Auto => scheme != Scheme::Ros34pw2 || r.n <= SMALL_SYSTEM,
+            };
+            Box::new(if exact {
+                ros.with_exact_jacobian()
+            } else {
+                ros
+            })
+        }
     })
 }

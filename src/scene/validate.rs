@@ -199,6 +199,14 @@ impl Scene {
                 &format!("output.t_end_s / dt_s = {steps:.1e} steps is more than 1e13"),
             ));
         }
+        if s.jacobian == crate::scene::JacobianChoice::SpdApprox
+            && matches!(s.method, Method::Ros3p | Method::Rodas4)
+        {
+            return Err(Error::Scene(format!(
+                "solver.jacobian = \"spd-approx\" needs a W-method (solver.method = \"rosenbrock\" or \"ros34pw2\"); {} needs the exact Jacobian",
+                s.method.name()
+            )));
+        }
         if self.dynamics.model == DynamicsModel::Overdamped && s.method == Method::VerletExplicit {
             return Err(Error::Scene(
                 "solver.method = \"verlet-explicit\" needs dynamics.model = \"inertial\" (it staggers positions and velocities); use euler, heun, rk4 or an adaptive method".into(),

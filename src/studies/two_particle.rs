@@ -91,8 +91,25 @@ fn check_pair(r: &Resolved) -> Result<()> {
 /// Integrate until the surface gap closes (L = R_i + R_j) and locate the
 /// contact time on the solver's own solution with relative tolerance 1e-14.
 pub fn numeric_contact(r: &Resolved) -> Result<NumericContact> {
+    contact_then(r, None).map(|(c, _)| c)
+}
+
+/// Contact time, then — restarting the solver at the contact event, where
+/// the right-hand side jumps (dashpot and lubrication switch) — the overlap
+/// R_i + R_j − L at `t_end` if given.
+///
+/// Up to contact the integration uses the pre-contact force law continued
+/// smoothly past d = 0 (contact spring and dashpot off, lubrication kept with
+/// its gap floor, which is constant there, as are vdW's), so no trial step
+/// ever straddles the jump; the event is located on that smooth solution and
+/// the post-contact law takes over from the event state (the piecewise
+/// approach of the reference data).
+pub fn contact_then(r: &Resolved, t_end: Option<f64>) -> Result<(NumericContact, Option<f64>)> {
     check_pair(r)?;
-    let mut sim = Simulation::new(r)?;
+    let mut before = r.clone();
+    before.scene.contact.enabled = false;
+    before.scene.lubrication.through_contact = true;
+    let mut sim = Simulation::new(&before)?;
     sim.noise = None;
     let lc = r.radii[0] + r.radii[1];
     let g = move |y: &[f64]| distance(y) - lc;
@@ -108,7 +125,7 @@ pub fn numeric_contact(r: &Resolved) -> Result<NumericContact> {
         sim.step(t_max)?;
         if g(&sim.y) <= 0.0 {
             let (t1, y1) = (sim.t, sim.y.clone());
-            let (tc, _) = locate(
+            let (tc, yc) = locate(
                 sim.solver.as_mut(),
                 &mut sim.sys,
                 &g,
@@ -118,14 +135,30 @@ pub fn numeric_contact(r: &Resolved) -> Result<NumericContact> {
                 &y1,
                 1e-14,
             )?;
-            let st = sim.stats();
-            return Ok(NumericContact {
+            let mut st = sim.stats();
+            let overlap = match t_end {
+                Some(te) => {
+                    // the post-contact law from the event state
+                    let mut after = Simulation::with_state(r, tc, yc)?;
+                    after.noise = None;
+                    after.rebuild()?;
+                    after.advance_to(te)?;
+                    let s2 = after.stats();
+                    st.f_evals += s2.f_evals;
+                    st.accepted += s2.accepted;
+                    st.rejected += s2.rejected;
+                    Some(lc - distance(&after.y))
+                }
+                None => None,
+            };
+            let contact = NumericContact {
                 contact_time_s: tc,
                 f_evals: st.f_evals,
                 accepted_steps: st.accepted,
                 rejected_steps: st.rejected,
                 method: sim.solver.name().to_string(),
-            });
+            };
+            return Ok((contact, overlap));
         }
         if sim.t >= t_max {
             return Err(Error::Scene(format!(
