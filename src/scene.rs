@@ -75,6 +75,10 @@ pub struct ParticlesSpec {
     /// Explicit placement instead of random.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub positions_m: Option<Vec<[f64; 2]>>,
+    /// Overlap explicit positions may have, as a fraction of the smaller
+    /// radius of the pair (0: none; e.g. 0.1 to restart from a `final.csv`
+    /// with particles in contact).
+    pub allowed_overlap_fraction: f64,
     /// Initial velocities for the inertial model (default: at rest).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub velocities_m_s: Option<Vec<[f64; 2]>>,
@@ -89,6 +93,7 @@ impl Default for ParticlesSpec {
             fractions: vec![1.0],
             density_kg_m3: 1250.0,
             positions_m: None,
+            allowed_overlap_fraction: 0.0,
             velocities_m_s: None,
         }
     }

@@ -364,7 +364,8 @@ impl Scene {
                     return Err(bad(&format!("particles.positions_m[{i}]"), format!("[{:e}, {:e}]", q[0], q[1]), &format!("positions must lie in the box [0, {side:e}) m in x and y (set box.side_m for a larger box)")));
                 }
             }
-            check_overlaps(pos, &radii, side, self.bbox.boundary)?;
+            in_range("particles.allowed_overlap_fraction", p.allowed_overlap_fraction, 0.0, 0.5, "0 ≤ fraction ≤ 0.5 of the smaller radius")?;
+            check_overlaps(pos, &radii, side, self.bbox.boundary, p.allowed_overlap_fraction)?;
         } else {
             let cov = disc_area / (side * side);
             in_range(
@@ -422,7 +423,7 @@ pub fn largest_remainder(n: usize, fractions: &[f64]) -> Vec<usize> {
 }
 
 /// Explicit positions must not overlap (O(N log N) by sorting on x).
-fn check_overlaps(pos: &[[f64; 2]], radii: &[f64], side: f64, boundary: Boundary) -> Result<()> {
+fn check_overlaps(pos: &[[f64; 2]], radii: &[f64], side: f64, boundary: Boundary, allowed: f64) -> Result<()> {
     let bbox = crate::system::SimBox::new(side, boundary);
     let r_max = radii.iter().cloned().fold(0.0, f64::max);
     let mut order: Vec<usize> = (0..pos.len()).collect();
@@ -447,10 +448,10 @@ fn check_overlaps(pos: &[[f64; 2]], radii: &[f64], side: f64, boundary: Boundary
             }
             let d = bbox.delta(pos[i], pos[j]);
             let l = d[0].hypot(d[1]);
-            if l < (radii[i] + radii[j]) * (1.0 - 1e-9) {
+            let min_l = radii[i] + radii[j] - allowed * radii[i].min(radii[j]);
+            if l < min_l * (1.0 - 1e-9) {
                 return Err(Error::Scene(format!(
-                    "particles.positions_m[{i}] and [{j}] overlap: centre distance {l:e} m is less than the radius sum {:e} m (explicit positions must not overlap)",
-                    radii[i] + radii[j]
+                    "particles.positions_m[{i}] and [{j}] overlap: centre distance {l:e} m is less than {min_l:e} m (the radius sum less particles.allowed_overlap_fraction = {allowed} of the smaller radius)"
                 )));
             }
         }

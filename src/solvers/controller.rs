@@ -1,12 +1,20 @@
 //! Step-size control: a PI controller (Gustafsson; Hairer & Wanner II §IV.2)
-//! on a scaled RMS error norm, and Hairer's starting-step heuristic.
+//! on a scaled maximum error norm, and Hairer's starting-step heuristic.
 //!
-//! Error norm: err = sqrt( (1/n) Σ (e_i / w_i)² ), with the weight
+//! Error norm: err = max_i |e_i| / w_i, with the weight
 //! w_i = rtol · (scale_i + relative_i · max(|y_i|, |ŷ_i|)). The problem sets
 //! `scale` and `relative` (`OdeSystem::error_scale`): for particles,
 //! positions get a pure absolute tolerance rtol·R_min (a coordinate's value
 //! is arbitrary, so it must not widen its own tolerance) and velocities
 //! rtol·(V0 + |v|) with V0 = R_min/(m/ζ).
+//!
+//! Why the maximum and not Hairer's RMS over all n unknowns: in a system of
+//! N particles the RMS lets a single particle carry an error sqrt(4N) times
+//! its tolerance (≈ 90× at N = 2000). Seen here: DOPRI5 at rtol 1e-2 on an
+//! aggregated 2000-particle state accepted steps that pushed single pairs
+//! 50–90 nm into overlap at its stability limit and triggered a
+//! re-triangulation every second step. The maximum holds every particle to
+//! its tolerance whatever N.
 
 /// PI step-size controller.
 #[derive(Clone, Debug)]
@@ -59,23 +67,19 @@ impl Controller {
     }
 }
 
-/// Weighted RMS norm of `e` with weights from `y0`, `y1`.
+/// Weighted maximum norm of `e` with weights from `y0`, `y1`.
 #[inline]
-pub fn error_norm(
-    e: &[f64],
-    y0: &[f64],
-    y1: &[f64],
-    rtol: f64,
-    scale: &[f64],
-    relative: &[f64],
-) -> f64 {
-    let mut sum = 0.0;
+pub fn error_norm(e: &[f64], y0: &[f64], y1: &[f64], rtol: f64, scale: &[f64], relative: &[f64]) -> f64 {
+    let mut worst: f64 = 0.0;
     for i in 0..e.len() {
         let w = rtol * (scale[i] + relative[i] * y0[i].abs().max(y1[i].abs()));
-        let r = e[i] / w;
-        sum += r * r;
+        let r = (e[i] / w).abs();
+        // NaN propagates (a NaN error must reject the step)
+        if r > worst || r.is_nan() {
+            worst = r;
+        }
     }
-    (sum / e.len().max(1) as f64).sqrt()
+    worst
 }
 
 /// Hairer's initial step (Solving ODEs I, §II.4): from ‖y0‖, ‖f0‖ and a
@@ -131,10 +135,12 @@ mod tests {
     }
 
     #[test]
-    fn norm_is_weighted_rms() {
-        let e = [1e-6, 2e-6];
-        let y = [0.0, 0.0];
-        let n = error_norm(&e, &y, &y, 1e-6, &[1.0, 1.0], &[1.0, 1.0]);
-        assert!((n - (2.5f64).sqrt()).abs() < 1e-12);
+    fn norm_is_weighted_max() {
+        let e = [1e-6, -2e-6, 1e-7];
+        let y = [0.0, 0.0, 3.0];
+        let n = error_norm(&e, &y, &y, 1e-6, &[1.0, 1.0, 1.0], &[1.0, 1.0, 1.0]);
+        assert!((n - 2.0).abs() < 1e-12);
+        let nan = error_norm(&[f64::NAN, 1.0], &[0.0; 2], &[0.0; 2], 1.0, &[1.0; 2], &[0.0; 2]);
+        assert!(nan.is_nan());
     }
 }

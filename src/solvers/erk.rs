@@ -161,8 +161,10 @@ impl Erk {
                 )
             }
             ErrorEstimate::Dop853 => {
+                // Hairer's combination err = h e5² / sqrt(e5² + 0.01 e3²),
+                // taken per component with the maximum norm
                 let b = self.tab.b;
-                let (mut e5, mut e3) = (0.0, 0.0);
+                let mut worst: f64 = 0.0;
                 for q in 0..n {
                     let mut s5 = 0.0;
                     let mut bk = 0.0;
@@ -170,20 +172,16 @@ impl Erk {
                         s5 += DOP853_E[j] * self.k[j][q];
                         bk += b[j] * self.k[j][q];
                     }
-                    let s3 = bk
-                        - DOP853_BHH[0] * self.k[0][q]
-                        - DOP853_BHH[1] * self.k[8][q]
-                        - DOP853_BHH[2] * self.k[11][q];
-                    let w = self.rtol
-                        * (self.scale[q] + self.relative[q] * y[q].abs().max(self.ynew[q].abs()));
-                    e5 += (s5 / w) * (s5 / w);
-                    e3 += (s3 / w) * (s3 / w);
+                    let s3 = bk - DOP853_BHH[0] * self.k[0][q] - DOP853_BHH[1] * self.k[8][q] - DOP853_BHH[2] * self.k[11][q];
+                    let w = self.rtol * (self.scale[q] + self.relative[q] * y[q].abs().max(self.ynew[q].abs()));
+                    let (e5, e3) = (s5 / w, s3 / w);
+                    let deno = (e5 * e5 + 0.01 * e3 * e3).sqrt();
+                    let e = if deno > 0.0 { h.abs() * e5 * e5 / deno } else { 0.0 };
+                    if e > worst || e.is_nan() {
+                        worst = e;
+                    }
                 }
-                let mut deno = e5 + 0.01 * e3;
-                if deno <= 0.0 {
-                    deno = 1.0;
-                }
-                h.abs() * e5 / (deno * n as f64).sqrt()
+                worst
             }
         }
     }
