@@ -47,10 +47,10 @@ enum Cmd {
         /// CSV with columns x_m, y_m, radius_m.
         positions: PathBuf,
         /// Box side in m.
-        #[arg(long = "box", value_name = "SIDE_M")]
+        #[arg(long = "box", value_name = "SIDE_M", allow_negative_numbers = true)]
         side: f64,
         /// Bond tolerance ε: bond when L ≤ (1+ε)(R_i+R_j).
-        #[arg(long, default_value_t = 0.05)]
+        #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
         bond_tolerance: f64,
         /// Open boundary instead of periodic.
         #[arg(long)]
@@ -82,8 +82,34 @@ fn progress_bar(t_end: f64) -> ProgressBar {
     pb
 }
 
+/// Parse the command line; usage errors are reported like every other error,
+/// as one line on stderr (clap's multi-line report is folded into one).
+fn parse_cli() -> Cli {
+    use clap::error::ErrorKind;
+    match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => match e.kind() {
+            ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
+            _ => {
+                let text = e.to_string();
+                let first: Vec<&str> = text
+                    .lines()
+                    .take_while(|l| !l.trim().is_empty())
+                    .map(str::trim)
+                    .collect();
+                let msg = first.join(" ");
+                let msg = msg.strip_prefix("error: ").unwrap_or(&msg);
+                eprintln!("error: {msg} (see 'capfilm --help')");
+                std::process::exit(2);
+            }
+        },
+    }
+}
+
 fn main() {
-    let cli = Cli::parse();
+    let cli = parse_cli();
     if let Err(e) = dispatch(cli) {
         eprintln!("error: {e}");
         std::process::exit(1);
@@ -105,7 +131,12 @@ fn dispatch(cli: Cli) -> Result<()> {
                 ));
             };
             let report = match resume {
-                Some(dir) => capfilm::run::resume(&dir, &mut cb)?,
+                Some(dir) => {
+                    if let Some(s) = cli.sets.first() {
+                        anyhow::bail!("--set '{s}' cannot be combined with run --resume: the checkpoint holds the scene, and a resumed run continues it unchanged");
+                    }
+                    capfilm::run::resume(&dir, &mut cb)?
+                }
                 None => {
                     let sc = scene::load(scene.as_deref(), &cli.sets)?;
                     let r = sc.resolve()?;

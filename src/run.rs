@@ -48,6 +48,28 @@ pub const CHECKPOINT: &str = "checkpoint.bin";
 /// Name of the checkpoint written when a run fails.
 pub const CHECKPOINT_LAST_GOOD: &str = "checkpoint-last-good.bin";
 
+/// Test hook: when this environment variable holds a positive integer k, the
+/// process exits with status [`STOP_EXIT_CODE`] right after writing its k-th
+/// scheduled checkpoint (counted from the start of this process, so a
+/// resumed run counts afresh), leaving the run directory exactly as a kill
+/// at that instant would. Used by the restart tests to interrupt a run at a
+/// deterministic point; not meant for users.
+pub const STOP_AFTER_CHECKPOINTS_ENV: &str = "CAPFILM_STOP_AFTER_CHECKPOINTS";
+/// Exit status of a run stopped by [`STOP_AFTER_CHECKPOINTS_ENV`].
+pub const STOP_EXIT_CODE: i32 = 3;
+
+fn stop_after_checkpoints() -> Result<Option<u64>> {
+    match std::env::var(STOP_AFTER_CHECKPOINTS_ENV) {
+        Err(_) => Ok(None),
+        Ok(v) => match v.trim().parse::<u64>() {
+            Ok(k) if k > 0 => Ok(Some(k)),
+            _ => Err(Error::Input(format!(
+                "environment variable {STOP_AFTER_CHECKPOINTS_ENV} = '{v}' must be a positive integer (a test hook: stop after that many checkpoints)"
+            ))),
+        },
+    }
+}
+
 /// What the progress callback sees.
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
@@ -258,6 +280,8 @@ fn drive(
     wall_before: Duration,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<RunReport> {
+    let stop_after = stop_after_checkpoints()?;
+    let mut checkpoints_written = 0u64;
     let start = Instant::now();
     let o = sim.resolved.scene.output.clone();
     let times = output_times(&o);
@@ -306,6 +330,10 @@ fn drive(
                 next_ckpt,
                 wall_before + start.elapsed(),
             )?;
+            checkpoints_written += 1;
+            if stop_after == Some(checkpoints_written) {
+                std::process::exit(STOP_EXIT_CODE);
+            }
         }
         out_time += t0.elapsed();
     }

@@ -513,8 +513,16 @@ impl Scene {
 
     fn from_table(table: toml::Table, origin: &str) -> Result<Scene> {
         check_keys(&table, &schema(), "", origin)?;
-        Scene::deserialize(toml::Value::Table(table))
-            .map_err(|e| Error::Scene(format!("scene file '{origin}': {}", one_line(e.message()))))
+        Scene::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
+            let msg = plain_serde_message(&one_line(e.message()));
+            match find_bad_leaf(&table, &[]) {
+                Some((path, v)) => Error::Scene(format!(
+                    "scene file '{origin}': {path} = {} is not allowed: {msg}",
+                    short_value(&v)
+                )),
+                None => Error::Scene(format!("scene file '{origin}': {msg}")),
+            }
+        })
     }
 
     /// The scene as TOML text (every value, defaults included).
@@ -525,6 +533,53 @@ impl Scene {
 
 fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// The first leaf value (as a key path) that does not deserialise on its
+/// own, so a type error can name its key (serde's message does not).
+fn find_bad_leaf(table: &toml::Table, prefix: &[&str]) -> Option<(String, toml::Value)> {
+    for (k, v) in table {
+        let mut path = prefix.to_vec();
+        path.push(k);
+        if let toml::Value::Table(sub) = v {
+            if let Some(hit) = find_bad_leaf(sub, &path) {
+                return Some(hit);
+            }
+            continue;
+        }
+        let mut single = toml::Value::Table(toml::Table::new());
+        let mut t = &mut single;
+        for p in &path {
+            let toml::Value::Table(tt) = t else { break };
+            t = tt
+                .entry(p.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        }
+        *t = v.clone();
+        if Scene::deserialize(single).is_err() {
+            return Some((path.join("."), v.clone()));
+        }
+    }
+    None
+}
+
+/// A value for an error message, cut to a readable length.
+fn short_value(v: &toml::Value) -> String {
+    let s = one_line(&v.to_string());
+    if s.chars().count() > 60 {
+        format!("{}…", s.chars().take(57).collect::<String>())
+    } else {
+        s
+    }
+}
+
+/// serde's type names in words a scene author knows.
+fn plain_serde_message(msg: &str) -> String {
+    msg.replace("expected f64", "expected a number")
+        .replace("expected usize", "expected a whole number ≥ 0")
+        .replace("expected u64", "expected a whole number ≥ 0")
+        .replace("expected u32", "expected a whole number ≥ 0")
+        .replace("expected a sequence", "expected an array [..]")
 }
 
 /// A table holding every key the schema has (Options filled in), used to

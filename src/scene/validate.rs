@@ -4,7 +4,10 @@
 
 use super::{Method, Scene, MAX_RANDOM_COVERAGE};
 use crate::error::{Error, Result};
-use crate::scene::{CapillaryModel, DynamicsModel};
+use crate::scene::{CapillaryModel, DynamicsModel, TimeGrid};
+
+/// Most output rows (linear time grid) or checkpoints a run may ask for.
+pub const MAX_OUTPUT_ROWS: f64 = 1e7;
 use crate::system::Boundary;
 
 /// A checked scene with its derived values.
@@ -27,11 +30,26 @@ fn bad(key: &str, value: impl std::fmt::Display, allowed: &str) -> Error {
     Error::Scene(format!("{key} = {value} is out of range: {allowed}"))
 }
 
+/// A float as a user would write it: plain for moderate magnitudes,
+/// exponent form otherwise (`1e-7`, not `0.0000001`).
+fn num(v: f64) -> String {
+    let a = v.abs();
+    if !v.is_finite() || a == 0.0 || (1e-3..1e6).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 fn positive(key: &str, v: f64, unit: &str) -> Result<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(bad(key, v, &format!("must be finite and > 0 ({unit})")))
+        Err(bad(
+            key,
+            num(v),
+            &format!("must be finite and > 0 ({unit})"),
+        ))
     }
 }
 
@@ -39,7 +57,7 @@ fn in_range(key: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<()> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(bad(key, v, &format!("allowed {what}")))
+        Err(bad(key, num(v), &format!("allowed {what}")))
     }
 }
 
@@ -105,7 +123,7 @@ impl Scene {
             if !(cut.is_finite() && cut > v.min_gap_m) {
                 return Err(bad(
                     "vdw.cutoff_gap_m",
-                    cut,
+                    num(cut),
                     "must be finite and larger than vdw.min_gap_m (m)",
                 ));
             }
@@ -162,8 +180,18 @@ impl Scene {
         if o.interval_s > o.t_end_s {
             return Err(bad(
                 "output.interval_s",
-                o.interval_s,
-                &format!("must not exceed output.t_end_s = {}", o.t_end_s),
+                num(o.interval_s),
+                &format!("must not exceed output.t_end_s = {}", num(o.t_end_s)),
+            ));
+        }
+        // Every output time is held in memory and written as a row: bound
+        // their number (a tiny interval would otherwise exhaust memory).
+        let rows = o.t_end_s / o.interval_s;
+        if o.time_grid == TimeGrid::Linear && rows > MAX_OUTPUT_ROWS {
+            return Err(bad(
+                "output.interval_s",
+                num(o.interval_s),
+                &format!("output.t_end_s / interval_s = {rows:.1e} output rows is more than {MAX_OUTPUT_ROWS:e}"),
             ));
         }
         if let Some(ti) = o.trajectory_interval_s {
@@ -177,6 +205,14 @@ impl Scene {
         }
         if let Some(ci) = o.checkpoint_interval_s {
             positive("output.checkpoint_interval_s", ci, "s")?;
+            let k = o.t_end_s / ci;
+            if k > MAX_OUTPUT_ROWS {
+                return Err(bad(
+                    "output.checkpoint_interval_s",
+                    num(ci),
+                    &format!("output.t_end_s / checkpoint_interval_s = {k:.1e} checkpoints is more than {MAX_OUTPUT_ROWS:e}"),
+                ));
+            }
         }
         if o.points_per_decade == 0 || o.points_per_decade > 10_000 {
             return Err(bad(
@@ -195,7 +231,7 @@ impl Scene {
         if !s.method.is_adaptive() && steps > 1e13 {
             return Err(bad(
                 "solver.dt_s",
-                s.dt_s,
+                num(s.dt_s),
                 &format!("output.t_end_s / dt_s = {steps:.1e} steps is more than 1e13"),
             ));
         }
@@ -343,7 +379,7 @@ impl Scene {
         if 2.0 * r_max >= side {
             return Err(bad(
                 "box.side_m",
-                side,
+                num(side),
                 &format!(
                     "the box must be wider than the largest particle diameter {:e} m",
                     2.0 * r_max
