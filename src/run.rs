@@ -238,7 +238,8 @@ pub fn resume(dir: &Path, progress: &mut dyn FnMut(Progress)) -> Result<RunRepor
     let (meta, y) = checkpoint::read(&path)?;
     let scene = Scene::from_toml(&meta.scene_toml, &path.display().to_string())?;
     let r = scene.resolve()?;
-    let mut sim = Simulation::with_state(&r, meta.t, y)?;
+    let mut sim = Simulation::with_state(&r, meta.t, y)
+        .map_err(|e| Error::Input(format!("checkpoint '{}': {e}", path.display())))?;
     sim.steps = meta.steps;
     sim.step_sizes = meta.step_sizes.clone();
     if let (Some(noise), Some(state)) = (&mut sim.noise, &meta.noise) {
