@@ -1,0 +1,249 @@
+//! Failure handling: a non-finite state or a step-size collapse stops the run
+//! with one sentence naming time, particle and force (or solver), a last
+//! good checkpoint and a non-zero exit; a run killed with SIGKILL leaves
+//! every output parseable and resumes to the uninterrupted result.
+
+mod common;
+
+use capfilm::output::checkpoint;
+use capfilm::run::{CHECKPOINT, CHECKPOINT_LAST_GOOD};
+use common::{assert_clean_failure, assert_same_files, assert_success, run};
+use std::path::Path;
+use std::time::Duration;
+
+fn run_into(out: &Path, sets: &[&str], n: usize) -> std::process::Output {
+    let mut args = vec!["run".to_string(), "--out".into(), out.display().to_string()];
+    args.extend(common::small_scene_args(n, sets));
+    let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+    run(&args)
+}
+
+/// The time `t = <number> s` right after "stopped at" in a fault message.
+fn stop_time(msg: &str) -> f64 {
+    let rest = msg.split("stopped at t = ").nth(1).expect("stop time");
+    rest.split(' ').next().unwrap().parse().expect("a number")
+}
+
+/// The last good checkpoint is readable, finite, at the reported time, and
+/// the outputs written before the fault are complete and parseable.
+fn check_last_good(dir: &Path, t_fault: f64) {
+    let (meta, y) = checkpoint::read(&dir.join(CHECKPOINT_LAST_GOOD)).expect("readable");
+    assert_eq!(meta.t, t_fault, "checkpoint time = reported time");
+    assert!(y.iter().all(|v| v.is_finite()), "last good state is finite");
+    let rows = common::parse_timeseries(&dir.join("timeseries.csv"));
+    assert_eq!(rows.len() as u64, meta.rows_written);
+    let (frames, torn) = common::parse_xyz(&dir.join("trajectory.xyz"));
+    assert!(!torn);
+    assert_eq!(frames as u64, meta.frames_written);
+    assert!(
+        !dir.join("final.csv").exists(),
+        "no final output of a failed run"
+    );
+}
+
+#[test]
+fn explicit_euler_blow_up_is_reported_with_particle_and_force() {
+    let d = common::tmp();
+    let out = d.path().join("run");
+    // h = 3e-8 s ≫ 2 m/ζ ≈ 5.5 ns: |1 − h ζ/m| ≈ 10, velocities overflow
+    // after ~300 steps
+    let o = run_into(
+        &out,
+        &[
+            "solver.method=euler",
+            "solver.dt_s=3e-8",
+            "output.t_end_s=1e-4",
+            "output.interval_s=3e-7",
+        ],
+        40,
+    );
+    let msg = assert_clean_failure(
+        "euler blow-up",
+        &o,
+        &[
+            "stopped at t = ",
+            "euler",
+            "non-finite",
+            "particle ",
+            "forces on it",
+            "drag",
+            CHECKPOINT_LAST_GOOD,
+        ],
+    );
+    let t = stop_time(&msg);
+    assert!(t > 0.0 && t < 1e-4, "{msg}");
+    check_last_good(&out, t);
+    // resuming from the last good state replays the fault identically
+    let o = run(&["run", "--resume", out.to_str().unwrap()]);
+    let again = assert_clean_failure("resume after blow-up", &o, &["non-finite"]);
+    assert_eq!(again, msg, "the fault is deterministic");
+}
+
+#[test]
+fn step_size_collapse_is_reported_with_solver_and_floor() {
+    let d = common::tmp();
+    let out = d.path().join("run");
+    let o = run_into(
+        &out,
+        &[
+            "solver.method=dopri5",
+            "solver.h_min_s=1e-9",
+            "output.t_end_s=1e-6",
+        ],
+        40,
+    );
+    let msg = assert_clean_failure(
+        "collapse",
+        &o,
+        &[
+            "stopped at t = ",
+            "dopri5",
+            "step size collapsed",
+            "solver.h_min_s = 1e-9",
+            CHECKPOINT_LAST_GOOD,
+        ],
+    );
+    check_last_good(&out, stop_time(&msg));
+    let o = run(&["run", "--resume", out.to_str().unwrap()]);
+    assert_clean_failure("resume after collapse", &o, &["step size collapsed"]);
+}
+
+/// A fault after some scheduled checkpoints: the last good state is later
+/// than the scheduled checkpoint and both are readable.
+#[test]
+fn fault_after_scheduled_checkpoints_keeps_both() {
+    let d = common::tmp();
+    let out = d.path().join("run");
+    let o = run_into(
+        &out,
+        &[
+            "solver.method=euler",
+            "solver.dt_s=3e-8",
+            "output.t_end_s=1e-4",
+            "output.interval_s=3e-7",
+            "output.checkpoint_interval_s=3e-6",
+        ],
+        40,
+    );
+    let msg = assert_clean_failure("fault with checkpoints", &o, &["non-finite"]);
+    let t = stop_time(&msg);
+    check_last_good(&out, t);
+    let (sched, _) = checkpoint::read(&out.join(CHECKPOINT)).expect("scheduled checkpoint");
+    assert!(sched.t <= t && sched.t > 0.0);
+}
+
+/// Scene of the kill test: long enough (~1 s) that the kill lands mid-run.
+const KILL_SCENE: [&str; 5] = [
+    "particles.count=60",
+    "output.t_end_s=3e-6",
+    "output.interval_s=1e-8",
+    "output.trajectory_interval_s=5e-8",
+    "output.checkpoint_interval_s=2e-7",
+];
+
+fn kill_args(out: &Path) -> Vec<String> {
+    let mut args = vec!["run".to_string(), "--out".into(), out.display().to_string()];
+    args.extend(common::small_scene_args(60, &KILL_SCENE));
+    args
+}
+
+#[test]
+fn sigkill_leaves_parseable_outputs_and_resumes_bit_identically() {
+    let d = common::tmp();
+    let (a, b) = (d.path().join("a"), d.path().join("b"));
+    let mut child = common::capfilm()
+        .args(kill_args(&b))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let rows = |p: &Path| {
+        std::fs::read(p.join("timeseries.csv"))
+            .map(|t| t.iter().filter(|&&c| c == b'\n').count())
+            .unwrap_or(0)
+    };
+    // after the first checkpoint (row 21) and some rows past it
+    let ready = common::wait_until(Duration::from_secs(60), || {
+        b.join(CHECKPOINT).exists() && rows(&b) >= 26
+    });
+    child.kill().expect("SIGKILL");
+    let status = child.wait().unwrap();
+    assert!(ready, "the run never reached its first checkpoint");
+    assert!(
+        !status.success() && !b.join("final.csv").exists(),
+        "the run finished before the kill: make KILL_SCENE longer"
+    );
+    // every output parseable after the kill
+    let ts = common::parse_timeseries(&b.join("timeseries.csv"));
+    assert!(ts.len() >= 25);
+    let (frames, _torn) = common::parse_xyz(&b.join("trajectory.xyz"));
+    assert!(frames >= 5);
+    let (meta, y) = checkpoint::read(&b.join(CHECKPOINT)).expect("checkpoint readable");
+    assert!(meta.rows_written as usize <= ts.len());
+    assert!(meta.frames_written as usize <= frames);
+    assert!(y.iter().all(|v| v.is_finite()));
+    let scene = std::fs::read_to_string(b.join("scene.resolved.toml")).unwrap();
+    capfilm::scene::Scene::from_toml(&scene, "scene.resolved.toml").expect("scene parses");
+
+    assert_success("resume", &run(&["run", "--resume", b.to_str().unwrap()]));
+    let args = kill_args(&a);
+    let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+    assert_success("uninterrupted", &run(&args));
+    assert_same_files("kill + resume", &a, &b, &common::EXACT_OUTPUTS);
+    let names: Vec<String> = std::fs::read_dir(&b)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names.iter().all(|n| !n.ends_with(".tmp")),
+        "temporary files left: {names:?}"
+    );
+}
+
+/// Kill, resume, kill the resumed run at a different point, …, then finish:
+/// still the uninterrupted result.
+#[test]
+fn repeated_kills_during_resumes_still_converge() {
+    let d = common::tmp();
+    let (a, b) = (d.path().join("a"), d.path().join("b"));
+    let lines = |p: &Path| {
+        std::fs::read(p.join("timeseries.csv"))
+            .map(|t| t.iter().filter(|&&c| c == b'\n').count())
+            .unwrap_or(0)
+    };
+    let mut target = 26;
+    for cycle in 0..4 {
+        let mut cmd = common::capfilm();
+        if cycle == 0 {
+            cmd.args(kill_args(&b));
+        } else {
+            cmd.args(["run", "--resume", b.to_str().unwrap()]);
+        }
+        let mut child = cmd
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn");
+        // kill at staggered points: a few rows, then a few more, …
+        common::wait_until(Duration::from_secs(60), || {
+            b.join(CHECKPOINT).exists() && lines(&b) >= target
+        });
+        std::thread::sleep(Duration::from_millis(7 * cycle as u64));
+        let _ = child.kill();
+        child.wait().unwrap();
+        common::parse_timeseries(&b.join("timeseries.csv"));
+        common::parse_xyz(&b.join("trajectory.xyz"));
+        target = lines(&b) + 25;
+        if b.join("final.csv").exists() {
+            break;
+        }
+    }
+    assert_success(
+        "final resume",
+        &run(&["run", "--resume", b.to_str().unwrap()]),
+    );
+    let args = kill_args(&a);
+    let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+    assert_success("uninterrupted", &run(&args));
+    assert_same_files("kills + resumes", &a, &b, &common::EXACT_OUTPUTS);
+}
