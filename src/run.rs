@@ -210,7 +210,19 @@ pub fn run(r: &Resolved, out: &Path, progress: &mut dyn FnMut(Progress)) -> Resu
         &out.join("scene.resolved.toml"),
         r.scene.to_toml().as_bytes(),
     )?;
-    for stale in [CHECKPOINT, CHECKPOINT_LAST_GOOD] {
+    // outputs of an earlier run in the same directory would otherwise sit
+    // beside this run's files (and pass for its results if it fails)
+    for stale in [
+        CHECKPOINT,
+        CHECKPOINT_LAST_GOOD,
+        "final.csv",
+        "rdf.csv",
+        "summary.json",
+        "trajectory.xyz",
+        "iof_nbl.svg",
+        "rdf.svg",
+        "snapshot.svg",
+    ] {
         let _ = std::fs::remove_file(out.join(stale));
     }
     let o = &r.scene.output;

@@ -247,3 +247,37 @@ fn repeated_kills_during_resumes_still_converge() {
     assert_success("uninterrupted", &run(&args));
     assert_same_files("kills + resumes", &a, &b, &common::EXACT_OUTPUTS);
 }
+
+/// A failed run in a directory that held an earlier, successful run must not
+/// leave that run's results beside its own partial outputs.
+#[test]
+fn a_failed_rerun_leaves_no_stale_results() {
+    let d = common::tmp();
+    let out = d.path().join("run");
+    assert_success("first run", &run_into(&out, &[], 20));
+    assert!(out.join("final.csv").exists() && out.join("summary.json").exists());
+    let o = run_into(
+        &out,
+        &[
+            "solver.method=euler",
+            "solver.dt_s=3e-8",
+            "output.t_end_s=1e-4",
+            "output.interval_s=3e-7",
+            "output.trajectory_interval_s=0",
+        ],
+        40,
+    );
+    assert_clean_failure("failed rerun", &o, &["non-finite"]);
+    for stale in [
+        "final.csv",
+        "rdf.csv",
+        "summary.json",
+        "trajectory.xyz",
+        "snapshot.svg",
+    ] {
+        assert!(
+            !out.join(stale).exists(),
+            "stale {stale} left from the first run"
+        );
+    }
+}

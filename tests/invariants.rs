@@ -15,9 +15,9 @@ fn momentum(sim: &Simulation) -> [f64; 2] {
     let n = sim.n();
     let m = &sim.sys.particles.mass;
     let mut p = [0.0; 2];
-    for i in 0..n {
-        p[0] += m[i] * sim.y[2 * n + 2 * i];
-        p[1] += m[i] * sim.y[2 * n + 2 * i + 1];
+    for (i, mi) in m.iter().enumerate() {
+        p[0] += mi * sim.y[2 * n + 2 * i];
+        p[1] += mi * sim.y[2 * n + 2 * i + 1];
     }
     p
 }
