@@ -421,6 +421,8 @@ fn bad_positions_files_for_analyze() {
         "1e-6",
     ]);
     assert_clean_failure("analyze missing file", &o, &["nope.csv"]);
+    let o = run(&["analyze", d.path().to_str().unwrap(), "--box", "1e-6"]);
+    assert_clean_failure("analyze a directory", &o, &["cannot read"]);
     // output directory under a regular file
     let csv = d.path().join("p.csv");
     std::fs::write(&csv, &ok2).unwrap();
