@@ -75,6 +75,10 @@ pub struct ParticlesSpec {
     /// Explicit placement instead of random.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub positions_m: Option<Vec<[f64; 2]>>,
+    /// Overlap explicit positions may have, as a fraction of the smaller
+    /// radius of the pair (0: none; e.g. 0.1 to restart from a `final.csv`
+    /// with particles in contact).
+    pub allowed_overlap_fraction: f64,
     /// Initial velocities for the inertial model (default: at rest).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub velocities_m_s: Option<Vec<[f64; 2]>>,
@@ -89,6 +93,7 @@ impl Default for ParticlesSpec {
             fractions: vec![1.0],
             density_kg_m3: 1250.0,
             positions_m: None,
+            allowed_overlap_fraction: 0.0,
             velocities_m_s: None,
         }
     }
@@ -382,6 +387,20 @@ pub struct SolverSpec {
     pub h_init_s: Option<f64>,
     /// A step below this stops the run as a step-size collapse.
     pub h_min_s: f64,
+    /// Jacobian of the Rosenbrock schemes: `auto` (ros34pw2: exact with LU
+    /// up to 50 particles, the SPD approximation with sparse Cholesky above;
+    /// ros3p, rodas4: exact with LU),
+    /// `exact` or `spd-approx` (W-methods only: ros34pw2).
+    pub jacobian: JacobianChoice,
+}
+
+/// Which Jacobian the Rosenbrock schemes use.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum JacobianChoice {
+    Auto,
+    Exact,
+    SpdApprox,
 }
 
 impl Default for SolverSpec {
@@ -393,6 +412,7 @@ impl Default for SolverSpec {
             h_max_s: None,
             h_init_s: None,
             h_min_s: 1.0e-18,
+            jacobian: JacobianChoice::Auto,
         }
     }
 }
@@ -401,8 +421,9 @@ impl Default for SolverSpec {
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum RebuildPolicy {
-    /// When a particle moved more than `displacement_fraction` × smallest
-    /// radius since the last build.
+    /// Triangulate again when a particle moved more than
+    /// `displacement_fraction` × smallest radius since the last
+    /// triangulation; the short-range list has its own exact skin rule.
     Displacement,
     /// Before every step.
     EveryStep,
@@ -412,16 +433,19 @@ pub enum RebuildPolicy {
 #[serde(deny_unknown_fields, default)]
 pub struct NeighborsSpec {
     pub rebuild: RebuildPolicy,
-    /// Rebuild threshold in units of the smallest radius; the short-range pair
-    /// list carries a skin of twice this, so it is exact between rebuilds.
+    /// Re-triangulation threshold in units of the smallest radius.
     pub displacement_fraction: f64,
+    /// Skin of the short-range pair list in units of the smallest radius; the
+    /// list is rebuilt when a particle moved half of it, so it stays exact.
+    pub skin_fraction: f64,
 }
 
 impl Default for NeighborsSpec {
     fn default() -> Self {
         NeighborsSpec {
             rebuild: RebuildPolicy::Displacement,
-            displacement_fraction: 0.1,
+            displacement_fraction: 0.25,
+            skin_fraction: 0.2,
         }
     }
 }
@@ -513,8 +537,16 @@ impl Scene {
 
     fn from_table(table: toml::Table, origin: &str) -> Result<Scene> {
         check_keys(&table, &schema(), "", origin)?;
-        Scene::deserialize(toml::Value::Table(table))
-            .map_err(|e| Error::Scene(format!("scene file '{origin}': {}", one_line(e.message()))))
+        Scene::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
+            let msg = plain_serde_message(&one_line(e.message()));
+            match find_bad_leaf(&table, &[]) {
+                Some((path, v)) => Error::Scene(format!(
+                    "scene file '{origin}': {path} = {} is not allowed: {msg}",
+                    short_value(&v)
+                )),
+                None => Error::Scene(format!("scene file '{origin}': {msg}")),
+            }
+        })
     }
 
     /// The scene as TOML text (every value, defaults included).
@@ -525,6 +557,53 @@ impl Scene {
 
 fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// The first leaf value (as a key path) that does not deserialise on its
+/// own, so a type error can name its key (serde's message does not).
+fn find_bad_leaf(table: &toml::Table, prefix: &[&str]) -> Option<(String, toml::Value)> {
+    for (k, v) in table {
+        let mut path = prefix.to_vec();
+        path.push(k);
+        if let toml::Value::Table(sub) = v {
+            if let Some(hit) = find_bad_leaf(sub, &path) {
+                return Some(hit);
+            }
+            continue;
+        }
+        let mut single = toml::Value::Table(toml::Table::new());
+        let mut t = &mut single;
+        for p in &path {
+            let toml::Value::Table(tt) = t else { break };
+            t = tt
+                .entry(p.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        }
+        *t = v.clone();
+        if Scene::deserialize(single).is_err() {
+            return Some((path.join("."), v.clone()));
+        }
+    }
+    None
+}
+
+/// A value for an error message, cut to a readable length.
+fn short_value(v: &toml::Value) -> String {
+    let s = one_line(&v.to_string());
+    if s.chars().count() > 60 {
+        format!("{}…", s.chars().take(57).collect::<String>())
+    } else {
+        s
+    }
+}
+
+/// serde's type names in words a scene author knows.
+fn plain_serde_message(msg: &str) -> String {
+    msg.replace("expected f64", "expected a number")
+        .replace("expected usize", "expected a whole number ≥ 0")
+        .replace("expected u64", "expected a whole number ≥ 0")
+        .replace("expected u32", "expected a whole number ≥ 0")
+        .replace("expected a sequence", "expected an array [..]")
 }
 
 /// A table holding every key the schema has (Options filled in), used to

@@ -62,6 +62,24 @@ pub struct ForceField {
     pub drag: bool,
 }
 
+/// Constants of one pair, computed once per neighbour build so the force
+/// loop does no division that does not depend on the positions.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairConst {
+    /// 2πγ Q_i Q_j (capillary).
+    pub capillary: f64,
+    /// R_i + R_j.
+    pub rsum: f64,
+    /// Dashpot coefficient 2β sqrt(m_ij k_p).
+    pub dashpot: f64,
+    /// A R_ij / 6 (vdW).
+    pub vdw: f64,
+    /// 6πμ R_ij² (lubrication).
+    pub lubrication: f64,
+    /// Lubrication range d_lub.
+    pub lubrication_range: f64,
+}
+
 /// 2×2 blocks of one pair: K = ∂F_i/∂r (r = x_j − x_i) and D = ∂F_i/∂(v_j − v_i),
 /// row-major [a00, a01, a10, a11].
 #[derive(Clone, Copy, Debug, Default)]
@@ -90,7 +108,9 @@ impl ForceField {
     }
 
     /// The summed pair term of pair (i, j) at distance `l` and normal
-    /// velocity `vn`.
+    /// velocity `vn` (`None`: velocity-dependent terms left out, as in the
+    /// overdamped model and the conservative part of the damping split).
+    /// Each short-range force is evaluated only inside its range.
     #[inline]
     pub fn pair_term(
         &self,
@@ -99,7 +119,7 @@ impl ForceField {
         i: usize,
         j: usize,
         l: f64,
-        vn: f64,
+        vn: Option<f64>,
     ) -> PairTerm {
         let mut t = PairTerm::default();
         if flags & CAPILLARY != 0 {
@@ -111,19 +131,76 @@ impl ForceField {
             let (ri, rj) = (p.radius[i], p.radius[j]);
             let rsum = ri + rj;
             let gap = l - rsum;
-            let r_red = ri * rj / rsum;
-            if let Some(c) = &self.contact {
-                let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-                t += c.term(gap, vn, m_red);
+            if gap < 0.0 {
+                if let Some(c) = &self.contact {
+                    let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+                    t += c.term(gap, vn.unwrap_or(0.0), m_red);
+                }
             }
-            if let Some(v) = &self.vdw {
-                t += v.term(gap, r_red);
-            }
-            if let Some(lu) = &self.lubrication {
-                t += lu.term(gap, vn, r_red);
+            let in_vdw = self.vdw.is_some_and(|v| gap < v.cutoff_gap);
+            let lub = match (&self.lubrication, vn) {
+                (Some(lu), Some(vn)) => Some((lu, vn)),
+                _ => None,
+            };
+            if in_vdw || lub.is_some() {
+                let r_red = ri * rj / rsum;
+                if let (true, Some(v)) = (in_vdw, &self.vdw) {
+                    t += v.term(gap, r_red);
+                }
+                if let Some((lu, vn)) = lub {
+                    t += lu.term(gap, vn, r_red);
+                }
             }
         }
         t
+    }
+
+    /// Per-pair constants of a pair list.
+    pub fn pair_consts(&self, p: &Particles, pl: &PairList) -> Vec<PairConst> {
+        pl.pairs
+            .iter()
+            .map(|&[i, j]| {
+                let (i, j) = (i as usize, j as usize);
+                let (ri, rj) = (p.radius[i], p.radius[j]);
+                let r_red = ri * rj / (ri + rj);
+                let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+                let (lub, range) = self.lubrication.map_or((0.0, 0.0), |l| l.prefactor(r_red));
+                PairConst {
+                    capillary: self.capillary.as_ref().map_or(0.0, |c| c.prefactor(i, j)),
+                    rsum: ri + rj,
+                    dashpot: self.contact.map_or(0.0, |c| c.damping(m_red)),
+                    vdw: self.vdw.map_or(0.0, |v| v.prefactor(r_red)),
+                    lubrication: lub,
+                    lubrication_range: range,
+                }
+            })
+            .collect()
+    }
+
+    /// The scalar pair force s (> 0 attracts) alone, from the pair's
+    /// constants: the hot path of [`ForceField::eval`], the same formulas as
+    /// [`ForceField::pair_term`] without the derivatives.
+    #[inline]
+    pub fn pair_force(&self, c: &PairConst, flags: u8, l: f64, inv_l: f64, vn: Option<f64>) -> f64 {
+        let mut s = 0.0;
+        if flags & CAPILLARY != 0 {
+            if let Some(cap) = &self.capillary {
+                s += cap.force(c.capillary, l, inv_l);
+            }
+        }
+        if flags & SHORT != 0 {
+            let gap = l - c.rsum;
+            if let Some(ct) = &self.contact {
+                s += ct.force(gap, vn.unwrap_or(0.0), c.dashpot);
+            }
+            if let Some(v) = &self.vdw {
+                s += v.force(gap, c.vdw);
+            }
+            if let (Some(lu), Some(vn)) = (&self.lubrication, vn) {
+                s += lu.force(gap, vn, c.lubrication, c.lubrication_range);
+            }
+        }
+        s
     }
 
     /// Total force on every particle. `v` is `None` in the overdamped model
@@ -135,6 +212,7 @@ impl ForceField {
         p: &Particles,
         bbox: &SimBox,
         pl: &PairList,
+        consts: &[PairConst],
         x: &[[f64; 2]],
         v: Option<&[[f64; 2]]>,
         out: &mut [[f64; 2]],
@@ -150,12 +228,10 @@ impl ForceField {
                 *slot = [0.0; 2];
                 return;
             }
-            let n = [r[0] / l, r[1] / l];
-            let vn = match v {
-                Some(v) => (v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1],
-                None => 0.0,
-            };
-            let s = self.pair_term(p, pl.flags[k], i, j, l, vn).s;
+            let inv_l = 1.0 / l;
+            let n = [r[0] * inv_l, r[1] * inv_l];
+            let vn = v.map(|v| (v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1]);
+            let s = self.pair_force(&consts[k], pl.flags[k], l, inv_l, vn);
             *slot = [s * n[0], s * n[1]];
         };
         if pl.pairs.len() >= PAR_MIN_PAIRS {
@@ -234,7 +310,7 @@ impl ForceField {
                 }
                 None => (0.0, [0.0; 2]),
             };
-            let t = self.pair_term(p, pl.flags[k], i, j, l, vn);
+            let t = self.pair_term(p, pl.flags[k], i, j, l, v.map(|_| vn));
             let (a, b_, c, vt) = if psd {
                 (t.ds_dl.max(0.0), (t.s / l).max(0.0), 0.0, [0.0; 2])
             } else {

@@ -91,8 +91,25 @@ fn check_pair(r: &Resolved) -> Result<()> {
 /// Integrate until the surface gap closes (L = R_i + R_j) and locate the
 /// contact time on the solver's own solution with relative tolerance 1e-14.
 pub fn numeric_contact(r: &Resolved) -> Result<NumericContact> {
+    contact_then(r, None).map(|(c, _)| c)
+}
+
+/// Contact time, then — restarting the solver at the contact event, where
+/// the right-hand side jumps (dashpot and lubrication switch) — the overlap
+/// R_i + R_j − L at `t_end` if given.
+///
+/// Up to contact the integration uses the pre-contact force law continued
+/// smoothly past d = 0 (contact spring and dashpot off, lubrication kept with
+/// its gap floor, which is constant there, as are vdW's), so no trial step
+/// ever straddles the jump; the event is located on that smooth solution and
+/// the post-contact law takes over from the event state (the piecewise
+/// approach of the reference data).
+pub fn contact_then(r: &Resolved, t_end: Option<f64>) -> Result<(NumericContact, Option<f64>)> {
     check_pair(r)?;
-    let mut sim = Simulation::new(r)?;
+    let mut before = r.clone();
+    before.scene.contact.enabled = false;
+    before.scene.lubrication.through_contact = true;
+    let mut sim = Simulation::new(&before)?;
     sim.noise = None;
     let lc = r.radii[0] + r.radii[1];
     let g = move |y: &[f64]| distance(y) - lc;
@@ -108,7 +125,7 @@ pub fn numeric_contact(r: &Resolved) -> Result<NumericContact> {
         sim.step(t_max)?;
         if g(&sim.y) <= 0.0 {
             let (t1, y1) = (sim.t, sim.y.clone());
-            let (tc, _) = locate(
+            let (tc, yc) = locate(
                 sim.solver.as_mut(),
                 &mut sim.sys,
                 &g,
@@ -118,14 +135,30 @@ pub fn numeric_contact(r: &Resolved) -> Result<NumericContact> {
                 &y1,
                 1e-14,
             )?;
-            let st = sim.stats();
-            return Ok(NumericContact {
+            let mut st = sim.stats();
+            let overlap = match t_end {
+                Some(te) => {
+                    // the post-contact law from the event state
+                    let mut after = Simulation::with_state(r, tc, yc)?;
+                    after.noise = None;
+                    after.rebuild()?;
+                    after.advance_to(te)?;
+                    let s2 = after.stats();
+                    st.f_evals += s2.f_evals;
+                    st.accepted += s2.accepted;
+                    st.rejected += s2.rejected;
+                    Some(lc - distance(&after.y))
+                }
+                None => None,
+            };
+            let contact = NumericContact {
                 contact_time_s: tc,
                 f_evals: st.f_evals,
                 accepted_steps: st.accepted,
                 rejected_steps: st.rejected,
                 method: sim.solver.name().to_string(),
-            });
+            };
+            return Ok((contact, overlap));
         }
         if sim.t >= t_max {
             return Err(Error::Scene(format!(
@@ -227,16 +260,8 @@ impl ode_solvers::System<f64, ode_solvers::DVector<f64>> for OdeWrap {
 /// `t_ref` and convert the gap left there into a time difference
 /// Δt = (L(t_ref) − L_c)/|dL/dt|. Returns Δt / t_ref.
 pub fn dop853_cross_check(r: &Resolved, t_ref: f64) -> Result<f64> {
-    let (mut sys, _) = crate::setup::build_system(r)?;
     let y0 = crate::setup::initial_state(r)?;
-    let x = crate::system::as_points(&y0[..4]).to_vec();
-    let mut rb = crate::neighbors::rebuild::Rebuilder::new(
-        crate::scene::RebuildPolicy::Displacement,
-        1.0,
-        crate::setup::screening(r),
-    );
-    let pl = rb.build(&x, &sys.particles, &sys.bbox, &sys.forces)?;
-    sys.set_pairs(pl);
+    let sys = system_at(r, &y0)?;
     let len = distance(&y0);
     let half = 4;
     let dim = y0.len();
@@ -289,17 +314,25 @@ pub fn dop853_cross_check(r: &Resolved, t_ref: f64) -> Result<f64> {
     Ok(gap / wrap.abs() / t_ref)
 }
 
-/// dL/dt at state y.
-fn solver_system(r: &Resolved, y: &[f64]) -> Result<f64> {
+/// The particle system of a two-particle scene with its pair list built at
+/// state y (the list never changes for two particles).
+fn system_at(r: &Resolved, y: &[f64]) -> Result<crate::dynamics::ParticleSystem> {
     let (mut sys, _) = crate::setup::build_system(r)?;
     let x = crate::system::as_points(&y[..4]).to_vec();
     let mut rb = crate::neighbors::rebuild::Rebuilder::new(
         crate::scene::RebuildPolicy::Displacement,
         1.0,
+        1.0,
         crate::setup::screening(r),
     );
     let pl = rb.build(&x, &sys.particles, &sys.bbox, &sys.forces)?;
     sys.set_pairs(pl);
+    Ok(sys)
+}
+
+/// dL/dt at state y.
+fn solver_system(r: &Resolved, y: &[f64]) -> Result<f64> {
+    let mut sys = system_at(r, y)?;
     let mut dy = vec![0.0; y.len()];
     sys.rhs(0.0, y, &mut dy);
     let d = [y[2] - y[0], y[3] - y[1]];
