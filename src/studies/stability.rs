@@ -52,7 +52,9 @@ pub struct Cell {
     pub bracket: Bracket,
 }
 
-/// Map axes of the full or quick study.
+/// Map axes of the full or quick study. k_p starts at 0.3 N/m: below
+/// 2πγ sin²φ = 0.113 N/m (plus the vdW share) no resting contact exists,
+/// the 1/L attraction beats the spring at every overlap.
 pub fn axes(quick: bool) -> (Vec<f64>, Vec<f64>) {
     if quick {
         (vec![1.0, 100.0], vec![0.4e-9, 4e-9])

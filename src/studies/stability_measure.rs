@@ -67,7 +67,10 @@ pub fn pair_term(sim: &Simulation, l: f64, vn: f64) -> Result<PairTerm> {
         .position(|p| *p == [0, 1])
         .ok_or_else(|| Error::Input("the two particles are not a pair".into()))?;
     let f = sim.sys.pairs.flags[k];
-    Ok(sim.sys.forces.pair_term(&sim.sys.particles, f, 0, 1, l, vn))
+    Ok(sim
+        .sys
+        .forces
+        .pair_term(&sim.sys.particles, f, 0, 1, l, Some(vn)))
 }
 
 /// Set up the resting pair for spring `k_p` (N/m) and gap floor `d_min` (m).
@@ -106,8 +109,15 @@ pub fn resting_pair(k_p: f64, d_min: f64, opts: &StudyOptions) -> Result<Resting
         lo = d;
     }
     if !hi.is_finite() {
+        // k_p δ (2R − δ) ≤ k_p R² < 2πγQ²: the 1/L attraction wins at every
+        // overlap when k_p < 2πγ sin²φ (equal particles, vdW aside)
+        let s = &r.scene;
+        let sin_phi = s.capillary.filling_angle_deg.to_radians().sin();
+        let k_min = 2.0 * std::f64::consts::PI * s.liquid.surface_tension_n_m * sin_phi * sin_phi;
         return Err(Error::Input(format!(
-            "no static balance in overlap for k_p = {k_p:e} N/m, d_min = {d_min:e} m"
+            "no static balance in overlap for k_p = {k_p:e} N/m, d_min = {d_min:e} m: the capillary \
+             attraction 2πγQ²/L exceeds k_p δ at every overlap (a resting contact of equal particles \
+             needs k_p > 2πγ sin²φ = {k_min:.4} N/m plus the van der Waals share)"
         )));
     }
     for _ in 0..200 {
@@ -204,6 +214,7 @@ impl RestingPair {
         sim.y = self.initial_state(&probe);
         // no rebuild is needed while resting: the pair list covers the pair
         sim.rebuilder.threshold = 1e-3;
+        sim.rebuilder.skin = 2e-3;
         sim.rebuild()?;
         sim.solver.invalidate();
         let (u0, w0, e0) = self.perturbation(&sim.y);
@@ -325,6 +336,7 @@ pub fn step_trace(r: &Resolved, method: Method, rtol: f64, t_end: f64) -> Result
     let mut sim = Simulation::new(&r)?;
     sim.noise = None;
     sim.rebuilder.threshold = 1e-3;
+    sim.rebuilder.skin = 2e-3;
     sim.rebuild()?;
     let tab =
         lin::tableau_of(Method::Dopri5).ok_or_else(|| Error::Input("no DOPRI5 tableau".into()))?;

@@ -51,18 +51,28 @@ pub fn write(out: &Path, opts: &StudyOptions, i: &Inputs) -> Result<serde_json::
         i.map_s
     ));
     rep.section("Linear-stability prediction");
-    rep.para(
+    let soft = i
+        .pairs
+        .iter()
+        .min_by(|a, b| a.k_p.total_cmp(&b.k_p))
+        .unwrap_or(i.paper);
+    rep.para(&format!(
         "Linearised about the resting contact, the separation u = L − L_eq obeys u'' = −a u − b u' with \
-         a = (∂s/∂L)/m_ij (k_p minus the capillary softening 2πγQ²/L², which is 40 % of k_p = 0.1 N/m) and \
+         a = (∂s/∂L)/m_ij (k_p minus the capillary softening 2πγQ²/L², {:.0} % of k_p at k_p = {} N/m) and \
          b = (∂s/∂v_n)/m_ij + ζ/m (dashpot 2β sqrt(m_ij k_p), lubrication 6πμR_ij²/d_min, Stokes drag); the \
          centre-of-mass and tangential modes have (a, b) = (0, ζ/m). The prediction is the largest h with \
          spectral radius ≤ 1 of the method's one-step matrix on this 2×2 system, minimised over both modes: \
          for Euler, Heun and RK4, M = R(hJ) with the stability polynomial R (|R(hλ)| ≤ 1 for both eigenvalues \
-         λ of J; real intervals 2, 2 and 2.785); for `verlet-explicit` (forces at (x_{n+1}, v_{n+1/2})), \
-         M = [[1 − h²a, h(1 − hb)], [−ha, 1 − hb]] on (u_n, v_{n−1/2}), i.e. h²a + 2hb ≤ 4 (2/ω undamped, \
+         λ of J; real intervals 2, 2 and 2.785); for `verlet-explicit` (forces at (x_{{n+1}}, v_{{n+1/2}})), \
+         M = [[1 − h²a, h(1 − hb)], [−ha, 1 − hb]] on (u_n, v_{{n−1/2}}), i.e. h²a + 2hb ≤ 4 (2/ω undamped, \
          ≈ 2/b when damping dominates); for `verlet` (damping split off and integrated exactly, Shardlow), \
-         M = D V D with D = diag(1, e^{−bh/2}), stable iff h ≤ 2/ω, ω = sqrt(a), whatever the damping.",
-    );
+         M = D V D with D = diag(1, e^{{−bh/2}}), stable iff h ≤ 2/ω, ω = sqrt(a), whatever the damping. The map starts at k_p = {} N/m: below 2πγ sin²φ = 0.113 N/m (plus the van der \
+         Waals share) no resting contact exists, since k_p δ(2R − δ) ≤ k_p R² stays below 2πγQ² and the 1/L \
+         attraction beats the spring at every overlap (k_p = 0.1 N/m collapses).",
+        100.0 * (1.0 - soft.stiffness / soft.k_p),
+        soft.k_p,
+        soft.k_p
+    ));
     let mut rows = Vec::new();
     for rp in i.pairs {
         let mut row = vec![

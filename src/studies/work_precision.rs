@@ -4,7 +4,7 @@
 //! chart with f-evaluations on y). Problems: `work_precision_problems`;
 //! running and timing a point: `work_precision_runner`.
 
-use super::report::{loglog_fit, sci, Report};
+use super::report::{sci, Report};
 use super::work_precision_problems::{self as problems, Problem};
 use super::work_precision_runner::{measure, Algo, Point, Timing};
 use super::StudyOptions;
@@ -70,18 +70,6 @@ pub fn cheapest<'a>(
     pts.iter()
         .filter(|p| p.problem == problem && p.method == method && ok(p) && p.error <= target)
         .min_by(|a, b| a.time_s.total_cmp(&b.time_s))
-}
-
-/// Slope of log(error) against log(rtol) of an adaptive method (tolerance
-/// proportionality: 1 is ideal).
-pub fn tolerance_slope(pts: &[Point], problem: &str, method: &str) -> (f64, usize) {
-    let xy: Vec<(f64, f64)> = pts
-        .iter()
-        .filter(|p| p.problem == problem && p.method == method && ok(p) && p.param_kind == "rtol")
-        .map(|p| (p.param, p.error))
-        .collect();
-    let (s, _, n) = loglog_fit(&xy);
-    (s, n)
 }
 
 fn write_csv(path: &Path, pts: &[Point]) -> Result<()> {
@@ -232,22 +220,13 @@ fn method_table(p: &Problem, pts: &[Point]) -> Vec<Vec<String>> {
                 None => "—".into(),
             });
         }
-        row.push(if a.is_adaptive() {
-            let (s, n) = tolerance_slope(pts, p.key, &name);
-            if n >= 3 {
-                format!("{s:.2}")
-            } else {
-                "—".into()
-            }
-        } else {
-            let xy: Vec<(f64, f64)> = good.iter().map(|q| (q.param, q.error)).collect();
-            let (s, _, n) = loglog_fit(&xy);
-            if n >= 3 {
-                format!("order {s:.2}")
-            } else {
-                "—".into()
-            }
-        });
+        row.push(
+            match super::work_precision_summary::local_slope(pts, p.key, &name) {
+                Some(s) if a.is_adaptive() => format!("{s:.2}"),
+                Some(s) => format!("order {s:.2}"),
+                None => "—".into(),
+            },
+        );
         let fails: Vec<String> = mine
             .iter()
             .filter(|q| !ok(q))
@@ -331,7 +310,12 @@ fn write_report(
     rep.table(&["key", "problem", "reference"], &problems_rows);
     rep.para(
         "Error: for the two-particle problems, the maximum over the reference grid (500 times for 1/L and K1, \
-         2978 for the contact cases) of |L − L_ref| / L0, with L(t_k) from each method's dense output; for \
+         2978 for the contact cases) of |L − L_ref| / L0, with L(t_k) the method's own solution at t_k as a stop: \
+         a fresh solver of the same method takes the partial step from the start of the accepted step containing \
+         t_k to t_k (adaptive: first trial step t_k − t_n), without changing the run's step sequence — what a run \
+         that stops at output times reports, free of interpolation error. The CSV also has `error_dense`, the \
+         same maximum from the dense output (dopri5: native 4th-order interpolant; every other method: cubic \
+         Hermite). For \
          `many`, the RMS over particles of the position difference at t_end against the reference run, divided \
          by the mean radius. `many` freezes the pair graph of t = 0 (rebuild threshold 1 µm, no rebuild \
          happens before t_end — checked): with rebuilds, the pair set would change at step-dependent times and \
@@ -359,7 +343,7 @@ fn write_report(
                 "time to ≤ 1e-4",
                 "time to ≤ 1e-7",
                 "time to ≤ 1e-10",
-                "error vs rtol slope / order in Δt",
+                "median local slope: error vs rtol / order in Δt",
                 "failures",
             ],
             &method_table(p, pts),

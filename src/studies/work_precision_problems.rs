@@ -57,6 +57,10 @@ pub struct Problem {
     /// never need a rebuild (the pair set is fixed); `many` freezes the pair
     /// graph of t = 0 so that the ODE does not change between methods.
     pub rebuild_threshold: f64,
+    /// Skin of the short-range list (m; `None`: the scene's). The short list
+    /// is exact whatever its rebuilds, so only two-particle problems set it
+    /// (large, so that no rebuild invalidates the solver's caches).
+    pub skin: Option<f64>,
     /// Fixed-step methods and their steps.
     pub fixed: Vec<Method>,
     pub dts: Vec<f64>,
@@ -109,8 +113,15 @@ fn grid_index(rows: &[(f64, f64)], spacing: f64, name: &str) -> Result<Vec<u64>>
         .collect()
 }
 
+/// Every problem lowers the step-size floor from 1e-18 s to 1e-21 s: a step
+/// straddling a contact onset (where lubrication hands over to the dashpot,
+/// a jump of the damping force) has a local error ≈ h·Δa, so tight
+/// tolerances need steps below 1e-18 s there (there is no event restart).
+pub const H_MIN_SET: &str = "solver.h_min_s=1e-21";
+
 fn sets_with(base: &[&str], opts: &StudyOptions) -> Vec<String> {
     let mut v: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+    v.push(H_MIN_SET.into());
     v.extend(opts.sets.iter().cloned());
     v
 }
@@ -174,6 +185,7 @@ pub fn case_a(opts: &StudyOptions) -> Result<Problem> {
         measure: separation(&rows, 0.8e-9, 1e-6, "caseA_ref.csv")?,
         reference: "closed form L(t) = sqrt(L0² − 2Ct), tabulated in data/reference/two_particle/caseA_ref.csv".into(),
         rebuild_threshold: 1e-3,
+        skin: Some(2e-3),
         fixed: OVERDAMPED_FIXED.to_vec(),
         dts: geometric(t_end / 32.0, 0.5, n_dt),
         adaptive: ADAPTIVE.to_vec(),
@@ -207,6 +219,7 @@ pub fn case_c(opts: &StudyOptions) -> Result<Problem> {
         measure: separation(&rows, t_c / 500.0, 2e-6, "caseC_ref.csv")?,
         reference: "quadrature of t(L) = ∫ dL / rate(L) (mpmath) inverted by root finding, tabulated in data/reference/two_particle/caseC_ref.csv".into(),
         rebuild_threshold: 1e-3,
+        skin: Some(2e-3),
         fixed: OVERDAMPED_FIXED.to_vec(),
         dts: geometric(t_end / 32.0, 0.5, n_dt),
         adaptive: ADAPTIVE.to_vec(),
@@ -264,6 +277,7 @@ fn case_e_common(
         measure: separation(rows, 1e-10, 1e-6, "caseE_ref.csv")?,
         reference,
         rebuild_threshold: 1e-3,
+        skin: Some(2e-3),
         fixed: INERTIAL_FIXED.to_vec(),
         dts: geometric(t_end / 1024.0, 0.5, n_dt),
         adaptive: ADAPTIVE.to_vec(),
@@ -313,6 +327,7 @@ pub fn sample_separation(
     let mut sim = Simulation::with_state(r, 0.0, y0.to_vec())?;
     sim.noise = None;
     sim.rebuilder.threshold = threshold;
+    sim.rebuilder.skin = 2.0 * threshold;
     sim.rebuild()?;
     let mut out = Sampled {
         tstop: Vec::with_capacity(grid.len()),
@@ -368,30 +383,40 @@ pub fn distance(y: &[f64]) -> f64 {
     (dx * dx + dy * dy).sqrt()
 }
 
-/// The tightest in-code reference: rodas4 at rtol 1e-12, or (when the
-/// Rosenbrock solvers are unavailable) dop853 at rtol 1e-13. Returns the
-/// values, the description and the cross-check difference against the other.
+/// An in-code reference: the run `primary` (method, rtol), cross-checked
+/// against each of `checks`; returns the values and a description with the
+/// cross-check differences (a failed cross-check is reported, not fatal).
 fn tight_reference<T>(
+    primary: (Method, f64),
+    checks: &[(Method, f64)],
     run: impl Fn(Method, f64) -> Result<T>,
     diff: impl Fn(&T, &T) -> f64,
 ) -> Result<(T, String)> {
-    let dop = run(Method::Dop853, 1e-13);
-    match run(Method::Rodas4, 1e-12) {
-        Ok(ro) => {
-            let note = match &dop {
-                Ok(d) => format!(
-                    "rodas4 at rtol 1e-12; dop853 at rtol 1e-13 agrees to {:.1e}",
-                    diff(&ro, d)
-                ),
-                Err(e) => format!("rodas4 at rtol 1e-12 (dop853 cross-check failed: {e})"),
-            };
-            Ok((ro, note))
-        }
-        Err(e) => {
-            let d = dop?;
-            Ok((d, format!("dop853 at rtol 1e-13 (rodas4 unavailable: {e})")))
-        }
+    let reference = run(primary.0, primary.1)?;
+    let mut notes = Vec::new();
+    for &(m, tol) in checks {
+        notes.push(match run(m, tol) {
+            Ok(c) => format!(
+                "{} at rtol {tol:.0e} differs by {:.1e}",
+                m.name(),
+                diff(&reference, &c)
+            ),
+            Err(e) => format!("{} at rtol {tol:.0e} failed: {e}", m.name()),
+        });
     }
+    Ok((
+        reference,
+        format!(
+            "{} at rtol {:.0e}{}",
+            primary.0.name(),
+            primary.1,
+            if notes.is_empty() {
+                String::new()
+            } else {
+                format!(" (cross-checks: {})", notes.join("; "))
+            }
+        ),
+    ))
 }
 
 fn with_method(r: &Resolved, m: Method, rtol: f64) -> Resolved {
@@ -409,6 +434,8 @@ pub fn case_e_stiff(opts: &StudyOptions) -> Result<Problem> {
     let y0 = crate::setup::initial_state(&r)?;
     let grid: Vec<f64> = rows.iter().map(|r| r.0).collect();
     let (l_ref, note) = tight_reference(
+        (Method::Rodas4, 1e-12),
+        &[(Method::Dop853, 1e-13)],
         |m, rtol| {
             sample_separation(&with_method(&r, m, rtol), &y0, 1e-3, 2e-6, &grid).map(|s| s.tstop)
         },
@@ -437,6 +464,7 @@ pub fn many_sets(n: usize, t_end: f64) -> Vec<String> {
         "brownian.enabled=false".into(),
         format!("output.t_end_s={t_end:e}"),
         "name=\"wp-many\"".into(),
+        H_MIN_SET.into(),
     ]
 }
 
@@ -463,7 +491,16 @@ pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
     let y0 = crate::setup::initial_state(&r)?;
     let mean_radius = r.radii.iter().sum::<f64>() / r.n as f64;
     let bbox = crate::system::SimBox::new(r.side, r.scene.bbox.boundary);
+    // rodas4 at rtol 1e-12 takes ~65 s on 200 particles against ~4 s for
+    // dop853 at 1e-13 (which agrees with it to 2e-11)
+    let checks: &[(Method, f64)] = if opts.quick {
+        &[(Method::Dop853, 1e-12)]
+    } else {
+        &[(Method::Dop853, 1e-12), (Method::Rodas4, 1e-10)]
+    };
     let ((x_ref, builds), note) = tight_reference(
+        (Method::Dop853, 1e-13),
+        checks,
         |m, rtol| final_positions(&with_method(&r, m, rtol), &y0, t_end),
         |a, b| rms_diff(&a.0, &b.0, &bbox) / mean_radius,
     )?;
@@ -487,6 +524,7 @@ pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
         measure: Measure::FinalPositions { x_ref, mean_radius },
         reference: format!("in-code: {note} (RMS position difference / mean radius)"),
         rebuild_threshold: MANY_THRESHOLD,
+        skin: None,
         fixed: INERTIAL_FIXED.to_vec(),
         dts: geometric(t_end / 512.0, 0.5, n_dt),
         adaptive: ADAPTIVE.to_vec(),
@@ -495,6 +533,7 @@ pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
         } else {
             geometric(1e-3, 0.1, 7)
         },
+        // the reference is good to ~2e-11 (cross-checks)
         ode_solvers: false,
         budget_s: 4.0,
         resolved: r,

@@ -6,9 +6,7 @@
 //! counters. `ode_solvers`' Dopri5 / Dop853 are wrapped around the same
 //! right-hand side (non-dimensionalised as in `two_particle`).
 
-use super::work_precision_problems::{
-    distance, final_positions, rms_diff, sample_separation, Measure, Problem,
-};
+use super::work_precision_problems::{distance, rms_diff, sample_separation, Measure, Problem};
 use crate::error::{Error, Result};
 use crate::scene::{Method, Resolved};
 use crate::simulation::Simulation;
@@ -102,33 +100,30 @@ fn configured(p: &Problem, m: Method, param: f64) -> Resolved {
 }
 
 /// Integrate to t_end without observation; returns wall time and stats.
-fn timed_native(p: &Problem, r: &Resolved) -> Result<(f64, StepStats)> {
+fn timed_native(p: &Problem, r: &Resolved) -> Result<(f64, StepStats, Vec<[f64; 2]>)> {
     let mut sim = Simulation::with_state(r, 0.0, p.y0.clone())?;
     sim.noise = None;
     sim.rebuilder.threshold = p.rebuild_threshold;
+    if let Some(s) = p.skin {
+        sim.rebuilder.skin = s;
+    }
     sim.rebuild()?;
     let start = Instant::now();
     sim.advance_to(p.t_end)?;
     let dt = start.elapsed().as_secs_f64();
-    Ok((dt, sim.stats()))
+    Ok((dt, sim.stats(), sim.positions().to_vec()))
 }
 
-/// (error at stops, error of the dense output); the same for `many`.
+/// (error at stops, error of the dense output) of a two-particle problem.
 fn error_of(p: &Problem, r: &Resolved) -> Result<(f64, f64)> {
-    match &p.measure {
-        Measure::Separation {
-            grid, l_ref, l0, ..
-        } => {
-            let l = sample_separation(r, &p.y0, p.rebuild_threshold, p.t_end, grid)?;
-            Ok((max_rel(&l.tstop, l_ref, *l0), max_rel(&l.dense, l_ref, *l0)))
-        }
-        Measure::FinalPositions { x_ref, mean_radius } => {
-            let (x, _) = final_positions(r, &p.y0, p.t_end)?;
-            let bbox = crate::system::SimBox::new(r.side, r.scene.bbox.boundary);
-            let e = rms_diff(&x, x_ref, &bbox) / mean_radius;
-            Ok((e, e))
-        }
-    }
+    let Measure::Separation {
+        grid, l_ref, l0, ..
+    } = &p.measure
+    else {
+        return Err(Error::Input("error_of: not a two-particle problem".into()));
+    };
+    let l = sample_separation(r, &p.y0, p.rebuild_threshold, p.t_end, grid)?;
+    Ok((max_rel(&l.tstop, l_ref, *l0), max_rel(&l.dense, l_ref, *l0)))
 }
 
 fn max_rel(l: &[f64], l_ref: &[f64], l0: f64) -> f64 {
@@ -182,14 +177,40 @@ pub fn measure(p: &Problem, algo: Algo, param: f64, timing: Timing) -> Point {
 
 fn measure_native(p: &Problem, m: Method, param: f64, timing: Timing) -> Result<Point> {
     let r = configured(p, m, param);
-    let (error, error_dense) = error_of(p, &r)?;
-    let (first, stats) = timed_native(p, &r)?;
-    let reps = timing.reps(first);
-    let mut best = first;
-    // the error run warmed up; `first` is already a timed run
-    for _ in 1..reps {
-        let (t, _) = timed_native(p, &r)?;
-        best = best.min(t);
+    let (error, error_dense, stats, reps, best);
+    match &p.measure {
+        Measure::Separation { .. } => {
+            // the sampled error run is the warm-up; then timed runs
+            (error, error_dense) = error_of(p, &r)?;
+            let (first, st, _) = timed_native(p, &r)?;
+            stats = st;
+            reps = timing.reps(first);
+            let mut b = first;
+            for _ in 1..reps {
+                b = b.min(timed_native(p, &r)?.0);
+            }
+            best = b;
+        }
+        Measure::FinalPositions { x_ref, mean_radius } => {
+            // the error comes from the first (warm-up) run; when it took over
+            // a second it is also the time, else the minimum of the reps
+            let (first, st, x) = timed_native(p, &r)?;
+            let bbox = crate::system::SimBox::new(r.side, r.scene.bbox.boundary);
+            error = rms_diff(&x, x_ref, &bbox) / mean_radius;
+            error_dense = error;
+            stats = st;
+            if first > 1.0 {
+                reps = 1;
+                best = first;
+            } else {
+                reps = timing.reps(first);
+                let mut b = f64::INFINITY;
+                for _ in 0..reps {
+                    b = b.min(timed_native(p, &r)?.0);
+                }
+                best = b;
+            }
+        }
     }
     Ok(Point {
         problem: p.key.into(),
@@ -260,6 +281,7 @@ fn ode_wrap(p: &Problem, time: f64) -> Result<(OdeWrap, Vec<f64>)> {
     let mut rb = crate::neighbors::rebuild::Rebuilder::new(
         crate::scene::RebuildPolicy::Displacement,
         p.rebuild_threshold,
+        p.skin.unwrap_or(2.0 * p.rebuild_threshold),
         crate::setup::screening(r),
     );
     let pl = rb.build(&x, &sys.particles, &sys.bbox, &sys.forces)?;
