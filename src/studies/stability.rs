@@ -60,7 +60,7 @@ pub fn axes(quick: bool) -> (Vec<f64>, Vec<f64>) {
         (vec![1.0, 100.0], vec![0.4e-9, 4e-9])
     } else {
         (
-            vec![0.1, 1.0, 10.0, 100.0],
+            vec![0.3, 1.0, 10.0, 100.0],
             vec![0.2e-9, 0.4e-9, 1e-9, 4e-9],
         )
     }
@@ -112,37 +112,57 @@ fn eig_text(rp: &RestingPair) -> String {
 
 fn map_chart(out: &Path, cells: &[Cell], kps: &[f64]) -> Result<()> {
     let mut figs: Vec<Panel> = Vec::new();
+    let dmins: Vec<f64> = cells.iter().map(|c| c.d_min * 1e9).collect();
+    let lo = dmins.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = dmins.iter().cloned().fold(0.0, f64::max);
     for m in METHODS {
         let mut series = Vec::new();
+        let mut ymin = PAPER_DT;
+        let mut ymax = PAPER_DT;
         for &k in kps {
-            let pts = |pred: bool| -> Vec<(f64, f64)> {
-                cells
-                    .iter()
-                    .filter(|c| c.method == m && c.k_p == k)
-                    .map(|c| (c.d_min * 1e9, if pred { c.predicted } else { c.measured }))
-                    .collect()
-            };
-            series.push(Series::new(format!("k_p = {k} N/m measured"), pts(false)).with_markers());
-            series.push(Series::new("", pts(true)).dashed());
+            let pts: Vec<(f64, f64)> = cells
+                .iter()
+                .filter(|c| c.method == m && c.k_p == k)
+                .map(|c| (c.d_min * 1e9, c.measured))
+                .collect();
+            for p in &pts {
+                ymin = ymin.min(p.1);
+                ymax = ymax.max(p.1);
+            }
+            series.push(Series::new(format!("k_p = {k} N/m"), pts).with_markers());
         }
-        let dmin_range: Vec<f64> = cells.iter().map(|c| c.d_min * 1e9).collect();
-        let lo = dmin_range.iter().cloned().fold(f64::INFINITY, f64::min);
-        let hi = dmin_range.iter().cloned().fold(0.0, f64::max);
-        series
-            .push(Series::new("paper Δt = 1e-10 s", vec![(lo, PAPER_DT), (hi, PAPER_DT)]).dashed());
+        series.push(Series::new("paper Δt = 1e-10 s", vec![(lo, PAPER_DT), (hi, PAPER_DT)]).dashed());
         figs.push((
-            format!(
-                "{} (markers: measured, dashed: linear prediction)",
-                m.name()
-            ),
+            m.name().to_string(),
             Axis::log("d_min (nm)"),
-            Axis::log("largest stable Δt (s)"),
+            // headroom above the data for the legend
+            Axis::log("largest stable Δt (s)").with_range(0.5 * ymin, 30.0 * ymax),
             series,
         ));
     }
+    let dev: Vec<Series> = METHODS
+        .iter()
+        .map(|&m| {
+            Series::new(
+                m.name(),
+                cells
+                    .iter()
+                    .filter(|c| c.method == m)
+                    .map(|c| (c.d_min * 1e9, 100.0 * (c.measured / c.predicted - 1.0)))
+                    .collect(),
+            )
+            .scatter()
+        })
+        .collect();
+    figs.push((
+        "measured / predicted − 1, every k_p".into(),
+        Axis::log("d_min (nm)"),
+        Axis::linear("deviation (%)").with_range(-0.1, 0.1),
+        dev,
+    ));
     panels(
         &out.join("stability_map.svg"),
-        "Largest stable fixed step of a pair resting in contact (lubrication through contact)",
+        "Largest stable fixed step (measured) of a pair resting in contact, lubrication through contact",
         &figs,
         2,
     )
@@ -169,7 +189,7 @@ fn trace_chart(out: &Path, traces: &[StepTrace]) -> Result<()> {
         &out.join("dopri5_steps.svg"),
         "Accepted step sizes, stiff case E (through-contact lubrication, d_min = 0.4 nm), rtol = 1e-6",
         &Axis::linear("t (s)"),
-        &Axis::log("h (s)"),
+        &Axis::log("h (s)").with_range(5e-12, 3e-6),
         &series,
     )
 }

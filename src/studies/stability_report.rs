@@ -119,7 +119,7 @@ pub fn write(out: &Path, opts: &StudyOptions, i: &Inputs) -> Result<serde_json::
     rep.table(&header, &rows);
     rep.figure(
         "stability_map.svg",
-        "Largest stable Δt against d_min, one line per k_p: measured (markers) and predicted (dashed); the paper's Δt = 1e-10 s as a horizontal line",
+        "Largest stable Δt (measured) against d_min, one line per k_p, the paper's Δt = 1e-10 s dashed; last panel: deviation of the measured limit from the linear prediction",
     );
     let worst = i
         .cells
@@ -131,15 +131,32 @@ pub fn write(out: &Path, opts: &StudyOptions, i: &Inputs) -> Result<serde_json::
         .iter()
         .filter(|c| c.bracket.contains(c.predicted, 1e-6))
         .count();
+    let miss = i
+        .cells
+        .iter()
+        .map(|c| {
+            if c.predicted < c.bracket.stable {
+                c.bracket.stable / c.predicted - 1.0
+            } else if c.predicted > c.bracket.unstable {
+                1.0 - c.bracket.unstable / c.predicted
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, f64::max);
     rep.para(&format!(
         "The measurement does not use the prediction: Δt doubles from 1e-13 s until a run is unstable, then \
          bisection narrows the bracket [largest stable, smallest unstable] to a relative width of {}; the table \
          shows its midpoint. Measured and predicted limits agree to within {:.2} % at every map point and for \
-         every method; the prediction lies inside the measured bracket in {inside} of {} cells. \
-         `stability_map.csv` has every number (method_index 0–4 = {}).",
+         every method; the prediction lies inside the measured bracket in {inside} of {} cells, and misses it \
+         elsewhere by at most {:.3} %, the resolution of a finite run (a mode with spectral radius 1 + η grows \
+         undetected over {} steps when η ≲ 1e-5, and an amplification just below 1 may still read as growth \
+         through the transient). `stability_map.csv` has every number (method_index 0–4 = {}).",
         sci(i.rel, 1),
         100.0 * worst,
         i.cells.len(),
+        100.0 * miss,
+        i.steps,
         METHODS.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ")
     ));
 
