@@ -19,8 +19,10 @@ pub mod timestep;
 pub mod two_particle;
 pub mod two_particle_study;
 pub mod work_precision;
+pub mod work_precision_ode;
 pub mod work_precision_problems;
 pub mod work_precision_runner;
+pub mod work_precision_sampling;
 pub mod work_precision_summary;
 
 use crate::error::{Error, Result};

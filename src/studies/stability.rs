@@ -131,7 +131,8 @@ fn map_chart(out: &Path, cells: &[Cell], kps: &[f64]) -> Result<()> {
             }
             series.push(Series::new(format!("k_p = {k} N/m"), pts).with_markers());
         }
-        series.push(Series::new("paper Δt = 1e-10 s", vec![(lo, PAPER_DT), (hi, PAPER_DT)]).dashed());
+        series
+            .push(Series::new("paper Δt = 1e-10 s", vec![(lo, PAPER_DT), (hi, PAPER_DT)]).dashed());
         figs.push((
             m.name().to_string(),
             Axis::log("d_min (nm)"),

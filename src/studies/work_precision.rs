@@ -104,16 +104,23 @@ fn chart(out: &Path, probs: &[Problem], pts: &[Point], fevals: bool) -> Result<(
             }
             series.push(s);
         }
-        figs.push((
-            p.key.to_string(),
-            Axis::log("error"),
-            Axis::log(if fevals {
-                "f-evaluations"
-            } else {
-                "wall time (s)"
-            }),
-            series,
-        ));
+        let ys: Vec<f64> = series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|q| q.1))
+            .filter(|v| *v > 0.0)
+            .collect();
+        let ymin = ys.iter().cloned().fold(f64::INFINITY, f64::min);
+        let ymax = ys.iter().cloned().fold(0.0, f64::max);
+        let mut yaxis = Axis::log(if fevals {
+            "f-evaluations"
+        } else {
+            "wall time (s)"
+        });
+        if ymin.is_finite() && ymax > 0.0 {
+            // headroom above the lines for the legend
+            yaxis = yaxis.with_range(0.5 * ymin, 300.0 * ymax);
+        }
+        figs.push((p.key.to_string(), Axis::log("error"), yaxis, series));
     }
     let (file, title) = if fevals {
         (

@@ -10,10 +10,12 @@
 //! | `contact-stiff` | case E with lubrication through contact and d_min = 0.4 nm (c/m_ij ≈ 4.5e10 /s) | tight in-code run (rodas4 rtol 1e-12, else dop853 rtol 1e-13), on the case E grid | same |
 //! | `many` | 200 particles, periodic, Brownian off, every force on | tight in-code run | RMS over particles of the position difference at t_end / mean radius |
 
+pub use super::work_precision_sampling::{
+    contacts, distance, final_positions, rms_diff, sample_separation, Sampled,
+};
 use super::StudyOptions;
 use crate::error::{Error, Result};
 use crate::scene::{Method, Resolved, Scene};
-use crate::simulation::Simulation;
 
 const CASE_A: &str = include_str!("../../data/reference/two_particle/caseA_ref.csv");
 const CASE_C: &str = include_str!("../../data/reference/two_particle/caseC_ref.csv");
@@ -301,88 +303,6 @@ pub fn case_e(opts: &StudyOptions) -> Result<Problem> {
     )
 }
 
-/// L on the grid from one run of `r` to `t_end`, two ways:
-///
-/// - `tstop`: the method's own solution at t_k, as if t_k had been a stop:
-///   a fresh solver of the same method takes the partial step from the start
-///   of the accepted step that contains t_k to t_k (adaptive: first trial
-///   step t_k − t_n; fixed-step: Δt = t_k − t_n), without changing the run's
-///   step sequence. This is what a run that stops at output times reports
-///   (`capfilm run` does), with no interpolation error.
-/// - `dense`: the solver's dense output at t_k (its continuous extension:
-///   DOPRI5's native 4th-order one, cubic Hermite for the others).
-#[derive(Clone, Debug, Default)]
-pub struct Sampled {
-    pub tstop: Vec<f64>,
-    pub dense: Vec<f64>,
-}
-
-pub fn sample_separation(
-    r: &Resolved,
-    y0: &[f64],
-    threshold: f64,
-    t_end: f64,
-    grid: &[f64],
-) -> Result<Sampled> {
-    let mut sim = Simulation::with_state(r, 0.0, y0.to_vec())?;
-    sim.noise = None;
-    sim.rebuilder.threshold = threshold;
-    sim.rebuilder.skin = 2.0 * threshold;
-    sim.rebuild()?;
-    let mut out = Sampled {
-        tstop: Vec::with_capacity(grid.len()),
-        dense: Vec::with_capacity(grid.len()),
-    };
-    let mut buf = vec![0.0; sim.y.len()];
-    let mut k = 0;
-    while k < grid.len() && grid[k] <= sim.t {
-        out.tstop.push(distance(&sim.y));
-        out.dense.push(distance(&sim.y));
-        k += 1;
-    }
-    let adaptive = r.scene.solver.method.is_adaptive();
-    while sim.t < t_end {
-        let (t_start, y_start) = (sim.t, sim.y.clone());
-        sim.step(t_end)?;
-        let (t0, h) = sim.solver.last_step();
-        while k < grid.len() && grid[k] <= sim.t {
-            let tk = grid[k];
-            let theta = if h > 0.0 {
-                ((tk - t0) / h).clamp(0.0, 1.0)
-            } else {
-                1.0
-            };
-            sim.solver.dense(&mut sim.sys, theta, &mut buf);
-            out.dense.push(distance(&buf));
-            if tk >= sim.t {
-                out.tstop.push(distance(&sim.y));
-            } else {
-                let mut rk = r.clone();
-                if adaptive {
-                    rk.scene.solver.h_init_s = Some(tk - t_start);
-                } else {
-                    rk.scene.solver.dt_s = tk - t_start;
-                }
-                let mut solver = crate::setup::build_solver(&rk)?;
-                let (mut t, mut y) = (t_start, y_start.clone());
-                while t < tk {
-                    solver.step(&mut sim.sys, &mut t, &mut y, tk)?;
-                }
-                out.tstop.push(distance(&y));
-            }
-            k += 1;
-        }
-    }
-    Ok(out)
-}
-
-/// Centre distance of the two particles of a state.
-pub fn distance(y: &[f64]) -> f64 {
-    let dx = y[2] - y[0];
-    let dy = y[3] - y[1];
-    (dx * dx + dy * dy).sqrt()
-}
-
 /// An in-code reference: the run `primary` (method, rtol), cross-checked
 /// against each of `checks`; returns the values and a description with the
 /// cross-check differences (a failed cross-check is reported, not fatal).
@@ -472,16 +392,6 @@ pub fn many_sets(n: usize, t_end: f64) -> Vec<String> {
 /// particle moves far enough to trigger a rebuild before t_end (checked).
 pub const MANY_THRESHOLD: f64 = 1e-6;
 
-/// Final positions of a many-particle run.
-pub fn final_positions(r: &Resolved, y0: &[f64], t_end: f64) -> Result<(Vec<[f64; 2]>, u64)> {
-    let mut sim = Simulation::with_state(r, 0.0, y0.to_vec())?;
-    sim.noise = None;
-    sim.rebuilder.threshold = MANY_THRESHOLD;
-    sim.rebuild()?;
-    sim.advance_to(t_end)?;
-    Ok((sim.positions().to_vec(), sim.rebuilder.builds))
-}
-
 /// The many-particle problem: `n` particles of the default scene.
 pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
     let mut sets = many_sets(n, t_end);
@@ -511,10 +421,11 @@ pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
         )));
     }
     let n_dt = if opts.quick { 3 } else { 7 };
+    let contacts = contacts(&x_ref, &r.radii, &bbox);
     Ok(Problem {
         key: "many",
         title: format!(
-            "{n} particles, periodic (box {:.2} µm), coverage {}, every force on, Brownian off, pair graph of t = 0, to {:.0} ns",
+            "{n} particles, periodic (box {:.2} µm), coverage {}, every force on, Brownian off, pair graph of t = 0, to {:.0} ns ({contacts} pairs in contact at t_end)",
             r.side * 1e6,
             r.scene.particles.coverage,
             t_end * 1e9
@@ -538,17 +449,4 @@ pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
         budget_s: 4.0,
         resolved: r,
     })
-}
-
-/// RMS over particles of the minimum-image distance between two position sets.
-pub fn rms_diff(a: &[[f64; 2]], b: &[[f64; 2]], bbox: &crate::system::SimBox) -> f64 {
-    let s: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(p, q)| {
-            let d = bbox.delta(*p, *q);
-            d[0] * d[0] + d[1] * d[1]
-        })
-        .sum();
-    (s / a.len().max(1) as f64).sqrt()
 }

@@ -128,8 +128,8 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
                 ),
                 _ => "no Rosenbrock row reached 1e-7".into(),
             },
-            match at(pts, k, "rosenbrock", 1e-4) {
-                Some(x) => format!("; at 1e-4 the W-method `rosenbrock` (ROS34PW2) is cheapest ({}, {} f-evaluations).", fmt_t(x.0), x.1),
+            match winner(probs.iter().find(|p| p.key == k).unwrap_or(&probs[0]), pts, 1e-4) {
+                Some((m, t)) => format!("; at error ≤ 1e-4 {m} is cheapest ({}).", fmt_t(t)),
                 None => ".".into(),
             }
         ));
@@ -204,13 +204,22 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
                 .map(|q| q.time_s / (q.accepted + q.rejected).max(1) as f64)
                 .min_by(f64::total_cmp)
         };
+        let d6 = rows(pts, k, "dopri5").find(|q| (q.param / 1e-6 - 1.0).abs() < 1e-6);
         out.push(format!(
-            "- **`many`** (200 particles, contacts forming): {}{}. Every method meets the contact onsets (a jump of the \
-             damping force at d = 0, where lubrication hands over to the dashpot), which cost many rejected steps. The \
-             Rosenbrock methods pay {} (rosenbrock), {} (rodas4) per step attempt for the sparse factorisation, against \
-             {} for a dopri5 step, so on this mostly non-stiff, short run they do not pay off.",
+            "- **`many`** ({}): {}{}. Every method meets the contact onsets (a jump of the damping force at d = 0, \
+             where lubrication hands over to the dashpot, and kinks at d_min), which cost rejected steps{}. The \
+             Rosenbrock methods pay {} (rosenbrock), {} (rodas4) per step attempt for the sparse factorisation, \
+             against {} for a dopri5 step, so on this short, mostly non-stiff run with many contact onsets they do \
+             not pay off.",
+            p.title,
             w4.map(|(m, t)| format!("to 1e-4 {m} is cheapest ({})", fmt_t(t))).unwrap_or("no method reached 1e-4".into()),
             w7.map(|(m, t)| format!(", to 1e-7 {m} ({})", fmt_t(t))).unwrap_or_default(),
+            d6.map(|q| format!(
+                ": dopri5 at rtol 1e-6 rejects {} of {} attempted steps",
+                q.rejected,
+                q.accepted + q.rejected
+            ))
+            .unwrap_or_default(),
             per_step("rosenbrock").map(fmt_t).unwrap_or("—".into()),
             per_step("rodas4").map(fmt_t).unwrap_or("—".into()),
             per_step("dopri5").map(fmt_t).unwrap_or("—".into()),
