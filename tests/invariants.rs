@@ -49,7 +49,7 @@ fn scales(sim: &Simulation) -> (f64, f64, usize) {
         fsum += sim
             .sys
             .forces
-            .pair_term(p, pl.flags[k], i, j, l, vn)
+            .pair_term(p, pl.flags[k], i, j, l, Some(vn))
             .s
             .abs();
     }
