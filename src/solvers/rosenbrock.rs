@@ -392,6 +392,12 @@ impl Solver for Rosenbrock {
             } else {
                 (self.h, false)
             };
+            if !clipped && *t + h == *t {
+                return Err(Error::Solver(format!(
+                    "{name}: the step size {h:e} s no longer changes t = {:e} s (set solver.h_min_s, or loosen the tolerance or the absolute error scales)",
+                    *t
+                )));
+            }
             if !self.factorize(sys, *t, y, h)? {
                 if self.fixed.is_some() {
                     return Err(Error::Solver(format!(
@@ -416,7 +422,13 @@ impl Solver for Rosenbrock {
             } else {
                 f64::INFINITY
             };
-            if self.fixed.is_none() && (err.is_nan() || err > 1.0) {
+            if err.is_nan() && self.fixed.is_none() {
+                return Err(Error::Solver(format!(
+                    "{name}: the error norm is undefined at t = {:e} s: an unknown that is exactly zero has a zero absolute error scale",
+                    *t
+                )));
+            }
+            if self.fixed.is_none() && err > 1.0 {
                 self.reject(h, err, *t)?;
                 continue;
             }
