@@ -1,43 +1,53 @@
 //! One Rosenbrock engine for every coefficient set (`rosenbrock_coeffs.rs`),
 //! in the transformed form of Hairer & Wanner (II, §IV.7):
 //! (I/(hγ) − J) U_i = f(t + α_i h, y + Σ a_ij U_j) + Σ (c_ij/h) U_j,
-//! y1 = y + Σ m_i U_i, error estimate Σ (m_i − m̂_i) U_i, under the PI
-//! controller and error norm of `controller.rs` (as in `erk.rs`).
+//! y1 = y + Σ m_i U_i, error estimate Σ (m_i − m̂_i) U_i, with the PI
+//! controller, error norm and starting step of `controller.rs` (as `erk.rs`).
+//! `linsolve.rs` solves the stage systems, reducing the 2m×2m matrix of the
+//! inertial model to m×m.
 //!
-//! Schemes and their linear algebra (`linsolve.rs` reduces the 2m×2m stage
-//! matrix of the inertial model to m×m):
-//! - **ROS34PW2** (default `rosenbrock`), 3(2), stiffly accurate, L-stable.
-//!   It is a W-method: its order conditions hold for *any* matrix in place of
-//!   J (checked in `rosenbrock_coeffs.rs` and by the perturbed-Jacobian
-//!   test), so it keeps order 3 with `JacobianKind::SpdApprox`, the
-//!   symmetric PSD part of each pair block. With it A = M − hγKv − (hγ)²Kx is
-//!   symmetric positive definite and is factorised by sparse Cholesky (≈2.5×
-//!   cheaper than LU, CRATES.md). An approximate J costs only stability
-//!   margin, which L-stability on the stiff (dissipative, symmetric) part
-//!   covers. If the Cholesky meets a non-positive pivot, the step is redone
-//!   with `JacobianKind::Exact` and LU (counted as a second Jacobian).
-//! - **ROS3P**, 3(2): a classical Rosenbrock method (order needs the exact J),
-//!   `Exact` + LU; its stages 2 and 3 share one f-evaluation.
-//! - **Rodas4**, 4(3), stiffly accurate, L-stable: `Exact` + LU.
+//! - **ROS34PW2** (the default `rosenbrock`), 3(2), stiffly accurate,
+//!   L-stable, and a W-method: its order conditions hold for *any* matrix in
+//!   place of J (checked in `rosenbrock_coeffs.rs`; the perturbed-Jacobian
+//!   test measures order 3 with 0.8 J). So it keeps its order with
+//!   `JacobianKind::SpdApprox`, the PSD part of each pair block, for which
+//!   A = M − hγKv − (hγ)²Kx is symmetric positive definite and sparse
+//!   Cholesky applies (4× cheaper than LU on the N = 2000 particle system:
+//!   2.7 ms against 11 ms per numeric factorisation, m = 4000). The
+//!   approximation costs only stability margin on the non-symmetric remainder.
+//!   If the Cholesky meets a non-positive pivot, the step is redone with
+//!   `Exact` and LU (a second Jacobian evaluation, counted).
+//!   [`Rosenbrock::with_exact_jacobian`] selects `Exact` + LU from the start.
+//! - **ROS3P**, 3(2), A-stable but not L-stable (R(∞) = −0.73); classical
+//!   (needs the exact J: with 0.8 J it drops to order 1); `Exact` + LU; its
+//!   stages 2 and 3 share one f. Caution: its embedded formula equals the
+//!   main one on every linear constant-coefficient problem
+//!   ((b − b̂)ᵀB^k𝟙 = 0 for all k), so the estimate sees only nonlinear terms
+//!   and accepts far too large steps on near-linear stiff dynamics (a spring
+//!   with a dashpot: 2e-2 scaled error at rtol 1e-6, see the tests). Use it
+//!   with fixed steps or a tight `h_max`, not as an adaptive default.
+//! - **Rodas4**, 4(3), stiffly accurate, L-stable; `Exact` + LU.
 //!
-//! Cost model per accepted step of an s-stage scheme: 1 Jacobian evaluation
-//! (at the step's start; rejected attempts reuse it), per attempt 1 numeric
-//! factorisation and s solves (each solve of a second-order problem adds one
-//! sparse Kx mat-vec), and s f-evaluations per step (f(y0) plus s − 1 stage
-//! values; ROS3P: s − 1 in total). f(y1) is evaluated only when `dense` is
-//! called, and then it serves as the next step's f(y0). Dense output is the
-//! cubic Hermite interpolant from (y0, f0, y1, f1).
+//! Cost per step of an s-stage scheme: 1 Jacobian evaluation (rejected
+//! attempts reuse it); per attempt 1 numeric factorisation, s solves (a
+//! second-order solve adds one sparse Kx mat-vec) and s − 1 stage f's
+//! (ROS3P: 1); plus f(y0) once. f(y1) is evaluated only by `dense` (cubic
+//! Hermite from y0, f0, y1, f1) and then serves as the next step's f(y0).
+//! Measured on the default scene (N = 2000 inertial, 3.2 pairs/particle): J
+//! 0.6 ms, LLT 2.7 ms, 4 LLT solves 1.0 ms, 4 f 1.0 ms per ROS34PW2 attempt.
 //!
-//! Jacobian reuse: J is re-evaluated at every step (never carried across
-//! steps). A reused J would save the evaluation but not the factorisation,
-//! which depends on h and dominates; and it makes the solution depend on when
-//! J was last evaluated, which a checkpoint restart cannot reproduce. With J
-//! recomputed at each step's own (t, y), a restored run is bit-identical.
-//! The symbolic analysis is reused while `Jacobian::pattern` is unchanged.
+//! Jacobian reuse: J is re-evaluated at every step, never carried over. It
+//! is ~11% of an attempt (above), and a reused J still needs a new
+//! factorisation whenever h changes, which the controller does every step;
+//! carrying J would also make the result depend on when it was last
+//! evaluated, which a restart cannot reproduce. With J evaluated at each
+//! step's own (t, y), `restore` gives bit-identical runs (tested). Symbolic
+//! analyses are kept while `Jacobian::pattern` is unchanged.
 //!
 //! Allocation: buffers are sized on the first step (and when the dimension
-//! changes); no allocation on our side afterwards. faer may grow its LU
-//! factor storage internally.
+//! changes). Measured with a counting allocator on a 2D spring grid: no
+//! allocation per step, faer included, with LLT up to m = 16000 and LU at
+//! m = 2000; faer's supernodal LU allocates internally at m = 16000.
 //!
 //! Non-autonomous terms hγ_i ∂f/∂t are not included (f has no explicit t);
 //! stage times t + α_i h are still passed to `rhs`.
@@ -80,19 +90,10 @@ impl Scheme {
     }
 }
 
-/// Rosenbrock solver (adaptive, or fixed step with [`Rosenbrock::with_fixed_step`]).
-pub struct Rosenbrock {
-    co: Coeffs,
-    /// Jacobian kind tried first in each step.
-    first_kind: JacobianKind,
-    rtol: f64,
-    ctrl: Controller,
-    h_init: Option<f64>,
-    fixed: Option<f64>,
-    jac: Jacobian,
-    jac_kind: JacobianKind,
-    have_jac: bool,
-    lin: StageSolver,
+/// Work vectors of the state's dimension.
+#[derive(Default)]
+struct Work {
+    /// Stage values U_i.
     u: Vec<Vec<f64>>,
     g: Vec<f64>,
     fs: Vec<f64>,
@@ -106,6 +107,42 @@ pub struct Rosenbrock {
     f1: Vec<f64>,
     scale: Vec<f64>,
     relative: Vec<f64>,
+}
+
+impl Work {
+    fn new(n: usize, stages: usize) -> Self {
+        let z = || vec![0.0; n];
+        Work {
+            u: vec![z(); stages],
+            g: z(),
+            fs: z(),
+            ytmp: z(),
+            ynew: z(),
+            errv: z(),
+            fy: z(),
+            y0: z(),
+            f0: z(),
+            f1: z(),
+            scale: z(),
+            relative: z(),
+        }
+    }
+}
+
+/// Rosenbrock solver (adaptive, or fixed step with [`Rosenbrock::with_fixed_step`]).
+pub struct Rosenbrock {
+    co: Coeffs,
+    /// Jacobian kind tried first in each step.
+    first_kind: JacobianKind,
+    rtol: f64,
+    ctrl: Controller,
+    h_init: Option<f64>,
+    fixed: Option<f64>,
+    jac: Jacobian,
+    jac_kind: JacobianKind,
+    have_jac: bool,
+    lin: StageSolver,
+    w: Work,
     have_f: bool,
     f1_valid: bool,
     h: f64,
@@ -132,18 +169,7 @@ impl Rosenbrock {
             jac_kind: JacobianKind::Exact,
             have_jac: false,
             lin: StageSolver::default(),
-            u: Vec::new(),
-            g: Vec::new(),
-            fs: Vec::new(),
-            ytmp: Vec::new(),
-            ynew: Vec::new(),
-            errv: Vec::new(),
-            fy: Vec::new(),
-            y0: Vec::new(),
-            f0: Vec::new(),
-            f1: Vec::new(),
-            scale: Vec::new(),
-            relative: Vec::new(),
+            w: Work::default(),
             have_f: false,
             f1_valid: false,
             h: 0.0,
@@ -178,24 +204,9 @@ impl Rosenbrock {
 
     fn ensure(&mut self, sys: &dyn OdeSystem) {
         let n = sys.dim();
-        if self.ytmp.len() != n {
-            self.u = vec![vec![0.0; n]; self.co.stages];
-            for v in [
-                &mut self.g,
-                &mut self.fs,
-                &mut self.ytmp,
-                &mut self.ynew,
-                &mut self.errv,
-                &mut self.fy,
-                &mut self.y0,
-                &mut self.f0,
-                &mut self.f1,
-                &mut self.scale,
-                &mut self.relative,
-            ] {
-                *v = vec![0.0; n];
-            }
-            sys.error_scale(&mut self.scale, &mut self.relative);
+        if self.w.ytmp.len() != n {
+            self.w = Work::new(n, self.co.stages);
+            sys.error_scale(&mut self.w.scale, &mut self.w.relative);
             self.have_f = false;
             self.f1_valid = false;
             self.have_jac = false;
@@ -273,39 +284,39 @@ impl Rosenbrock {
         let co = self.co;
         let hg = h * co.gamma;
         for i in 0..co.stages {
-            let (done, rest) = self.u.split_at_mut(i);
+            let (done, rest) = self.w.u.split_at_mut(i);
             if i == 0 {
-                self.g.copy_from_slice(&self.fy);
+                self.w.g.copy_from_slice(&self.w.fy);
             } else {
                 if !co.same_point(i) {
-                    self.ytmp.copy_from_slice(y);
+                    self.w.ytmp.copy_from_slice(y);
                     for (j, uj) in done.iter().enumerate() {
                         let a = co.a[i][j];
                         if a != 0.0 {
-                            axpy(&mut self.ytmp, a, uj);
+                            axpy(&mut self.w.ytmp, a, uj);
                         }
                     }
-                    sys.rhs(t + co.alpha[i] * h, &self.ytmp, &mut self.fs);
+                    sys.rhs(t + co.alpha[i] * h, &self.w.ytmp, &mut self.w.fs);
                     self.stats.f_evals += 1;
                 }
-                self.g.copy_from_slice(&self.fs);
+                self.w.g.copy_from_slice(&self.w.fs);
                 for (j, uj) in done.iter().enumerate() {
                     let c = co.c[i][j] / h;
                     if c != 0.0 {
-                        axpy(&mut self.g, c, uj);
+                        axpy(&mut self.w.g, c, uj);
                     }
                 }
             }
             // (I/(hγ) − J) U = g  ⇔  (I − hγJ) U = hγ g
-            self.g.iter_mut().for_each(|v| *v *= hg);
-            self.lin.solve(&self.jac, &self.g, &mut rest[0]);
+            self.w.g.iter_mut().for_each(|v| *v *= hg);
+            self.lin.solve(&self.jac, &self.w.g, &mut rest[0]);
             self.stats.solves += 1;
         }
-        self.ynew.copy_from_slice(y);
-        self.errv.iter_mut().for_each(|v| *v = 0.0);
-        for (j, uj) in self.u.iter().enumerate() {
-            axpy(&mut self.ynew, co.m[j], uj);
-            axpy(&mut self.errv, co.e[j], uj);
+        self.w.ynew.copy_from_slice(y);
+        self.w.errv.iter_mut().for_each(|v| *v = 0.0);
+        for (j, uj) in self.w.u.iter().enumerate() {
+            axpy(&mut self.w.ynew, co.m[j], uj);
+            axpy(&mut self.w.errv, co.e[j], uj);
         }
     }
 
@@ -350,9 +361,9 @@ impl Solver for Rosenbrock {
         }
         if !self.have_f {
             if self.f1_valid {
-                self.fy.copy_from_slice(&self.f1);
+                self.w.fy.copy_from_slice(&self.w.f1);
             } else {
-                sys.rhs(*t, y, &mut self.fy);
+                sys.rhs(*t, y, &mut self.w.fy);
                 self.stats.f_evals += 1;
             }
             self.have_f = true;
@@ -361,21 +372,22 @@ impl Solver for Rosenbrock {
             self.h = match self.h_init {
                 Some(h) => h,
                 None => {
-                    let h0 = initial_step_h0(y, &self.fy, self.rtol, &self.scale, &self.relative);
-                    for ((yt, yq), fq) in self.ytmp.iter_mut().zip(y.iter()).zip(&self.fy) {
+                    let h0 =
+                        initial_step_h0(y, &self.w.fy, self.rtol, &self.w.scale, &self.w.relative);
+                    for ((yt, yq), fq) in self.w.ytmp.iter_mut().zip(y.iter()).zip(&self.w.fy) {
                         *yt = yq + h0 * fq;
                     }
-                    sys.rhs(*t + h0, &self.ytmp, &mut self.fs);
+                    sys.rhs(*t + h0, &self.w.ytmp, &mut self.w.fs);
                     self.stats.f_evals += 1;
                     initial_step_finish(
                         h0,
                         y,
-                        &self.fy,
-                        &self.fs,
+                        &self.w.fy,
+                        &self.w.fs,
                         self.co.embedded_order,
                         self.rtol,
-                        &self.scale,
-                        &self.relative,
+                        &self.w.scale,
+                        &self.w.relative,
                     )
                 }
             }
@@ -409,15 +421,15 @@ impl Solver for Rosenbrock {
                 continue;
             }
             self.attempt(sys, *t, y, h);
-            let finite = self.ynew.iter().all(|v| v.is_finite());
+            let finite = self.w.ynew.iter().all(|v| v.is_finite());
             let err = if finite {
                 error_norm(
-                    &self.errv,
+                    &self.w.errv,
                     y,
-                    &self.ynew,
+                    &self.w.ynew,
                     self.rtol,
-                    &self.scale,
-                    &self.relative,
+                    &self.w.scale,
+                    &self.w.relative,
                 )
             } else {
                 f64::INFINITY
@@ -437,14 +449,14 @@ impl Solver for Rosenbrock {
                     method: name,
                     t: *t,
                     h,
-                    component: self.ynew.iter().position(|v| !v.is_finite()).unwrap_or(0),
+                    component: self.w.ynew.iter().position(|v| !v.is_finite()).unwrap_or(0),
                 });
             }
             // accept
             self.stats.accepted += 1;
-            self.y0.copy_from_slice(y);
-            std::mem::swap(&mut self.f0, &mut self.fy);
-            y.copy_from_slice(&self.ynew);
+            self.w.y0.copy_from_slice(y);
+            std::mem::swap(&mut self.w.f0, &mut self.w.fy);
+            y.copy_from_slice(&self.w.ynew);
             self.last = (*t, h);
             *t = if clipped { t_stop } else { *t + h };
             self.t1 = *t;
@@ -482,16 +494,24 @@ impl Solver for Rosenbrock {
 
     fn dense(&mut self, sys: &mut dyn OdeSystem, theta: f64, out: &mut [f64]) {
         let (_, h) = self.last;
-        if self.y0.len() != out.len() || self.stats.accepted == 0 {
+        if self.w.y0.len() != out.len() || self.stats.accepted == 0 {
             out.iter_mut().for_each(|v| *v = f64::NAN);
             return;
         }
         if !self.f1_valid {
-            sys.rhs(self.t1, &self.ynew, &mut self.f1);
+            sys.rhs(self.t1, &self.w.ynew, &mut self.w.f1);
             self.stats.f_evals += 1;
             self.f1_valid = true;
         }
-        hermite(theta, h, &self.y0, &self.f0, &self.ynew, &self.f1, out);
+        hermite(
+            theta,
+            h,
+            &self.w.y0,
+            &self.w.f0,
+            &self.w.ynew,
+            &self.w.f1,
+            out,
+        );
     }
 
     fn last_step(&self) -> (f64, f64) {
