@@ -25,6 +25,18 @@ pub enum Error {
     /// The integration failed (step-size collapse, singular matrix, ...).
     #[error("{0}")]
     Solver(String),
+    /// A particle moved faster than `solver.max_speed_m_s` in a step: the
+    /// integration diverged (e.g. a fixed step beyond the stability limit).
+    #[error("{method}: particle {particle} moved {distance:e} m in the step from t = {t:e} s with h = {h:e} s ({speed:e} m/s, above solver.max_speed_m_s = {max_speed:e} m/s): the integration diverged")]
+    Diverged {
+        method: &'static str,
+        t: f64,
+        h: f64,
+        particle: usize,
+        distance: f64,
+        speed: f64,
+        max_speed: f64,
+    },
     /// A component of the state became non-finite in a step.
     #[error("{method}: the state became non-finite in the step from t = {t:e} s with h = {h:e} s (component {component} of the state)")]
     NonFinite {

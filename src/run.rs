@@ -416,6 +416,10 @@ fn fail(
             "the run stopped at t = {t:e} s: {method} produced a non-finite value in the step of h = {h:e} s at {}; {where_saved}",
             sim.describe_component(component)
         )),
+        Error::Diverged { particle, .. } => {
+            let forces = sim.describe_component(2 * particle);
+            Error::Solver(format!("the run stopped at t = {:e} s: {e}; {forces}; {where_saved}", sim.t))
+        }
         other => Error::Solver(format!("the run stopped at t = {:e} s: {other}; {where_saved}", sim.t)),
     }
 }

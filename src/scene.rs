@@ -392,6 +392,9 @@ pub struct SolverSpec {
     /// ros3p, rodas4: exact with LU),
     /// `exact` or `spd-approx` (W-methods only: ros34pw2).
     pub jacobian: JacobianChoice,
+    /// A particle faster than this in a step stops the run as diverged
+    /// (physical speeds here are ≲ 10 m/s).
+    pub max_speed_m_s: f64,
 }
 
 /// Which Jacobian the Rosenbrock schemes use.
@@ -413,6 +416,7 @@ impl Default for SolverSpec {
             h_init_s: None,
             h_min_s: 1.0e-18,
             jacobian: JacobianChoice::Auto,
+            max_speed_m_s: 1.0e3,
         }
     }
 }

@@ -46,6 +46,8 @@ pub struct Simulation {
     pub steps: u64,
     pub step_sizes: StepSizeStats,
     pub timers: Timers,
+    /// State before the current step (restored when a step fails).
+    y_prev: Vec<f64>,
 }
 
 impl Simulation {
@@ -106,6 +108,7 @@ impl Simulation {
             steps: 0,
             step_sizes: StepSizeStats::default(),
             timers: Timers::default(),
+            y_prev: Vec::new(),
         })
     }
 
@@ -145,11 +148,23 @@ impl Simulation {
             self.rebuild_stale()?;
         }
         let t0 = self.t;
+        self.y_prev.clear();
+        self.y_prev.extend_from_slice(&self.y);
         let start = Instant::now();
-        let info = self
+        let result = self
             .solver
-            .step(&mut self.sys, &mut self.t, &mut self.y, t_stop)?;
+            .step(&mut self.sys, &mut self.t, &mut self.y, t_stop);
         self.timers.step += start.elapsed();
+        let info = match result.and_then(|info| self.check_speed(t0, info)) {
+            Ok(info) => info,
+            Err(e) => {
+                // the last good state stays the state of the run
+                self.t = t0;
+                self.y.copy_from_slice(&self.y_prev);
+                self.solver.invalidate();
+                return Err(e);
+            }
+        };
         if let Some(noise) = &mut self.noise {
             let start = Instant::now();
             let n = self.resolved.n;
@@ -171,6 +186,33 @@ impl Simulation {
         }
         self.steps += 1;
         self.step_sizes.push(info.h);
+        Ok(info)
+    }
+
+    /// Divergence guard: no particle may move faster than
+    /// `solver.max_speed_m_s` over the step just taken.
+    fn check_speed(&self, t0: f64, info: StepInfo) -> Result<StepInfo> {
+        let max_speed = self.resolved.scene.solver.max_speed_m_s;
+        let lim = max_speed * info.h;
+        let lim2 = lim * lim;
+        let n = self.n();
+        for i in 0..n {
+            let dx = self.y[2 * i] - self.y_prev[2 * i];
+            let dy = self.y[2 * i + 1] - self.y_prev[2 * i + 1];
+            let d2 = dx * dx + dy * dy;
+            if d2 > lim2 {
+                let distance = d2.sqrt();
+                return Err(Error::Diverged {
+                    method: self.solver.name(),
+                    t: t0,
+                    h: info.h,
+                    particle: i,
+                    distance,
+                    speed: distance / info.h,
+                    max_speed,
+                });
+            }
+        }
         Ok(info)
     }
 

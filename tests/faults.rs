@@ -41,6 +41,41 @@ fn check_last_good(dir: &Path, t_fault: f64) {
     );
 }
 
+/// With the default speed guard (1e3 m/s) the same blow-up stops as soon as
+/// a particle moves unphysically fast, long before values overflow.
+#[test]
+fn divergence_is_caught_by_the_speed_guard() {
+    let d = common::tmp();
+    let out = d.path().join("run");
+    let o = run_into(
+        &out,
+        &[
+            "solver.method=euler",
+            "solver.dt_s=3e-8",
+            "output.t_end_s=1e-4",
+            "output.interval_s=3e-7",
+        ],
+        40,
+    );
+    let msg = assert_clean_failure(
+        "speed guard",
+        &o,
+        &[
+            "stopped at t = ",
+            "euler",
+            "diverged",
+            "solver.max_speed_m_s",
+            "particle ",
+            "forces on it",
+            CHECKPOINT_LAST_GOOD,
+        ],
+    );
+    let t = stop_time(&msg);
+    // |1 − hζ/m| ≈ 10 per step: the guard fires within a few steps
+    assert!(t > 0.0 && t < 3e-7, "{msg}");
+    check_last_good(&out, t);
+}
+
 #[test]
 fn explicit_euler_blow_up_is_reported_with_particle_and_force() {
     let d = common::tmp();
@@ -52,6 +87,8 @@ fn explicit_euler_blow_up_is_reported_with_particle_and_force() {
         &[
             "solver.method=euler",
             "solver.dt_s=3e-8",
+            // the speed guard off, so the state runs on to non-finite values
+            "solver.max_speed_m_s=1e300",
             "output.t_end_s=1e-4",
             "output.interval_s=3e-7",
         ],
@@ -119,6 +156,8 @@ fn fault_after_scheduled_checkpoints_keeps_both() {
         &[
             "solver.method=euler",
             "solver.dt_s=3e-8",
+            // the speed guard off, so the state runs on to non-finite values
+            "solver.max_speed_m_s=1e300",
             "output.t_end_s=1e-4",
             "output.interval_s=3e-7",
             "output.checkpoint_interval_s=3e-6",
@@ -261,6 +300,8 @@ fn a_failed_rerun_leaves_no_stale_results() {
         &[
             "solver.method=euler",
             "solver.dt_s=3e-8",
+            // the speed guard off, so the state runs on to non-finite values
+            "solver.max_speed_m_s=1e300",
             "output.t_end_s=1e-4",
             "output.interval_s=3e-7",
             "output.trajectory_interval_s=0",

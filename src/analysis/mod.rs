@@ -95,7 +95,7 @@ pub fn measure(
         .find(|(_, r)| !(r.is_finite() && **r > 0.0))
     {
         return Err(Error::Geometry(format!(
-            "radius of particle {i} is {r} m; radii must be finite and positive"
+            "radius of particle {i} is {r:e} m; radii must be finite and positive"
         )));
     }
     if !(bond_tolerance.is_finite() && bond_tolerance > -1.0) {

@@ -82,7 +82,7 @@ pub fn rdf(
         .find(|(_, r)| !(r.is_finite() && **r > 0.0))
     {
         return Err(Error::Geometry(format!(
-            "radius of particle {i} is {r} m; radii must be finite and positive"
+            "radius of particle {i} is {r:e} m; radii must be finite and positive"
         )));
     }
     if n_bins == 0 {
@@ -91,7 +91,7 @@ pub fn rdf(
     let area = bbox.area();
     if !(area.is_finite() && area > 0.0) {
         return Err(Error::Geometry(format!(
-            "box side {} m must be finite and positive for g(r)",
+            "box side {:e} m must be finite, positive and small enough that its area is finite for g(r)",
             bbox.side
         )));
     }

@@ -147,14 +147,14 @@ pub fn delaunay_with_info(
         .find(|(_, p)| !(p[0].is_finite() && p[1].is_finite()))
     {
         return Err(Error::Geometry(format!(
-            "particle {i} has a non-finite position ({}, {}) m; the triangulation needs finite centres",
+            "particle {i} has a non-finite position ({:e}, {:e}) m; the triangulation needs finite centres",
             p[0], p[1]
         )));
     }
     let periodic = bbox.is_periodic();
     if periodic && !(bbox.side.is_finite() && bbox.side > 0.0) {
         return Err(Error::Geometry(format!(
-            "box side {} m must be finite and positive for a periodic triangulation",
+            "box side {:e} m must be finite and positive for a periodic triangulation",
             bbox.side
         )));
     }
@@ -248,7 +248,7 @@ fn check_duplicates(scaled: &[[f64; 2]], scale: f64) -> Result<()> {
         if pa[0] == pb[0] && pa[1] == pb[1] {
             let (i, j) = (w[0].min(w[1]), w[0].max(w[1]));
             return Err(Error::Geometry(format!(
-                "particles {i} and {j} have the same position ({}, {}) m (after wrapping into the \
+                "particles {i} and {j} have the same position ({:e}, {:e}) m (after wrapping into the \
                  box); the triangulation needs distinct centres",
                 pa[0] / scale,
                 pa[1] / scale

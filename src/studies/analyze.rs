@@ -17,9 +17,9 @@ pub fn analyze(
     periodic: bool,
     out: &Path,
 ) -> Result<Value> {
-    if !(side.is_finite() && side > 0.0) {
+    if !(side.is_finite() && side > 0.0 && side <= 1.0) {
         return Err(Error::Input(format!(
-            "--box = {side} is out of range: the box side must be finite and > 0 (m)"
+            "--box = {side:e} is out of range: the box side must be finite, > 0 and ≤ 1 m"
         )));
     }
     if !(bond_tolerance.is_finite() && (0.0..=1.0).contains(&bond_tolerance)) {
