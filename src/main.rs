@@ -7,6 +7,18 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
+/// Print a line to stdout; a closed pipe (`capfilm scene show | head`)
+/// ends the output quietly instead of panicking.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut so = std::io::stdout().lock();
+        if writeln!(so, $($arg)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "capfilm",
@@ -177,11 +189,11 @@ fn dispatch(cli: Cli) -> Result<()> {
                 bar.finish_and_clear();
             }
             if cli.json {
-                println!("{}", report.summary);
+                out!("{}", report.summary);
             } else {
                 let s = &report.summary;
-                println!("wrote {}", report.out_dir.display());
-                println!(
+                out!("wrote {}", report.out_dir.display());
+                out!(
                     "{} particles to t = {:e} s with {} ({} steps, {} f-evals) in {:.2} s wall",
                     s["n"],
                     s["t_end_s"].as_f64().unwrap_or(0.0),
@@ -190,7 +202,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                     s["solver"]["f_evals"],
                     s["wall_time_s"].as_f64().unwrap_or(0.0)
                 );
-                println!(
+                out!(
                     "final IOF = {:.4}, NBL = {:.4}, mean coordination = {:.3}, clusters = {}",
                     report.final_structure.iof,
                     report.final_structure.nbl,
@@ -205,19 +217,21 @@ fn dispatch(cli: Cli) -> Result<()> {
                 let r = sc.resolve()?;
                 let (_, choices) = capfilm::setup::build_system(&r)?;
                 if cli.json {
-                    println!(
+                    out!(
                         "{}",
                         serde_json::json!({"scene": r.scene, "model": choices})
                     );
                 } else {
                     print!("{}", r.scene.to_toml());
-                    println!("\n# model choices");
-                    println!(
+                    out!("\n# model choices");
+                    out!(
                         "# dynamics = {:?}, capillary = {}, method = {}",
-                        choices.dynamics, choices.capillary, choices.method
+                        choices.dynamics,
+                        choices.capillary,
+                        choices.method
                     );
                     for n in &choices.notes {
-                        println!("# {n}");
+                        out!("# {n}");
                     }
                 }
             }
@@ -225,12 +239,12 @@ fn dispatch(cli: Cli) -> Result<()> {
                 let sc = scene::load(Some(&scene), &cli.sets)?;
                 let r = sc.resolve()?;
                 if cli.json {
-                    println!(
+                    out!(
                         "{}",
                         serde_json::json!({"valid": true, "n": r.n, "box_side_m": r.side})
                     );
                 } else {
-                    println!(
+                    out!(
                         "{}: valid ({} particles, box side {:e} m)",
                         scene.display(),
                         r.n,
@@ -245,20 +259,24 @@ fn dispatch(cli: Cli) -> Result<()> {
             let r = capfilm::studies::two_particle::load_scene(scene.as_deref(), &cli.sets, l0)?;
             let v = capfilm::studies::two_particle::verify(&r)?;
             if cli.json {
-                println!("{}", serde_json::to_string(&v)?);
+                out!("{}", serde_json::to_string(&v)?);
             } else {
-                println!("two particles, radii {:e} + {:e} m, L0 = {:e} m, {:?}, capillary {}, qL0 = {:.3e}", v.radii_m[0], v.radii_m[1], v.l0_m, v.dynamics, v.capillary, v.q_l0);
-                println!(
+                out!("two particles, radii {:e} + {:e} m, L0 = {:e} m, {:?}, capillary {}, qL0 = {:.3e}", v.radii_m[0], v.radii_m[1], v.l0_m, v.dynamics, v.capillary, v.q_l0);
+                out!(
                     "contact time {:.15e} s with {} (rtol {:e}, {} f-evals)",
-                    v.contact_time_s, v.method, v.rtol, v.f_evals
+                    v.contact_time_s,
+                    v.method,
+                    v.rtol,
+                    v.f_evals
                 );
-                println!(
+                out!(
                     "reference    {:.15e} s ({})",
-                    v.reference_contact_time_s, v.reference
+                    v.reference_contact_time_s,
+                    v.reference
                 );
-                println!("relative error {:.3e}", v.rel_error);
+                out!("relative error {:.3e}", v.rel_error);
                 if let Some(c) = v.cross_check_rel {
-                    println!("ode_solvers Dop853 cross-check of the reference: {c:.2e} relative");
+                    out!("ode_solvers Dop853 cross-check of the reference: {c:.2e} relative");
                 }
             }
         }
@@ -270,11 +288,11 @@ fn dispatch(cli: Cli) -> Result<()> {
             };
             let v = capfilm::studies::run_study(&name, &out, &opts)?;
             if cli.json {
-                println!("{v}");
+                out!("{v}");
             } else {
-                println!("wrote {}", out.join("REPORT.md").display());
+                out!("wrote {}", out.join("REPORT.md").display());
                 if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
-                    println!("{h}");
+                    out!("{h}");
                 }
             }
         }
@@ -289,9 +307,9 @@ fn dispatch(cli: Cli) -> Result<()> {
             let a =
                 capfilm::studies::analyze::analyze(&positions, side, bond_tolerance, !open, &out)?;
             if cli.json {
-                println!("{}", a);
+                out!("{}", a);
             } else {
-                println!(
+                out!(
                     "n = {}, IOF = {:.4}, NBL = {:.4}, mean coordination = {:.3}; wrote {}",
                     a["n"],
                     a["iof"].as_f64().unwrap_or(0.0),

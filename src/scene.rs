@@ -554,9 +554,70 @@ impl Scene {
     }
 
     /// The scene as TOML text (every value, defaults included).
+    /// Floats are written in the shortest form that parses back to the same
+    /// value, in scientific notation outside [1e-3, 1e6) (`1e-7`, not
+    /// `0.0000001`).
     pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise the scene: {e}\n"))
+        match toml::Table::try_from(self) {
+            Ok(t) => emit_table(&t),
+            Err(e) => format!("# cannot serialise the scene: {e}\n"),
+        }
     }
+}
+
+/// A float as TOML, exact and readable.
+pub fn toml_float(x: f64) -> String {
+    if !x.is_finite() {
+        return if x.is_nan() {
+            "nan".into()
+        } else if x > 0.0 {
+            "inf".into()
+        } else {
+            "-inf".into()
+        };
+    }
+    let a = x.abs();
+    if a == 0.0 || (1e-3..1e6).contains(&a) {
+        let s = format!("{x}");
+        if s.contains('.') || s.contains('e') {
+            s
+        } else {
+            format!("{s}.0")
+        }
+    } else {
+        format!("{x:e}")
+    }
+}
+
+fn emit_value(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(x) => toml_float(*x),
+        toml::Value::Array(a) => format!(
+            "[{}]",
+            a.iter().map(emit_value).collect::<Vec<_>>().join(", ")
+        ),
+        other => other.to_string(),
+    }
+}
+
+/// Top-level scalars first, then one `[section]` per table (the scene has
+/// no deeper nesting).
+fn emit_table(t: &toml::Table) -> String {
+    let mut out = String::new();
+    for (k, v) in t {
+        if !v.is_table() {
+            out.push_str(&format!("{k} = {}\n", emit_value(v)));
+        }
+    }
+    for (k, v) in t {
+        if let toml::Value::Table(sub) = v {
+            out.push_str(&format!("\n[{k}]\n"));
+            for (kk, vv) in sub {
+                out.push_str(&format!("{kk} = {}\n", emit_value(vv)));
+            }
+        }
+    }
+    out
 }
 
 fn one_line(s: &str) -> String {
@@ -758,9 +819,17 @@ mod tests {
 
     #[test]
     fn resolved_toml_round_trips() {
-        let s = Scene::default();
-        let back = Scene::from_toml(&s.to_toml(), "rt").unwrap();
+        let mut s = Scene::default();
+        s.particles.positions_m = Some(vec![[1.0 / 3.0 * 1e-6, 2e-7], [5e-7, 7.123456789e-6]]);
+        s.solver.rtol = 1.0 / 3.0 * 1e-7;
+        let text = s.to_toml();
+        assert!(text.contains("radii_m = [1e-7]"), "{text}");
+        let back = Scene::from_toml(&text, "rt").unwrap();
         assert_eq!(s, back);
+        assert_eq!(toml_float(1e-7), "1e-7");
+        assert_eq!(toml_float(1250.0), "1250.0");
+        assert_eq!(toml_float(0.05), "0.05");
+        assert_eq!(toml_float(369.12), "369.12");
     }
 }
 
