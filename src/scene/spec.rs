@@ -1,0 +1,461 @@
+//! The scene's sections: one struct per TOML table, each with the paper's
+//! Table 1 (mono 100 nm) defaults, and the enums naming model levels and
+//! methods.
+
+use crate::system::Boundary;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ParticlesSpec {
+    /// Number of particles; with `positions_m` it defaults to their number.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub count: Option<usize>,
+    /// Area fraction Σ π R² / side²; sets the box side unless `box.side_m`.
+    pub coverage: f64,
+    /// One radius (mono), two (binary by `fractions`), or with explicit
+    /// positions one per particle.
+    pub radii_m: Vec<f64>,
+    /// Number fractions, same length as `radii_m` (random placement).
+    pub fractions: Vec<f64>,
+    pub density_kg_m3: f64,
+    /// Explicit placement instead of random.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub positions_m: Option<Vec<[f64; 2]>>,
+    /// Overlap explicit positions may have, as a fraction of the smaller
+    /// radius of the pair (0: none; e.g. 0.1 to restart from a `final.csv`
+    /// with particles in contact).
+    pub allowed_overlap_fraction: f64,
+    /// Initial velocities for the inertial model (default: at rest).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocities_m_s: Option<Vec<[f64; 2]>>,
+}
+
+impl Default for ParticlesSpec {
+    fn default() -> Self {
+        ParticlesSpec {
+            count: None,
+            coverage: 0.05,
+            radii_m: vec![100e-9],
+            fractions: vec![1.0],
+            density_kg_m3: 1250.0,
+            positions_m: None,
+            allowed_overlap_fraction: 0.0,
+            velocities_m_s: None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BoxSpec {
+    pub boundary: Boundary,
+    /// Explicit box side instead of the one set by `particles.coverage`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub side_m: Option<f64>,
+}
+
+impl Default for BoxSpec {
+    fn default() -> Self {
+        BoxSpec {
+            boundary: Boundary::Periodic,
+            side_m: None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LiquidSpec {
+    #[serde(rename = "temperature_K")]
+    pub temperature_k: f64,
+    pub density_kg_m3: f64,
+    #[serde(rename = "viscosity_Pa_s")]
+    pub viscosity_pa_s: f64,
+    #[serde(rename = "surface_tension_N_m")]
+    pub surface_tension_n_m: f64,
+    pub gravity_m_s2: f64,
+}
+
+impl Default for LiquidSpec {
+    fn default() -> Self {
+        LiquidSpec {
+            temperature_k: 298.15,
+            density_kg_m3: 1000.0,
+            viscosity_pa_s: 1.0e-3,
+            surface_tension_n_m: 0.0720,
+            gravity_m_s2: 9.81,
+        }
+    }
+}
+
+/// Which form of the lateral capillary force.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum CapillaryModel {
+    /// F = 2πγ Q_i Q_j q K1(qL) (paper Eq. 3).
+    Bessel,
+    /// F = 2πγ Q_i Q_j / L (paper Eq. 4, corrected).
+    Asymptotic,
+    /// Asymptotic when its worst relative error over the scene's qL range is
+    /// below `auto_tolerance`, else Bessel.
+    Auto,
+}
+
+/// Screening rule for capillary pairs among Delaunay neighbours.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScreeningSpec {
+    /// Every Delaunay edge interacts.
+    None,
+    /// A Delaunay edge is screened when a third particle lies inside the
+    /// circle on the edge as diameter (Gabriel criterion).
+    Gabriel,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct CapillarySpec {
+    pub enabled: bool,
+    pub model: CapillaryModel,
+    pub filling_angle_deg: f64,
+    pub contact_angle_deg: f64,
+    /// Override q = sqrt(ρ_l g / γ) (to reach K1 regimes in verification).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inverse_capillary_length_per_m: Option<f64>,
+    /// `auto` picks 1/L when |qL K1(qL) − 1| stays below this at the
+    /// largest centre distance a pair can have.
+    pub auto_tolerance: f64,
+    pub screening: ScreeningSpec,
+}
+
+impl Default for CapillarySpec {
+    fn default() -> Self {
+        CapillarySpec {
+            enabled: true,
+            model: CapillaryModel::Auto,
+            filling_angle_deg: 30.0,
+            contact_angle_deg: 30.0,
+            inverse_capillary_length_per_m: None,
+            auto_tolerance: 1e-3,
+            screening: ScreeningSpec::Gabriel,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSpec {
+    pub enabled: bool,
+    #[serde(rename = "spring_N_m")]
+    pub spring_n_m: f64,
+    pub restitution: f64,
+    /// The dashpot −2β sqrt(m_ij k_p) v_n in overlap.
+    pub damping: bool,
+}
+
+impl Default for ContactSpec {
+    fn default() -> Self {
+        ContactSpec {
+            enabled: true,
+            spring_n_m: 1.0,
+            restitution: 0.5,
+            damping: true,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct VdwSpec {
+    pub enabled: bool,
+    #[serde(rename = "hamaker_J")]
+    pub hamaker_j: f64,
+    pub min_gap_m: f64,
+    /// Surface gap beyond which the force is cut off (default: the smallest radius).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cutoff_gap_m: Option<f64>,
+}
+
+impl Default for VdwSpec {
+    fn default() -> Self {
+        VdwSpec {
+            enabled: true,
+            hamaker_j: 1.0e-20,
+            min_gap_m: 0.4e-9,
+            cutoff_gap_m: None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LubricationSpec {
+    pub enabled: bool,
+    /// Gap floor d_min of the 1/d law.
+    pub min_gap_m: f64,
+    /// Range d_lub in units of the reduced radius R_ij (DESIGN: d_lub = R_ij).
+    pub range_over_reduced_radius: f64,
+    /// Keep lubrication on through contact (gap floored at `min_gap_m`).
+    pub through_contact: bool,
+}
+
+impl Default for LubricationSpec {
+    fn default() -> Self {
+        LubricationSpec {
+            enabled: true,
+            min_gap_m: 0.4e-9,
+            range_over_reduced_radius: 1.0,
+            through_contact: false,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BrownianSpec {
+    pub enabled: bool,
+    /// Draw noise from a replayable Brownian path (same W(t) for any step
+    /// sequence) instead of the plain fast stream.
+    pub replayable: bool,
+}
+
+impl Default for BrownianSpec {
+    fn default() -> Self {
+        BrownianSpec {
+            enabled: true,
+            replayable: false,
+        }
+    }
+}
+
+/// Dynamics model (DESIGN.md §2).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum DynamicsModel {
+    /// m r'' = ΣF, state (x, v).
+    Inertial,
+    /// ζ r' = ΣF, state x.
+    Overdamped,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct DynamicsSpec {
+    pub model: DynamicsModel,
+}
+
+impl Default for DynamicsSpec {
+    fn default() -> Self {
+        DynamicsSpec {
+            model: DynamicsModel::Inertial,
+        }
+    }
+}
+
+/// Integration method (DESIGN.md §4).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Hash)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Explicit Euler, fixed step.
+    Euler,
+    /// Velocity Verlet with the velocity-dependent forces (drag, dashpot,
+    /// lubrication) integrated implicitly pair by pair (Shardlow splitting).
+    Verlet,
+    /// Velocity Verlet with every force explicit (textbook DEM).
+    VerletExplicit,
+    /// Heun's method (explicit trapezoid), fixed step, order 2.
+    Heun,
+    /// Classical Runge–Kutta, fixed step, order 4.
+    Rk4,
+    /// Dormand–Prince 5(4), adaptive.
+    Dopri5,
+    /// Dormand–Prince 8(5,3), adaptive.
+    Dop853,
+    /// The default Rosenbrock scheme (ROS34PW2).
+    Rosenbrock,
+    /// Rosenbrock W-method ROS34PW2 (Rang & Angermann 2005), order 3(2).
+    Ros34pw2,
+    /// Rosenbrock ROS3P (Lang & Verwer 2001), order 3(2).
+    Ros3p,
+    /// Rodas4 (Hairer & Wanner), order 4(3).
+    Rodas4,
+}
+
+impl Method {
+    /// Adaptive (error-controlled) methods.
+    pub fn is_adaptive(self) -> bool {
+        !matches!(
+            self,
+            Method::Euler | Method::Verlet | Method::VerletExplicit | Method::Heun | Method::Rk4
+        )
+    }
+
+    /// Methods that factorise a Jacobian.
+    pub fn is_implicit(self) -> bool {
+        matches!(
+            self,
+            Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4
+        )
+    }
+
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Euler => "euler",
+            Method::Verlet => "verlet",
+            Method::VerletExplicit => "verlet-explicit",
+            Method::Heun => "heun",
+            Method::Rk4 => "rk4",
+            Method::Dopri5 => "dopri5",
+            Method::Dop853 => "dop853",
+            Method::Rosenbrock => "rosenbrock",
+            Method::Ros34pw2 => "ros34pw2",
+            Method::Ros3p => "ros3p",
+            Method::Rodas4 => "rodas4",
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSpec {
+    pub method: Method,
+    /// Step of the fixed-step methods.
+    pub dt_s: f64,
+    /// Relative tolerance of the adaptive methods.
+    pub rtol: f64,
+    /// Largest step of the adaptive methods (bounds the Euler–Maruyama
+    /// splitting error when Brownian motion is on).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub h_max_s: Option<f64>,
+    /// First trial step of the adaptive methods (default: from the tolerance).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub h_init_s: Option<f64>,
+    /// A step below this stops the run as a step-size collapse.
+    pub h_min_s: f64,
+    /// Jacobian of the Rosenbrock schemes: `auto` (ros34pw2: exact with LU
+    /// up to 50 particles, the SPD approximation with sparse Cholesky above;
+    /// ros3p, rodas4: exact with LU),
+    /// `exact` or `spd-approx` (W-methods only: ros34pw2).
+    pub jacobian: JacobianChoice,
+    /// A particle faster than this in a step stops the run as diverged
+    /// (physical speeds here are ≲ 10 m/s).
+    pub max_speed_m_s: f64,
+}
+
+/// Which Jacobian the Rosenbrock schemes use.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum JacobianChoice {
+    Auto,
+    Exact,
+    SpdApprox,
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        SolverSpec {
+            method: Method::Verlet,
+            dt_s: 1.0e-10,
+            rtol: 1.0e-6,
+            h_max_s: None,
+            h_init_s: None,
+            h_min_s: 1.0e-18,
+            jacobian: JacobianChoice::Auto,
+            max_speed_m_s: 1.0e3,
+        }
+    }
+}
+
+/// When the Delaunay triangulation and the short-range pair list are rebuilt.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum RebuildPolicy {
+    /// Triangulate again when a particle moved more than
+    /// `displacement_fraction` × smallest radius since the last
+    /// triangulation; the short-range list has its own exact skin rule.
+    Displacement,
+    /// Before every step.
+    EveryStep,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct NeighborsSpec {
+    pub rebuild: RebuildPolicy,
+    /// Re-triangulation threshold in units of the smallest radius.
+    pub displacement_fraction: f64,
+    /// Skin of the short-range pair list in units of the smallest radius; the
+    /// list is rebuilt when a particle moved half of it, so it stays exact.
+    pub skin_fraction: f64,
+}
+
+impl Default for NeighborsSpec {
+    fn default() -> Self {
+        NeighborsSpec {
+            rebuild: RebuildPolicy::Displacement,
+            displacement_fraction: 0.25,
+            skin_fraction: 0.2,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnalysisSpec {
+    /// Bond: centre distance ≤ (1 + ε)(R_i + R_j).
+    pub bond_tolerance: f64,
+    /// Number of g(r) bins.
+    pub rdf_bins: usize,
+    /// Largest r of g(r) in mean diameters.
+    pub rdf_max_over_d: f64,
+}
+
+impl Default for AnalysisSpec {
+    fn default() -> Self {
+        AnalysisSpec {
+            bond_tolerance: 0.05,
+            rdf_bins: 200,
+            rdf_max_over_d: 5.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    pub t_end_s: f64,
+    /// Interval of `timeseries.csv` rows.
+    pub interval_s: f64,
+    /// Interval of `trajectory.xyz` frames (default: `interval_s`; 0 = none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trajectory_interval_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub checkpoint_interval_s: Option<f64>,
+    /// Time axis of the output grid: `linear` (every `interval_s`) or `log`
+    /// (`points_per_decade` from `interval_s` to `t_end_s`).
+    pub time_grid: TimeGrid,
+    pub points_per_decade: usize,
+}
+
+/// Spacing of output times.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum TimeGrid {
+    Linear,
+    Log,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            t_end_s: 1.0e-5,
+            interval_s: 1.0e-7,
+            trajectory_interval_s: None,
+            checkpoint_interval_s: None,
+            time_grid: TimeGrid::Linear,
+            points_per_decade: 20,
+        }
+    }
+}
