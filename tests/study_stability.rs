@@ -6,7 +6,7 @@ mod common;
 use capfilm::scene::Method;
 use capfilm::studies::stability::{METHODS, PAPER_DMIN, PAPER_DT, PAPER_KP};
 use capfilm::studies::stability_linear as lin;
-use capfilm::studies::stability_measure::{median_in, resting_pair, step_trace};
+use capfilm::studies::stability_measure::{median_in, resting_pair, resting_pair_with, step_trace};
 use capfilm::studies::work_precision_problems::case_e_scene;
 use capfilm::studies::StudyOptions;
 
@@ -101,6 +101,14 @@ fn paper_time_step_is_stable_only_for_the_split_verlet() {
     assert!((rp.predicted(Method::Euler) / 4.38e-11 - 1.0).abs() < 0.01);
     assert!((rp.predicted(Method::Rk4) / 6.11e-11 - 1.0).abs() < 0.01);
     assert!((rp.predicted(Method::Verlet) / 3.29e-9 - 1.0).abs() < 0.01);
+    // the scene default (lubrication off in overlap): the dashpot and drag
+    // alone (b ≈ 6.3e8 /s) leave every method stable at 1e-10 s at rest
+    let soft = resting_pair_with(PAPER_KP, PAPER_DMIN, false, &opts()).unwrap();
+    assert!((6.0e8..6.6e8).contains(&soft.b), "b = {:e}", soft.b);
+    for m in METHODS {
+        assert!(soft.predicted(m) > PAPER_DT, "{}", m.name());
+        assert!(soft.is_stable(m, PAPER_DT, 4000).unwrap(), "{}", m.name());
+    }
 }
 
 /// On the stiffer case E variant DOPRI5's accepted steps at rest sit within

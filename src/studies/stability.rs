@@ -12,7 +12,7 @@
 use super::report::sci;
 use super::stability_linear as lin;
 use super::stability_measure::{
-    median_in, resting_pair, step_trace, Bracket, RestingPair, StepTrace,
+    median_in, resting_pair, resting_pair_with, step_trace, Bracket, RestingPair, StepTrace,
 };
 use super::work_precision_problems::case_e_scene;
 use super::StudyOptions;
@@ -251,6 +251,13 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         let stable = paper.is_stable(m, PAPER_DT, steps)?;
         verdicts.push((m, paper.predicted(m), stable));
     }
+    // the scene default: lubrication off in overlap
+    let paper_default = resting_pair_with(PAPER_KP, PAPER_DMIN, false, opts)?;
+    let mut default_verdicts = Vec::new();
+    for m in METHODS {
+        let stable = paper_default.is_stable(m, PAPER_DT, steps)?;
+        default_verdicts.push((m, paper_default.predicted(m), stable));
+    }
 
     // dopri5 pinned vs rosenbrock
     let stiff = case_e_scene(true, opts)?;
@@ -261,6 +268,11 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     let mut traces = vec![dop.clone()];
     if let Ok(r) = &ros {
         traces.push(r.clone());
+    }
+    // the CSV and the chart keep every step whose h or limit moved by more
+    // than 2 % since the last kept one, every 100th, and the last
+    for tr in traces.iter_mut() {
+        tr.steps = thin(&tr.steps);
     }
     let mut trace_rows = Vec::new();
     for (k, tr) in traces.iter().enumerate() {
@@ -283,6 +295,8 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
             cells: &cells,
             paper: &paper,
             verdicts: &verdicts,
+            paper_default: &paper_default,
+            default_verdicts: &default_verdicts,
             dop: &dop,
             ros: ros.as_ref().map_err(|e| e.to_string()),
             rest,
@@ -292,6 +306,27 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
             total_s: total,
         },
     )
+}
+
+/// Steps thinned for output: those where h or the limit changed by more than
+/// 2 % since the last kept step, every 100th, and the last.
+fn thin(steps: &[(f64, f64, f64)]) -> Vec<(f64, f64, f64)> {
+    let mut out: Vec<(f64, f64, f64)> = Vec::new();
+    for (k, s) in steps.iter().enumerate() {
+        let keep = match out.last() {
+            None => true,
+            Some(l) => {
+                k % 100 == 0
+                    || k + 1 == steps.len()
+                    || (s.1 / l.1 - 1.0).abs() > 0.02
+                    || (s.2 / l.2 - 1.0).abs() > 0.02
+            }
+        };
+        if keep {
+            out.push(*s);
+        }
+    }
+    out
 }
 
 /// Eigenvalues as text (for the report).

@@ -39,9 +39,9 @@ pub struct RestingPair {
     pub damping: f64,
 }
 
-/// The `--set`s of the resting pair (lubrication through contact, gap
-/// floor d_min for lubrication and van der Waals).
-pub fn resting_sets(k_p: f64, d_min: f64) -> Vec<String> {
+/// The `--set`s of the resting pair (gap floor d_min for lubrication and
+/// van der Waals; lubrication through contact or off in overlap).
+pub fn resting_sets(k_p: f64, d_min: f64, through_contact: bool) -> Vec<String> {
     vec![
         "dynamics.model=inertial".into(),
         "contact.enabled=true".into(),
@@ -51,7 +51,7 @@ pub fn resting_sets(k_p: f64, d_min: f64) -> Vec<String> {
         format!("vdw.min_gap_m={d_min:e}"),
         "lubrication.enabled=true".into(),
         format!("lubrication.min_gap_m={d_min:e}"),
-        "lubrication.through_contact=true".into(),
+        format!("lubrication.through_contact={through_contact}"),
         "brownian.enabled=false".into(),
         "capillary.model=asymptotic".into(),
     ]
@@ -75,7 +75,18 @@ pub fn pair_term(sim: &Simulation, l: f64, vn: f64) -> Result<PairTerm> {
 
 /// Set up the resting pair for spring `k_p` (N/m) and gap floor `d_min` (m).
 pub fn resting_pair(k_p: f64, d_min: f64, opts: &StudyOptions) -> Result<RestingPair> {
-    let mut sets = resting_sets(k_p, d_min);
+    resting_pair_with(k_p, d_min, true, opts)
+}
+
+/// As `resting_pair`, with lubrication kept on through contact or not (the
+/// scene default: off in overlap, the dashpot alone damps the resting pair).
+pub fn resting_pair_with(
+    k_p: f64,
+    d_min: f64,
+    through_contact: bool,
+    opts: &StudyOptions,
+) -> Result<RestingPair> {
+    let mut sets = resting_sets(k_p, d_min, through_contact);
     sets.extend(opts.sets.iter().cloned());
     let r = super::two_particle::load_scene(None, &sets, Some(1e-6))?;
     let rsum = r.radii[0] + r.radii[1];

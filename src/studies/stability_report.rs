@@ -2,6 +2,7 @@
 
 use super::report::{sci, Report};
 use super::stability::{dopri5_x_real, eigenvalue_text, resting_medians, Cell, METHODS, PAPER_DT};
+use super::stability_linear as lin;
 use super::stability_measure::{RestingPair, StepTrace};
 use super::StudyOptions;
 use crate::error::Result;
@@ -15,6 +16,9 @@ pub struct Inputs<'a> {
     pub paper: &'a RestingPair,
     /// (method, predicted Δt_max, stable at the paper's Δt as measured).
     pub verdicts: &'a [(Method, f64, bool)],
+    /// The same pair with lubrication off in overlap (the scene default).
+    pub paper_default: &'a RestingPair,
+    pub default_verdicts: &'a [(Method, f64, bool)],
     pub dop: &'a StepTrace,
     pub ros: std::result::Result<&'a StepTrace, String>,
     pub rest: (f64, f64),
@@ -224,6 +228,49 @@ pub fn write(out: &Path, opts: &StudyOptions, i: &Inputs) -> Result<serde_json::
         2.0 / p.a.sqrt() / PAPER_DT
     ));
 
+    let d = i.paper_default;
+    let mut drows = Vec::new();
+    for &(m, pred, stable) in i.default_verdicts {
+        drows.push(vec![
+            format!("`{}`", m.name()),
+            sci(pred, 3),
+            if stable { "stable" } else { "unstable" }.into(),
+        ]);
+    }
+    // gap below which lubrication alone exceeds Euler's bound 2/Δt
+    let r = &p.resolved.radii;
+    let r_red = r[0] * r[1] / (r[0] + r[1]);
+    let six_pi_mu_r2 =
+        6.0 * std::f64::consts::PI * p.resolved.scene.liquid.viscosity_pa_s * r_red * r_red;
+    let d_star = six_pi_mu_r2 * PAPER_DT / (2.0 * p.m_red);
+    let all_stable = i.default_verdicts.iter().all(|v| v.2);
+    rep.para(&format!(
+        "With the scene default instead (lubrication off in overlap, only the dashpot damps the resting pair: \
+         b = {} /s, eigenvalues {}), the resting contact is mild{}:",
+        sci(d.b, 3),
+        eigenvalue_text(d),
+        if all_stable {
+            " and every method is stable at 1e-10 s"
+        } else {
+            ""
+        }
+    ));
+    rep.table(
+        &["method", "predicted Δt_max (s)", "measured run at 1e-10 s"],
+        &drows,
+    );
+    let x_rk4 =
+        lin::real_limit(lin::tableau_of(Method::Rk4).unwrap_or(&crate::solvers::tableau::RK4));
+    rep.para(&format!(
+        "But every approach passes through small gaps, where the lubrication rate 6πμR_ij²/(m_ij d) alone exceeds \
+         the real stability bound x_R/Δt at Δt = 1e-10 s of Euler, Heun and verlet-explicit (x_R = 2) once \
+         d < {:.2} nm and of RK4 (x_R = {:.3}) once d < {:.2} nm: while a pair's gap is that small these methods \
+         are locally unstable at the paper's Δt; the split Verlet is not.",
+        d_star * 1e9,
+        x_rk4,
+        d_star * 2.0 / x_rk4 * 1e9
+    ));
+
     rep.section("The adaptive explicit method pinned at its stability limit");
     let x_r = dopri5_x_real();
     let (dh, dl) = resting_medians(i.dop, i.rest).unwrap_or((f64::NAN, f64::NAN));
@@ -281,7 +328,7 @@ pub fn write(out: &Path, opts: &StudyOptions, i: &Inputs) -> Result<serde_json::
     );
     rep.figure(
         "dopri5_steps.svg",
-        "Accepted step sizes against time, dopri5 and rosenbrock, with the DOPRI5 linear-stability limit along the dopri5 run",
+        "Accepted step sizes against time, dopri5 and rosenbrock, with the DOPRI5 linear-stability limit along the dopri5 run (chart and dopri5_steps.csv thinned: every step where h or the limit moved by more than 2 % since the last kept one, and every 100th)",
     );
     rep.para(&format!(
         "DOPRI5's step sits at {:.2} × its linear-stability limit once the pair rests: the step size is set \

@@ -305,6 +305,10 @@ fn write_report(
          non-dimensionalised problem (lengths / L0, time / ≈ t_end), so their tolerance means something else: \
          compare them along the error axis, not at equal tol.",
     );
+    rep.section("Conclusions");
+    rep.para(&super::work_precision_summary::conclusions(probs, pts));
+    rep.para("All numbers: `work_precision.csv` (one row per run: problem, method, rtol or Δt, error, \
+              minimum wall time, f-evaluations, Jacobians, factorisations, accepted and rejected steps, status).");
     let mut problems_rows = Vec::new();
     for p in probs {
         problems_rows.push(vec![
@@ -357,10 +361,6 @@ fn write_report(
         );
         json_probs.push(serde_json::json!({ "problem": p.key, "winners": js }));
     }
-    rep.section("Conclusions");
-    rep.para(&super::work_precision_summary::conclusions(probs, pts));
-    rep.para("All numbers: `work_precision.csv` (one row per run: problem, method, rtol or Δt, error, \
-              minimum wall time, f-evaluations, Jacobians, factorisations, accepted and rejected steps, status).");
     rep.write(&out.join("REPORT.md"))?;
     let headline = super::work_precision_summary::headline(probs, pts);
     Ok(serde_json::json!({

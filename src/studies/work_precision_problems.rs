@@ -151,7 +151,7 @@ fn rtols(quick: bool) -> Vec<f64> {
     if quick {
         vec![1e-3, 1e-5, 1e-7]
     } else {
-        geometric(1e-3, 0.1, 8)
+        (3..=10).map(|k| 10f64.powi(-k)).collect()
     }
 }
 
@@ -442,7 +442,7 @@ pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
         rtols: if opts.quick {
             vec![1e-3, 1e-5]
         } else {
-            geometric(1e-3, 0.1, 7)
+            (3..=9).map(|k| 10f64.powi(-k)).collect()
         },
         // the reference is good to ~2e-11 (cross-checks)
         ode_solvers: false,

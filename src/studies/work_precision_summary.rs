@@ -158,14 +158,26 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
             let e = rows(pts, k, "ros3p")
                 .map(|q| q.error)
                 .fold(f64::INFINITY, f64::min);
-            e.is_finite().then(|| format!("{} on `{k}`", sci(e, 1)))
+            let rd = rows(pts, k, "rodas4")
+                .map(|q| q.error)
+                .fold(f64::INFINITY, f64::min);
+            let sl = local_slope(pts, k, "ros3p");
+            e.is_finite().then(|| {
+                format!(
+                    "{} on `{k}` (rodas4: {}; median slope of error against rtol {})",
+                    sci(e, 1),
+                    sci(rd, 1),
+                    sl.map(|v| format!("{v:.2}")).unwrap_or("—".into())
+                )
+            })
         })
         .collect();
     if !ros3p.is_empty() {
         out.push(format!(
-            "- **ROS3P does not converge on the contact problems**: its smallest error over rtol 1e-3…1e-10 is {}. Its \
-             embedded estimate equals the main solution on linear dynamics (R ≡ R̂, see `rosenbrock_coeffs.rs`), and the \
-             resting contact is linear: steps grow without the error being seen. Use rodas4 or ros34pw2.",
+            "- **ROS3P follows the tolerance poorly on the contact problems**: its smallest error over rtol 1e-3…1e-10 \
+             is {}. Its embedded estimate equals the main solution on linear dynamics (R ≡ R̂, see \
+             `rosenbrock_coeffs.rs`), and the resting contact is linear: steps grow without the error being seen. \
+             Use rodas4 or ros34pw2 there.",
             ros3p.join(", ")
         ));
     }
