@@ -287,12 +287,13 @@ fn write_report(
     rep.para(&format!(
         "Error against cost for every method, in the DiffEqDevTools convention: x = error, y = wall time \
          (log–log), one line per method over tolerances rtol = {} … {} (adaptive methods, solid) or over \
-         steps Δt halving from coarse to fine (fixed-step methods and the ode_solvers reference codes, dashed). \
-         Wall time is the minimum over up to {} timed runs after a first (warm-up) run that measured the error; \
-         the timed runs integrate to t_end without sampling. Times are noisy on this shared 2-core machine: \
-         compare methods within this report, not across machines. A fixed-step row stops refining once a run \
-         takes more than the problem's budget (2 s, 4 s for `many`) or the error reaches 1e-13. Study time {:.0} s \
-         (references {:.0} s).",
+         steps Δt halving from coarse to fine (fixed-step methods, dashed; the ode_solvers rows, over \
+         tolerances, are dashed too). Wall time is the minimum over up to {} timed runs after a first (warm-up) \
+         run that measured the error; the timed runs integrate to t_end without sampling (on `many` the first \
+         run gives the error, and when it took over 1 s also the time). Times are noisy on this shared 2-core \
+         machine: compare methods within this report, not across machines. A row stops (finer Δt, tighter rtol) \
+         once a run takes more than the problem's budget (2 s, 4 s for `many`), and a fixed-step row once its \
+         error reaches 1e-13. Study time {:.0} s (references {:.0} s).",
         sci(probs[0].rtols[0], 0),
         sci(*probs[0].rtols.last().unwrap_or(&0.0), 0),
         if opts.quick { 1 } else { 5 },
