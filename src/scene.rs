@@ -377,10 +377,12 @@ mod tests {
     }
 }
 
+mod particles;
 mod spec;
 mod validate;
+pub use particles::largest_remainder;
 pub use spec::*;
-pub use validate::{largest_remainder, Resolved};
+pub use validate::Resolved;
 
 /// Load a scene file (or the embedded default when `path` is `None`) and
 /// apply `--set` overrides.

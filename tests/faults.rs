@@ -213,7 +213,7 @@ fn sigkill_leaves_parseable_outputs_and_resumes_bit_identically() {
         "the run finished before the kill: make KILL_SCENE longer"
     );
     // every output parseable after the kill
-    let ts = common::parse_timeseries(&b.join("timeseries.csv"));
+    let (ts, _partial) = common::parse_timeseries_after_kill(&b.join("timeseries.csv"));
     assert!(ts.len() >= 25);
     let (frames, _torn) = common::parse_xyz(&b.join("trajectory.xyz"));
     assert!(frames >= 5);
@@ -270,7 +270,7 @@ fn repeated_kills_during_resumes_still_converge() {
         std::thread::sleep(Duration::from_millis(7 * cycle as u64));
         let _ = child.kill();
         child.wait().unwrap();
-        common::parse_timeseries(&b.join("timeseries.csv"));
+        common::parse_timeseries_after_kill(&b.join("timeseries.csv"));
         common::parse_xyz(&b.join("trajectory.xyz"));
         target = lines(&b) + 25;
         if b.join("final.csv").exists() {

@@ -157,6 +157,25 @@ pub fn parse_timeseries(path: &std::path::Path) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// `timeseries.csv` after a SIGKILL: every complete row parses strictly; a
+/// kill inside the `write` of a row that straddles a page of the file can
+/// leave that one row partial (Linux checks for fatal signals between page
+/// copies), without its newline — resume cuts it, as it cuts a torn XYZ
+/// frame. Returns the complete rows and whether a partial last line follows.
+pub fn parse_timeseries_after_kill(path: &std::path::Path) -> (Vec<Vec<f64>>, bool) {
+    let text = std::fs::read_to_string(path).expect("read timeseries.csv");
+    let complete = match text.rfind('\n') {
+        Some(k) => &text[..=k],
+        None => "",
+    };
+    let torn = complete.len() < text.len();
+    let tmp = std::env::temp_dir().join(format!("capfilm-ts-{}-{}.csv", std::process::id(), complete.len()));
+    std::fs::write(&tmp, complete).expect("write temp copy");
+    let rows = parse_timeseries(&tmp);
+    let _ = std::fs::remove_file(&tmp);
+    (rows, torn)
+}
+
 /// Parse `trajectory.xyz` as extended-XYZ frames. Returns the number of
 /// complete frames and whether a torn (incomplete) last frame follows.
 pub fn parse_xyz(path: &std::path::Path) -> (usize, bool) {
