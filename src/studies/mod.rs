@@ -15,6 +15,7 @@ pub mod stability;
 pub mod timestep;
 pub mod two_particle;
 pub mod two_particle_study;
+pub mod two_particle_study_parts;
 pub mod work_precision;
 
 use crate::error::{Error, Result};
