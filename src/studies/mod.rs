@@ -8,6 +8,10 @@
 
 pub mod analyze;
 pub mod convergence;
+pub mod convergence_det;
+pub mod convergence_report;
+pub mod convergence_sde;
+pub mod convergence_text;
 pub mod performance;
 pub mod quadrature;
 pub mod report;
