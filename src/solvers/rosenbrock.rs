@@ -1,7 +1,69 @@
-//! TEMPORARY STUB (replaced by the Rosenbrock branch).
-use super::{OdeSystem, Solver, SolverState, StepInfo, StepStats};
+//! One Rosenbrock engine for every coefficient set (`rosenbrock_coeffs.rs`),
+//! in the transformed form of Hairer & Wanner (II, §IV.7):
+//! (I/(hγ) − J) U_i = f(t + α_i h, y + Σ a_ij U_j) + Σ (c_ij/h) U_j,
+//! y1 = y + Σ m_i U_i, error estimate Σ (m_i − m̂_i) U_i, with the PI
+//! controller, error norm and starting step of `controller.rs` (as `erk.rs`).
+//! `linsolve.rs` solves the stage systems, reducing the 2m×2m matrix of the
+//! inertial model to m×m.
+//!
+//! - **ROS34PW2** (the default `rosenbrock`), 3(2), stiffly accurate,
+//!   L-stable, and a W-method: its order conditions hold for *any* matrix in
+//!   place of J (checked in `rosenbrock_coeffs.rs`; the perturbed-Jacobian
+//!   test measures order 3 with 0.8 J). So it keeps its order with
+//!   `JacobianKind::SpdApprox`, the PSD part of each pair block, for which
+//!   A = M − hγKv − (hγ)²Kx is symmetric positive definite and sparse
+//!   Cholesky applies (4× cheaper than LU on the N = 2000 particle system:
+//!   2.7 ms against 11 ms per numeric factorisation, m = 4000). The
+//!   approximation costs only stability margin on the non-symmetric remainder.
+//!   If the Cholesky meets a non-positive pivot, the step is redone with
+//!   `Exact` and LU (a second Jacobian evaluation, counted).
+//!   [`Rosenbrock::with_exact_jacobian`] selects `Exact` + LU from the start.
+//! - **ROS3P**, 3(2), A-stable but not L-stable (R(∞) = −0.73); classical
+//!   (needs the exact J: with 0.8 J it drops to order 1); `Exact` + LU; its
+//!   stages 2 and 3 share one f. Caution: its embedded formula equals the
+//!   main one on every linear constant-coefficient problem
+//!   ((b − b̂)ᵀB^k𝟙 = 0 for all k), so the estimate sees only nonlinear terms
+//!   and accepts far too large steps on near-linear stiff dynamics (a spring
+//!   with a dashpot: 2e-2 scaled error at rtol 1e-6, see the tests). Use it
+//!   with fixed steps or a tight `h_max`, not as an adaptive default.
+//! - **Rodas4**, 4(3), stiffly accurate, L-stable; `Exact` + LU.
+//!
+//! Cost per step of an s-stage scheme: 1 Jacobian evaluation (rejected
+//! attempts reuse it); per attempt 1 numeric factorisation, s solves (a
+//! second-order solve adds one sparse Kx mat-vec) and s − 1 stage f's
+//! (ROS3P: 1); plus f(y0) once. f(y1) is evaluated only by `dense` (cubic
+//! Hermite from y0, f0, y1, f1) and then serves as the next step's f(y0).
+//! Measured on the default scene (N = 2000 inertial, 3.2 pairs/particle): J
+//! 0.6 ms, LLT 2.7 ms, 4 LLT solves 1.0 ms, 4 f 1.0 ms per ROS34PW2 attempt.
+//!
+//! Jacobian reuse: J is re-evaluated at every step, never carried over. It
+//! is ~11% of an attempt (above), and a reused J still needs a new
+//! factorisation whenever h changes, which the controller does every step;
+//! carrying J would also make the result depend on when it was last
+//! evaluated, which a restart cannot reproduce. With J evaluated at each
+//! step's own (t, y), `restore` gives bit-identical runs (tested). Symbolic
+//! analyses are kept while `Jacobian::pattern` is unchanged.
+//!
+//! Allocation: buffers are sized on the first step (and when the dimension
+//! changes). Measured with a counting allocator on a 2D spring grid: no
+//! allocation per step, faer included, with LLT up to m = 16000 and LU at
+//! m = 2000; faer's supernodal LU allocates internally at m = 16000.
+//!
+//! Non-autonomous terms hγ_i ∂f/∂t are not included (f has no explicit t);
+//! stage times t + α_i h are still passed to `rhs`.
+
+#[path = "rosenbrock_coeffs.rs"]
+pub mod coeffs;
+#[path = "linsolve.rs"]
+pub mod linsolve;
+
+use self::coeffs::Coeffs;
+use self::linsolve::{Factorization, LinError, StageSolver};
+use super::controller::{error_norm, initial_step_finish, initial_step_h0, Controller};
+use super::{hermite, Jacobian, JacobianKind, OdeSystem, Solver, SolverState, StepInfo, StepStats};
 use crate::error::{Error, Result};
 
+/// The coefficient set.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Scheme {
     Ros34pw2,
@@ -9,50 +71,484 @@ pub enum Scheme {
     Rodas4,
 }
 
+impl Scheme {
+    pub fn coeffs(self) -> Coeffs {
+        match self {
+            Scheme::Ros34pw2 => coeffs::ros34pw2(),
+            Scheme::Ros3p => coeffs::ros3p(),
+            Scheme::Rodas4 => coeffs::rodas4(),
+        }
+    }
+
+    /// Jacobian kind the scheme asks for first (`SpdApprox` is factorised by
+    /// Cholesky, `Exact` by LU).
+    fn jacobian_kind(self) -> JacobianKind {
+        match self {
+            Scheme::Ros34pw2 => JacobianKind::SpdApprox,
+            Scheme::Ros3p | Scheme::Rodas4 => JacobianKind::Exact,
+        }
+    }
+}
+
+/// Work vectors of the state's dimension.
+#[derive(Default)]
+struct Work {
+    /// Stage values U_i.
+    u: Vec<Vec<f64>>,
+    g: Vec<f64>,
+    fs: Vec<f64>,
+    ytmp: Vec<f64>,
+    ynew: Vec<f64>,
+    errv: Vec<f64>,
+    /// f(t, y) of the current state (valid if `have_f`).
+    fy: Vec<f64>,
+    y0: Vec<f64>,
+    f0: Vec<f64>,
+    f1: Vec<f64>,
+    scale: Vec<f64>,
+    relative: Vec<f64>,
+}
+
+impl Work {
+    fn new(n: usize, stages: usize) -> Self {
+        let z = || vec![0.0; n];
+        Work {
+            u: vec![z(); stages],
+            g: z(),
+            fs: z(),
+            ytmp: z(),
+            ynew: z(),
+            errv: z(),
+            fy: z(),
+            y0: z(),
+            f0: z(),
+            f1: z(),
+            scale: z(),
+            relative: z(),
+        }
+    }
+}
+
+/// Rosenbrock solver (adaptive, or fixed step with [`Rosenbrock::with_fixed_step`]).
 pub struct Rosenbrock {
+    co: Coeffs,
+    /// Jacobian kind tried first in each step.
+    first_kind: JacobianKind,
+    rtol: f64,
+    ctrl: Controller,
+    h_init: Option<f64>,
+    fixed: Option<f64>,
+    jac: Jacobian,
+    jac_kind: JacobianKind,
+    have_jac: bool,
+    lin: StageSolver,
+    w: Work,
+    have_f: bool,
+    f1_valid: bool,
+    h: f64,
+    err_prev: f64,
+    last_rejected: bool,
+    last: (f64, f64),
+    t1: f64,
     stats: StepStats,
 }
 
 impl Rosenbrock {
-    pub fn new(
-        _scheme: Scheme,
-        _rtol: f64,
-        _h_max: f64,
-        _h_min: f64,
-        _h_init: Option<f64>,
-    ) -> Self {
+    /// An adaptive solver with relative tolerance `rtol` (absolute scales
+    /// from `OdeSystem::error_scale`), step bounds and optional first step.
+    pub fn new(scheme: Scheme, rtol: f64, h_max: f64, h_min: f64, h_init: Option<f64>) -> Self {
+        let co = scheme.coeffs();
         Rosenbrock {
+            co,
+            first_kind: scheme.jacobian_kind(),
+            rtol,
+            ctrl: Controller::new(co.embedded_order + 1, h_max, h_min),
+            h_init,
+            fixed: None,
+            jac: Jacobian::default(),
+            jac_kind: JacobianKind::Exact,
+            have_jac: false,
+            lin: StageSolver::default(),
+            w: Work::default(),
+            have_f: false,
+            f1_valid: false,
+            h: 0.0,
+            err_prev: 1e-4,
+            last_rejected: false,
+            last: (0.0, 0.0),
+            t1: 0.0,
             stats: StepStats::default(),
         }
+    }
+
+    /// Constant steps of size `h` without error control (convergence
+    /// studies); the last step is clipped to `t_stop`.
+    pub fn with_fixed_step(mut self, h: f64) -> Self {
+        self.fixed = Some(h);
+        self.h = h;
+        self
+    }
+
+    /// Use the exact Jacobian with LU also for ROS34PW2 (whose default is
+    /// `SpdApprox` with Cholesky); for problems whose PSD approximation is
+    /// poor, and to compare the two paths.
+    pub fn with_exact_jacobian(mut self) -> Self {
+        self.first_kind = JacobianKind::Exact;
+        self
+    }
+
+    /// The coefficient set in use.
+    pub fn coefficients(&self) -> &Coeffs {
+        &self.co
+    }
+
+    fn ensure(&mut self, sys: &dyn OdeSystem) {
+        let n = sys.dim();
+        if self.w.ytmp.len() != n {
+            self.w = Work::new(n, self.co.stages);
+            sys.error_scale(&mut self.w.scale, &mut self.w.relative);
+            self.have_f = false;
+            self.f1_valid = false;
+            self.have_jac = false;
+        }
+    }
+
+    fn eval_jacobian(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        kind: JacobianKind,
+    ) -> Result<()> {
+        let name = self.co.name;
+        if !sys.jacobian(t, y, kind, &mut self.jac) {
+            return Err(Error::Solver(format!(
+                "{name}: the problem provides no Jacobian, which Rosenbrock methods need"
+            )));
+        }
+        self.stats.jac_evals += 1;
+        self.lin.invalidate();
+        let n = y.len();
+        let want = if self.jac.second_order {
+            2 * self.jac.m
+        } else {
+            self.jac.m
+        };
+        if want != n {
+            return Err(Error::Solver(format!(
+                "{name}: the Jacobian is for {want} unknowns but the state has {n}"
+            )));
+        }
+        let bad = |v: &[f64]| v.iter().any(|x| !x.is_finite());
+        if bad(&self.jac.kx) || (self.jac.second_order && bad(&self.jac.kv)) {
+            return Err(Error::Solver(format!(
+                "{name}: the Jacobian has a non-finite entry at t = {t:e} s"
+            )));
+        }
+        self.jac_kind = kind;
+        self.have_jac = true;
+        Ok(())
+    }
+
+    /// Factorise for step h, falling back from Cholesky to exact J + LU.
+    /// Ok(false): the matrix is singular at this h (reject and shrink).
+    fn factorize(&mut self, sys: &mut dyn OdeSystem, t: f64, y: &[f64], h: f64) -> Result<bool> {
+        let hg = h * self.co.gamma;
+        let kind = match self.jac_kind {
+            JacobianKind::SpdApprox => Factorization::Llt,
+            JacobianKind::Exact => Factorization::Lu,
+        };
+        if self.lin.current() == Some((hg, kind)) {
+            return Ok(true);
+        }
+        self.stats.factorizations += 1;
+        match self.lin.factor(&self.jac, hg, kind) {
+            Ok(()) => Ok(true),
+            Err(LinError::NotPositiveDefinite) => {
+                self.eval_jacobian(sys, t, y, JacobianKind::Exact)?;
+                self.stats.factorizations += 1;
+                match self.lin.factor(&self.jac, hg, Factorization::Lu) {
+                    Ok(()) => Ok(true),
+                    Err(LinError::Singular) => Ok(false),
+                    Err(LinError::NotPositiveDefinite) => Ok(false),
+                    Err(LinError::Setup(s)) => Err(Error::Solver(s)),
+                }
+            }
+            Err(LinError::Singular) => Ok(false),
+            Err(LinError::Setup(s)) => Err(Error::Solver(s)),
+        }
+    }
+
+    /// Stages and the new solution for step h from (t, y); fills `ynew`, `errv`.
+    fn attempt(&mut self, sys: &mut dyn OdeSystem, t: f64, y: &[f64], h: f64) {
+        let co = self.co;
+        let hg = h * co.gamma;
+        for i in 0..co.stages {
+            let (done, rest) = self.w.u.split_at_mut(i);
+            if i == 0 {
+                self.w.g.copy_from_slice(&self.w.fy);
+            } else {
+                if !co.same_point(i) {
+                    self.w.ytmp.copy_from_slice(y);
+                    for (j, uj) in done.iter().enumerate() {
+                        let a = co.a[i][j];
+                        if a != 0.0 {
+                            axpy(&mut self.w.ytmp, a, uj);
+                        }
+                    }
+                    sys.rhs(t + co.alpha[i] * h, &self.w.ytmp, &mut self.w.fs);
+                    self.stats.f_evals += 1;
+                }
+                self.w.g.copy_from_slice(&self.w.fs);
+                for (j, uj) in done.iter().enumerate() {
+                    let c = co.c[i][j] / h;
+                    if c != 0.0 {
+                        axpy(&mut self.w.g, c, uj);
+                    }
+                }
+            }
+            // (I/(hγ) − J) U = g  ⇔  (I − hγJ) U = hγ g
+            self.w.g.iter_mut().for_each(|v| *v *= hg);
+            self.lin.solve(&self.jac, &self.w.g, &mut rest[0]);
+            self.stats.solves += 1;
+        }
+        self.w.ynew.copy_from_slice(y);
+        self.w.errv.iter_mut().for_each(|v| *v = 0.0);
+        for (j, uj) in self.w.u.iter().enumerate() {
+            axpy(&mut self.w.ynew, co.m[j], uj);
+            axpy(&mut self.w.errv, co.e[j], uj);
+        }
+    }
+
+    fn reject(&mut self, h: f64, err: f64, t: f64) -> Result<()> {
+        self.stats.rejected += 1;
+        self.last_rejected = true;
+        self.h = self.ctrl.rejected(h, err);
+        if self.h < self.ctrl.h_min {
+            return Err(Error::Solver(format!(
+                "{}: step size collapsed to {:e} s (below solver.h_min_s = {:e} s) at t = {t:e} s",
+                self.co.name, self.h, self.ctrl.h_min
+            )));
+        }
+        Ok(())
     }
 }
 
 impl Solver for Rosenbrock {
     fn name(&self) -> &'static str {
-        "rosenbrock"
+        self.co.name
     }
+
     fn order(&self) -> u32 {
-        3
+        self.co.order
     }
+
     fn step(
         &mut self,
-        _s: &mut dyn OdeSystem,
-        _t: &mut f64,
-        _y: &mut [f64],
-        _ts: f64,
+        sys: &mut dyn OdeSystem,
+        t: &mut f64,
+        y: &mut [f64],
+        t_stop: f64,
     ) -> Result<StepInfo> {
-        Err(Error::Solver("rosenbrock: not built yet".into()))
+        let name = self.co.name;
+        self.ensure(sys);
+        let remaining = t_stop - *t;
+        if remaining <= 0.0 || remaining.is_nan() {
+            return Err(Error::Solver(format!(
+                "{name}: asked to step to t = {t_stop:e} s from t = {:e} s",
+                *t
+            )));
+        }
+        if !self.have_f {
+            if self.f1_valid {
+                self.w.fy.copy_from_slice(&self.w.f1);
+            } else {
+                sys.rhs(*t, y, &mut self.w.fy);
+                self.stats.f_evals += 1;
+            }
+            self.have_f = true;
+        }
+        if self.h <= 0.0 {
+            self.h = match self.h_init {
+                Some(h) => h,
+                None => {
+                    let h0 =
+                        initial_step_h0(y, &self.w.fy, self.rtol, &self.w.scale, &self.w.relative);
+                    for ((yt, yq), fq) in self.w.ytmp.iter_mut().zip(y.iter()).zip(&self.w.fy) {
+                        *yt = yq + h0 * fq;
+                    }
+                    sys.rhs(*t + h0, &self.w.ytmp, &mut self.w.fs);
+                    self.stats.f_evals += 1;
+                    initial_step_finish(
+                        h0,
+                        y,
+                        &self.w.fy,
+                        &self.w.fs,
+                        self.co.embedded_order,
+                        self.rtol,
+                        &self.w.scale,
+                        &self.w.relative,
+                    )
+                }
+            }
+            .min(self.ctrl.h_max);
+        }
+        if !self.have_jac {
+            self.eval_jacobian(sys, *t, y, self.first_kind)?;
+        }
+        loop {
+            let (h, clipped) = if self.h >= remaining * (1.0 - 1e-12)
+                || (self.fixed.is_none() && self.h * 1.01 >= remaining)
+            {
+                (remaining, true)
+            } else {
+                (self.h, false)
+            };
+            if !clipped && *t + h == *t {
+                return Err(Error::Solver(format!(
+                    "{name}: the step size {h:e} s no longer changes t = {:e} s (set solver.h_min_s, or loosen the tolerance or the absolute error scales)",
+                    *t
+                )));
+            }
+            if !self.factorize(sys, *t, y, h)? {
+                if self.fixed.is_some() {
+                    return Err(Error::Solver(format!(
+                        "{name}: the stage matrix is singular for the fixed step {h:e} s at t = {:e} s",
+                        *t
+                    )));
+                }
+                self.reject(h, f64::INFINITY, *t)?;
+                continue;
+            }
+            self.attempt(sys, *t, y, h);
+            let finite = self.w.ynew.iter().all(|v| v.is_finite());
+            let err = if finite {
+                error_norm(
+                    &self.w.errv,
+                    y,
+                    &self.w.ynew,
+                    self.rtol,
+                    &self.w.scale,
+                    &self.w.relative,
+                )
+            } else {
+                f64::INFINITY
+            };
+            if err.is_nan() && self.fixed.is_none() {
+                return Err(Error::Solver(format!(
+                    "{name}: the error norm is undefined at t = {:e} s: an unknown that is exactly zero has a zero absolute error scale",
+                    *t
+                )));
+            }
+            if self.fixed.is_none() && err > 1.0 {
+                self.reject(h, err, *t)?;
+                continue;
+            }
+            if !finite {
+                return Err(Error::NonFinite {
+                    method: name,
+                    t: *t,
+                    h,
+                    component: self.w.ynew.iter().position(|v| !v.is_finite()).unwrap_or(0),
+                });
+            }
+            // accept
+            self.stats.accepted += 1;
+            self.w.y0.copy_from_slice(y);
+            std::mem::swap(&mut self.w.f0, &mut self.w.fy);
+            y.copy_from_slice(&self.w.ynew);
+            self.last = (*t, h);
+            *t = if clipped { t_stop } else { *t + h };
+            self.t1 = *t;
+            self.have_f = false;
+            self.f1_valid = false;
+            self.have_jac = false;
+            let err = if self.fixed.is_some() { 0.0 } else { err };
+            if self.fixed.is_none() {
+                let proposal = self
+                    .ctrl
+                    .accepted(h, err, self.err_prev, self.last_rejected);
+                self.h = if clipped {
+                    proposal.max(self.h).min(self.ctrl.h_max)
+                } else {
+                    proposal
+                };
+                self.err_prev = err.max(1e-4);
+            }
+            self.last_rejected = false;
+            return Ok(StepInfo { h, err });
+        }
     }
-    fn invalidate(&mut self) {}
-    fn dense(&mut self, _s: &mut dyn OdeSystem, _th: f64, _o: &mut [f64]) {}
+
+    fn invalidate(&mut self) {
+        self.have_f = false;
+        self.f1_valid = false;
+        self.have_jac = false;
+        self.lin.invalidate();
+    }
+
+    fn invalidate_pattern(&mut self) {
+        self.invalidate();
+        self.lin.invalidate_pattern();
+    }
+
+    fn dense(&mut self, sys: &mut dyn OdeSystem, theta: f64, out: &mut [f64]) {
+        let (_, h) = self.last;
+        if self.w.y0.len() != out.len() || self.stats.accepted == 0 {
+            out.iter_mut().for_each(|v| *v = f64::NAN);
+            return;
+        }
+        if !self.f1_valid {
+            sys.rhs(self.t1, &self.w.ynew, &mut self.w.f1);
+            self.stats.f_evals += 1;
+            self.f1_valid = true;
+        }
+        hermite(
+            theta,
+            h,
+            &self.w.y0,
+            &self.w.f0,
+            &self.w.ynew,
+            &self.w.f1,
+            out,
+        );
+    }
+
     fn last_step(&self) -> (f64, f64) {
-        (0.0, 0.0)
+        self.last
     }
+
     fn stats(&self) -> StepStats {
         self.stats
     }
+
     fn save(&self) -> SolverState {
-        SolverState::default()
+        SolverState {
+            h: self.h,
+            err_prev: self.err_prev,
+            stats: self.stats,
+            last_rejected: self.last_rejected,
+            aux: Vec::new(),
+        }
     }
-    fn restore(&mut self, _s: &SolverState) {}
+
+    fn restore(&mut self, s: &SolverState) {
+        self.h = s.h;
+        self.err_prev = s.err_prev;
+        self.stats = s.stats;
+        self.last_rejected = s.last_rejected;
+        self.invalidate();
+    }
 }
+
+/// y += a x.
+#[inline]
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yq, xq) in y.iter_mut().zip(x) {
+        *yq += a * xq;
+    }
+}
+
+#[cfg(test)]
+#[path = "rosenbrock_tests.rs"]
+mod tests;
