@@ -47,6 +47,45 @@ fn fixed_step_orders_overdamped() {
     fixed_order(&c, Method::Rk4, false, 4.0);
 }
 
+/// Rosenbrock schemes with constant steps: ROS34PW2 order 3 on all three
+/// problems, ROS3P 3 on the overdamped one; Rodas4 approaches 4 from above
+/// on the overdamped problem (local slopes 4.55 → 4.09 before round-off),
+/// so its finest local slope is checked.
+#[test]
+fn fixed_step_orders_rosenbrock() {
+    let a = overdamped_problem(&[]).unwrap();
+    let c = k1_problem(&[]).unwrap();
+    let d = inertial_problem(&[]).unwrap();
+    fixed_order(&a, Method::Ros34pw2, false, 3.0);
+    fixed_order(&c, Method::Ros34pw2, false, 3.0);
+    fixed_order(&d, Method::Ros34pw2, true, 3.0);
+    fixed_order(&a, Method::Ros3p, false, 3.0);
+    let s = fixed_sweep(
+        &a,
+        Method::Rodas4,
+        4.0,
+        &fixed_levels(Method::Rodas4, false, false),
+        4,
+    )
+    .unwrap();
+    let last = s.fit.local[s.fit.last - 1];
+    assert!(
+        (last - 4.0).abs() <= 0.15,
+        "rodas4 finest local slope {last:.3}, {:?}",
+        s.fit.local
+    );
+    assert!(
+        s.fit
+            .local
+            .windows(2)
+            .skip(2)
+            .take(s.fit.last - 3)
+            .all(|w| w[1] <= w[0] + 0.02),
+        "not approaching from above: {:?}",
+        s.fit.local
+    );
+}
+
 #[test]
 fn fixed_step_orders_inertial() {
     let d = inertial_problem(&[]).unwrap();
@@ -59,12 +98,16 @@ fn fixed_step_orders_inertial() {
 }
 
 /// Error against rtol has slope ≈ 1 (tolerance proportionality; bound
-/// [0.7, 1.3], [0.7, 1.5] for dop853, whose few (20–150) steps on these
-/// problems leave it in the transition from the stability-limited regime:
-/// measured 1.43 on the inertial problem) and error against f-evals falls at
-/// least as fast as f-evals^(−(p − 0.5)) (the exponent approaches p from
-/// above on these short integrations; an upper bound p + 2.5 catches a
-/// broken error estimate that would make the work explode or vanish).
+/// [0.7, 1.3]) and error against f-evals falls at least as fast as
+/// f-evals^(−(p − 0.5)) (p − 1 for dop853, whose 5–20 steps on these
+/// problems at 13 f-evals each, 12 per rejection, leave the exponent
+/// uncertain by about ±1; the exponent approaches p from above on these
+/// short integrations; an upper bound p + 2.5 catches a broken error
+/// estimate that would make the work explode or vanish). Left out, with
+/// the reason measured in the study's report: dop853's rtol slope on the
+/// inertial problem (stability-limited steps make its error at loose rtol
+/// far smaller than the tolerance) and ROS3P on the inertial problem (its
+/// embedded estimate is blind on linear dynamics such as the drag).
 #[test]
 fn adaptive_tolerance_proportionality_and_work_exponents() {
     let problems = [
@@ -73,37 +116,45 @@ fn adaptive_tolerance_proportionality_and_work_exponents() {
         inertial_problem(&[]).unwrap(),
     ];
     let mut checked = 0;
-    for p in &problems {
+    for (pi, p) in problems.iter().enumerate() {
+        let inertial = pi == 2;
         for (m, order) in [
             (Method::Dopri5, 5.0),
             (Method::Dop853, 8.0),
             (Method::Ros34pw2, 3.0),
+            (Method::Ros3p, 3.0),
             (Method::Rodas4, 4.0),
         ] {
-            let s = adaptive_sweep(p, m, order, &rtol_grid(true), 4).unwrap();
-            if !s.available {
-                eprintln!("{} not built in this tree, skipped", m.name());
+            if inertial && m == Method::Ros3p {
                 continue;
             }
+            let s = adaptive_sweep(p, m, order, &rtol_grid(true), 4).unwrap();
+            assert!(s.available, "{} is not built", m.name());
             checked += 1;
-            let hi = if m == Method::Dop853 { 1.5 } else { 1.3 };
-            assert!(
-                s.fit.slope > 0.7 && s.fit.slope < hi,
-                "{} on {}: slope vs rtol {:.3}",
-                m.name(),
-                p.name,
-                s.fit.slope
-            );
+            if !(inertial && m == Method::Dop853) {
+                assert!(
+                    s.fit.slope > 0.7 && s.fit.slope < 1.3,
+                    "{} on {}: slope vs rtol {:.3}",
+                    m.name(),
+                    p.name,
+                    s.fit.slope
+                );
+            }
             let w = -s.fit_work.slope;
+            let lo = if m == Method::Dop853 {
+                order - 1.0
+            } else {
+                order - 0.5
+            };
             assert!(
-                w >= order - 0.5 && w <= order + 2.5,
+                w >= lo && w <= order + 2.5,
                 "{} on {}: work exponent {w:.3}",
                 m.name(),
                 p.name
             );
         }
     }
-    assert!(checked >= 6);
+    assert_eq!(checked, 14);
 }
 
 /// Strong order 1 (additive noise). Bound ±0.15: the jackknife standard
@@ -236,13 +287,16 @@ fn stability_functions_of_the_tableaux() {
     assert!((predicted_ratio(Method::Euler, 0.4).unwrap() - 1.0 / 0.8).abs() < 1e-14);
 }
 
-/// The fit drops the round-off floor and uses the finest points.
+/// The fit cuts the sweep at the round-off floor and uses the finest
+/// points before it.
 #[test]
 fn fit_uses_finest_points_above_the_floor() {
     let pts: Vec<(f64, f64)> = (0..8)
         .map(|k| {
             let h = 0.5f64.powi(k);
-            (h, (1e-3 * h * h).max(1e-5) * if k == 0 { 5.0 } else { 1.0 })
+            let e = (1e-3 * h * h).max(1e-5) * if k == 0 { 5.0 } else { 1.0 };
+            // round-off noise that pops back above the floor is ignored
+            (h, if k == 6 { 1e-3 } else { e })
         })
         .collect();
     let f = fit_asymptotic(&pts, 1.2e-5, 3);

@@ -3,9 +3,8 @@
 //! digits). Every run here takes milliseconds (two particles).
 
 use capfilm::scene::Method;
-use capfilm::studies::two_particle::{
-    case_scene, is_unavailable, reference_case, trajectory, EventFn,
-};
+use capfilm::studies::two_particle::is_unavailable;
+use capfilm::studies::two_particle_cases::{case_scene, reference_case, trajectory, EventFn};
 use capfilm::studies::two_particle_study_parts::{
     inertial_gap, k1_gap, k1_sweep, k1_threshold, run_case, run_override, static_overlap, RTOL,
 };
@@ -51,10 +50,7 @@ fn case_a_and_c_contact_times_within_ten_rtol() {
 fn case_e_events_and_settled_overlap() {
     for m in [Method::Rosenbrock, Method::Dopri5] {
         let run = run_case('E', m, &[]).expect("case E runs");
-        if !run.available {
-            eprintln!("{}: not built in this tree, skipped", m.name());
-            continue;
-        }
+        assert!(run.available, "{}: {}", m.name(), run.note);
         assert!(
             run.rel_error <= 10.0 * RTOL,
             "{}: contact rel {:e}",
@@ -247,10 +243,17 @@ fn trajectory_events_do_not_depend_on_output_rows() {
         "{a:e} {b:e} {exact:e}"
     );
     assert!(clipped.l[0].is_finite() && (clipped.l[0] - (1e-12f64 - 2.4e-14).sqrt()).abs() < 1e-16);
-    // a stub solver is reported as unavailable, not as a failure
+    // the same event with the stiff solver (dense output + polishing)
     let mut s = r.clone();
     s.scene.solver.method = Method::Rodas4;
-    if let Err(e) = trajectory(&s, &[], &ev, Some(0), 1e-6) {
-        assert!(is_unavailable(&e), "{e}");
-    }
+    let st = trajectory(&s, &[], &ev, Some(0), 1e-6).unwrap();
+    let c = st.events[0].unwrap();
+    assert!((c - exact).abs() < 1e-9 * exact, "{c:e} {exact:e}");
+    // a solver error that is not the "not built yet" stub is no stub
+    assert!(!is_unavailable(&capfilm::Error::Solver(
+        "step size collapsed".into()
+    )));
+    assert!(is_unavailable(&capfilm::Error::Solver(
+        "rosenbrock: not built yet".into()
+    )));
 }

@@ -10,10 +10,12 @@
 //!   rtol 1e-13.
 
 use super::report::loglog_fit;
-use super::two_particle::{case_scene, is_unavailable, pair_distance, reference_case};
+use super::two_particle::{is_unavailable, pair_distance};
+use super::two_particle_cases::{case_scene, reference_case};
 use crate::error::{Error, Result};
 use crate::scene::{Method, Resolved};
 use crate::simulation::Simulation;
+use crate::solvers::rosenbrock::{Rosenbrock, Scheme};
 
 /// A deterministic test problem with an exact value of L at time `t`.
 #[derive(Clone, Debug)]
@@ -100,9 +102,31 @@ pub struct RunPoint {
 /// Run `method` on `p` with step `dt` (fixed) or tolerance `rtol` (adaptive).
 /// `Ok(None)` when the method is not available in this build.
 pub fn run_point(p: &Problem, method: Method, x: f64) -> Result<Option<RunPoint>> {
+    run_point_mode(p, method, x, !method.is_adaptive())
+}
+
+/// The Rosenbrock scheme of a method, if it is one.
+pub fn rosenbrock_scheme(m: Method) -> Option<Scheme> {
+    match m {
+        Method::Rosenbrock | Method::Ros34pw2 => Some(Scheme::Ros34pw2),
+        Method::Ros3p => Some(Scheme::Ros3p),
+        Method::Rodas4 => Some(Scheme::Rodas4),
+        _ => None,
+    }
+}
+
+/// As [`run_point`], with `fixed` selecting constant steps of size `x` also
+/// for the Rosenbrock schemes (`Rosenbrock::with_fixed_step`, exact
+/// Jacobian as the scene would choose for two particles).
+pub fn run_point_mode(
+    p: &Problem,
+    method: Method,
+    x: f64,
+    fixed: bool,
+) -> Result<Option<RunPoint>> {
     let mut r = p.r.clone();
     r.scene.solver.method = method;
-    if method.is_adaptive() {
+    if method.is_adaptive() && !fixed {
         r.scene.solver.rtol = x;
     } else {
         r.scene.solver.dt_s = x;
@@ -111,6 +135,15 @@ pub fn run_point(p: &Problem, method: Method, x: f64) -> Result<Option<RunPoint>
     r.scene.output.t_end_s = p.t;
     let mut sim = Simulation::new(&r)?;
     sim.noise = None;
+    if fixed && method.is_adaptive() {
+        let scheme = rosenbrock_scheme(method)
+            .ok_or_else(|| Error::Input(format!("{} has no fixed-step mode", method.name())))?;
+        sim.solver = Box::new(
+            Rosenbrock::new(scheme, 1.0, f64::INFINITY, 0.0, None)
+                .with_exact_jacobian()
+                .with_fixed_step(x),
+        );
+    }
     match sim.advance_to(p.t) {
         Ok(()) => {}
         Err(e) if is_unavailable(&e) => return Ok(None),
@@ -138,19 +171,22 @@ pub struct Fit {
     pub local: Vec<f64>,
 }
 
-/// Fit log err against log x over the asymptotic range: drop points whose
-/// error is below `floor` (round-off) and, of the points left, use the `n`
-/// that come last in the sweep (the finest steps, the tightest tolerances or
-/// the most f-evaluations). `pts` are (x, err) in sweep order.
+/// Fit log err against log x over the asymptotic range: the sweep is cut at
+/// its first point whose error is at or below `floor` (round-off: what
+/// follows is noise, even if it pops back above the floor), and of the
+/// points before the cut the `n` that come last in the sweep (the finest
+/// steps, the tightest tolerances or the most f-evaluations) are used.
+/// `pts` are (x, err) in sweep order.
 pub fn fit_asymptotic(pts: &[(f64, f64)], floor: f64, n: usize) -> Fit {
-    let ok: Vec<usize> = (0..pts.len())
-        .filter(|&k| pts[k].1 > floor && pts[k].1.is_finite() && pts[k].0 > 0.0)
-        .collect();
     let local = pts
         .windows(2)
         .map(|w| (w[1].1 / w[0].1).log10() / (w[1].0 / w[0].0).log10())
         .collect();
-    if ok.len() < 2 {
+    let cut = pts
+        .iter()
+        .position(|p| !(p.1 > floor && p.1.is_finite() && p.0 > 0.0))
+        .unwrap_or(pts.len());
+    if cut < 2 {
         return Fit {
             slope: f64::NAN,
             intercept: f64::NAN,
@@ -159,21 +195,14 @@ pub fn fit_asymptotic(pts: &[(f64, f64)], floor: f64, n: usize) -> Fit {
             local,
         };
     }
-    // the last run of consecutive points above the floor
-    let mut run_start = ok.len() - 1;
-    while run_start > 0 && ok[run_start - 1] + 1 == ok[run_start] {
-        run_start -= 1;
-    }
-    let usable = &ok[run_start..];
-    let take = usable.len().min(n.max(2));
-    let used = &usable[usable.len() - take..];
-    let sel: Vec<(f64, f64)> = used.iter().map(|&k| pts[k]).collect();
-    let (slope, intercept, _) = loglog_fit(&sel);
+    let take = cut.min(n.max(2));
+    let sel = &pts[cut - take..cut];
+    let (slope, intercept, _) = loglog_fit(sel);
     Fit {
         slope,
         intercept,
-        first: used[0],
-        last: used[used.len() - 1],
+        first: cut - take,
+        last: cut - 1,
         local,
     }
 }
@@ -209,7 +238,7 @@ pub fn fixed_sweep(
     let mut points = Vec::new();
     let mut available = true;
     for &k in levels {
-        match run_point(p, method, p.t / 2f64.powi(k as i32))? {
+        match run_point_mode(p, method, p.t / 2f64.powi(k as i32), true)? {
             Some(pt) => points.push(pt),
             None => {
                 available = false;
@@ -286,6 +315,14 @@ pub fn fixed_methods(inertial: bool) -> Vec<(Method, f64)> {
             (Method::Rk4, 4.0),
         ]
     }
+    .into_iter()
+    // Rosenbrock schemes with constant steps (`with_fixed_step`)
+    .chain([
+        (Method::Ros34pw2, 3.0),
+        (Method::Ros3p, 3.0),
+        (Method::Rodas4, 4.0),
+    ])
+    .collect()
 }
 
 /// Adaptive methods with the order of their propagated solution.
@@ -310,6 +347,13 @@ pub fn fixed_levels(method: Method, inertial: bool, quick: bool) -> Vec<u32> {
         // stability needs Δt ≲ 2τ, i.e. k ≥ 6
         (true, Method::Euler) => (7, 15),
         (true, Method::Rk4) => (6, 11),
+        (_, Method::Ros34pw2 | Method::Ros3p | Method::Rodas4) => {
+            if inertial {
+                (5, 12)
+            } else {
+                (2, 10)
+            }
+        }
         (true, _) => (7, 14),
     };
     let b = if quick { (a + 5).min(b) } else { b };

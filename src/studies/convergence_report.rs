@@ -3,7 +3,7 @@
 use super::convergence::{Results, N_FIT_ADAPTIVE, N_FIT_FIXED};
 use super::convergence_det::Sweep;
 use super::report::sci;
-use super::two_particle::{cell, write_text_table};
+use super::two_particle_cases::{cell, write_text_table};
 use crate::error::Result;
 use crate::output::plots::{line_chart, panels, Axis, Panel, Series};
 use serde_json::json;

@@ -13,7 +13,8 @@
 //!   stationary variance of each scheme at finite h/τ.
 
 use super::report::loglog_fit;
-use super::two_particle::{case_scene, is_unavailable};
+use super::two_particle::is_unavailable;
+use super::two_particle_cases::case_scene;
 use crate::error::{Error, Result};
 use crate::forces::brownian::K_B;
 use crate::scene::{Method, Resolved, Scene};
@@ -54,7 +55,7 @@ pub fn strong_problem(inertial: bool, sets: &[String]) -> Result<(Resolved, f64)
     all.extend(sets.iter().cloned());
     let case = if inertial { 'D' } else { 'A' };
     let mut r = case_scene(case, &all)?;
-    let tc = super::two_particle::reference_case(case)?.number("t_contact")?;
+    let tc = super::two_particle_cases::reference_case(case)?.number("t_contact")?;
     let t = 0.8 * tc;
     r.scene.output.t_end_s = t;
     Ok((r, t))

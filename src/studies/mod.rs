@@ -18,7 +18,9 @@ pub mod report;
 pub mod stability;
 pub mod timestep;
 pub mod two_particle;
+pub mod two_particle_cases;
 pub mod two_particle_study;
+pub mod two_particle_study_output;
 pub mod two_particle_study_parts;
 pub mod work_precision;
 

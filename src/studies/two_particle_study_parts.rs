@@ -10,9 +10,10 @@
 //! - (d) `verify two-particle` across scene overrides.
 
 use super::two_particle::{
-    analytic_reference, case_scene, dop853_cross_check, is_unavailable, load_scene, reference_case,
-    stiff_reference, trajectory, verify, EventFn,
+    analytic_reference, dop853_cross_check, is_unavailable, load_scene, pair_distance,
+    stiff_reference, verify,
 };
+use super::two_particle_cases::{case_scene, reference_case, trajectory, EventFn};
 use crate::error::{Error, Result};
 use crate::scene::{Method, Resolved};
 
@@ -102,10 +103,10 @@ pub fn run_case(case: char, method: Method, sets: &[String]) -> Result<CaseRun> 
         overlap_balance: f64::NAN,
         ..CaseRun::default()
     };
-    let contact = move |y: &[f64]| super::two_particle::pair_distance(y) - lc;
+    let contact = move |y: &[f64]| pair_distance(y) - lc;
     let is_e = case == 'E';
     let d_min = r.scene.vdw.min_gap_m;
-    let dmin_event = move |y: &[f64]| super::two_particle::pair_distance(y) - lc - d_min;
+    let dmin_event = move |y: &[f64]| pair_distance(y) - lc - d_min;
     let events: Vec<EventFn> = if is_e {
         vec![&dmin_event, &contact]
     } else {
@@ -146,7 +147,7 @@ pub fn run_case(case: char, method: Method, sets: &[String]) -> Result<CaseRun> 
     run.wall_s = ev.wall_s;
     if is_e {
         run.t_dmin = ev.events[0].unwrap_or(f64::NAN);
-        run.overlap = lc - super::two_particle::pair_distance(&ev.y_end);
+        run.overlap = lc - pair_distance(&ev.y_end);
     }
     // 2. L(t) at the reference rows (steps clipped there)
     let (ct, cl) = (reference.column("t_s")?, reference.column("L_m")?);
