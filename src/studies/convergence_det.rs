@@ -340,13 +340,6 @@ pub fn adaptive_methods() -> Vec<(Method, f64)> {
 /// the first stable step down to where the error nears the round-off floor.
 pub fn fixed_levels(method: Method, inertial: bool, quick: bool) -> Vec<u32> {
     let (a, b) = match (inertial, method) {
-        (false, Method::Euler) => (4, 12),
-        (false, Method::Heun) => (3, 10),
-        (false, _) => (2, 8),
-        // inertial: τ = m/ζ = 2.8 ns against T = 0.33 µs (T/τ ≈ 117); explicit
-        // stability needs Δt ≲ 2τ, i.e. k ≥ 6
-        (true, Method::Euler) => (7, 15),
-        (true, Method::Rk4) => (6, 11),
         (_, Method::Ros34pw2 | Method::Ros3p | Method::Rodas4) => {
             if inertial {
                 (5, 12)
@@ -354,6 +347,13 @@ pub fn fixed_levels(method: Method, inertial: bool, quick: bool) -> Vec<u32> {
                 (2, 10)
             }
         }
+        (false, Method::Euler) => (4, 12),
+        (false, Method::Heun) => (3, 10),
+        (false, _) => (2, 8),
+        // inertial: τ = m/ζ = 2.8 ns against T = 0.33 µs (T/τ ≈ 117); explicit
+        // stability needs Δt ≲ 2τ, i.e. k ≥ 6
+        (true, Method::Euler) => (7, 15),
+        (true, Method::Rk4) => (6, 11),
         (true, _) => (7, 14),
     };
     let b = if quick { (a + 5).min(b) } else { b };

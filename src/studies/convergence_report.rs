@@ -350,26 +350,26 @@ pub fn write(out: &Path, res: &Results, wall: f64) -> Result<serde_json::Value> 
         )?;
     }
     let msd_pts: Vec<(f64, f64)> = res.msd.iter().map(|m| (m.d, m.ratio)).collect();
-    let msd_band: Vec<(f64, f64, f64)> = res
-        .msd
-        .iter()
-        .map(|m| (m.d, m.ratio - 4.0 * m.se, m.ratio + 4.0 * m.se))
-        .collect();
     let (dlo, dhi) = res
         .msd
         .iter()
         .fold((f64::INFINITY, 0.0f64), |a, m| (a.0.min(m.d), a.1.max(m.d)));
+    let mut msd_series = vec![
+        Series::new("measured (bars: ±4 standard errors)", msd_pts).scatter(),
+        Series::new("exact", vec![(dlo, 1.0), (dhi, 1.0)]).dashed(),
+    ];
+    for m in &res.msd {
+        msd_series.push(Series::new(
+            "",
+            vec![(m.d, m.ratio - 4.0 * m.se), (m.d, m.ratio + 4.0 * m.se)],
+        ));
+    }
     line_chart(
         &out.join("msd.svg"),
-        "Free diffusion: MSD / (4 D t) over disjoint windows (band: ±4 standard errors)",
+        "Free diffusion: MSD / (4 D t) over disjoint windows",
         &Axis::log("D (m²/s)"),
         &Axis::linear("MSD / 4Dt"),
-        &[
-            Series::new("measured", msd_pts)
-                .scatter()
-                .with_band(msd_band),
-            Series::new("exact", vec![(dlo, 1.0), (dhi, 1.0)]).dashed(),
-        ],
+        &msd_series,
     )?;
     let mut ps: Vec<Panel> = Vec::new();
     let mut methods: Vec<crate::scene::Method> = Vec::new();

@@ -97,8 +97,8 @@ pub fn report(
             format!("{}", s.theory),
             format!("{:.2}", -s.fit_work.slope),
             ok(
-                -s.fit_work.slope >= s.theory - 0.5,
-                -s.fit_work.slope > s.theory + 0.5,
+                -s.fit_work.slope >= s.theory - 1.0,
+                -s.fit_work.slope > s.theory + 1.0,
             ),
         ]);
     }
@@ -170,11 +170,26 @@ pub fn report(
         "fixed_step.svg",
         "Error of L(T) against Δt, fixed-step methods (dashed: fitted range)",
     );
-    rep.para("The Rosenbrock schemes run here with constant steps (`Rosenbrock::with_fixed_step`, exact Jacobian, as the scene chooses for two particles); ROS34PW2 shows 2.98–2.99, ROS3P and Rodas4 approach 3 and 4 from above on the overdamped problems (local slopes falling to 3.08 and 4.09–4.18 at the finest levels: a larger higher-order error term that has not yet died out).");
+    rep.para(&format!(
+        "The Rosenbrock schemes run here with constant steps (`Rosenbrock::with_fixed_step`, exact Jacobian, as the scene chooses for two particles). ROS34PW2 shows {} on the three problems. ROS3P and Rodas4 approach 3 and 4 from above on the overdamped problems: their local slopes fall monotonically, to {} (ROS3P, case C) and {} / {} (Rodas4, cases A / C) at the finest levels above round-off — a larger higher-order error term has not died out before the error reaches the floor, so the fitted values sit above the ±0.15 band (\"above theory\" in the summary). That is the approach to the order, not a defect.",
+        [0, 1, 2]
+            .iter()
+            .map(|&k| fixed_of(res, Method::Ros34pw2, k).map(|s| format!("{:.2}", s.fit.slope)).unwrap_or_else(|| "n/a".into()))
+            .collect::<Vec<_>>()
+            .join(", "),
+        finest(fixed_of(res, Method::Ros3p, 1)),
+        finest(fixed_of(res, Method::Rodas4, 0)),
+        finest(fixed_of(res, Method::Rodas4, 1)),
+    ));
     rep.para("Entries that differ from the textbook order, each for an understood reason:");
     rep.para("- **Heun on the 1/L problem is third order.** The explicit trapezoid's local error is (h³/12)(f''f² − 2f'²f) for an autonomous scalar ODE, and for f = −C/L (the relative coordinate obeys exactly this, and RK methods commute with the affine map to it) f''f² = −2C³/L⁵ = 2f'²f, so the h³ term vanishes identically. The overdamped K1 problem (case C) has no such cancellation and shows order 2.00: the method is second order, the 1/L problem is special.");
     rep.para("- **`verlet-explicit` is first order, not second, whenever a velocity-dependent force acts** (here Stokes drag, in the inertial model always). The scheme evaluates a(x_{n+1}, v_{n+1/2}) at the end of a step and reuses it for the next half kick (the textbook DEM shortcut, see `solvers/verlet.rs`), so the two half kicks combine to v_{n+1/2} = v_{n−1/2} + Δt (F(x_n)/m − v_{n−1/2}/τ): the drag is treated by explicit Euler on the staggered velocities, whose damping factor 1 − Δt/τ differs from e^{−Δt/τ} at O(Δt²) per step, O(Δt) globally. The observed slope is 1.00; the theory column lists 1 for this reason. The default `verlet` (drag split off and integrated exactly, Shardlow) is second order (2.00).");
-    rep.para("- **Rodas4 on the inertial problem stays below 4 (local slopes 3.3 → 3.8).** At Δt ≳ τ = m/ζ = 2.8 ns the drag is stiff and Rosenbrock methods show their stage order (order reduction); the non-stiff regime Δt ≪ τ, where order 4 holds, is where Rodas4's error (≈ 2e-13 L at Δt = τ/4) falls below the round-off floor (1000 ulp of L; the adaptive sweep shows Rodas4's round-off reaching that level after ~1000 steps). The transition is visible, the asymptote is not resolvable in double precision. ROS3P on the same problem (3.36, local slopes 3.1–3.4) is still approaching 3 from above.");
+    rep.para(&format!(
+        "- **Rodas4 on the inertial problem stays below 4 ({}; local slopes in the fitted range {}).** At Δt ≳ τ = m/ζ = 2.8 ns the drag is stiff and Rosenbrock methods show their stage order (order reduction); the non-stiff regime Δt ≪ τ, where order 4 holds, is where Rodas4's error (≈ 1e-12 L at Δt = τ/4) falls below the round-off floor (1000 ulp of L; the adaptive sweep shows Rodas4's round-off reaching that level after ~1000 steps). The transition is visible, the asymptote is not resolvable in double precision. ROS3P on the same problem shows {:.2}.",
+        fixed_of(res, Method::Rodas4, 2).map(|s| format!("{:.2}", s.fit.slope)).unwrap_or_else(|| "n/a".into()),
+        fixed_of(res, Method::Rodas4, 2).map(|s| s.fit.local[s.fit.first..s.fit.last].iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(", ")).unwrap_or_default(),
+        fixed_of(res, Method::Ros3p, 2).map(|s| s.fit.slope).unwrap_or(f64::NAN),
+    ));
 
     // ---- adaptive
     rep.section("Adaptive methods: error against rtol and against work");
@@ -196,7 +211,33 @@ pub fn report(
     rep.figure("adaptive_rtol.svg", "Error of L(T) against rtol");
     rep.figure("adaptive_work.svg", "Error of L(T) against f-evaluations");
     rep.para("The work exponents approach p from above. These integrations take few steps (dopri5: 20–60 steps on the overdamped problems, 40–400 on the inertial one), so a fixed overhead (the initial step selection, the first rejected steps, the last step clipped to T) weighs more at loose tolerances and steepens the fit. On the inertial problem dopri5 and dop853 are stability-limited at loose tolerances (drag eigenvalue −1/τ = −3.6e8 /s; dopri5's real stability boundary 3.3 allows h ≤ 9 ns, i.e. ≥ 36 steps over T — the 39 steps observed at rtol 1e-4), so their error falls there with hardly any added work, which also steepens the curve. The local slopes at the tightest tolerances are the ones to read. dop853 takes only 5–20 steps on the overdamped problems (13 f-evaluations each, a rejected step costs 12), so its work exponent is uncertain by about ±1 there; and on the inertial problem its errors at rtol 1e-5…1e-7 lie far below the tolerance (stability-limited steps), so neither its rtol slope (≈ 1.5) nor its work exponent (≈ 10) is the asymptotic one.");
-    rep.para("**ROS3P does not follow the tolerance on the inertial problem** (slope 0.5–0.6 against rtol, work exponent ≈ 1.6–1.8): its embedded formula coincides with the main one on linear constant-coefficient problems ((b − b̂)ᵀB^k𝟙 = 0 for all k, documented in `solvers/rosenbrock.rs`), so the estimate does not see the error of the linear drag part and accepts steps that are too large. Its fixed-step order is fine (above); as the solver documentation says, use it with fixed steps or a tight h_max. ROS34PW2 (the default) and Rodas4 show tolerance proportionality (0.99–1.10) and work exponents 3.0 and 4.2 on all three problems.");
+    let range = |m: Method, work: bool| {
+        let v: Vec<f64> = res
+            .adaptive
+            .iter()
+            .filter(|s| s.method == m && s.available)
+            .map(|s| if work { -s.fit_work.slope } else { s.fit.slope })
+            .filter(|x| x.is_finite())
+            .collect();
+        let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| {
+            (a.0.min(x), a.1.max(x))
+        });
+        format!("{lo:.2}–{hi:.2}")
+    };
+    let ros3p_d = res.adaptive.iter().find(|s| {
+        s.method == Method::Ros3p
+            && s.available
+            && Some(s.problem) == res.problems.get(2).map(|p| p.name)
+    });
+    rep.para(&format!(
+        "**ROS3P does not follow the tolerance on the inertial problem** (slope {:.2} against rtol, work exponent {:.2}): its embedded formula coincides with the main one on linear constant-coefficient problems ((b − b̂)ᵀB^k𝟙 = 0 for all k, documented in `solvers/rosenbrock.rs`), so the estimate does not see the error of the linear drag part and accepts steps that are too large. Its fixed-step order is fine (above); as the solver documentation says, use it with fixed steps or a tight h_max. ROS34PW2 (the default) and Rodas4 show tolerance proportionality (slopes {} and {}) and work exponents {} and {} on the three problems.",
+        ros3p_d.map(|s| s.fit.slope).unwrap_or(f64::NAN),
+        ros3p_d.map(|s| -s.fit_work.slope).unwrap_or(f64::NAN),
+        range(Method::Ros34pw2, false),
+        range(Method::Rodas4, false),
+        range(Method::Ros34pw2, true),
+        range(Method::Rodas4, true),
+    ));
 
     // ---- strong
     rep.section("Stochastic: strong order on replayable Brownian paths");
@@ -292,7 +333,7 @@ pub fn report(
         ],
         &rows,
     );
-    rep.figure("msd.svg", "MSD/(4Dt) against D (band: ±4 standard errors)");
+    rep.figure("msd.svg", "MSD/(4Dt) against D (bars: ±4 standard errors)");
 
     // ---- weak: equipartition
     rep.section("Stochastic: equipartition with the Euler–Maruyama bias (inertial)");
@@ -348,11 +389,29 @@ pub fn report(
     let zmax = zs.iter().fold(0.0f64, |a, z| a.max(z.abs()));
     let inside = zs.iter().filter(|z| z.abs() <= 1.96).count();
     rep.para(&format!(
-        "Every measured variance agrees with the predicted one: |measured − predicted| ≤ {zmax:.2} standard errors, {inside} of {} inside the 95% interval (≈ 95% expected). The bias is first order in h/τ for every scheme (weak order 1 of the stationary variance); its size differs: +x/2 for explicit Euler (its under-damping partly cancels the excess noise), +x for the exact-damping Verlet and the higher-order Runge–Kutta methods, +3x/2 for the explicit Verlet. At the paper's Δt = 1e-10 s and τ = 2.8 ns (x = 0.036) the default `verlet` overestimates the temperature by 3.6%.",
+        "Every measured variance agrees with the predicted one: |measured − predicted| ≤ {zmax:.2} standard errors, {inside} of {} inside the 95% interval (≈ 95% expected). The bias is first order in h/τ for every scheme (weak order 1 of the stationary variance); its size differs: +x/2 for explicit Euler (its under-damping partly cancels the excess noise), +x for the exact-damping Verlet and the higher-order Runge–Kutta methods, +3x/2 for the explicit Verlet. At the paper's Δt = 1e-10 s and τ = 2.8 ns (x = 0.036) the default `verlet` overestimates the temperature by 3.6%. (A mean step of 0.099τ instead of 0.100τ for the fixed-step Runge–Kutta methods is not a different step: `erk.rs` clips the last fixed step to t_stop only when it is within 1e-12·h of it, while t accumulated over ~100 steps carries ~1.5e-12·h of round-off, so some sample intervals end with an extra step of ~4e-22 s; its noise increment is negligible.)",
         zs.len()
     ));
     rep.write(&out.join("REPORT.md"))?;
     Ok(super::convergence_report::headline(res, wall))
+}
+
+/// The fixed-step sweep of `m` on problem `k` (0: case A, 1: case C, 2: case D).
+fn fixed_of(res: &Results, m: Method, k: usize) -> Option<&super::convergence_det::Sweep> {
+    let name = res.problems.get(k)?.name;
+    res.fixed
+        .iter()
+        .find(|s| s.method == m && s.problem == name && s.available)
+}
+
+/// The finest local slope inside the fitted range of a sweep.
+fn finest(s: Option<&super::convergence_det::Sweep>) -> String {
+    match s {
+        Some(s) if s.fit.last >= 1 && s.fit.last - 1 < s.fit.local.len() => {
+            format!("{:.2}", s.fit.local[s.fit.last - 1])
+        }
+        _ => "n/a".into(),
+    }
 }
 
 fn windows_of(res: &Results) -> usize {
@@ -378,10 +437,21 @@ fn summary_words(res: &Results) -> String {
     for s in res.fixed.iter().filter(|s| s.available) {
         if (s.fit.slope - s.theory).abs() > 0.15 {
             notes.push(format!(
-                "{} on {} shows {:.2} against {}",
+                "{} on {}: {:.2} against {}",
                 s.method.name(),
                 s.problem,
                 s.fit.slope,
+                s.theory
+            ));
+        }
+    }
+    for s in res.adaptive.iter().filter(|s| s.available) {
+        if -s.fit_work.slope < s.theory - 1.0 {
+            notes.push(format!(
+                "{} on {} (adaptive): work exponent {:.2} against {}",
+                s.method.name(),
+                s.problem,
+                -s.fit_work.slope,
                 s.theory
             ));
         }
@@ -401,7 +471,7 @@ fn summary_words(res: &Results) -> String {
         text.push_str("Every method reached its order.");
     } else {
         text.push_str(&format!(
-            "Departures: {}. Heun's 3 on the 1/L problem is a superconvergence of that right-hand side (explained below), not a defect; on the K1 problem Heun shows 2.",
+            "Departures: {}. Reasons (each derived or measured in its section below): Heun's 3 on the 1/L problem is a superconvergence of that right-hand side (on the K1 problem Heun shows 2); ROS3P and Rodas4 \"above\" on the overdamped problems approach their order from above and run into round-off first; Rodas4 on the inertial problem is in the stiff-to-non-stiff transition (Δt ≈ τ) when its error reaches round-off; ROS3P's adaptive runs on the inertial problem do not follow the tolerance because its error estimate is blind to the linear drag (a known property of its coefficients); dop853 takes too few steps on these problems for a sharp work exponent. Strong and weak orders all agree with theory.",
             notes.join("; ")
         ));
     }

@@ -282,7 +282,7 @@ fn section_a(rep: &mut Report, runs: &[CaseRun]) {
             }
         });
     rep.para(&format!(
-        "What it shows: every available solver reproduces every reference contact time at rtol 1e-10 to {} relative or better (worst: {}); the global error is of the order of rtol, as expected of a tolerance-controlled integration over a few hundred steps. Case E's right-hand side jumps at d = 0 (dashpot and lubrication switch there) and has kinks at d = d_min; the solvers step through these by rejection without event-driven restarts and still reach the references' digits.",
+        "What it shows: every available solver reproduces every reference contact time at rtol 1e-10 to {} relative or better (worst: {}); the global error is of the order of rtol, as expected of a tolerance-proportional integration. The stiff solver (ROS34PW2, order 3) needs 2500–5800 steps where dopri5 (order 5) needs 40–1200: on this smooth, non-stiff approach its step h ∝ rtol^(1/3) is the price of its order; it is the default for the many-particle systems, whose contact springs and lubrication are stiff. Case E's right-hand side jumps at d = 0 (dashpot and lubrication switch there) and has kinks at d = d_min; both solvers step through these by rejection, without event-driven restarts, and still reach the references' digits (contact time, gap = d_min time, settled overlap; the trajectory to ≤ 4e-16 m).",
         sci(worst.0, 2),
         worst.1
     ));
