@@ -147,6 +147,7 @@ impl Scene {
             positive("solver.h_init_s", h, "s")?;
         }
         positive("solver.h_min_s", s.h_min_s, "s")?;
+        positive("solver.max_speed_m_s", s.max_speed_m_s, "m/s")?;
         in_range(
             "neighbors.displacement_fraction",
             self.neighbors.displacement_fraction,
