@@ -171,7 +171,7 @@ pub fn report(
         "Error of L(T) against Δt, fixed-step methods (dashed: fitted range)",
     );
     rep.para(&format!(
-        "The Rosenbrock schemes run here with constant steps (`Rosenbrock::with_fixed_step`, exact Jacobian, as the scene chooses for two particles). ROS34PW2 shows {} on the three problems. ROS3P and Rodas4 approach 3 and 4 from above on the overdamped problems: their local slopes fall monotonically, to {} (ROS3P, case C) and {} / {} (Rodas4, cases A / C) at the finest levels above round-off — a larger higher-order error term has not died out before the error reaches the floor, so the fitted values sit above the ±0.15 band (\"above theory\" in the summary). That is the approach to the order, not a defect.",
+        "The Rosenbrock schemes run here with constant steps (`Rosenbrock::with_fixed_step`, exact Jacobian, as the scene chooses for two particles). ROS34PW2 shows {} on the three problems. ROS3P on case C and Rodas4 on both overdamped problems approach 3 and 4 from above: their local slopes fall monotonically, to {} (ROS3P, case C) and {} / {} (Rodas4, cases A / C) at the finest levels above round-off — a larger higher-order error term has not died out before the error reaches the floor, so a fit can sit above the ±0.15 band (\"above theory\" in the summary). That is the approach to the order, not a defect.",
         [0, 1, 2]
             .iter()
             .map(|&k| fixed_of(res, Method::Ros34pw2, k).map(|s| format!("{:.2}", s.fit.slope)).unwrap_or_else(|| "n/a".into()))
@@ -471,7 +471,7 @@ fn summary_words(res: &Results) -> String {
         text.push_str("Every method reached its order.");
     } else {
         text.push_str(&format!(
-            "Departures: {}. Reasons (each derived or measured in its section below): Heun's 3 on the 1/L problem is a superconvergence of that right-hand side (on the K1 problem Heun shows 2); ROS3P and Rodas4 \"above\" on the overdamped problems approach their order from above and run into round-off first; Rodas4 on the inertial problem is in the stiff-to-non-stiff transition (Δt ≈ τ) when its error reaches round-off; ROS3P's adaptive runs on the inertial problem do not follow the tolerance because its error estimate is blind to the linear drag (a known property of its coefficients); dop853 takes too few steps on these problems for a sharp work exponent. Strong and weak orders all agree with theory.",
+            "Departures: {}. Reasons (each derived or measured in its section below): Heun's 3 on the 1/L problem is a superconvergence of that right-hand side (on the K1 problem Heun shows 2); Rosenbrock schemes marked \"above\" on the overdamped problems approach their order from above and run into round-off first; Rodas4 on the inertial problem is in the stiff-to-non-stiff transition (Δt ≈ τ) when its error reaches round-off; ROS3P's adaptive runs on the inertial problem do not follow the tolerance because its error estimate is blind to the linear drag (a known property of its coefficients); dop853 takes too few steps on these problems for a sharp work exponent. Strong and weak orders all agree with theory.",
             notes.join("; ")
         ));
     }
