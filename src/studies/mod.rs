@@ -8,13 +8,20 @@
 
 pub mod analyze;
 pub mod convergence;
+pub mod convergence_det;
+pub mod convergence_report;
+pub mod convergence_sde;
+pub mod convergence_text;
 pub mod performance;
 pub mod quadrature;
 pub mod report;
 pub mod stability;
 pub mod timestep;
 pub mod two_particle;
+pub mod two_particle_cases;
 pub mod two_particle_study;
+pub mod two_particle_study_output;
+pub mod two_particle_study_parts;
 pub mod work_precision;
 
 use crate::error::{Error, Result};
