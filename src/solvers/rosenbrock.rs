@@ -397,7 +397,7 @@ impl Solver for Rosenbrock {
             self.eval_jacobian(sys, *t, y, self.first_kind)?;
         }
         loop {
-            let (h, clipped) = if self.h >= remaining * (1.0 - 1e-12)
+            let (h, clipped) = if remaining <= self.h * (1.0 + 1e-6)
                 || (self.fixed.is_none() && self.h * 1.01 >= remaining)
             {
                 (remaining, true)
