@@ -169,7 +169,11 @@ pub fn parse_timeseries_after_kill(path: &std::path::Path) -> (Vec<Vec<f64>>, bo
         None => "",
     };
     let torn = complete.len() < text.len();
-    let tmp = std::env::temp_dir().join(format!("capfilm-ts-{}-{}.csv", std::process::id(), complete.len()));
+    let tmp = std::env::temp_dir().join(format!(
+        "capfilm-ts-{}-{}.csv",
+        std::process::id(),
+        complete.len()
+    ));
     std::fs::write(&tmp, complete).expect("write temp copy");
     let rows = parse_timeseries(&tmp);
     let _ = std::fs::remove_file(&tmp);
