@@ -8,6 +8,10 @@
 
 pub mod analyze;
 pub mod convergence;
+pub mod convergence_det;
+pub mod convergence_report;
+pub mod convergence_sde;
+pub mod convergence_text;
 pub mod performance;
 pub mod quadrature;
 pub mod report;
@@ -17,7 +21,10 @@ pub mod stability_measure;
 pub mod stability_report;
 pub mod timestep;
 pub mod two_particle;
+pub mod two_particle_cases;
 pub mod two_particle_study;
+pub mod two_particle_study_output;
+pub mod two_particle_study_parts;
 pub mod work_precision;
 pub mod work_precision_ode;
 pub mod work_precision_problems;
