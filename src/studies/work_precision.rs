@@ -174,8 +174,17 @@ fn ranking(p: &Problem, pts: &[Point]) -> (Vec<String>, Vec<serde_json::Value>) 
             .map(|a| a.name())
             .filter(|n| !best.iter().any(|(_, m)| m == n))
             .collect();
+        let tie = match best.get(1) {
+            Some((q, n)) if q.time_s < 1.3 * w.time_s => {
+                format!(
+                    " — a tie with {n} within timing noise (×{:.2})",
+                    q.time_s / w.time_s
+                )
+            }
+            _ => String::new(),
+        };
         lines.push(format!(
-            "- error ≤ {}: **{wn}** is cheapest, {} ({} = {}, {} f-evals){}{}.",
+            "- error ≤ {}: **{wn}** is cheapest, {} ({} = {}, {} f-evals){tie}{}{}.",
             sci(target, 1),
             fmt_time(w.time_s),
             w.param_kind,

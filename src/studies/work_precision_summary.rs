@@ -14,6 +14,25 @@ pub fn winner(p: &Problem, pts: &[Point], target: f64) -> Option<(String, f64)> 
         .min_by(|a, b| a.1.total_cmp(&b.1))
 }
 
+/// The cheapest method at `target` and, when another is within ×1.3 (timing
+/// noise on a shared machine), that one and its ratio.
+pub fn winner_text(p: &Problem, pts: &[Point], target: f64) -> Option<String> {
+    let mut all: Vec<(String, f64)> = algorithms(p)
+        .into_iter()
+        .filter_map(|a| cheapest(pts, p.key, &a.name(), target).map(|q| (a.name(), q.time_s)))
+        .collect();
+    all.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let (m, t) = all.first()?.clone();
+    Some(match all.get(1) {
+        Some((m2, t2)) if *t2 < 1.3 * t => format!(
+            "{m} is cheapest ({}; {m2} within timing noise, ×{:.2})",
+            fmt_t(t),
+            t2 / t
+        ),
+        _ => format!("{m} is cheapest ({})", fmt_t(t)),
+    })
+}
+
 /// One line naming the winners.
 pub fn headline(probs: &[Problem], pts: &[Point]) -> String {
     let parts: Vec<String> = probs
@@ -128,8 +147,8 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
                 ),
                 _ => "no Rosenbrock row reached 1e-7".into(),
             },
-            match winner(probs.iter().find(|p| p.key == k).unwrap_or(&probs[0]), pts, 1e-4) {
-                Some((m, t)) => format!("; at error ≤ 1e-4 {m} is cheapest ({}).", fmt_t(t)),
+            match winner_text(probs.iter().find(|p| p.key == k).unwrap_or(&probs[0]), pts, 1e-4) {
+                Some(s) => format!("; at error ≤ 1e-4 {s}."),
                 None => ".".into(),
             }
         ));
@@ -209,8 +228,8 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
     if has("many") {
         let k = "many";
         let p = probs.iter().find(|p| p.key == k).unwrap_or(&probs[0]);
-        let w4 = winner(p, pts, 1e-4);
-        let w7 = winner(p, pts, 1e-7);
+        let w4 = winner_text(p, pts, 1e-4);
+        let w7 = winner_text(p, pts, 1e-7);
         let per_step = |m: &str| -> Option<f64> {
             rows(pts, k, m)
                 .map(|q| q.time_s / (q.accepted + q.rejected).max(1) as f64)
@@ -224,8 +243,8 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
              against {} for a dopri5 step, so on this short, mostly non-stiff run with many contact onsets they do \
              not pay off.",
             p.title,
-            w4.map(|(m, t)| format!("to 1e-4 {m} is cheapest ({})", fmt_t(t))).unwrap_or("no method reached 1e-4".into()),
-            w7.map(|(m, t)| format!(", to 1e-7 {m} ({})", fmt_t(t))).unwrap_or_default(),
+            w4.map(|s| format!("to 1e-4 {s}")).unwrap_or("no method reached 1e-4".into()),
+            w7.map(|s| format!(", to 1e-7 {s}")).unwrap_or_default(),
             d6.map(|q| format!(
                 ": dopri5 at rtol 1e-6 rejects {} of {} attempted steps",
                 q.rejected,
