@@ -263,7 +263,9 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
              step's start, as a run stopping at output times reports it). The dense output is worse for every method \
              but dopri5 (which has its native 4th-order interpolant): dop853, the Rosenbrock methods and the fixed-step \
              methods interpolate with cubic Hermite, e.g. dop853 at rtol 1e-9 on `1/L`: {} at the stops, {} from the \
-             dense output (`error_dense` column). Events located on the dense output (contact times) inherit that.",
+             dense output (`error_dense` column). Event location does not inherit it: `solvers::events::locate` only \
+             brackets the root on the dense output and then polishes it on the method's own solution (integrating \
+             to each trial time), so contact times carry the method's accuracy.",
             sci(q.error, 2),
             sci(q.error_dense, 2)
         ));
