@@ -11,11 +11,13 @@
 //!
 //! The pair list is frozen while a step runs and replaced between steps only.
 
-use crate::forces::{ForceField, PairBlocks, PairConst};
+use crate::forces::{
+    damped_pairs, sweep, DampConst, DampedPair, ForceField, PairBlocks, PairConst,
+};
 use crate::neighbors::pairlist::PairList;
 use crate::scene::DynamicsModel;
 use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
-use crate::system::{as_points, Particles, SimBox};
+use crate::system::{as_points, as_points_mut, Particles, SimBox};
 use std::time::{Duration, Instant};
 
 /// Wall time spent evaluating forces and Jacobians.
@@ -23,19 +25,6 @@ use std::time::{Duration, Instant};
 pub struct SysTiming {
     pub rhs: Duration,
     pub jacobian: Duration,
-}
-
-/// One damped pair of the damping split at frozen positions: unit normal,
-/// exact decay factor exp(−c τ / m_ij) of the normal relative velocity, and
-/// the mass ratios m_ij/m_i, m_ij/m_j.
-#[derive(Clone, Copy, Debug)]
-struct DampedPair {
-    i: u32,
-    j: u32,
-    n: [f64; 2],
-    decay: f64,
-    ai: f64,
-    aj: f64,
 }
 
 /// The damped pairs of the last positions and τ the damping split saw. The
@@ -62,6 +51,11 @@ pub struct ParticleSystem {
     pub timing: SysTiming,
     /// Constants of each pair of `pairs`.
     consts: Vec<PairConst>,
+    /// Damping-split constants of the short-range pairs, in sweep order.
+    damp_consts: Vec<DampConst>,
+    /// 1/m and 1/ζ per particle.
+    inv_mass: Vec<f64>,
+    inv_zeta: Vec<f64>,
     pair_buf: Vec<[f64; 2]>,
     force: Vec<[f64; 2]>,
     /// exp(−ζ τ / m) per particle for the last τ of `damp`.
@@ -78,6 +72,8 @@ impl ParticleSystem {
         model: DynamicsModel,
     ) -> Self {
         let n = particles.len();
+        let inv_mass = particles.mass.iter().map(|m| 1.0 / m).collect();
+        let inv_zeta = particles.zeta.iter().map(|z| 1.0 / z).collect();
         ParticleSystem {
             particles,
             bbox,
@@ -87,6 +83,9 @@ impl ParticleSystem {
             pattern: 0,
             timing: SysTiming::default(),
             consts: Vec::new(),
+            damp_consts: Vec::new(),
+            inv_mass,
+            inv_zeta,
             pair_buf: Vec::new(),
             force: vec![[0.0; 2]; n],
             drag_factor: (f64::NAN, Vec::new()),
@@ -110,6 +109,7 @@ impl ParticleSystem {
     /// Replace the frozen pair list (between steps only).
     pub fn set_pairs(&mut self, pairs: PairList) {
         self.consts = self.forces.pair_consts(&self.particles, &pairs);
+        self.damp_consts = self.forces.damping_consts(&self.particles, &pairs);
         self.pairs = pairs;
         self.pattern += 1;
     }
@@ -192,22 +192,25 @@ impl OdeSystem for ParticleSystem {
         let start = Instant::now();
         let n = self.n();
         self.total_force(y);
-        let p = &self.particles;
         match self.model {
             DynamicsModel::Inertial => {
                 dy[..2 * n].copy_from_slice(&y[2 * n..]);
                 let a = &mut dy[2 * n..];
-                for i in 0..n {
-                    let inv = 1.0 / p.mass[i];
-                    a[2 * i] = self.force[i][0] * inv;
-                    a[2 * i + 1] = self.force[i][1] * inv;
+                for ((a, f), inv) in as_points_mut(a)
+                    .iter_mut()
+                    .zip(&self.force)
+                    .zip(&self.inv_mass)
+                {
+                    *a = [f[0] * inv, f[1] * inv];
                 }
             }
             DynamicsModel::Overdamped => {
-                for i in 0..n {
-                    let inv = 1.0 / p.zeta[i];
-                    dy[2 * i] = self.force[i][0] * inv;
-                    dy[2 * i + 1] = self.force[i][1] * inv;
+                for ((d, f), inv) in as_points_mut(&mut dy[..2 * n])
+                    .iter_mut()
+                    .zip(&self.force)
+                    .zip(&self.inv_zeta)
+                {
+                    *d = [f[0] * inv, f[1] * inv];
                 }
             }
         }
@@ -234,10 +237,12 @@ impl OdeSystem for ParticleSystem {
             &mut self.force,
             &mut self.pair_buf,
         );
-        for i in 0..n {
-            let inv = 1.0 / self.particles.mass[i];
-            a[2 * i] = self.force[i][0] * inv;
-            a[2 * i + 1] = self.force[i][1] * inv;
+        for ((a, f), inv) in as_points_mut(&mut a[..2 * n])
+            .iter_mut()
+            .zip(&self.force)
+            .zip(&self.inv_mass)
+        {
+            *a = [f[0] * inv, f[1] * inv];
         }
         self.timing.rhs += start.elapsed();
         true
@@ -247,12 +252,11 @@ impl OdeSystem for ParticleSystem {
         let n = self.n();
         if self.drag_factor.0 != tau {
             let p = &self.particles;
-            self.drag_factor = (
-                tau,
-                (0..n)
-                    .map(|i| (-p.zeta[i] * tau / p.mass[i]).exp())
-                    .collect(),
-            );
+            self.drag_factor.0 = tau;
+            self.drag_factor.1.clear();
+            self.drag_factor
+                .1
+                .extend((0..n).map(|i| (-p.zeta[i] * tau / p.mass[i]).exp()));
         }
         let c = &mut self.damp_cache;
         if c.pattern != self.pattern || c.tau != tau || c.x.as_slice() != x {
@@ -260,64 +264,34 @@ impl OdeSystem for ParticleSystem {
             c.tau = tau;
             c.x.clear();
             c.x.extend_from_slice(x);
-            c.pairs.clear();
-            let p = &self.particles;
-            for &k in &self.pairs.short {
-                let k = k as usize;
-                let [i, j] = self.pairs.pairs[k];
-                let (iu, ju) = (i as usize, j as usize);
-                let r = self
-                    .bbox
-                    .delta([x[2 * iu], x[2 * iu + 1]], [x[2 * ju], x[2 * ju + 1]]);
-                let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
-                if l == 0.0 {
-                    continue;
-                }
-                let coeff = self.forces.pair_damping(p, self.pairs.flags[k], iu, ju, l);
-                if coeff == 0.0 {
-                    continue;
-                }
-                let (mi, mj) = (p.mass[iu], p.mass[ju]);
-                let m_red = mi * mj / (mi + mj);
-                c.pairs.push(DampedPair {
-                    i,
-                    j,
-                    n: [r[0] / l, r[1] / l],
-                    decay: (-coeff * tau / m_red).exp(),
-                    ai: m_red / mi,
-                    aj: m_red / mj,
-                });
-            }
+            let lub = self
+                .forces
+                .lubrication
+                .map(|l| (l.min_gap, l.through_contact));
+            damped_pairs(
+                &self.damp_consts,
+                &self.bbox,
+                as_points(x),
+                tau,
+                lub,
+                &mut c.pairs,
+            );
         }
-        let drag = |v: &mut [f64]| {
+        let v = as_points_mut(v);
+        let drag = |v: &mut [[f64; 2]]| {
             if self.forces.drag {
-                for (i, f) in self.drag_factor.1.iter().enumerate() {
-                    v[2 * i] *= f;
-                    v[2 * i + 1] *= f;
+                for (vi, f) in v.iter_mut().zip(&self.drag_factor.1) {
+                    vi[0] *= f;
+                    vi[1] *= f;
                 }
             }
-        };
-        // exact flow of w' = −(c/m_ij) w for the normal relative velocity w,
-        // pair by pair, momentum conserving
-        let apply = |v: &mut [f64], d: &DampedPair| {
-            let (i, j) = (d.i as usize, d.j as usize);
-            let w = (v[2 * j] - v[2 * i]) * d.n[0] + (v[2 * j + 1] - v[2 * i + 1]) * d.n[1];
-            let dw = w * (d.decay - 1.0);
-            v[2 * i] -= dw * d.ai * d.n[0];
-            v[2 * i + 1] -= dw * d.ai * d.n[1];
-            v[2 * j] += dw * d.aj * d.n[0];
-            v[2 * j + 1] += dw * d.aj * d.n[1];
         };
         if reverse {
-            for d in self.damp_cache.pairs.iter().rev() {
-                apply(v, d);
-            }
+            sweep(&self.damp_cache.pairs, v, true);
             drag(v);
         } else {
             drag(v);
-            for d in &self.damp_cache.pairs {
-                apply(v, d);
-            }
+            sweep(&self.damp_cache.pairs, v, false);
         }
         true
     }

@@ -7,15 +7,16 @@
 //! the sum of the forces' [`PairTerm`]s. Newton's third law holds exactly
 //! (the same number is added and subtracted).
 //!
-//! Evaluation is two passes, both deterministic whatever the thread count:
-//! a pass over pairs writes s·n of each pair into a buffer (pairs are
-//! independent), then a pass over particles sums the pair vectors incident on
-//! each particle in the fixed order of the pair list.
+//! Evaluation (`kernel.rs`) is one fused serial pass below
+//! [`PAR_MIN_PAIRS`] pairs and two parallel passes (pair buffer, then a
+//! gather per particle in the fixed order of the pair list) above it; both
+//! give bit-identical forces whatever the thread count.
 
 pub mod brownian;
 pub mod capillary;
 pub mod contact;
 pub mod drag;
+mod kernel;
 pub mod lubrication;
 pub mod vdw;
 pub mod vertical;
@@ -27,6 +28,7 @@ use rayon::prelude::*;
 pub use brownian::Brownian;
 pub use capillary::{Capillary, CapillaryForm};
 pub use contact::Contact;
+pub use kernel::{damped_pairs, sweep, DampConst, DampedPair, PAR_MIN_PAIRS};
 pub use lubrication::Lubrication;
 pub use vdw::Vdw;
 
@@ -47,9 +49,6 @@ impl std::ops::AddAssign for PairTerm {
         self.ds_dvn += o.ds_dvn;
     }
 }
-
-/// Below this many pairs the passes run serially (same arithmetic either way).
-const PAR_MIN_PAIRS: usize = 16_384;
 
 /// The forces a scene switched on.
 #[derive(Clone, Debug, Default)]
@@ -201,77 +200,6 @@ impl ForceField {
             }
         }
         s
-    }
-
-    /// Total force on every particle. `v` is `None` in the overdamped model
-    /// (velocity-dependent pair terms and drag then vanish). `buf` is scratch
-    /// of the pair-list length (resized when needed).
-    #[allow(clippy::too_many_arguments)]
-    pub fn eval(
-        &self,
-        p: &Particles,
-        bbox: &SimBox,
-        pl: &PairList,
-        consts: &[PairConst],
-        x: &[[f64; 2]],
-        v: Option<&[[f64; 2]]>,
-        out: &mut [[f64; 2]],
-        buf: &mut Vec<[f64; 2]>,
-    ) {
-        buf.resize(pl.pairs.len(), [0.0; 2]);
-        let pair_force = |k: usize, slot: &mut [f64; 2]| {
-            let [i, j] = pl.pairs[k];
-            let (i, j) = (i as usize, j as usize);
-            let r = bbox.delta(x[i], x[j]);
-            let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
-            if l == 0.0 {
-                *slot = [0.0; 2];
-                return;
-            }
-            let inv_l = 1.0 / l;
-            let n = [r[0] * inv_l, r[1] * inv_l];
-            let vn = v.map(|v| (v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1]);
-            let s = self.pair_force(&consts[k], pl.flags[k], l, inv_l, vn);
-            *slot = [s * n[0], s * n[1]];
-        };
-        if pl.pairs.len() >= PAR_MIN_PAIRS {
-            buf.par_iter_mut()
-                .enumerate()
-                .with_min_len(4096)
-                .for_each(|(k, s)| pair_force(k, s));
-        } else {
-            buf.iter_mut()
-                .enumerate()
-                .for_each(|(k, s)| pair_force(k, s));
-        }
-        let buf = &*buf;
-        let gather = |i: usize, f: &mut [f64; 2]| {
-            let mut acc = [0.0; 2];
-            for &e in pl.incident(i) {
-                let fe = buf[(e >> 1) as usize];
-                if e & 1 == 0 {
-                    acc[0] += fe[0];
-                    acc[1] += fe[1];
-                } else {
-                    acc[0] -= fe[0];
-                    acc[1] -= fe[1];
-                }
-            }
-            if let (true, Some(v)) = (self.drag, v) {
-                let d = drag::force(p.zeta[i], v[i]);
-                acc[0] += d[0];
-                acc[1] += d[1];
-            }
-            *f = acc;
-        };
-        if pl.pairs.len() >= PAR_MIN_PAIRS {
-            out.par_iter_mut()
-                .enumerate()
-                .with_min_len(2048)
-                .for_each(|(i, f)| gather(i, f));
-        } else {
-            out.iter_mut().enumerate().for_each(|(i, f)| gather(i, f));
-        }
     }
 
     /// Jacobian blocks of every pair (see [`PairBlocks`]):

@@ -229,17 +229,19 @@ impl CellList {
     /// ≤ the list's cut-off (pairs beyond the cut-off are not seen).
     /// Only the first `min(points, radii)` particles are meaningful.
     pub fn pairs_within(&self, radii: &[f64], extra_gap: f64, out: &mut Vec<[u32; 2]>) {
-        let start = out.len();
+        // sorted as packed u64 keys (several times faster than sorting arrays)
+        let mut keys: Vec<u64> = Vec::new();
         self.for_each_pair(|i, j, _, r2| {
             let (Some(&ri), Some(&rj)) = (radii.get(i as usize), radii.get(j as usize)) else {
                 return;
             };
             let c = ri + rj + extra_gap;
             if c > 0.0 && r2 < c * c {
-                out.push([i, j]);
+                keys.push((u64::from(i) << 32) | u64::from(j));
             }
         });
-        out[start..].sort_unstable();
+        keys.sort_unstable();
+        out.extend(keys.iter().map(|&k| [(k >> 32) as u32, k as u32]));
     }
 }
 

@@ -28,6 +28,7 @@
 
 mod cells;
 mod delaunay;
+mod flips;
 pub mod pairlist;
 pub mod rebuild;
 mod screening;
@@ -39,6 +40,7 @@ mod tests_delaunay;
 
 pub use cells::{pairs_within, CellList};
 pub use delaunay::{delaunay, delaunay_with_info, DelaunayInfo};
+pub use flips::FlipMesh;
 pub use screening::{capillary_edges, Screening};
 
 /// A Delaunay triangulation of particle centres, as flat sorted index lists

@@ -9,17 +9,25 @@
 //!   measures (against `every-step`);
 //! - the short-range pairs (contact, vdW, lubrication; cell list) are all
 //!   pairs within their range plus a skin s (`neighbors.skin_fraction` × the
-//!   smallest radius), rebuilt when some particle has moved more than s/2
-//!   since their last build. Two particles approach by at most s between
-//!   builds, so no pair within range is ever missing: the list is exact (the
-//!   classic Verlet-list argument).
+//!   smallest radius), rebuilt when the two largest displacements since
+//!   their last build sum to more than s. Two particles approach by at most
+//!   |Δx_i| + |Δx_j| ≤ s between builds, so no pair within range is ever
+//!   missing: the list is exact (the Verlet-list argument, with the sharper
+//!   two-largest-displacements trigger instead of 2 max |Δx|). Checked at
+//!   every step of a run against a fresh `pairs_within` by the performance
+//!   study (`studies::performance_neighbors`).
+//! - a re-triangulation first tries to repair the previous triangulation by
+//!   edge flips (`flips.rs`, exact Delaunay again, ~5× cheaper than spade at
+//!   N = 2000) and triangulates afresh with spade when that fails (a
+//!   triangle inverted) or after `reset`.
 //!
-//! A triangulation costs ~2.5 ms at N = 2000 against ~0.35 ms for the cell
-//! list, so they are not tied together. Policy `every-step` rebuilds both
+//! A fresh triangulation costs ~39 M instructions at N = 2000 (spade), a
+//! flip repair ~8 M, the cell list ~3 M, so the two lists are not tied
+//! together. Policy `every-step` rebuilds both
 //! before each step.
 
 use super::pairlist::PairList;
-use super::{capillary_edges, delaunay, pairs_within, Screening};
+use super::{capillary_edges, delaunay_with_info, pairs_within, FlipMesh, Screening};
 use crate::error::Result;
 use crate::forces::ForceField;
 use crate::scene::RebuildPolicy;
@@ -40,8 +48,43 @@ pub struct Rebuilder {
     short: Vec<[u32; 2]>,
     /// Triangulations so far.
     pub builds: u64,
+    /// Of those, how many were repairs of the previous one by edge flips
+    /// (the rest are fresh spade triangulations).
+    pub flip_builds: u64,
+    /// The previous triangulation as a flip mesh (periodic, simplicial).
+    mesh: Option<FlipMesh>,
     /// Short-range list builds so far.
     pub short_builds: u64,
+}
+
+/// Whether the two largest displacements since `reference` sum to more than
+/// `skin`: any pair has then possibly approached by more than the skin. (Two
+/// particles approach by at most |Δx_i| + |Δx_j| ≤ the sum of the two
+/// largest displacements, so below it the list stays exact; with one fast
+/// particle it waits up to twice as long as the max-displacement test.)
+fn two_largest_exceed(x: &[[f64; 2]], reference: &[[f64; 2]], skin: f64) -> bool {
+    if reference.len() != x.len() {
+        return true;
+    }
+    let (mut m1, mut m2) = (0.0f64, 0.0f64);
+    for (a, b) in x.iter().zip(reference) {
+        let dx = a[0] - b[0];
+        let dy = a[1] - b[1];
+        let d2 = dx * dx + dy * dy;
+        // NaN positions count as moved
+        if d2.is_nan() {
+            return true;
+        }
+        if d2 > m2 {
+            if d2 > m1 {
+                m2 = m1;
+                m1 = d2;
+            } else {
+                m2 = d2;
+            }
+        }
+    }
+    m1.sqrt() + m2.sqrt() > skin
 }
 
 fn moved_more_than(x: &[[f64; 2]], reference: &[[f64; 2]], d: f64) -> bool {
@@ -68,6 +111,8 @@ impl Rebuilder {
             cap: Vec::new(),
             short: Vec::new(),
             builds: 0,
+            flip_builds: 0,
+            mesh: None,
             short_builds: 0,
         }
     }
@@ -77,8 +122,7 @@ impl Rebuilder {
     }
 
     fn short_stale(&self, x: &[[f64; 2]]) -> bool {
-        self.policy == RebuildPolicy::EveryStep
-            || moved_more_than(x, &self.ref_short, 0.5 * self.skin)
+        self.policy == RebuildPolicy::EveryStep || two_largest_exceed(x, &self.ref_short, self.skin)
     }
 
     /// Whether the pair list must be rebuilt before the next step.
@@ -98,7 +142,25 @@ impl Rebuilder {
         let n = x.len();
         if self.tri_stale(x) {
             self.cap = if ff.capillary.is_some() {
-                let tri = delaunay(x, bbox)?;
+                let repaired = self
+                    .mesh
+                    .as_mut()
+                    .and_then(|m| m.repair(x, bbox).map(|_| m.triangulation()));
+                let tri = match repaired {
+                    Some(t) => {
+                        self.flip_builds += 1;
+                        t
+                    }
+                    None => {
+                        let (t, info) = delaunay_with_info(x, bbox)?;
+                        self.mesh = if bbox.is_periodic() && info.is_simplicial() {
+                            FlipMesh::new(&t)
+                        } else {
+                            None
+                        };
+                        t
+                    }
+                };
                 capillary_edges(&tri, x, bbox, self.screening)
             } else {
                 Vec::new()
@@ -126,9 +188,12 @@ impl Rebuilder {
         Ok(PairList::from_sets(n, &self.cap, &self.short))
     }
 
-    /// Forget the reference positions: the next build redoes both lists.
+    /// Forget the reference positions and the flip mesh: the next build
+    /// redoes both lists from scratch (a fresh triangulation), so that a
+    /// resumed run and the uninterrupted one continue from the same lists.
     pub fn reset(&mut self) {
         self.ref_tri.clear();
         self.ref_short.clear();
+        self.mesh = None;
     }
 }

@@ -400,8 +400,20 @@ impl Scene {
                     return Err(bad(&format!("particles.positions_m[{i}]"), format!("[{:e}, {:e}]", q[0], q[1]), &format!("positions must lie in the box [0, {side:e}) m in x and y (set box.side_m for a larger box)")));
                 }
             }
-            in_range("particles.allowed_overlap_fraction", p.allowed_overlap_fraction, 0.0, 0.5, "0 ≤ fraction ≤ 0.5 of the smaller radius")?;
-            check_overlaps(pos, &radii, side, self.bbox.boundary, p.allowed_overlap_fraction)?;
+            in_range(
+                "particles.allowed_overlap_fraction",
+                p.allowed_overlap_fraction,
+                0.0,
+                0.5,
+                "0 ≤ fraction ≤ 0.5 of the smaller radius",
+            )?;
+            check_overlaps(
+                pos,
+                &radii,
+                side,
+                self.bbox.boundary,
+                p.allowed_overlap_fraction,
+            )?;
         } else {
             let cov = disc_area / (side * side);
             in_range(
@@ -459,7 +471,13 @@ pub fn largest_remainder(n: usize, fractions: &[f64]) -> Vec<usize> {
 }
 
 /// Explicit positions must not overlap (O(N log N) by sorting on x).
-fn check_overlaps(pos: &[[f64; 2]], radii: &[f64], side: f64, boundary: Boundary, allowed: f64) -> Result<()> {
+fn check_overlaps(
+    pos: &[[f64; 2]],
+    radii: &[f64],
+    side: f64,
+    boundary: Boundary,
+    allowed: f64,
+) -> Result<()> {
     let bbox = crate::system::SimBox::new(side, boundary);
     let r_max = radii.iter().cloned().fold(0.0, f64::max);
     let mut order: Vec<usize> = (0..pos.len()).collect();

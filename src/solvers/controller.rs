@@ -69,7 +69,14 @@ impl Controller {
 
 /// Weighted maximum norm of `e` with weights from `y0`, `y1`.
 #[inline]
-pub fn error_norm(e: &[f64], y0: &[f64], y1: &[f64], rtol: f64, scale: &[f64], relative: &[f64]) -> f64 {
+pub fn error_norm(
+    e: &[f64],
+    y0: &[f64],
+    y1: &[f64],
+    rtol: f64,
+    scale: &[f64],
+    relative: &[f64],
+) -> f64 {
     let mut worst: f64 = 0.0;
     for i in 0..e.len() {
         let w = rtol * (scale[i] + relative[i] * y0[i].abs().max(y1[i].abs()));
@@ -140,7 +147,14 @@ mod tests {
         let y = [0.0, 0.0, 3.0];
         let n = error_norm(&e, &y, &y, 1e-6, &[1.0, 1.0, 1.0], &[1.0, 1.0, 1.0]);
         assert!((n - 2.0).abs() < 1e-12);
-        let nan = error_norm(&[f64::NAN, 1.0], &[0.0; 2], &[0.0; 2], 1.0, &[1.0; 2], &[0.0; 2]);
+        let nan = error_norm(
+            &[f64::NAN, 1.0],
+            &[0.0; 2],
+            &[0.0; 2],
+            1.0,
+            &[1.0; 2],
+            &[0.0; 2],
+        );
         assert!(nan.is_nan());
     }
 }

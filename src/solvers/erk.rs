@@ -172,11 +172,19 @@ impl Erk {
                         s5 += DOP853_E[j] * self.k[j][q];
                         bk += b[j] * self.k[j][q];
                     }
-                    let s3 = bk - DOP853_BHH[0] * self.k[0][q] - DOP853_BHH[1] * self.k[8][q] - DOP853_BHH[2] * self.k[11][q];
-                    let w = self.rtol * (self.scale[q] + self.relative[q] * y[q].abs().max(self.ynew[q].abs()));
+                    let s3 = bk
+                        - DOP853_BHH[0] * self.k[0][q]
+                        - DOP853_BHH[1] * self.k[8][q]
+                        - DOP853_BHH[2] * self.k[11][q];
+                    let w = self.rtol
+                        * (self.scale[q] + self.relative[q] * y[q].abs().max(self.ynew[q].abs()));
                     let (e5, e3) = (s5 / w, s3 / w);
                     let deno = (e5 * e5 + 0.01 * e3 * e3).sqrt();
-                    let e = if deno > 0.0 { h.abs() * e5 * e5 / deno } else { 0.0 };
+                    let e = if deno > 0.0 {
+                        h.abs() * e5 * e5 / deno
+                    } else {
+                        0.0
+                    };
                     if e > worst || e.is_nan() {
                         worst = e;
                     }

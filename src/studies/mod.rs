@@ -9,6 +9,7 @@
 pub mod analyze;
 pub mod convergence;
 pub mod performance;
+pub mod performance_config;
 pub mod quadrature;
 pub mod report;
 pub mod stability;

@@ -1,0 +1,44 @@
+//! Neighbour lists: periodic Delaunay triangulation (spade, ghosts,
+//! canonical edges), Gabriel screening, the short-range cell-list pairs and
+//! the full pair-list rebuild, N = 2000 and 32000, clustered configuration.
+//! Throughput is per particle.
+
+mod common;
+
+use capfilm::neighbors::rebuild::Rebuilder;
+use capfilm::neighbors::{capillary_edges, delaunay, pairs_within, Screening};
+use capfilm::system::as_points;
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+
+fn neighbors(c: &mut Criterion) {
+    let mut g = c.benchmark_group("neighbors");
+    for n in [2000usize, 32000] {
+        let sim = common::clustered_sim(n, &[]);
+        let x = as_points(&sim.y[..2 * n]).to_vec();
+        let bbox = sim.sys.bbox;
+        let p = &sim.sys.particles;
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_with_input(BenchmarkId::new("delaunay_periodic", n), &n, |b, _| {
+            b.iter(|| delaunay(&x, &bbox).unwrap())
+        });
+        let tri = delaunay(&x, &bbox).unwrap();
+        g.bench_with_input(BenchmarkId::new("gabriel_screening", n), &n, |b, _| {
+            b.iter(|| capillary_edges(&tri, &x, &bbox, Screening::Gabriel))
+        });
+        let gap = sim.sys.forces.short_range_gap(0.5 * p.max_radius()) + sim.rebuilder.skin;
+        g.bench_with_input(BenchmarkId::new("cell_list_pairs", n), &n, |b, _| {
+            b.iter(|| pairs_within(&x, &p.radius, &bbox, gap))
+        });
+        let mut rb: Rebuilder = sim.rebuilder.clone();
+        g.bench_with_input(BenchmarkId::new("full_rebuild", n), &n, |b, _| {
+            b.iter(|| {
+                rb.reset();
+                rb.build(&x, p, &bbox, &sim.sys.forces).unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group! {name = benches; config = common::config(); targets = neighbors}
+criterion_main!(benches);

@@ -1,0 +1,287 @@
+//! Delaunay repair by edge flips (Lawson 1977) on the periodic tiling: the
+//! cheap path of a re-triangulation (~20× fewer instructions than spade's
+//! bulk load at N = 2000, see `benches/neighbors.rs`).
+//!
+//! Between two rebuilds the particles move a little (the rebuild policy
+//! bounds it), so the previous triangulation is still a valid triangulation
+//! of the torus (every triangle positively oriented) that has lost the
+//! Delaunay property on a few edges. Lawson's algorithm restores it: an
+//! edge whose quadrilateral is not locally Delaunay (the far apex lies
+//! inside the circumcircle) is flipped and its four outer edges re-tested,
+//! until every edge is locally Delaunay. A triangulation whose edges are all
+//! locally Delaunay is the Delaunay triangulation (Delaunay's lemma), so the
+//! result equals a fresh one wherever the configuration is not degenerate:
+//! an apex within a relative 1e-10 of the circumcircle is taken as on it,
+//! and such near-cocircular quadrilaterals may keep either diagonal. The
+//! repaired set is tested against spade's (`tests_delaunay.rs`).
+//!
+//! The mesh works on the torus directly (no ghosts): each triangle holds
+//! three particle ids, its geometry is taken by minimum images relative to
+//! one vertex, which is exact when every triangle is small against the box.
+//! [`FlipMesh::new`] therefore accepts only simplicial periodic
+//! triangulations ([`super::DelaunayInfo::is_simplicial`]) and
+//! [`FlipMesh::repair`] gives up — the caller then triangulates afresh — when
+//! a triangle is inverted (a particle crossed an edge), degenerate, or larger
+//! than a quarter of the box side, or when the flips do not converge.
+
+use super::Triangulation;
+use crate::system::SimBox;
+
+/// A periodic triangulation with triangle adjacency, kept between rebuilds.
+#[derive(Clone, Debug, Default)]
+pub struct FlipMesh {
+    /// Vertex ids of each triangle, counter-clockwise.
+    tri: Vec<[u32; 3]>,
+    /// `adj[t][k]` = (neighbour << 2) | slot: the triangle across the edge
+    /// opposite vertex k, and the slot of its vertex opposite that edge.
+    adj: Vec<[u32; 3]>,
+    stack: Vec<(u32, u8)>,
+}
+
+#[inline]
+fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
+}
+
+#[inline]
+fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+impl FlipMesh {
+    /// The mesh of a simplicial periodic triangulation (each undirected edge
+    /// shared by exactly two triangles, in opposite directions); `None`
+    /// otherwise.
+    pub fn new(t: &Triangulation) -> Option<FlipMesh> {
+        let nt = t.triangles.len();
+        if nt == 0 || nt >= (1 << 30) {
+            return None;
+        }
+        // directed edge key (a << 32 | b) → (t << 2 | slot)
+        let mut keys: Vec<(u64, u32)> = Vec::with_capacity(3 * nt);
+        for (ti, v) in t.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (v[(k + 1) % 3], v[(k + 2) % 3]);
+                if a == b {
+                    return None;
+                }
+                keys.push((
+                    (u64::from(a) << 32) | u64::from(b),
+                    ((ti as u32) << 2) | k as u32,
+                ));
+            }
+        }
+        keys.sort_unstable();
+        if keys.windows(2).any(|w| w[0].0 == w[1].0) {
+            return None;
+        }
+        let mut adj = vec![[u32::MAX; 3]; nt];
+        for &(key, tk) in &keys {
+            let twin = key.rotate_right(32);
+            let pos = keys.binary_search_by_key(&twin, |e| e.0).ok()?;
+            adj[(tk >> 2) as usize][(tk & 3) as usize] = keys[pos].1;
+        }
+        Some(FlipMesh {
+            tri: t.triangles.clone(),
+            adj,
+            stack: Vec::new(),
+        })
+    }
+
+    /// Restore the Delaunay property at positions `x` (periodic `bbox`) by
+    /// flips. Returns the number of flips, or `None` when the mesh cannot be
+    /// repaired (see the module doc); the mesh is then unusable.
+    pub fn repair(&mut self, x: &[[f64; 2]], bbox: &SimBox) -> Option<usize> {
+        if !bbox.is_periodic() {
+            return None;
+        }
+        let n = x.len();
+        let lim2 = (0.25 * bbox.side) * (0.25 * bbox.side);
+        let d = |a: u32, b: u32| bbox.delta(x[a as usize], x[b as usize]);
+        // every triangle positively oriented and small against the box
+        for v in &self.tri {
+            if v.iter().any(|&i| i as usize >= n) {
+                return None;
+            }
+            let (ab, ac) = (d(v[0], v[1]), d(v[0], v[2]));
+            let bc = [ac[0] - ab[0], ac[1] - ab[1]];
+            if dot(ab, ab) > lim2 || dot(ac, ac) > lim2 || dot(bc, bc) > lim2 {
+                return None;
+            }
+            // relative to the edge lengths, so that slivers count as degenerate
+            if cross(ab, ac) <= 1e-12 * (dot(ab, ab) + dot(ac, ac)) {
+                return None;
+            }
+        }
+        self.stack.clear();
+        for (t, a) in self.adj.iter().enumerate() {
+            for (k, &nb) in a.iter().enumerate() {
+                // each edge once: from the triangle with the smaller index
+                if ((nb >> 2) as usize) > t || ((nb >> 2) as usize == t && (nb & 3) as usize > k) {
+                    self.stack.push((t as u32, k as u8));
+                }
+            }
+        }
+        let mut flips = 0usize;
+        let max_flips = 20 * self.tri.len() + 100;
+        while let Some((t, k)) = self.stack.pop() {
+            let (t, k) = (t as usize, k as usize);
+            let nb = self.adj[t][k];
+            let (t2, k2) = ((nb >> 2) as usize, (nb & 3) as usize);
+            let vt = self.tri[t];
+            let (p, u, w) = (vt[k], vt[(k + 1) % 3], vt[(k + 2) % 3]);
+            let q = self.tri[t2][k2];
+            let (a, b, c) = (d(p, u), d(p, w), d(p, q));
+            let (aa, bb, cc) = (dot(a, a), dot(b, b), dot(c, c));
+            // incircle determinant: < 0 when q lies inside the circumcircle
+            // of the counter-clockwise (p, u, w)
+            let det = aa * cross(b, c) - bb * cross(a, c) + cc * cross(a, b);
+            let scale = (aa + bb + cc) * (aa + bb + cc);
+            if det >= -1e-10 * scale {
+                continue;
+            }
+            // flip (u, w) → (p, q): t = (p, u, q), t2 = (q, w, p)
+            if cross(a, c) <= 0.0 || cross(c, b) <= 0.0 {
+                return None;
+            }
+            flips += 1;
+            if flips > max_flips {
+                return None;
+            }
+            let outer_a = self.adj[t][(k + 1) % 3]; // edge (w, p)
+            let outer_b = self.adj[t][(k + 2) % 3]; // edge (p, u)
+            let outer_c = self.adj[t2][(k2 + 1) % 3]; // edge (u, q)
+            let outer_d = self.adj[t2][(k2 + 2) % 3]; // edge (q, w)
+            if [outer_a, outer_b, outer_c, outer_d]
+                .iter()
+                .any(|&o| (o >> 2) as usize == t || (o >> 2) as usize == t2)
+            {
+                return None;
+            }
+            let (t32, t232) = (t as u32, t2 as u32);
+            self.tri[t] = [p, u, q];
+            self.adj[t] = [outer_c, (t232 << 2) | 1, outer_b];
+            self.tri[t2] = [q, w, p];
+            self.adj[t2] = [outer_a, (t32 << 2) | 1, outer_d];
+            for (outer, me) in [
+                (outer_c, (t32 << 2)),
+                (outer_b, (t32 << 2) | 2),
+                (outer_a, (t232 << 2)),
+                (outer_d, (t232 << 2) | 2),
+            ] {
+                let (ot, ok) = ((outer >> 2) as usize, (outer & 3) as usize);
+                self.adj[ot][ok] = me;
+                self.stack.push(((me >> 2), (me & 3) as u8));
+            }
+        }
+        Some(flips)
+    }
+
+    /// The triangulation in the canonical form of [`Triangulation`]: edges
+    /// `[i, j]`, i < j, sorted; triangles rotated to the smallest id first,
+    /// sorted.
+    pub fn triangulation(&self) -> Triangulation {
+        let mut triangles: Vec<[u32; 3]> = self
+            .tri
+            .iter()
+            .map(|v| {
+                let k = (0..3).min_by_key(|&k| v[k]).unwrap_or(0);
+                [v[k], v[(k + 1) % 3], v[(k + 2) % 3]]
+            })
+            .collect();
+        sort_triples(&mut triangles);
+        let mut keys: Vec<u64> = Vec::with_capacity(3 * self.tri.len() / 2);
+        for v in &self.tri {
+            for k in 0..3 {
+                let (a, b) = (v[(k + 1) % 3], v[(k + 2) % 3]);
+                if a < b {
+                    keys.push((u64::from(a) << 32) | u64::from(b));
+                }
+            }
+        }
+        keys.sort_unstable();
+        let edges = keys.iter().map(|&k| [(k >> 32) as u32, k as u32]).collect();
+        Triangulation { edges, triangles }
+    }
+}
+
+/// Sort index triples lexicographically (by one packed integer key when the
+/// indices fit in 21 bits, which sorts several times faster than arrays).
+fn sort_triples(t: &mut [[u32; 3]]) {
+    if t.iter().flatten().all(|&i| i < (1 << 21)) {
+        let key =
+            |v: &[u32; 3]| (u64::from(v[0]) << 42) | (u64::from(v[1]) << 21) | u64::from(v[2]);
+        let mut k: Vec<u64> = t.iter().map(key).collect();
+        k.sort_unstable();
+        let m = (1u64 << 21) - 1;
+        for (v, k) in t.iter_mut().zip(k) {
+            *v = [(k >> 42) as u32, ((k >> 21) & m) as u32, (k & m) as u32];
+        }
+    } else {
+        t.sort_unstable();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbors::{delaunay, delaunay_with_info};
+    use crate::system::Boundary;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn repaired_mesh_equals_a_fresh_triangulation() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let side = 1.0;
+        let bbox = SimBox::new(side, Boundary::Periodic);
+        let n = 1500;
+        // hard discs (as particles are): centres at least 0.6 spacings apart
+        let spacing = side / (n as f64).sqrt();
+        let mut x = crate::init::random_placement(&vec![0.3 * spacing; n], &bbox, 3).unwrap();
+        let (t0, info) = delaunay_with_info(&x, &bbox).unwrap();
+        assert!(info.is_simplicial());
+        let mut mesh = FlipMesh::new(&t0).unwrap();
+        assert_eq!(mesh.triangulation(), t0);
+        let mut total = 0;
+        for round in 0..20 {
+            // move every particle by up to 0.025 spacings (positions unwrapped)
+            for p in x.iter_mut() {
+                p[0] += 0.05 * spacing * (rng.random::<f64>() - 0.5);
+                p[1] += 0.05 * spacing * (rng.random::<f64>() - 0.5);
+            }
+            let flips = mesh.repair(&x, &bbox).expect("repairable");
+            total += flips;
+            assert_eq!(
+                mesh.triangulation(),
+                delaunay(&x, &bbox).unwrap(),
+                "round {round}"
+            );
+        }
+        assert!(
+            total > 100,
+            "{total} flips: the motion should change the triangulation"
+        );
+    }
+
+    #[test]
+    fn an_inverted_triangle_is_refused() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let bbox = SimBox::new(1.0, Boundary::Periodic);
+        let mut x: Vec<[f64; 2]> = (0..200)
+            .map(|_| [rng.random::<f64>(), rng.random::<f64>()])
+            .collect();
+        let t0 = delaunay(&x, &bbox).unwrap();
+        let mut mesh = FlipMesh::new(&t0).unwrap();
+        // push a vertex of the first triangle across its opposite edge
+        let [a, b, c] = t0.triangles[0];
+        let (pb, pc) = (x[b as usize], x[c as usize]);
+        let d = |p: [f64; 2], q: [f64; 2]| bbox.delta(p, q);
+        let ab = d(x[a as usize], pb);
+        let ac = d(x[a as usize], pc);
+        let mid = [0.5 * (ab[0] + ac[0]), 0.5 * (ab[1] + ac[1])];
+        let pa = x[a as usize];
+        x[a as usize] = [pa[0] + 1.5 * mid[0], pa[1] + 1.5 * mid[1]];
+        assert!(mesh.repair(&x, &bbox).is_none());
+        assert!(FlipMesh::new(&Triangulation::default()).is_none());
+    }
+}
