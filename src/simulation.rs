@@ -125,6 +125,16 @@ impl Simulation {
         self.rebuild_stale()
     }
 
+    /// Rebuild the neighbour lists the policy finds stale (what `step` does
+    /// first); studies call it to inspect the lists a step will use.
+    pub fn rebuild_if_stale(&mut self) -> Result<()> {
+        let x = crate::system::as_points(&self.y[..2 * self.n()]);
+        if self.rebuilder.needs_rebuild(x) {
+            self.rebuild_stale()?;
+        }
+        Ok(())
+    }
+
     /// Rebuild the stale neighbour lists.
     fn rebuild_stale(&mut self) -> Result<()> {
         let t0 = Instant::now();
