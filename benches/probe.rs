@@ -24,6 +24,35 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(10);
+    if what == "ros" {
+        // adaptive ROS34PW2 on the paper scene from t = 0: rebuilds against
+        // Jacobian pattern changes
+        let model = std::env::var("PROBE_MODEL").unwrap_or_else(|_| "overdamped".into());
+        let sets = vec![
+            "solver.method=rosenbrock".to_string(),
+            format!("dynamics.model={model}"),
+            "solver.rtol=1e-2".to_string(),
+        ];
+        let r = capfilm::studies::performance_config::paper_scene(n, &sets).unwrap();
+        let mut sim = capfilm::simulation::Simulation::new(&r).unwrap();
+        sim.rebuild().unwrap();
+        let start = std::time::Instant::now();
+        for _ in 0..iters {
+            sim.step(1.0).unwrap();
+        }
+        let st = sim.stats();
+        eprintln!(
+            "ros {model} N = {n}: {iters} steps to t = {:.3e} s in {:.2} s: {} rejected, {} factorizations, {} rebuild events ({} triangulations), {} Jacobian patterns",
+            sim.t,
+            start.elapsed().as_secs_f64(),
+            st.rejected,
+            st.factorizations,
+            sim.rebuilder.builds + sim.rebuilder.short_builds,
+            sim.rebuilder.builds,
+            sim.sys.jac_pattern
+        );
+        return;
+    }
     let mut sim = common::clustered_sim(n, &[]);
     let y = sim.y.clone();
     let p = 2 * n;

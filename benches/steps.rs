@@ -36,6 +36,7 @@ fn steps(c: &mut Criterion) {
         let hg = h * 0.435866521508459;
         let mut lin = StageSolver::default();
         lin.factor(&jac, hg, Factorization::Llt).unwrap();
+        lin.factor(&jac, hg, Factorization::Llt).unwrap();
         g.bench_with_input(
             BenchmarkId::new(format!("ros_llt_numeric_{model}"), n),
             &n,
@@ -48,6 +49,18 @@ fn steps(c: &mut Criterion) {
                 b.iter(|| {
                     lin.invalidate_pattern();
                     lin.factor(&jac, hg, Factorization::Llt).unwrap()
+                })
+            },
+        );
+        let mut jac2 = jac.clone();
+        g.bench_with_input(
+            BenchmarkId::new(format!("ros_llt_symbolic_reused_order_numeric_{model}"), n),
+            &n,
+            |b, _| {
+                b.iter(|| {
+                    // a new pattern id: the analysis reuses the previous ordering
+                    jac2.pattern += 1;
+                    lin.factor(&jac2, hg, Factorization::Llt).unwrap()
                 })
             },
         );

@@ -46,8 +46,17 @@ pub struct ParticleSystem {
     pub forces: ForceField,
     pub model: DynamicsModel,
     pub pairs: PairList,
-    /// Incremented whenever `pairs` is replaced (Jacobian pattern id).
+    /// Incremented whenever `pairs` is replaced.
     pub pattern: u64,
+    /// Id of the Jacobian's sparsity pattern: changes only when `jac_pairs`
+    /// changes (see [`ParticleSystem::update_pairs`]).
+    pub jac_pattern: u64,
+    /// Pairs of the Jacobian pattern (sorted): a superset of `pairs`.
+    jac_pairs: Vec<[u32; 2]>,
+    /// Pattern slot of each pair of `pairs`.
+    jac_slot: Vec<u32>,
+    /// Pattern slots no pair of `pairs` fills (their blocks are zero).
+    jac_absent: Vec<u32>,
     pub timing: SysTiming,
     /// Constants of each pair of `pairs`.
     consts: Vec<PairConst>,
@@ -81,6 +90,10 @@ impl ParticleSystem {
             model,
             pairs: PairList::from_sets(n, &[], &[]),
             pattern: 0,
+            jac_pattern: 0,
+            jac_pairs: Vec::new(),
+            jac_slot: Vec::new(),
+            jac_absent: Vec::new(),
             timing: SysTiming::default(),
             consts: Vec::new(),
             damp_consts: Vec::new(),
@@ -106,12 +119,57 @@ impl ParticleSystem {
         }
     }
 
-    /// Replace the frozen pair list (between steps only).
+    /// Replace the frozen pair list (between steps only), with a fresh
+    /// Jacobian pattern.
     pub fn set_pairs(&mut self, pairs: PairList) {
+        self.update_pairs(pairs, false);
+    }
+
+    /// Replace the frozen pair list (between steps only). With `keep`, the
+    /// Jacobian pattern is kept when it still contains every new pair (the
+    /// absent pairs' blocks are then zeros), so that implicit solvers reuse
+    /// their symbolic factorisation; when it does not, the new pattern is the
+    /// union of the old pattern and the new pairs (pairs that left often come
+    /// back: Delaunay flips, screening and the short-range skin toggle), or
+    /// just the new pairs when the union would exceed 1.25× their number.
+    /// Without `keep` the pattern is exactly the new pairs (a resumed run and
+    /// the uninterrupted one then agree bit for bit: the factorisation's
+    /// round-off depends on the pattern). Returns whether the Jacobian
+    /// pattern changed.
+    pub fn update_pairs(&mut self, pairs: PairList, keep: bool) -> bool {
         self.consts = self.forces.pair_consts(&self.particles, &pairs);
         self.damp_consts = self.forces.damping_consts(&self.particles, &pairs);
-        self.pairs = pairs;
         self.pattern += 1;
+        let kept = keep
+            && !self.jac_pairs.is_empty()
+            && map_into(
+                &self.jac_pairs,
+                &pairs.pairs,
+                &mut self.jac_slot,
+                &mut self.jac_absent,
+            );
+        if !kept {
+            let union = if keep {
+                merge_union(&self.jac_pairs, &pairs.pairs)
+            } else {
+                Vec::new()
+            };
+            self.jac_pairs = if keep && union.len() * 4 <= pairs.pairs.len() * 5 {
+                union
+            } else {
+                pairs.pairs.clone()
+            };
+            let ok = map_into(
+                &self.jac_pairs,
+                &pairs.pairs,
+                &mut self.jac_slot,
+                &mut self.jac_absent,
+            );
+            debug_assert!(ok, "a pattern built from the pairs contains them");
+            self.jac_pattern += 1;
+        }
+        self.pairs = pairs;
+        !kept
     }
 
     /// Positions of a state.
@@ -181,6 +239,61 @@ impl ParticleSystem {
         }
         v0
     }
+}
+
+/// Slot in the sorted `pattern` of each pair of the sorted `pairs` (merge
+/// walk), and the slots no pair fills; false when a pair is not in `pattern`.
+fn map_into(
+    pattern: &[[u32; 2]],
+    pairs: &[[u32; 2]],
+    slot: &mut Vec<u32>,
+    absent: &mut Vec<u32>,
+) -> bool {
+    slot.clear();
+    absent.clear();
+    let mut s = 0usize;
+    for q in pairs {
+        while s < pattern.len() && pattern[s] < *q {
+            absent.push(s as u32);
+            s += 1;
+        }
+        if s == pattern.len() || pattern[s] != *q {
+            return false;
+        }
+        slot.push(s as u32);
+        s += 1;
+    }
+    absent.extend(s as u32..pattern.len() as u32);
+    true
+}
+
+/// Sorted union of two sorted pair lists.
+fn merge_union(a: &[[u32; 2]], b: &[[u32; 2]]) -> Vec<[u32; 2]> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() || j < b.len() {
+        match (a.get(i), b.get(j)) {
+            (Some(x), Some(y)) if x == y => {
+                out.push(*x);
+                i += 1;
+                j += 1;
+            }
+            (Some(x), Some(y)) if x < y => {
+                out.push(*x);
+                i += 1;
+            }
+            (Some(_), Some(y)) | (None, Some(y)) => {
+                out.push(*y);
+                j += 1;
+            }
+            (Some(x), None) => {
+                out.push(*x);
+                i += 1;
+            }
+            (None, None) => break,
+        }
+    }
+    out
 }
 
 impl OdeSystem for ParticleSystem {
@@ -313,16 +426,17 @@ impl OdeSystem for ParticleSystem {
             kind == JacobianKind::SpdApprox,
             &mut self.blocks,
         );
-        let np = self.pairs.len();
+        let np = self.jac_pairs.len();
         let nt = 4 * n + 8 * np;
-        if jac.pattern != self.pattern || jac.idx.len() != nt || jac.m != 2 * n {
+        let p = &self.particles;
+        if jac.pattern != self.jac_pattern || jac.idx.len() != nt || jac.m != 2 * n {
             jac.idx.clear();
             for i in 0..n as u32 {
                 for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
                     jac.idx.push((2 * i + a, 2 * i + b));
                 }
             }
-            for &[i, j] in &self.pairs.pairs {
+            for &[i, j] in &self.jac_pairs {
                 for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
                     jac.idx.push((2 * i + a, 2 * j + b));
                 }
@@ -330,33 +444,40 @@ impl OdeSystem for ParticleSystem {
                     jac.idx.push((2 * j + a, 2 * i + b));
                 }
             }
-            jac.pattern = self.pattern;
+            jac.pattern = self.jac_pattern;
             jac.m = 2 * n;
+            jac.mass.clear();
+            jac.mass.resize(nt, 0.0);
+            jac.kx.clear();
+            jac.kx.resize(nt, 0.0);
+            jac.kv.clear();
+            jac.kv.resize(nt, 0.0);
         }
         jac.second_order = self.model == DynamicsModel::Inertial;
-        jac.mass.clear();
-        jac.mass.resize(nt, 0.0);
-        jac.kx.clear();
-        jac.kx.resize(nt, 0.0);
-        jac.kv.clear();
-        jac.kv.resize(nt, 0.0);
-        let p = &self.particles;
+        // diagonal blocks: mass, drag; the pair blocks are subtracted below
         for i in 0..n {
             let m = match self.model {
                 DynamicsModel::Inertial => p.mass[i],
                 DynamicsModel::Overdamped => p.zeta[i],
             };
-            jac.mass[4 * i] = m;
-            jac.mass[4 * i + 3] = m;
-            if self.model == DynamicsModel::Inertial && self.forces.drag {
-                jac.kv[4 * i] = -p.zeta[i];
-                jac.kv[4 * i + 3] = -p.zeta[i];
-            }
+            let drag = if self.model == DynamicsModel::Inertial && self.forces.drag {
+                -p.zeta[i]
+            } else {
+                0.0
+            };
+            jac.mass[4 * i..4 * i + 4].copy_from_slice(&[m, 0.0, 0.0, m]);
+            jac.kx[4 * i..4 * i + 4].copy_from_slice(&[0.0; 4]);
+            jac.kv[4 * i..4 * i + 4].copy_from_slice(&[drag, 0.0, 0.0, drag]);
+        }
+        for &slot in &self.jac_absent {
+            let off = 4 * n + 8 * slot as usize;
+            jac.kx[off..off + 8].copy_from_slice(&[0.0; 8]);
+            jac.kv[off..off + 8].copy_from_slice(&[0.0; 8]);
         }
         for (k, &[i, j]) in self.pairs.pairs.iter().enumerate() {
             let b = &self.blocks[k];
             let (i, j) = (i as usize, j as usize);
-            let off = 4 * n + 8 * k;
+            let off = 4 * n + 8 * self.jac_slot[k] as usize;
             for e in 0..4 {
                 // ∂F_i/∂x_j = K, ∂F_j/∂x_i = K, ∂F_i/∂x_i = ∂F_j/∂x_j = −K
                 jac.kx[off + e] = b.k[e];
@@ -387,5 +508,70 @@ impl OdeSystem for ParticleSystem {
                 relative[q] = 1.0;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
+    use crate::studies::performance_config::clustered_state;
+    use std::collections::BTreeMap;
+
+    /// Sum the triplets of `jac` into a map (row, col) → (kx, kv, mass).
+    fn dense(jac: &Jacobian) -> BTreeMap<(u32, u32), [f64; 3]> {
+        let mut m = BTreeMap::new();
+        for (t, &rc) in jac.idx.iter().enumerate() {
+            let e = m.entry(rc).or_insert([0.0; 3]);
+            e[0] += jac.kx[t];
+            e[1] += jac.kv[t];
+            e[2] += jac.mass[t];
+        }
+        m.retain(|_, v| v.iter().any(|x| *x != 0.0));
+        m
+    }
+
+    #[test]
+    fn superset_pattern_is_kept_and_gives_the_same_jacobian() {
+        let (r, mut y) = clustered_state(300, 9, &[]).unwrap();
+        let n = r.n;
+        for (q, v) in y[2 * n..].iter_mut().enumerate() {
+            *v = 0.01 * ((q * 31 % 17) as f64 / 8.0 - 1.0);
+        }
+        let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y.clone()).unwrap();
+        sim.rebuild().unwrap();
+        let sys = &mut sim.sys;
+        let full = sys.pairs.clone();
+        // a sub-list: every third pair dropped
+        let keep: Vec<usize> = (0..full.len()).filter(|k| k % 3 != 0).collect();
+        let cap: Vec<[u32; 2]> = keep
+            .iter()
+            .filter(|&&k| full.flags[k] & crate::neighbors::pairlist::CAPILLARY != 0)
+            .map(|&k| full.pairs[k])
+            .collect();
+        let short: Vec<[u32; 2]> = keep
+            .iter()
+            .filter(|&&k| full.flags[k] & crate::neighbors::pairlist::SHORT != 0)
+            .map(|&k| full.pairs[k])
+            .collect();
+        let sub = crate::neighbors::pairlist::PairList::from_sets(n, &cap, &short);
+        let id = sys.jac_pattern;
+        assert!(
+            !sys.update_pairs(sub.clone(), true),
+            "sub-list: pattern kept"
+        );
+        assert_eq!(sys.jac_pattern, id);
+        let mut kept = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::Exact, &mut kept);
+        assert_eq!(kept.idx.len(), 4 * n + 8 * full.len());
+        assert!(sys.update_pairs(sub, false), "fresh pattern");
+        let mut fresh = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::Exact, &mut fresh);
+        assert_eq!(
+            fresh.idx.len(),
+            4 * n + 8 * (full.len() - full.len().div_ceil(3))
+        );
+        assert_eq!(dense(&kept), dense(&fresh));
+        // the full list again: not covered by the fresh (sub) pattern
+        assert!(sys.update_pairs(full, true));
     }
 }

@@ -122,7 +122,7 @@ impl Simulation {
     /// resumed run starts from the same lists as the uninterrupted one).
     pub fn rebuild(&mut self) -> Result<()> {
         self.rebuilder.reset();
-        self.rebuild_stale()
+        self.rebuild_lists(false)
     }
 
     /// Rebuild the neighbour lists the policy finds stale (what `step` does
@@ -130,20 +130,31 @@ impl Simulation {
     pub fn rebuild_if_stale(&mut self) -> Result<()> {
         let x = crate::system::as_points(&self.y[..2 * self.n()]);
         if self.rebuilder.needs_rebuild(x) {
-            self.rebuild_stale()?;
+            self.rebuild_lists(true)?;
         }
         Ok(())
     }
 
-    /// Rebuild the stale neighbour lists.
-    fn rebuild_stale(&mut self) -> Result<()> {
+    /// Rebuild the stale neighbour lists; `keep`: keep the Jacobian pattern
+    /// when it still covers the pairs (a fresh one after `rebuild`, so that
+    /// a resumed run continues exactly as the uninterrupted one).
+    fn rebuild_lists(&mut self, keep: bool) -> Result<()> {
         let t0 = Instant::now();
         let x = crate::system::as_points(&self.y[..2 * self.n()]);
         let pl = self
             .rebuilder
             .build(x, &self.sys.particles, &self.sys.bbox, &self.sys.forces)?;
-        self.sys.set_pairs(pl);
-        self.solver.invalidate_pattern();
+        self.sys.update_pairs(pl, keep);
+        if keep {
+            // new pairs: drop f, J and the numeric factorisation; a linear
+            // solver sees from `Jacobian::pattern` whether its symbolic
+            // analysis still applies (and reuses its ordering if not)
+            self.solver.invalidate();
+        } else {
+            // a fresh start (checkpoints, resume): drop symbolic analyses
+            // and orderings too
+            self.solver.invalidate_pattern();
+        }
         self.timers.rebuild += t0.elapsed();
         Ok(())
     }
@@ -152,7 +163,7 @@ impl Simulation {
     pub fn step(&mut self, t_stop: f64) -> Result<StepInfo> {
         let x = crate::system::as_points(&self.y[..2 * self.n()]);
         if self.rebuilder.needs_rebuild(x) {
-            self.rebuild_stale()?;
+            self.rebuild_lists(true)?;
         }
         let t0 = self.t;
         let start = Instant::now();

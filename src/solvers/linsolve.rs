@@ -14,6 +14,16 @@
 //! are kept while the pattern is unchanged; everything runs with
 //! `Par::Seq`, so results do not depend on the thread count.
 //!
+//! When the pattern changes (a neighbour rebuild that the Jacobian's
+//! superset pattern no longer covers, `ParticleSystem::update_pairs`), the
+//! Cholesky analysis reuses the previous fill-reducing ordering instead of a
+//! new AMD ordering while the factor stays within 15 % of the last AMD
+//! factor's size (64 reuses at most): at N = 2000 the AMD analysis costs
+//! ~2.3 numeric factorisations, the analysis with a given ordering a
+//! fraction of one (`benches/steps.rs`). `invalidate_pattern` drops the
+//! reused ordering too, so a restart (which starts from AMD) and the
+//! uninterrupted run (which calls it at the same point) agree bit for bit.
+//!
 //! Allocation: none in `factor`/`solve` on our side after the first call for
 //! a pattern; faer's supernodal LU may grow its internal factor storage on a
 //! numeric factorisation (it reuses the previous capacity).
@@ -21,6 +31,7 @@
 use super::Jacobian;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
 };
@@ -71,15 +82,37 @@ pub struct StageSolver {
     work: Vec<f64>,
     /// hγ and kind of the current factorisation.
     current: Option<(f64, Factorization)>,
+    /// Fill-reducing ordering (forward, inverse) of the last Cholesky
+    /// analysis, reused after a pattern change (see `factor`).
+    order_hint: Option<(Vec<usize>, Vec<usize>)>,
+    /// Factor size of the last fresh (AMD) analysis, and analyses since.
+    amd_len_val: usize,
+    hint_uses: u32,
+    /// Symbolic analyses so far: fresh AMD orderings, reused orderings.
+    pub amd_analyses: u64,
+    pub reordered_analyses: u64,
 }
+
+/// A reused ordering is dropped for a fresh AMD analysis when the factor
+/// has grown by more than this ratio over the last AMD factor, or after
+/// this many reuses.
+const HINT_MAX_GROWTH: f64 = 1.15;
+const HINT_MAX_USES: u32 = 64;
 
 fn setup_err(what: &str) -> LinError {
     LinError::Setup(format!("rosenbrock: {what}"))
 }
 
 impl StageSolver {
-    /// Forget symbolic analyses (the neighbour pattern changed).
+    /// Forget symbolic analyses and the ordering hint (a fresh start: the
+    /// next analysis is a fresh AMD ordering, as after a restart).
     pub fn invalidate_pattern(&mut self) {
+        self.drop_symbolic();
+        self.order_hint = None;
+    }
+
+    /// Forget the symbolic analyses, keep the ordering hint.
+    fn drop_symbolic(&mut self) {
         self.pat = None;
         self.llt = None;
         self.lu = None;
@@ -107,7 +140,12 @@ impl StageSolver {
         }
         let key = (jac.pattern, nt, m, jac.second_order);
         if self.pat.as_ref().map(|p| p.key) != Some(key) {
-            self.invalidate_pattern();
+            // a changed pattern (same size): the previous ordering is a good
+            // start for the new one
+            if self.pat.as_ref().is_none_or(|p| p.key.2 != m) {
+                self.order_hint = None;
+            }
+            self.drop_symbolic();
             let mut pairs = Vec::with_capacity(nt);
             for &(r, c) in &jac.idx {
                 if r as usize >= m || c as usize >= m {
@@ -182,13 +220,46 @@ impl StageSolver {
         match kind {
             Factorization::Llt => {
                 if self.llt.is_none() {
-                    let sym = factorize_symbolic_cholesky(
-                        pat.csc.as_ref(),
-                        Side::Lower,
-                        SymmetricOrdering::Amd,
-                        Default::default(),
-                    )
-                    .map_err(|e| setup_err(&format!("Cholesky analysis failed ({e:?})")))?;
+                    let analyse = |ordering: SymmetricOrdering<'_, usize>| {
+                        factorize_symbolic_cholesky(
+                            pat.csc.as_ref(),
+                            Side::Lower,
+                            ordering,
+                            Default::default(),
+                        )
+                        .map_err(|e| setup_err(&format!("Cholesky analysis failed ({e:?})")))
+                    };
+                    // reuse the last ordering while the factor stays within
+                    // HINT_MAX_GROWTH of the last fresh one (the symbolic
+                    // analysis is then ~4× cheaper than with AMD)
+                    let mut sym = None;
+                    if let Some((fwd, inv)) = &self.order_hint {
+                        if self.hint_uses < HINT_MAX_USES && fwd.len() == jac.m {
+                            let perm = PermRef::new_checked(fwd, inv, jac.m);
+                            let s = analyse(SymmetricOrdering::Custom(perm))?;
+                            if (s.len_val() as f64) <= HINT_MAX_GROWTH * self.amd_len_val as f64 {
+                                sym = Some(s);
+                            }
+                        }
+                    }
+                    let sym = match sym {
+                        Some(s) => {
+                            self.hint_uses += 1;
+                            self.reordered_analyses += 1;
+                            s
+                        }
+                        None => {
+                            let s = analyse(SymmetricOrdering::Amd)?;
+                            self.amd_len_val = s.len_val();
+                            self.hint_uses = 0;
+                            self.amd_analyses += 1;
+                            self.order_hint = s.perm().map(|p| {
+                                let (f, i) = p.arrays();
+                                (f.to_vec(), i.to_vec())
+                            });
+                            s
+                        }
+                    };
                     let req = StackReq::any_of(&[
                         sym.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
                         sym.solve_in_place_scratch::<f64>(1, par),
