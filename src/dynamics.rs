@@ -57,6 +57,10 @@ pub struct ParticleSystem {
     jac_slot: Vec<u32>,
     /// Pattern slots no pair of `pairs` fills (their blocks are zero).
     jac_absent: Vec<u32>,
+    /// `Some(keep)` when the pairs changed since the pattern was settled.
+    jac_pending: Option<bool>,
+    /// The damping-split constants lag behind `pairs`.
+    damp_stale: bool,
     pub timing: SysTiming,
     /// Constants of each pair of `pairs`.
     consts: Vec<PairConst>,
@@ -94,6 +98,8 @@ impl ParticleSystem {
             jac_pairs: Vec::new(),
             jac_slot: Vec::new(),
             jac_absent: Vec::new(),
+            jac_pending: None,
+            damp_stale: false,
             timing: SysTiming::default(),
             consts: Vec::new(),
             damp_consts: Vec::new(),
@@ -134,41 +140,53 @@ impl ParticleSystem {
     /// just the new pairs when the union would exceed 1.25× their number.
     /// Without `keep` the pattern is exactly the new pairs (a resumed run and
     /// the uninterrupted one then agree bit for bit: the factorisation's
-    /// round-off depends on the pattern). Returns whether the Jacobian
-    /// pattern changed.
-    pub fn update_pairs(&mut self, pairs: PairList, keep: bool) -> bool {
+    /// round-off depends on the pattern). The pattern is settled, and the
+    /// damping-split constants computed, only when a Jacobian or a damping
+    /// sweep next needs them (explicit methods never pay for either).
+    pub fn update_pairs(&mut self, pairs: PairList, keep: bool) {
         self.consts = self.forces.pair_consts(&self.particles, &pairs);
-        self.damp_consts = self.forces.damping_consts(&self.particles, &pairs);
+        self.damp_stale = true;
         self.pattern += 1;
+        // a pending fresh start stays fresh
+        self.jac_pending = Some(keep && self.jac_pending != Some(false));
+        self.pairs = pairs;
+    }
+
+    /// Settle the Jacobian pattern for the current pairs (see
+    /// [`ParticleSystem::update_pairs`]); returns whether it changed.
+    pub fn settle_jacobian_pattern(&mut self) -> bool {
+        let Some(keep) = self.jac_pending.take() else {
+            return false;
+        };
+        let pairs = &self.pairs.pairs;
         let kept = keep
             && !self.jac_pairs.is_empty()
             && map_into(
                 &self.jac_pairs,
-                &pairs.pairs,
+                pairs,
                 &mut self.jac_slot,
                 &mut self.jac_absent,
             );
         if !kept {
             let union = if keep {
-                merge_union(&self.jac_pairs, &pairs.pairs)
+                merge_union(&self.jac_pairs, pairs)
             } else {
                 Vec::new()
             };
-            self.jac_pairs = if keep && union.len() * 4 <= pairs.pairs.len() * 5 {
+            self.jac_pairs = if keep && union.len() * 4 <= pairs.len() * 5 {
                 union
             } else {
-                pairs.pairs.clone()
+                pairs.clone()
             };
             let ok = map_into(
                 &self.jac_pairs,
-                &pairs.pairs,
+                pairs,
                 &mut self.jac_slot,
                 &mut self.jac_absent,
             );
             debug_assert!(ok, "a pattern built from the pairs contains them");
             self.jac_pattern += 1;
         }
-        self.pairs = pairs;
         !kept
     }
 
@@ -371,6 +389,10 @@ impl OdeSystem for ParticleSystem {
                 .1
                 .extend((0..n).map(|i| (-p.zeta[i] * tau / p.mass[i]).exp()));
         }
+        if self.damp_stale {
+            self.damp_consts = self.forces.damping_consts(&self.particles, &self.pairs);
+            self.damp_stale = false;
+        }
         let c = &mut self.damp_cache;
         if c.pattern != self.pattern || c.tau != tau || c.x.as_slice() != x {
             c.pattern = self.pattern;
@@ -426,6 +448,7 @@ impl OdeSystem for ParticleSystem {
             kind == JacobianKind::SpdApprox,
             &mut self.blocks,
         );
+        self.settle_jacobian_pattern();
         let np = self.jac_pairs.len();
         let nt = 4 * n + 8 * np;
         let p = &self.particles;
@@ -554,16 +577,16 @@ mod tests {
             .map(|&k| full.pairs[k])
             .collect();
         let sub = crate::neighbors::pairlist::PairList::from_sets(n, &cap, &short);
+        sys.settle_jacobian_pattern();
         let id = sys.jac_pattern;
-        assert!(
-            !sys.update_pairs(sub.clone(), true),
-            "sub-list: pattern kept"
-        );
+        sys.update_pairs(sub.clone(), true);
+        assert!(!sys.settle_jacobian_pattern(), "sub-list: pattern kept");
         assert_eq!(sys.jac_pattern, id);
         let mut kept = Jacobian::default();
         sys.jacobian(0.0, &y, JacobianKind::Exact, &mut kept);
         assert_eq!(kept.idx.len(), 4 * n + 8 * full.len());
-        assert!(sys.update_pairs(sub, false), "fresh pattern");
+        sys.update_pairs(sub, false);
+        assert!(sys.settle_jacobian_pattern(), "fresh pattern");
         let mut fresh = Jacobian::default();
         sys.jacobian(0.0, &y, JacobianKind::Exact, &mut fresh);
         assert_eq!(
@@ -572,6 +595,7 @@ mod tests {
         );
         assert_eq!(dense(&kept), dense(&fresh));
         // the full list again: not covered by the fresh (sub) pattern
-        assert!(sys.update_pairs(full, true));
+        sys.update_pairs(full, true);
+        assert!(sys.settle_jacobian_pattern());
     }
 }

@@ -80,7 +80,32 @@ impl CellList {
             }
         };
         self.pos.clear();
-        self.pos.extend(points.iter().map(|&p| self.bbox.wrap(p)));
+        if self.bbox.is_periodic() {
+            // SimBox::wrap by floor instead of rem_euclid (a libm fmod call);
+            // any representative in [0, s) serves: pairs use minimum images
+            let (s, inv) = (self.bbox.side, 1.0 / self.bbox.side);
+            let w = |x: f64| {
+                let y = x - s * (x * inv).floor();
+                if y >= s {
+                    y - s
+                } else if y < 0.0 {
+                    y + s
+                } else {
+                    y
+                }
+            };
+            self.pos.extend(points.iter().map(|&p| {
+                let q = [w(p[0]), w(p[1])];
+                // keep SimBox::wrap's guarantee (and NaN handling) exactly
+                if q[0] >= 0.0 && q[0] < s && q[1] >= 0.0 && q[1] < s {
+                    q
+                } else {
+                    self.bbox.wrap(p)
+                }
+            }));
+        } else {
+            self.pos.extend(points.iter().map(|&p| self.bbox.wrap(p)));
+        }
         if self.bbox.is_periodic() {
             let s = self.bbox.side;
             let k = per_side(s);
@@ -159,11 +184,32 @@ impl CellList {
     }
 
     /// The distinct cells of the 3×3 stencil around cell (cx, cy).
+    #[inline]
     fn stencil(&self, cx: usize, cy: usize) -> ([usize; 9], usize) {
         let mut out = [0usize; 9];
         let mut len = 0;
         let periodic = self.bbox.is_periodic();
         let [nx, ny] = self.dims;
+        if periodic && nx >= 3 && ny >= 3 {
+            // the nine cells are distinct: wrap without deduplication
+            let xs = [
+                if cx == 0 { nx - 1 } else { cx - 1 },
+                cx,
+                if cx + 1 == nx { 0 } else { cx + 1 },
+            ];
+            let ys = [
+                if cy == 0 { ny - 1 } else { cy - 1 },
+                cy,
+                if cy + 1 == ny { 0 } else { cy + 1 },
+            ];
+            for y in ys {
+                for x in xs {
+                    out[len] = y * nx + x;
+                    len += 1;
+                }
+            }
+            return (out, len);
+        }
         for dy in -1i64..=1 {
             for dx in -1i64..=1 {
                 let (x, y) = (cx as i64 + dx, cy as i64 + dy);

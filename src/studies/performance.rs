@@ -13,8 +13,8 @@
 //! report with the load average).
 
 use super::performance_methods::{
-    adaptive_diagnostics, candidates, mean_sd, scene_for, timed_run, walk_ladder,
-    AdaptiveDiagnostics, Reference, RunResult,
+    adaptive_diagnostics, candidates, mean_sd, scene_for, stiffest, timed_run, walk_ladder,
+    AdaptiveDiagnostics, Reference, RunResult, STABILITY_MARGIN,
 };
 use super::performance_neighbors::{delaunay_staleness, short_list_exactness, DelaunayStaleness};
 use super::performance_scaling::{scaling_point, vm_hwm_kb, ScalingPoint};
@@ -138,7 +138,11 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     }
     // fastest matching run (the reference itself is a candidate)
     let mut all: Vec<&RunResult> = vec![&ref1];
-    all.extend(ladder_runs.iter().filter(|r| r.matches == Some(true)));
+    all.extend(
+        ladder_runs
+            .iter()
+            .filter(|r| r.matches == Some(true) && r.eligible),
+    );
     let fastest = all
         .iter()
         .copied()
@@ -192,14 +196,38 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         && (fs_nbl.0 - reference.nbl.0).abs() <= 2.0 * se(reference.nbl, fs_nbl).max(1e-3);
     let hwm_methods = vm_hwm_kb();
 
-    // (f) what limits the adaptive solvers: diagnostics on the early phase
+    // (f) what limits the adaptive solvers: diagnostics on the early phase,
+    // and on variants of the scene with the non-smooth parts removed one by
+    // one (same tolerance)
     let t_diag = if quick { 2e-8 } else { 1e-6 };
     let mut diags: Vec<AdaptiveDiagnostics> = Vec::new();
+    let mut diag_cases: Vec<(String, Vec<String>, f64)> = Vec::new();
     for c in candidates(quick).into_iter().filter(|c| c.adaptive) {
         let tried: Vec<&RunResult> = ladder_runs.iter().filter(|r| r.label == c.label).collect();
         let Some(last) = tried.last() else { continue };
-        let r = scene_for(n, &common, &c.sets, c.knob, last.value, 1)?;
-        match adaptive_diagnostics(&r, c.label, t_diag) {
+        diag_cases.push((c.label.to_string(), c.sets.clone(), last.value));
+        if c.label == "rosenbrock overdamped" {
+            let mut v = c.sets.clone();
+            v.push("brownian.enabled=false".into());
+            diag_cases.push((format!("{}, no Brownian", c.label), v.clone(), last.value));
+            v.push("vdw.enabled=false".into());
+            diag_cases.push((
+                format!("{}, no Brownian, no vdW", c.label),
+                v.clone(),
+                last.value,
+            ));
+            v.push("neighbors.displacement_fraction=1".into());
+            v.push("neighbors.skin_fraction=0.8".into());
+            diag_cases.push((
+                format!("{}, no Brownian, no vdW, 4x rarer rebuilds", c.label),
+                v,
+                last.value,
+            ));
+        }
+    }
+    for (label, sets, value) in &diag_cases {
+        let r = scene_for(n, &common, sets, "rtol", *value, 1)?;
+        match adaptive_diagnostics(&r, label, t_diag) {
             Ok(d) => {
                 progress(&format!(
                     "diagnostics {}: {} accepted, {} rejected",
@@ -207,7 +235,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
                 ));
                 diags.push(d);
             }
-            Err(e) => progress(&format!("diagnostics {} failed: {e}", c.label)),
+            Err(e) => progress(&format!("diagnostics {label} failed: {e}")),
         }
     }
 
@@ -316,6 +344,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
             "ratio_vs_reference": ref_wall / r.wall_s.unwrap_or(f64::NAN),
         })),
         "scaling_exponent": exponent,
+        "stiffest_pair_law_n_m": stiffest(&scene_for(n, &common, &[], "dt_s", DT_REF, 1)?).0,
         "scaling": scaling,
         "peak_memory_kb_after_methods": hwm_methods,
         "short_list_missing_pairs": exact.missing,
@@ -749,8 +778,14 @@ fn write_report(
          (sd floored at 1e-3). Each candidate walks its ladder (step size or tolerance) from the \
          loosest and stops at the first match, or when a rung took more than 3× the reference \
          wall time (tighter rungs only cost more). Wall time is the whole `capfilm run` code path \
-         (set-up, initial neighbour lists, steps, 100 outputs with structure analysis, final files).",
-        reference.seeds, reference.iof.0, reference.iof.1, reference.nbl.0, reference.nbl.1
+         (set-up, initial neighbour lists, steps, 100 outputs with structure analysis, final files). \
+         A fixed step only counts as a result (a default candidate) with a margin below its \
+         stability limit on the stiffest pair law k = max(k_p, vdW stiffness at the gap floor \
+         A R_ij/(3 d_min³)) = {:.2} N/m: ωh ≤ {STABILITY_MARGIN} for Verlet (ω² = k/m_ij, limit 2), \
+         λh ≤ {STABILITY_MARGIN} for Heun overdamped (λ = 2k/ζ, limit 2); rungs beyond it are run \
+         and shown but the ladder goes on.",
+        reference.seeds, reference.iof.0, reference.iof.1, reference.nbl.0, reference.nbl.1,
+        h["stiffest_pair_law_n_m"].as_f64().unwrap_or(f64::NAN)
     ));
     let mut rows: Vec<Vec<String>> = Vec::new();
     for r in reference_runs.iter().chain(ladder) {
@@ -765,6 +800,9 @@ fn write_report(
             r.rejected.to_string(),
             r.f_evals.to_string(),
             sci(r.h_median_s, 2),
+            r.stability.map_or("-".into(), |x| {
+                format!("{x:.2}{}", if r.eligible { "" } else { " (no margin)" })
+            }),
             format!("{:.4}", r.iof),
             format!("{:.4}", r.nbl),
             match (&r.error, r.matches) {
@@ -786,6 +824,7 @@ fn write_report(
             "rejected",
             "f-evals",
             "median h (s)",
+            "ωh or λh",
             "IOF",
             "NBL",
             "matches",
@@ -819,8 +858,11 @@ fn write_report(
             sci(d.rtol, 2),
             d.accepted.to_string(),
             format!("{} ({:.0} %)", d.rejected, 100.0 * rate),
+            sci(d.h_median_s, 2),
+            format!("{:.1}", d.regime_changes_per_step),
             format!("{} / {}", d.kink_steps, d.kink_rejections),
             format!("{} / {}", d.rebuild_steps, d.rebuild_rejections),
+            format!("{} / {}", d.rebuild_events, d.pattern_changes),
             sci(d.h_median_kink_s, 2),
             sci(d.h_median_smooth_s, 2),
         ]);
@@ -839,8 +881,11 @@ fn write_report(
             "rtol",
             "accepted",
             "rejected",
+            "median h (s)",
+            "regime changes per step",
             "steps with a regime change / their rejections",
             "steps after a rebuild / their rejections",
+            "rebuild events / Jacobian pattern changes",
             "median h, regime change (s)",
             "median h, smooth (s)",
         ],

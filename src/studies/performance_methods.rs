@@ -34,6 +34,47 @@ pub struct Candidate {
     pub adaptive: bool,
 }
 
+/// Stiffest pair law of the paper scene: max(k_p, the vdW stiffness just
+/// above the gap floor A R_ij / (3 d_min³)), N/m, and the reduced mass and
+/// drag of an equal pair of the smallest particles.
+pub fn stiffest(r: &Resolved) -> (f64, f64, f64) {
+    let s = &r.scene;
+    let rad = r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+    let r_red = 0.5 * rad;
+    let k_vdw = if s.vdw.enabled {
+        s.vdw.hamaker_j * r_red / (3.0 * s.vdw.min_gap_m.powi(3))
+    } else {
+        0.0
+    };
+    let k = k_vdw.max(if s.contact.enabled {
+        s.contact.spring_n_m
+    } else {
+        0.0
+    });
+    let m = s.particles.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * rad.powi(3);
+    let zeta = 6.0 * std::f64::consts::PI * s.liquid.viscosity_pa_s * rad;
+    (k, 0.5 * m, zeta)
+}
+
+/// Stability number of a fixed step h on the stiffest pair law: ω h for
+/// Verlet (ω² = k / m_ij; the method's limit is 2), λ h for Heun on the
+/// overdamped model (λ = 2k/ζ, the relative rate of an equal pair; limit 2).
+/// Adaptive methods: None.
+pub fn stability_number(r: &Resolved, label: &str, h: f64) -> Option<f64> {
+    let (k, m_red, zeta) = stiffest(r);
+    if label.starts_with("verlet") {
+        Some((k / m_red).sqrt() * h)
+    } else if label.starts_with("heun") {
+        Some(2.0 * k / zeta * h)
+    } else {
+        None
+    }
+}
+
+/// A fixed step is eligible as a default only with a margin below the
+/// method's stability limit 2 on the stiffest pair law.
+pub const STABILITY_MARGIN: f64 = 1.5;
+
 /// The candidates of the study.
 pub fn candidates(quick: bool) -> Vec<Candidate> {
     let c = |label, sets: &[&str], knob, ladder: &[f64], adaptive| Candidate {
@@ -140,6 +181,10 @@ pub struct RunResult {
     pub iof: f64,
     pub nbl: f64,
     pub matches: Option<bool>,
+    /// Fixed steps: stability number on the stiffest pair law (see
+    /// [`stability_number`]) and whether it is below [`STABILITY_MARGIN`].
+    pub stability: Option<f64>,
+    pub eligible: bool,
     /// Wall time split of the run (summary.json `time_split_s`).
     #[serde(skip)]
     pub split: Value,
@@ -187,6 +232,8 @@ pub fn timed_run(r: &Resolved, label: &str, knob: &str, value: f64, scratch: &Pa
         seed: r.scene.seed,
         ..Default::default()
     };
+    res.stability = stability_number(r, label, value);
+    res.eligible = res.stability.is_none_or(|s| s <= STABILITY_MARGIN);
     let start = Instant::now();
     match run::run(r, &dir, &mut |_| {}) {
         Ok(rep) => {
@@ -266,8 +313,9 @@ impl Reference {
     }
 }
 
-/// Walk a candidate's ladder; stop at the first matching rung, or when a rung
-/// took longer than `give_up_s` (a tighter one would only be slower).
+/// Walk a candidate's ladder; stop at the first matching rung that is
+/// eligible (fixed steps: within the stability margin), or when a rung took
+/// longer than `give_up_s` (a tighter one would only be slower).
 pub fn walk_ladder(
     c: &Candidate,
     n: usize,
@@ -284,7 +332,7 @@ pub fn walk_ladder(
         res.matches = res.wall_s.map(|_| reference.matches(res.iof, res.nbl));
         log(&res);
         let (matched, slow) = (
-            res.matches == Some(true),
+            res.matches == Some(true) && res.eligible,
             res.wall_s.is_some_and(|w| w > give_up_s),
         );
         out.push(res);
@@ -318,6 +366,13 @@ pub struct AdaptiveDiagnostics {
     /// Median accepted step with and without a kink crossing.
     pub h_median_kink_s: f64,
     pub h_median_smooth_s: f64,
+    /// Median accepted step, and the mean number of short-range pairs that
+    /// changed regime per accepted step.
+    pub h_median_s: f64,
+    pub regime_changes_per_step: f64,
+    /// Neighbour-list rebuild events and Jacobian pattern changes.
+    pub rebuild_events: u64,
+    pub pattern_changes: u64,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -371,6 +426,11 @@ pub fn adaptive_diagnostics(r: &Resolved, label: &str, t_end: f64) -> Result<Ada
     let (mut before, mut after) = (Vec::new(), Vec::new());
     let (mut hk, mut hs) = (Vec::new(), Vec::new());
     let mut hist = std::collections::BTreeMap::<i64, u64>::new();
+    let (ev0, pat0) = (
+        sim.rebuilder.builds + sim.rebuilder.short_builds,
+        sim.sys.jac_pattern,
+    );
+    let mut changes = 0u64;
     while sim.t < t_end {
         let builds = sim.rebuilder.builds + sim.rebuilder.short_builds;
         sim.rebuild_if_stale()?;
@@ -387,6 +447,7 @@ pub fn adaptive_diagnostics(r: &Resolved, label: &str, t_end: f64) -> Result<Ada
         let x1 = as_points(&sim.y[..2 * n]).to_vec();
         regimes(&sim, &x1, &mut after);
         let kink = before != after;
+        changes += before.iter().zip(&after).filter(|(a, b)| a != b).count() as u64;
         d.accepted += 1;
         d.rejected += rej;
         if kink {
@@ -408,7 +469,12 @@ pub fn adaptive_diagnostics(r: &Resolved, label: &str, t_end: f64) -> Result<Ada
         .into_iter()
         .map(|(b, c)| (10f64.powf(b as f64 / 5.0), c))
         .collect();
+    let mut all: Vec<f64> = hk.iter().chain(&hs).copied().collect();
+    d.h_median_s = median(&mut all);
     d.h_median_kink_s = median(&mut hk);
     d.h_median_smooth_s = median(&mut hs);
+    d.regime_changes_per_step = changes as f64 / d.accepted.max(1) as f64;
+    d.rebuild_events = sim.rebuilder.builds + sim.rebuilder.short_builds - ev0;
+    d.pattern_changes = sim.sys.jac_pattern - pat0;
     Ok(d)
 }
