@@ -40,8 +40,12 @@ use crate::system::{round_even, Particles, SimBox};
 use rayon::prelude::*;
 
 /// At or above this many pairs the force passes run in parallel (same
-/// arithmetic either way, see the module doc).
-pub const PAR_MIN_PAIRS: usize = 16_384;
+/// arithmetic either way, see the module doc). Measured on the 2-core shared
+/// machine (criterion, one run, load ≈ 7, clustered paper scene): serial
+/// fused / parallel two-pass = 51 / 87 µs at N = 2000, 230 / 416 µs at 8000,
+/// 2.0 / 2.6 ms at 32000, 12.8 / 13.5 ms at 128000 (`benches/forces.rs`), so
+/// the parallel path only starts beyond N ≈ 55000.
+pub const PAR_MIN_PAIRS: usize = 131_072;
 
 /// The force law's loop-invariant switches and constants.
 #[derive(Clone, Copy, Debug)]
@@ -565,7 +569,9 @@ mod tests {
 
     #[test]
     fn serial_and_parallel_paths_are_bit_identical() {
-        let (r, y) = clustered_state(3000, 2, &[]).unwrap();
+        // above the parallel two-pass's own chunk sizes (4096 pairs, 2048
+        // particles), so that it really splits the work
+        let (r, y) = clustered_state(6000, 2, &[]).unwrap();
         let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y).unwrap();
         sim.rebuild().unwrap();
         let n = r.n;
