@@ -11,11 +11,13 @@
 //!
 //! The pair list is frozen while a step runs and replaced between steps only.
 
-use crate::forces::{ForceField, PairBlocks, PairConst};
+use crate::forces::{
+    damped_pairs, sweep, DampConst, DampedPair, ForceField, PairBlocks, PairConst,
+};
 use crate::neighbors::pairlist::PairList;
 use crate::scene::DynamicsModel;
 use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
-use crate::system::{as_points, Particles, SimBox};
+use crate::system::{as_points, as_points_mut, Particles, SimBox};
 use std::time::{Duration, Instant};
 
 /// Wall time spent evaluating forces and Jacobians.
@@ -23,19 +25,6 @@ use std::time::{Duration, Instant};
 pub struct SysTiming {
     pub rhs: Duration,
     pub jacobian: Duration,
-}
-
-/// One damped pair of the damping split at frozen positions: unit normal,
-/// exact decay factor exp(−c τ / m_ij) of the normal relative velocity, and
-/// the mass ratios m_ij/m_i, m_ij/m_j.
-#[derive(Clone, Copy, Debug)]
-struct DampedPair {
-    i: u32,
-    j: u32,
-    n: [f64; 2],
-    decay: f64,
-    ai: f64,
-    aj: f64,
 }
 
 /// The damped pairs of the last positions and τ the damping split saw. The
@@ -57,11 +46,29 @@ pub struct ParticleSystem {
     pub forces: ForceField,
     pub model: DynamicsModel,
     pub pairs: PairList,
-    /// Incremented whenever `pairs` is replaced (Jacobian pattern id).
+    /// Incremented whenever `pairs` is replaced.
     pub pattern: u64,
+    /// Id of the Jacobian's sparsity pattern: changes only when `jac_pairs`
+    /// changes (see [`ParticleSystem::update_pairs`]).
+    pub jac_pattern: u64,
+    /// Pairs of the Jacobian pattern (sorted): a superset of `pairs`.
+    jac_pairs: Vec<[u32; 2]>,
+    /// Pattern slot of each pair of `pairs`.
+    jac_slot: Vec<u32>,
+    /// Pattern slots no pair of `pairs` fills (their blocks are zero).
+    jac_absent: Vec<u32>,
+    /// `Some(keep)` when the pairs changed since the pattern was settled.
+    jac_pending: Option<bool>,
+    /// The damping-split constants lag behind `pairs`.
+    damp_stale: bool,
     pub timing: SysTiming,
     /// Constants of each pair of `pairs`.
     consts: Vec<PairConst>,
+    /// Damping-split constants of the short-range pairs, in sweep order.
+    damp_consts: Vec<DampConst>,
+    /// 1/m and 1/ζ per particle.
+    inv_mass: Vec<f64>,
+    inv_zeta: Vec<f64>,
     pair_buf: Vec<[f64; 2]>,
     force: Vec<[f64; 2]>,
     /// exp(−ζ τ / m) per particle for the last τ of `damp`.
@@ -78,6 +85,8 @@ impl ParticleSystem {
         model: DynamicsModel,
     ) -> Self {
         let n = particles.len();
+        let inv_mass = particles.mass.iter().map(|m| 1.0 / m).collect();
+        let inv_zeta = particles.zeta.iter().map(|z| 1.0 / z).collect();
         ParticleSystem {
             particles,
             bbox,
@@ -85,8 +94,17 @@ impl ParticleSystem {
             model,
             pairs: PairList::from_sets(n, &[], &[]),
             pattern: 0,
+            jac_pattern: 0,
+            jac_pairs: Vec::new(),
+            jac_slot: Vec::new(),
+            jac_absent: Vec::new(),
+            jac_pending: None,
+            damp_stale: false,
             timing: SysTiming::default(),
             consts: Vec::new(),
+            damp_consts: Vec::new(),
+            inv_mass,
+            inv_zeta,
             pair_buf: Vec::new(),
             force: vec![[0.0; 2]; n],
             drag_factor: (f64::NAN, Vec::new()),
@@ -107,11 +125,69 @@ impl ParticleSystem {
         }
     }
 
-    /// Replace the frozen pair list (between steps only).
+    /// Replace the frozen pair list (between steps only), with a fresh
+    /// Jacobian pattern.
     pub fn set_pairs(&mut self, pairs: PairList) {
+        self.update_pairs(pairs, false);
+    }
+
+    /// Replace the frozen pair list (between steps only). With `keep`, the
+    /// Jacobian pattern is kept when it still contains every new pair (the
+    /// absent pairs' blocks are then zeros), so that implicit solvers reuse
+    /// their symbolic factorisation; when it does not, the new pattern is the
+    /// union of the old pattern and the new pairs (pairs that left often come
+    /// back: Delaunay flips, screening and the short-range skin toggle), or
+    /// just the new pairs when the union would exceed 1.25× their number.
+    /// Without `keep` the pattern is exactly the new pairs (a resumed run and
+    /// the uninterrupted one then agree bit for bit: the factorisation's
+    /// round-off depends on the pattern). The pattern is settled, and the
+    /// damping-split constants computed, only when a Jacobian or a damping
+    /// sweep next needs them (explicit methods never pay for either).
+    pub fn update_pairs(&mut self, pairs: PairList, keep: bool) {
         self.consts = self.forces.pair_consts(&self.particles, &pairs);
-        self.pairs = pairs;
+        self.damp_stale = true;
         self.pattern += 1;
+        // a pending fresh start stays fresh
+        self.jac_pending = Some(keep && self.jac_pending != Some(false));
+        self.pairs = pairs;
+    }
+
+    /// Settle the Jacobian pattern for the current pairs (see
+    /// [`ParticleSystem::update_pairs`]); returns whether it changed.
+    pub fn settle_jacobian_pattern(&mut self) -> bool {
+        let Some(keep) = self.jac_pending.take() else {
+            return false;
+        };
+        let pairs = &self.pairs.pairs;
+        let kept = keep
+            && !self.jac_pairs.is_empty()
+            && map_into(
+                &self.jac_pairs,
+                pairs,
+                &mut self.jac_slot,
+                &mut self.jac_absent,
+            );
+        if !kept {
+            let union = if keep {
+                merge_union(&self.jac_pairs, pairs)
+            } else {
+                Vec::new()
+            };
+            self.jac_pairs = if keep && union.len() * 4 <= pairs.len() * 5 {
+                union
+            } else {
+                pairs.clone()
+            };
+            let ok = map_into(
+                &self.jac_pairs,
+                pairs,
+                &mut self.jac_slot,
+                &mut self.jac_absent,
+            );
+            debug_assert!(ok, "a pattern built from the pairs contains them");
+            self.jac_pattern += 1;
+        }
+        !kept
     }
 
     /// Positions of a state.
@@ -183,6 +259,61 @@ impl ParticleSystem {
     }
 }
 
+/// Slot in the sorted `pattern` of each pair of the sorted `pairs` (merge
+/// walk), and the slots no pair fills; false when a pair is not in `pattern`.
+fn map_into(
+    pattern: &[[u32; 2]],
+    pairs: &[[u32; 2]],
+    slot: &mut Vec<u32>,
+    absent: &mut Vec<u32>,
+) -> bool {
+    slot.clear();
+    absent.clear();
+    let mut s = 0usize;
+    for q in pairs {
+        while s < pattern.len() && pattern[s] < *q {
+            absent.push(s as u32);
+            s += 1;
+        }
+        if s == pattern.len() || pattern[s] != *q {
+            return false;
+        }
+        slot.push(s as u32);
+        s += 1;
+    }
+    absent.extend(s as u32..pattern.len() as u32);
+    true
+}
+
+/// Sorted union of two sorted pair lists.
+fn merge_union(a: &[[u32; 2]], b: &[[u32; 2]]) -> Vec<[u32; 2]> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() || j < b.len() {
+        match (a.get(i), b.get(j)) {
+            (Some(x), Some(y)) if x == y => {
+                out.push(*x);
+                i += 1;
+                j += 1;
+            }
+            (Some(x), Some(y)) if x < y => {
+                out.push(*x);
+                i += 1;
+            }
+            (Some(_), Some(y)) | (None, Some(y)) => {
+                out.push(*y);
+                j += 1;
+            }
+            (Some(x), None) => {
+                out.push(*x);
+                i += 1;
+            }
+            (None, None) => break,
+        }
+    }
+    out
+}
+
 impl OdeSystem for ParticleSystem {
     fn dim(&self) -> usize {
         Self::dim_for(self.model, self.n())
@@ -192,22 +323,25 @@ impl OdeSystem for ParticleSystem {
         let start = Instant::now();
         let n = self.n();
         self.total_force(y);
-        let p = &self.particles;
         match self.model {
             DynamicsModel::Inertial => {
                 dy[..2 * n].copy_from_slice(&y[2 * n..]);
                 let a = &mut dy[2 * n..];
-                for i in 0..n {
-                    let inv = 1.0 / p.mass[i];
-                    a[2 * i] = self.force[i][0] * inv;
-                    a[2 * i + 1] = self.force[i][1] * inv;
+                for ((a, f), inv) in as_points_mut(a)
+                    .iter_mut()
+                    .zip(&self.force)
+                    .zip(&self.inv_mass)
+                {
+                    *a = [f[0] * inv, f[1] * inv];
                 }
             }
             DynamicsModel::Overdamped => {
-                for i in 0..n {
-                    let inv = 1.0 / p.zeta[i];
-                    dy[2 * i] = self.force[i][0] * inv;
-                    dy[2 * i + 1] = self.force[i][1] * inv;
+                for ((d, f), inv) in as_points_mut(&mut dy[..2 * n])
+                    .iter_mut()
+                    .zip(&self.force)
+                    .zip(&self.inv_zeta)
+                {
+                    *d = [f[0] * inv, f[1] * inv];
                 }
             }
         }
@@ -234,10 +368,12 @@ impl OdeSystem for ParticleSystem {
             &mut self.force,
             &mut self.pair_buf,
         );
-        for i in 0..n {
-            let inv = 1.0 / self.particles.mass[i];
-            a[2 * i] = self.force[i][0] * inv;
-            a[2 * i + 1] = self.force[i][1] * inv;
+        for ((a, f), inv) in as_points_mut(&mut a[..2 * n])
+            .iter_mut()
+            .zip(&self.force)
+            .zip(&self.inv_mass)
+        {
+            *a = [f[0] * inv, f[1] * inv];
         }
         self.timing.rhs += start.elapsed();
         true
@@ -247,12 +383,15 @@ impl OdeSystem for ParticleSystem {
         let n = self.n();
         if self.drag_factor.0 != tau {
             let p = &self.particles;
-            self.drag_factor = (
-                tau,
-                (0..n)
-                    .map(|i| (-p.zeta[i] * tau / p.mass[i]).exp())
-                    .collect(),
-            );
+            self.drag_factor.0 = tau;
+            self.drag_factor.1.clear();
+            self.drag_factor
+                .1
+                .extend((0..n).map(|i| (-p.zeta[i] * tau / p.mass[i]).exp()));
+        }
+        if self.damp_stale {
+            self.damp_consts = self.forces.damping_consts(&self.particles, &self.pairs);
+            self.damp_stale = false;
         }
         let c = &mut self.damp_cache;
         if c.pattern != self.pattern || c.tau != tau || c.x.as_slice() != x {
@@ -260,64 +399,34 @@ impl OdeSystem for ParticleSystem {
             c.tau = tau;
             c.x.clear();
             c.x.extend_from_slice(x);
-            c.pairs.clear();
-            let p = &self.particles;
-            for &k in &self.pairs.short {
-                let k = k as usize;
-                let [i, j] = self.pairs.pairs[k];
-                let (iu, ju) = (i as usize, j as usize);
-                let r = self
-                    .bbox
-                    .delta([x[2 * iu], x[2 * iu + 1]], [x[2 * ju], x[2 * ju + 1]]);
-                let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
-                if l == 0.0 {
-                    continue;
-                }
-                let coeff = self.forces.pair_damping(p, self.pairs.flags[k], iu, ju, l);
-                if coeff == 0.0 {
-                    continue;
-                }
-                let (mi, mj) = (p.mass[iu], p.mass[ju]);
-                let m_red = mi * mj / (mi + mj);
-                c.pairs.push(DampedPair {
-                    i,
-                    j,
-                    n: [r[0] / l, r[1] / l],
-                    decay: (-coeff * tau / m_red).exp(),
-                    ai: m_red / mi,
-                    aj: m_red / mj,
-                });
-            }
+            let lub = self
+                .forces
+                .lubrication
+                .map(|l| (l.min_gap, l.through_contact));
+            damped_pairs(
+                &self.damp_consts,
+                &self.bbox,
+                as_points(x),
+                tau,
+                lub,
+                &mut c.pairs,
+            );
         }
-        let drag = |v: &mut [f64]| {
+        let v = as_points_mut(v);
+        let drag = |v: &mut [[f64; 2]]| {
             if self.forces.drag {
-                for (i, f) in self.drag_factor.1.iter().enumerate() {
-                    v[2 * i] *= f;
-                    v[2 * i + 1] *= f;
+                for (vi, f) in v.iter_mut().zip(&self.drag_factor.1) {
+                    vi[0] *= f;
+                    vi[1] *= f;
                 }
             }
-        };
-        // exact flow of w' = −(c/m_ij) w for the normal relative velocity w,
-        // pair by pair, momentum conserving
-        let apply = |v: &mut [f64], d: &DampedPair| {
-            let (i, j) = (d.i as usize, d.j as usize);
-            let w = (v[2 * j] - v[2 * i]) * d.n[0] + (v[2 * j + 1] - v[2 * i + 1]) * d.n[1];
-            let dw = w * (d.decay - 1.0);
-            v[2 * i] -= dw * d.ai * d.n[0];
-            v[2 * i + 1] -= dw * d.ai * d.n[1];
-            v[2 * j] += dw * d.aj * d.n[0];
-            v[2 * j + 1] += dw * d.aj * d.n[1];
         };
         if reverse {
-            for d in self.damp_cache.pairs.iter().rev() {
-                apply(v, d);
-            }
+            sweep(&self.damp_cache.pairs, v, true);
             drag(v);
         } else {
             drag(v);
-            for d in &self.damp_cache.pairs {
-                apply(v, d);
-            }
+            sweep(&self.damp_cache.pairs, v, false);
         }
         true
     }
@@ -339,16 +448,18 @@ impl OdeSystem for ParticleSystem {
             kind == JacobianKind::SpdApprox,
             &mut self.blocks,
         );
-        let np = self.pairs.len();
+        self.settle_jacobian_pattern();
+        let np = self.jac_pairs.len();
         let nt = 4 * n + 8 * np;
-        if jac.pattern != self.pattern || jac.idx.len() != nt || jac.m != 2 * n {
+        let p = &self.particles;
+        if jac.pattern != self.jac_pattern || jac.idx.len() != nt || jac.m != 2 * n {
             jac.idx.clear();
             for i in 0..n as u32 {
                 for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
                     jac.idx.push((2 * i + a, 2 * i + b));
                 }
             }
-            for &[i, j] in &self.pairs.pairs {
+            for &[i, j] in &self.jac_pairs {
                 for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
                     jac.idx.push((2 * i + a, 2 * j + b));
                 }
@@ -356,33 +467,40 @@ impl OdeSystem for ParticleSystem {
                     jac.idx.push((2 * j + a, 2 * i + b));
                 }
             }
-            jac.pattern = self.pattern;
+            jac.pattern = self.jac_pattern;
             jac.m = 2 * n;
+            jac.mass.clear();
+            jac.mass.resize(nt, 0.0);
+            jac.kx.clear();
+            jac.kx.resize(nt, 0.0);
+            jac.kv.clear();
+            jac.kv.resize(nt, 0.0);
         }
         jac.second_order = self.model == DynamicsModel::Inertial;
-        jac.mass.clear();
-        jac.mass.resize(nt, 0.0);
-        jac.kx.clear();
-        jac.kx.resize(nt, 0.0);
-        jac.kv.clear();
-        jac.kv.resize(nt, 0.0);
-        let p = &self.particles;
+        // diagonal blocks: mass, drag; the pair blocks are subtracted below
         for i in 0..n {
             let m = match self.model {
                 DynamicsModel::Inertial => p.mass[i],
                 DynamicsModel::Overdamped => p.zeta[i],
             };
-            jac.mass[4 * i] = m;
-            jac.mass[4 * i + 3] = m;
-            if self.model == DynamicsModel::Inertial && self.forces.drag {
-                jac.kv[4 * i] = -p.zeta[i];
-                jac.kv[4 * i + 3] = -p.zeta[i];
-            }
+            let drag = if self.model == DynamicsModel::Inertial && self.forces.drag {
+                -p.zeta[i]
+            } else {
+                0.0
+            };
+            jac.mass[4 * i..4 * i + 4].copy_from_slice(&[m, 0.0, 0.0, m]);
+            jac.kx[4 * i..4 * i + 4].copy_from_slice(&[0.0; 4]);
+            jac.kv[4 * i..4 * i + 4].copy_from_slice(&[drag, 0.0, 0.0, drag]);
+        }
+        for &slot in &self.jac_absent {
+            let off = 4 * n + 8 * slot as usize;
+            jac.kx[off..off + 8].copy_from_slice(&[0.0; 8]);
+            jac.kv[off..off + 8].copy_from_slice(&[0.0; 8]);
         }
         for (k, &[i, j]) in self.pairs.pairs.iter().enumerate() {
             let b = &self.blocks[k];
             let (i, j) = (i as usize, j as usize);
-            let off = 4 * n + 8 * k;
+            let off = 4 * n + 8 * self.jac_slot[k] as usize;
             for e in 0..4 {
                 // ∂F_i/∂x_j = K, ∂F_j/∂x_i = K, ∂F_i/∂x_i = ∂F_j/∂x_j = −K
                 jac.kx[off + e] = b.k[e];
@@ -413,5 +531,71 @@ impl OdeSystem for ParticleSystem {
                 relative[q] = 1.0;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
+    use crate::studies::performance_config::clustered_state;
+    use std::collections::BTreeMap;
+
+    /// Sum the triplets of `jac` into a map (row, col) → (kx, kv, mass).
+    fn dense(jac: &Jacobian) -> BTreeMap<(u32, u32), [f64; 3]> {
+        let mut m = BTreeMap::new();
+        for (t, &rc) in jac.idx.iter().enumerate() {
+            let e = m.entry(rc).or_insert([0.0; 3]);
+            e[0] += jac.kx[t];
+            e[1] += jac.kv[t];
+            e[2] += jac.mass[t];
+        }
+        m.retain(|_, v| v.iter().any(|x| *x != 0.0));
+        m
+    }
+
+    #[test]
+    fn superset_pattern_is_kept_and_gives_the_same_jacobian() {
+        let (r, mut y) = clustered_state(300, 9, &[]).unwrap();
+        let n = r.n;
+        for (q, v) in y[2 * n..].iter_mut().enumerate() {
+            *v = 0.01 * ((q * 31 % 17) as f64 / 8.0 - 1.0);
+        }
+        let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y.clone()).unwrap();
+        sim.rebuild().unwrap();
+        let sys = &mut sim.sys;
+        let full = sys.pairs.clone();
+        // a sub-list: every third pair dropped
+        let keep: Vec<usize> = (0..full.len()).filter(|k| k % 3 != 0).collect();
+        let cap: Vec<[u32; 2]> = keep
+            .iter()
+            .filter(|&&k| full.flags[k] & crate::neighbors::pairlist::CAPILLARY != 0)
+            .map(|&k| full.pairs[k])
+            .collect();
+        let short: Vec<[u32; 2]> = keep
+            .iter()
+            .filter(|&&k| full.flags[k] & crate::neighbors::pairlist::SHORT != 0)
+            .map(|&k| full.pairs[k])
+            .collect();
+        let sub = crate::neighbors::pairlist::PairList::from_sets(n, &cap, &short);
+        sys.settle_jacobian_pattern();
+        let id = sys.jac_pattern;
+        sys.update_pairs(sub.clone(), true);
+        assert!(!sys.settle_jacobian_pattern(), "sub-list: pattern kept");
+        assert_eq!(sys.jac_pattern, id);
+        let mut kept = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::Exact, &mut kept);
+        assert_eq!(kept.idx.len(), 4 * n + 8 * full.len());
+        sys.update_pairs(sub, false);
+        assert!(sys.settle_jacobian_pattern(), "fresh pattern");
+        let mut fresh = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::Exact, &mut fresh);
+        assert_eq!(
+            fresh.idx.len(),
+            4 * n + 8 * (full.len() - full.len().div_ceil(3))
+        );
+        assert_eq!(dense(&kept), dense(&fresh));
+        // the full list again: not covered by the fresh (sub) pattern
+        sys.update_pairs(full, true);
+        assert!(sys.settle_jacobian_pattern());
     }
 }

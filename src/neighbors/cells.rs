@@ -80,7 +80,32 @@ impl CellList {
             }
         };
         self.pos.clear();
-        self.pos.extend(points.iter().map(|&p| self.bbox.wrap(p)));
+        if self.bbox.is_periodic() {
+            // SimBox::wrap by floor instead of rem_euclid (a libm fmod call);
+            // any representative in [0, s) serves: pairs use minimum images
+            let (s, inv) = (self.bbox.side, 1.0 / self.bbox.side);
+            let w = |x: f64| {
+                let y = x - s * (x * inv).floor();
+                if y >= s {
+                    y - s
+                } else if y < 0.0 {
+                    y + s
+                } else {
+                    y
+                }
+            };
+            self.pos.extend(points.iter().map(|&p| {
+                let q = [w(p[0]), w(p[1])];
+                // keep SimBox::wrap's guarantee (and NaN handling) exactly
+                if q[0] >= 0.0 && q[0] < s && q[1] >= 0.0 && q[1] < s {
+                    q
+                } else {
+                    self.bbox.wrap(p)
+                }
+            }));
+        } else {
+            self.pos.extend(points.iter().map(|&p| self.bbox.wrap(p)));
+        }
         if self.bbox.is_periodic() {
             let s = self.bbox.side;
             let k = per_side(s);
@@ -159,11 +184,32 @@ impl CellList {
     }
 
     /// The distinct cells of the 3×3 stencil around cell (cx, cy).
+    #[inline]
     fn stencil(&self, cx: usize, cy: usize) -> ([usize; 9], usize) {
         let mut out = [0usize; 9];
         let mut len = 0;
         let periodic = self.bbox.is_periodic();
         let [nx, ny] = self.dims;
+        if periodic && nx >= 3 && ny >= 3 {
+            // the nine cells are distinct: wrap without deduplication
+            let xs = [
+                if cx == 0 { nx - 1 } else { cx - 1 },
+                cx,
+                if cx + 1 == nx { 0 } else { cx + 1 },
+            ];
+            let ys = [
+                if cy == 0 { ny - 1 } else { cy - 1 },
+                cy,
+                if cy + 1 == ny { 0 } else { cy + 1 },
+            ];
+            for y in ys {
+                for x in xs {
+                    out[len] = y * nx + x;
+                    len += 1;
+                }
+            }
+            return (out, len);
+        }
         for dy in -1i64..=1 {
             for dx in -1i64..=1 {
                 let (x, y) = (cx as i64 + dx, cy as i64 + dy);
@@ -229,17 +275,19 @@ impl CellList {
     /// ≤ the list's cut-off (pairs beyond the cut-off are not seen).
     /// Only the first `min(points, radii)` particles are meaningful.
     pub fn pairs_within(&self, radii: &[f64], extra_gap: f64, out: &mut Vec<[u32; 2]>) {
-        let start = out.len();
+        // sorted as packed u64 keys (several times faster than sorting arrays)
+        let mut keys: Vec<u64> = Vec::new();
         self.for_each_pair(|i, j, _, r2| {
             let (Some(&ri), Some(&rj)) = (radii.get(i as usize), radii.get(j as usize)) else {
                 return;
             };
             let c = ri + rj + extra_gap;
             if c > 0.0 && r2 < c * c {
-                out.push([i, j]);
+                keys.push((u64::from(i) << 32) | u64::from(j));
             }
         });
-        out[start..].sort_unstable();
+        keys.sort_unstable();
+        out.extend(keys.iter().map(|&k| [(k >> 32) as u32, k as u32]));
     }
 }
 
