@@ -58,6 +58,33 @@ enum Cmd {
         #[arg(long)]
         quick: bool,
     },
+    /// The paper's figures from ensembles of seeds run in parallel (writes CSV + SVG, CLAIMS.md).
+    Reproduce {
+        /// Make only this figure (1: IOF/NBL mono, 2: IOF/NBL binary, 3: g(r) mono 100 nm, 4: g(r) binary); repeatable. Default: all.
+        #[arg(long = "figure", value_name = "1|2|3|4")]
+        figures: Vec<u8>,
+        /// Seeds per system (default 8; --quick: 2).
+        #[arg(long)]
+        seeds: Option<usize>,
+        /// Output directory (default: paper).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run only these systems (e.g. mono-100nm); repeatable. Default: those the figures need.
+        #[arg(long = "system", value_name = "NAME")]
+        systems: Vec<String>,
+        /// Particles per system instead of the paper's 2000 (--quick: 200).
+        #[arg(long)]
+        particles: Option<usize>,
+        /// End time in s instead of the protocol's 2e-4 (--quick: 2e-6).
+        #[arg(long = "t-end", value_name = "S", allow_negative_numbers = true)]
+        t_end: Option<f64>,
+        /// Cheap variant: 200 particles, 2 seeds, 2 µs (each overridable).
+        #[arg(long)]
+        quick: bool,
+        /// Read back finished runs of identical scenes in DIR/runs instead of running them again.
+        #[arg(long)]
+        reuse: bool,
+    },
     /// Structure measures (IOF, NBL, coordination, g(r)) of a configuration.
     Analyze {
         /// CSV with columns x_m, y_m, radius_m.
@@ -108,6 +135,18 @@ fn progress_bar(t_end: f64) -> ProgressBar {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     pb.set_message(format!("t = 0 / {t_end:.2e} s"));
+    pb
+}
+
+fn ensemble_bar() -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(1000);
+    pb.set_style(
+        ProgressStyle::with_template("{bar:40} {percent:>3}% {msg} elapsed {elapsed} ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     pb
 }
 
@@ -273,6 +312,43 @@ fn dispatch(cli: Cli) -> Result<()> {
                 println!("{v}");
             } else {
                 println!("wrote {}", out.join("REPORT.md").display());
+                if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                    println!("{h}");
+                }
+            }
+        }
+        Cmd::Reproduce {
+            figures,
+            seeds,
+            out,
+            systems,
+            particles,
+            t_end,
+            quick,
+            reuse,
+        } => {
+            let opts = capfilm::studies::reproduce::ReproduceOptions {
+                figures,
+                systems,
+                seeds: seeds.unwrap_or(if quick { 2 } else { 8 }),
+                out: out.unwrap_or_else(|| PathBuf::from("paper")),
+                sets: cli.sets.clone(),
+                particles: particles.or(quick.then_some(200)),
+                t_end_s: t_end.or(quick.then_some(2e-6)),
+                reuse,
+            };
+            let pb = ensemble_bar();
+            let cb = |p: capfilm::studies::ensemble::EnsembleProgress| {
+                pb.set_position((1000.0 * p.fraction) as u64);
+                pb.set_message(format!("{}/{} runs done", p.jobs_done, p.jobs));
+            };
+            let v = capfilm::studies::reproduce::reproduce(&opts, &cb);
+            pb.finish_and_clear();
+            let v = v?;
+            if cli.json {
+                println!("{v}");
+            } else {
+                println!("wrote {}", opts.out.display());
                 if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
                     println!("{h}");
                 }

@@ -8,9 +8,13 @@
 
 pub mod analyze;
 pub mod convergence;
+pub mod ensemble;
 pub mod performance;
 pub mod quadrature;
 pub mod report;
+pub mod reproduce;
+pub mod reproduce_claims;
+pub mod reproduce_rdf;
 pub mod stability;
 pub mod timestep;
 pub mod two_particle;
