@@ -75,7 +75,7 @@ enum Cmd {
         /// Particles per system instead of the paper's 2000 (--quick: 200).
         #[arg(long)]
         particles: Option<usize>,
-        /// End time in s instead of the protocol's 2e-4 (--quick: 2e-6).
+        /// End time in s instead of the protocol's 1e-4 (--quick: 2e-6).
         #[arg(long = "t-end", value_name = "S", allow_negative_numbers = true)]
         t_end: Option<f64>,
         /// Cheap variant: 200 particles, 2 seeds, 2 µs (each overridable).

@@ -177,7 +177,11 @@ impl Stat {
     pub fn of(x: &[f64]) -> Stat {
         let v: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
         let (mean, sd) = mean_sd(&v);
-        Stat { mean, sd, n: v.len() }
+        Stat {
+            mean,
+            sd,
+            n: v.len(),
+        }
     }
 
     /// Standard error of the mean, sd/√n.
@@ -231,10 +235,7 @@ pub fn band(runs: &[&SeedRun], col: &str) -> Result<Vec<(f64, f64, f64)>> {
         return Ok(Vec::new());
     };
     let t = first.column("t_s")?;
-    let cols: Vec<Vec<f64>> = runs
-        .iter()
-        .map(|r| r.column(col))
-        .collect::<Result<_>>()?;
+    let cols: Vec<Vec<f64>> = runs.iter().map(|r| r.column(col)).collect::<Result<_>>()?;
     for (r, c) in runs.iter().zip(&cols) {
         if c.len() != t.len() {
             return Err(Error::Input(format!(

@@ -76,20 +76,24 @@ pub const SYSTEMS: [SystemDef; 6] = [
 ];
 
 /// The reproduction protocol: overrides applied to every scene before the
-/// user's `--set`s. The paper's inertial model (lubrication and contact
-/// dashpot included) integrated with the sparse Rosenbrock method at a
-/// loose tolerance (the timestep study, `validation/timestep/REPORT.md`,
-/// checks that this does not move the observables beyond the seed spread),
-/// to 200 µs (20× the paper's 10 µs) on a log output grid of 10 points per
-/// decade from 10 ns, without trajectory files.
+/// user's `--set`s. The overdamped model (ζ r' = ΣF: m/ζ ≈ 2.8 ns is far
+/// below the capillary approach time; it drops the contact dashpot and
+/// lubrication, and `paper/ASSUMPTIONS.md` checks it against the paper's
+/// inertial model) integrated with the sparse Rosenbrock method at a loose
+/// tolerance (the timestep study, `validation/timestep/REPORT.md`, checks
+/// that this does not move the observables beyond the seed spread), to
+/// 100 µs (10× the paper's 10 µs) on a log output grid of 10 points per
+/// decade from 10 ns, without trajectory files. The inertial model at the
+/// same tolerance costs ~1.6× more steps; on this shared 2-core machine the
+/// 48 runs to 100 µs take about 1900 CPU-seconds overdamped.
 pub const PROTOCOL: [&str; 8] = [
-    "dynamics.model=\"inertial\"",
+    "dynamics.model=\"overdamped\"",
     "solver.method=\"rosenbrock\"",
     "solver.rtol=1e-2",
     "output.time_grid=\"log\"",
     "output.interval_s=1e-8",
     "output.points_per_decade=10",
-    "output.t_end_s=2e-4",
+    "output.t_end_s=1e-4",
     "output.trajectory_interval_s=0",
 ];
 
@@ -153,7 +157,11 @@ impl ReproduceOptions {
                 self.seeds
             )));
         }
-        if let Some(s) = self.systems.iter().find(|s| !SYSTEMS.iter().any(|d| d.name == *s)) {
+        if let Some(s) = self
+            .systems
+            .iter()
+            .find(|s| !SYSTEMS.iter().any(|d| d.name == *s))
+        {
             return Err(Error::Input(format!(
                 "--system '{s}' is not one of the paper's systems (allowed: {})",
                 SYSTEMS.map(|d| d.name).join(", ")

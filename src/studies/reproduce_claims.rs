@@ -5,8 +5,8 @@
 //! here, before the numbers are seen, and stated beside each verdict.
 
 use super::ensemble::{z_score, Stat};
-use super::reproduce::{interp, ReproduceOptions, SystemResult, PLATEAU_TOLERANCE, PROTOCOL};
 use super::report::Report;
+use super::reproduce::{interp, ReproduceOptions, SystemResult, PLATEAU_TOLERANCE, PROTOCOL};
 use crate::error::Result;
 use serde::Serialize;
 use std::path::Path;
@@ -406,6 +406,9 @@ fn order_line(s: &SystemResult) -> String {
     )
 }
 
+/// A named order measure: how to read it and whether higher means more order.
+type Measure = (&'static str, fn(&SystemResult) -> Stat, bool);
+
 fn binary_order(binary: &[&SystemResult]) -> Vec<Claim> {
     let (Some(a), Some(b), Some(c)) = (
         binary.iter().find(|s| s.name == "binary-80-100nm"),
@@ -414,13 +417,14 @@ fn binary_order(binary: &[&SystemResult]) -> Vec<Claim> {
     ) else {
         return vec![Claim {
             id: "C10".into(),
-            paper: "80–120 less ordered than 80–100 and 100–120; 80–100 and 100–120 similar.".into(),
+            paper: "80–120 less ordered than 80–100 and 100–120; 80–100 and 100–120 similar."
+                .into(),
             ours: "(not all three binary systems run)".into(),
             criterion: String::new(),
             verdict: NOT_RUN.into(),
         }];
     };
-    let measures: [(&str, fn(&SystemResult) -> Stat, bool); 4] = [
+    let measures: [Measure; 4] = [
         ("IOF", |s| s.fin.iof, true),
         ("NBL", |s| s.fin.nbl, false),
         ("local |ψ6|", |s| s.fin.psi6_local, true),
@@ -496,9 +500,8 @@ fn size_claims(mono: &[&SystemResult]) -> Vec<Claim> {
     }
     let mut sorted: Vec<&&SystemResult> = mono.iter().collect();
     sorted.sort_by(|a, b| a.mean_diameter_m.total_cmp(&b.mean_diameter_m));
-    let decreasing = |get: &dyn Fn(&SystemResult) -> f64| {
-        sorted.windows(2).all(|w| get(w[1]) < get(w[0]))
-    };
+    let decreasing =
+        |get: &dyn Fn(&SystemResult) -> f64| sorted.windows(2).all(|w| get(w[1]) < get(w[0]));
     let sooner_iof = decreasing(&|s| s.plateau.t90_iof_s.mean);
     let sooner_nbl = decreasing(&|s| s.plateau.t90_nbl_s.mean);
     let sooner_50 = decreasing(&|s| s.plateau.t50_iof_s.mean);

@@ -431,7 +431,10 @@ pub fn figure4(out: &Path, letter: &str, s: &SystemResult) -> Result<Vec<String>
     ];
     panels(
         &out.join(format!("{stem}.svg")),
-        &format!("Fig. 4{letter}: radial distribution functions of {}", s.name),
+        &format!(
+            "Fig. 4{letter}: radial distribution functions of {}",
+            s.name
+        ),
         &p,
         3,
     )?;
