@@ -84,6 +84,9 @@ enum Cmd {
         /// Read back finished runs of identical scenes in DIR/runs instead of running them again.
         #[arg(long)]
         reuse: bool,
+        /// Instead of the figures: the sensitivity runs of the assumed values (mono 100 nm, 500 particles, 4 seeds, 30 µs) into DIR/sensitivity.
+        #[arg(long, conflicts_with_all = ["figures", "systems", "quick"])]
+        sensitivity: bool,
     },
     /// Structure measures (IOF, NBL, coordination, g(r)) of a configuration.
     Analyze {
@@ -326,11 +329,20 @@ fn dispatch(cli: Cli) -> Result<()> {
             t_end,
             quick,
             reuse,
+            sensitivity,
         } => {
+            use capfilm::studies::reproduce_sensitivity as sens;
+            let default_seeds = if sensitivity {
+                sens::SEEDS
+            } else if quick {
+                2
+            } else {
+                8
+            };
             let opts = capfilm::studies::reproduce::ReproduceOptions {
                 figures,
                 systems,
-                seeds: seeds.unwrap_or(if quick { 2 } else { 8 }),
+                seeds: seeds.unwrap_or(default_seeds),
                 out: out.unwrap_or_else(|| PathBuf::from("paper")),
                 sets: cli.sets.clone(),
                 particles: particles.or(quick.then_some(200)),
@@ -342,7 +354,11 @@ fn dispatch(cli: Cli) -> Result<()> {
                 pb.set_position((1000.0 * p.fraction) as u64);
                 pb.set_message(format!("{}/{} runs done", p.jobs_done, p.jobs));
             };
-            let v = capfilm::studies::reproduce::reproduce(&opts, &cb);
+            let v = if sensitivity {
+                sens::run(&opts, &cb)
+            } else {
+                capfilm::studies::reproduce::reproduce(&opts, &cb)
+            };
             pb.finish_and_clear();
             let v = v?;
             if cli.json {

@@ -15,6 +15,7 @@ pub mod report;
 pub mod reproduce;
 pub mod reproduce_claims;
 pub mod reproduce_rdf;
+pub mod reproduce_sensitivity;
 pub mod stability;
 pub mod timestep;
 pub mod two_particle;

@@ -145,7 +145,7 @@ impl Default for ReproduceOptions {
 pub const MAX_SEEDS: usize = 1000;
 
 impl ReproduceOptions {
-    fn check(&self) -> Result<()> {
+    pub fn check(&self) -> Result<()> {
         if let Some(f) = self.figures.iter().find(|f| !(1..=4).contains(*f)) {
             return Err(Error::Input(format!(
                 "--figure {f} is not a figure of the paper (allowed: 1, 2, 3, 4)"
