@@ -3,11 +3,13 @@
 //! beyond the seed-to-seed spread?
 //!
 //! A reduced paper scene (mono 100 nm, Table 1, 500 particles at coverage
-//! 0.05, 4 seeds, 3 µs; `--quick`: 150 particles, 3 seeds, 1 µs, fewer
+//! 0.05, 4 seeds, 2 µs; `--quick`: 150 particles, 3 seeds, 1 µs, fewer
 //! variants) is run as an ensemble for each setting:
 //!
 //! - `verlet` (the paper's scheme, inertial) at Δt ∈ {0.25, 0.5, 1, 2, 4}×1e-10 s;
-//! - `rosenbrock` (inertial) at rtol ∈ {1e-2 … 1e-7};
+//! - `rosenbrock` (inertial) at rtol ∈ {1e-2 … 1e-6} (1e-7 is left out of
+//!   the default: at 500 particles it took 41 CPU-s per 0.3 µs here, median
+//!   step 6e-12 s, i.e. ~270 CPU-s per run and ~18 CPU-min for 4 seeds);
 //! - `rosenbrock` at rtol = 1e-2 (the reproduction protocol) with
 //!   `solver.h_max_s` ∈ {1e-8, 1e-9, 1e-10} s (h_max bounds the O(h)
 //!   splitting error of the Brownian increments, DESIGN §4);
@@ -72,7 +74,7 @@ pub struct Size {
 pub const FULL: Size = Size {
     particles: 500,
     seeds: 4,
-    t_end_s: 3e-6,
+    t_end_s: 2e-6,
 };
 /// The `--quick` study's size.
 pub const QUICK: Size = Size {
@@ -103,11 +105,7 @@ pub fn variants(quick: bool) -> Vec<Variant> {
             ],
         ));
     }
-    let rtols: &[i32] = if quick {
-        &[4, 3, 2]
-    } else {
-        &[7, 6, 5, 4, 3, 2]
-    };
+    let rtols: &[i32] = if quick { &[4, 3, 2] } else { &[6, 5, 4, 3, 2] };
     for &k in rtols {
         out.push(v(
             "rtol",
@@ -642,6 +640,9 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         rayon::current_num_threads(),
         if opts.sets.is_empty() { String::new() } else { format!("; user overrides `{}`", opts.sets.join(" ")) }
     ));
+    if !opts.quick {
+        rep.para("rtol = 1e-7 is not in the default set: probed at 500 particles it took 41 CPU-s per 0.3 µs on this machine (median step 6e-12 s, 16× below the paper's Verlet step), i.e. ~270 CPU-s per run to 2 µs and ~18 CPU-minutes for 4 seeds, which the shared 2-core budget did not allow beside the reproduction. The trend from 1e-2 to 1e-6 below shows whether it would be needed.");
+    }
     rep.para(&format!(
         "Each cell: mean ± s.d. over seeds; in brackets the difference from the global reference ({}), Welch's z (difference over its standard error) and the paired z (per-seed differences, same initial placement). A setting changes an observable *beyond the seed-to-seed spread* when z > {Z_RESOLVED} against the global reference or against its family's finest setting. Wall time is per run (s).",
         global.variant.label
