@@ -281,3 +281,46 @@ fn bad_options_give_one_sentence() {
         assert_clean_failure(&args.join(" "), &r, &needles);
     }
 }
+
+/// The checks `paper/ERRATA.md` cites, through the command line.
+#[test]
+fn errata_checks() {
+    // Erratum 3 (Eq. 2): F_z = −2πγ R sin φ sin(θ + φ), not sin θ sin(θ + φ).
+    // At θ = φ the two agree, so take θ = 60°, φ = 30°: sin φ sin(θ+φ) = 0.5
+    // against the printed 0.866.
+    let o = run(&[
+        "scene",
+        "show",
+        "--json",
+        "--set",
+        "capillary.contact_angle_deg=60",
+    ]);
+    assert_success("scene show", &o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let fz = v["model"]["vertical_force_n"][0][1].as_f64().unwrap();
+    let two_pi_gamma_r = 2.0 * std::f64::consts::PI * 0.072 * 1e-7;
+    let corrected = -two_pi_gamma_r * 0.5 * 1.0;
+    let printed = -two_pi_gamma_r * 0.75f64.sqrt() * 1.0;
+    assert!(
+        (fz - corrected).abs() < 1e-12 * corrected.abs(),
+        "{fz} vs {corrected}"
+    );
+    assert!((fz - printed).abs() > 0.5 * corrected.abs());
+    // Erratum 2 (Eq. 4 holds for qL ≪ 1): the paper scene's largest qL and
+    // the error of 1/L against K1 there, qL K1(qL) − 1
+    let o = run(&["scene", "show", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let ql = v["model"]["max_ql"].as_f64().unwrap();
+    let err = v["model"]["asymptote_worst_rel_error"].as_f64().unwrap();
+    assert!(ql < 1e-2 && err < 3e-4, "qL = {ql}, error {err}");
+    assert_eq!(v["model"]["capillary"], "asymptotic");
+    // Erratum 1 (stray q in Eq. 4): with F = 2πγQ²/L two 100 nm particles
+    // 1 µm apart touch after (L0² − (2R)²)ζ / (4·2πγQ²) = 0.4 µs (closed
+    // form); the printed 2πγQ²q/L would make it 1/q = 2.7 mm times shorter
+    let o = run(&["verify", "two-particle", "--json"]);
+    assert_success("verify two-particle", &o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let t = v["contact_time_s"].as_f64().unwrap();
+    assert!((t - 4e-7).abs() < 1e-6 * 4e-7, "contact time {t}");
+    assert!(v["rel_error"].as_f64().unwrap() < 1e-6);
+}
