@@ -17,6 +17,8 @@ pub mod performance;
 pub mod performance_config;
 pub mod performance_methods;
 pub mod performance_neighbors;
+pub mod performance_outputs;
+pub mod performance_report;
 pub mod performance_scaling;
 pub mod quadrature;
 pub mod report;
