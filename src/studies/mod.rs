@@ -24,6 +24,7 @@ pub mod quadrature;
 pub mod report;
 pub mod reproduce;
 pub mod reproduce_claims;
+pub mod reproduce_claims_structure;
 pub mod reproduce_figures;
 pub mod reproduce_rdf;
 pub mod reproduce_results;
