@@ -34,6 +34,8 @@ pub mod stability_linear;
 pub mod stability_measure;
 pub mod stability_report;
 pub mod timestep;
+pub mod timestep_measure;
+pub mod timestep_report;
 pub mod two_particle;
 pub mod two_particle_cases;
 pub mod two_particle_study;
