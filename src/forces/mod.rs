@@ -11,15 +11,20 @@
 //! [`PAR_MIN_PAIRS`] pairs and two parallel passes (pair buffer, then a
 //! gather per particle in the fixed order of the pair list) above it; both
 //! give bit-identical forces whatever the thread count.
+//! The damped pairs of the damping split are in `damping_split.rs`.
 
 pub mod brownian;
 pub mod capillary;
 pub mod contact;
+mod damping_split;
 pub mod drag;
 mod kernel;
 pub mod lubrication;
 pub mod vdw;
 pub mod vertical;
+
+#[cfg(test)]
+mod tests_kernel;
 
 use crate::neighbors::pairlist::{PairList, CAPILLARY, SHORT};
 use crate::system::{Particles, SimBox};
@@ -28,7 +33,8 @@ use rayon::prelude::*;
 pub use brownian::Brownian;
 pub use capillary::{Capillary, CapillaryForm};
 pub use contact::Contact;
-pub use kernel::{damped_pairs, sweep, DampConst, DampedPair, PAR_MIN_PAIRS};
+pub use damping_split::{damped_pairs, sweep, DampConst, DampedPair};
+pub use kernel::PAR_MIN_PAIRS;
 pub use lubrication::Lubrication;
 pub use vdw::Vdw;
 
