@@ -8,19 +8,22 @@
 //! rename; `timeseries.csv` rows and `trajectory.xyz` frames are appended
 //! whole. `run --resume DIR` truncates them to what the last checkpoint had
 //! written and continues bit-identically.
+//!
+//! The final outputs (`final.csv`, `rdf.csv`, the figures, `summary.json`)
+//! are written by the child module in `run_final.rs`.
+
+#[path = "run_final.rs"]
+mod final_outputs;
 
 use crate::analysis::{self, Structure};
 use crate::error::{Error, Result};
 use crate::neighbors::delaunay;
 use crate::output::atomic::{write_atomic, AppendCsv};
 use crate::output::checkpoint::{self, CheckpointMeta};
-use crate::output::csv_out::{read_table, write_positions, write_table};
-use crate::output::plots::{line_chart, snapshot, Axis, Series};
-use crate::output::summary::write_json;
-use crate::output::xyz::{species_symbol, XyzWriter};
+use crate::output::csv_out::read_table;
+use crate::output::xyz::XyzWriter;
 use crate::scene::{OutputSpec, Resolved, Scene, TimeGrid};
 use crate::simulation::Simulation;
-use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -351,7 +354,7 @@ fn drive(
         out_time += t0.elapsed();
     }
     let wall = wall_before + start.elapsed();
-    finish(&mut sim, out, &w, wall, out_time)
+    final_outputs::finish(&mut sim, out, &w, wall, out_time)
 }
 
 fn write_checkpoint(
@@ -422,142 +425,4 @@ fn fail(
         }
         other => Error::Solver(format!("the run stopped at t = {:e} s: {other}; {where_saved}", sim.t)),
     }
-}
-
-fn finish(
-    sim: &mut Simulation,
-    out: &Path,
-    w: &Writers,
-    wall: Duration,
-    out_time: Duration,
-) -> Result<RunReport> {
-    let t_fin = Instant::now();
-    let p = sim.sys.particles.clone();
-    let bbox = sim.sys.bbox;
-    let x = sim.positions().to_vec();
-    write_positions(&out.join("final.csv"), &x, &p.radius, &bbox)?;
-    let structure = observe(sim)?;
-    let a = &sim.resolved.scene.analysis;
-    let d_mean = 2.0 * p.mean_radius();
-    let mut r_max = a.rdf_max_over_d * d_mean;
-    if bbox.is_periodic() {
-        r_max = r_max.min(0.5 * bbox.side * (1.0 - 1e-12));
-    }
-    let rdf = analysis::rdf(&x, &p.radius, &p.species, &bbox, r_max, a.rdf_bins)?;
-    let mut header = vec!["r_over_d".to_string(), "g".to_string()];
-    for ((sa, sb), _) in &rdf.partial {
-        header.push(format!("g_{}{}", species_symbol(*sa), species_symbol(*sb)));
-    }
-    let rows: Vec<Vec<f64>> = (0..rdf.r_over_d.len())
-        .map(|k| {
-            let mut r = vec![rdf.r_over_d[k], rdf.g[k]];
-            r.extend(rdf.partial.iter().map(|(_, g)| g[k]));
-            r
-        })
-        .collect();
-    let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
-    write_table(&out.join("rdf.csv"), &hdr, &rows)?;
-    // figures
-    let name = &sim.resolved.scene.name;
-    let tpts =
-        |col: usize| -> Vec<(f64, f64)> { w.rows.iter().map(|r| (r[0] * 1e6, r[col])).collect() };
-    line_chart(
-        &out.join("iof_nbl.svg"),
-        &format!("{name}: IOF and NBL"),
-        &Axis::linear("t (µs)"),
-        &Axis::linear("IOF, NBL").with_range(0.0, 1.05),
-        &[
-            Series::new("IOF", tpts(1)),
-            Series::new("NBL", tpts(2)).dashed(),
-        ],
-    )?;
-    let mut series = vec![Series::new(
-        "g(r)",
-        rdf.r_over_d
-            .iter()
-            .cloned()
-            .zip(rdf.g.iter().cloned())
-            .collect(),
-    )];
-    for ((sa, sb), g) in &rdf.partial {
-        series.push(
-            Series::new(
-                format!("g_{}{}", species_symbol(*sa), species_symbol(*sb)),
-                rdf.r_over_d
-                    .iter()
-                    .cloned()
-                    .zip(g.iter().cloned())
-                    .collect(),
-            )
-            .dashed(),
-        );
-    }
-    line_chart(
-        &out.join("rdf.svg"),
-        &format!("{name}: g(r) at t = {:.3e} s", sim.t),
-        &Axis::linear("r / mean diameter"),
-        &Axis::linear("g(r)"),
-        &series,
-    )?;
-    snapshot(
-        &out.join("snapshot.svg"),
-        &x,
-        &p.radius,
-        &p.species,
-        &bbox,
-        &format!("{name} at t = {:.3e} s", sim.t),
-    )?;
-    let out_time = out_time + t_fin.elapsed();
-    let st = sim.stats();
-    let tm = sim.timers;
-    let sys_t = sim.sys.timing;
-    let step_s = tm.step.as_secs_f64();
-    let forces_s = sys_t.rhs.as_secs_f64();
-    let jac_s = sys_t.jacobian.as_secs_f64();
-    let s = &sim.resolved.scene;
-    let summary = json!({
-        "capfilm_version": env!("CARGO_PKG_VERSION"),
-        "scene": s.name,
-        "seed": s.seed,
-        "n": sim.n(),
-        "box_side_m": bbox.side,
-        "boundary": format!("{:?}", bbox.boundary).to_lowercase(),
-        "model": sim.choices,
-        "solver": {
-            "method": sim.solver.name(),
-            "dt_s": s.solver.dt_s,
-            "rtol": s.solver.rtol,
-            "h_max_s": s.solver.h_max_s,
-            "f_evals": st.f_evals,
-            "jac_evals": st.jac_evals,
-            "factorizations": st.factorizations,
-            "solves": st.solves,
-            "accepted_steps": st.accepted,
-            "rejected_steps": st.rejected,
-            "h_min_s": sim.step_sizes.min,
-            "h_median_s": sim.step_sizes.median(),
-            "h_max_used_s": sim.step_sizes.max,
-        },
-        "steps": sim.steps,
-        "rebuilds": sim.rebuilder.builds,
-        "t_end_s": sim.t,
-        "final": structure,
-        "wall_time_s": wall.as_secs_f64() + t_fin.elapsed().as_secs_f64(),
-        "time_split_s": {
-            "forces": forces_s,
-            "jacobian": jac_s,
-            "linear_algebra_and_solver_overhead": (step_s - forces_s - jac_s).max(0.0),
-            "triangulation_and_pair_lists": tm.rebuild.as_secs_f64(),
-            "noise": tm.noise.as_secs_f64(),
-            "output_and_analysis": out_time.as_secs_f64(),
-        },
-        "per_step_us": if sim.steps > 0 { 1e6 * wall.as_secs_f64() / sim.steps as f64 } else { 0.0 },
-        "particle_steps_per_s": if wall.as_secs_f64() > 0.0 { sim.n() as f64 * sim.steps as f64 / wall.as_secs_f64() } else { 0.0 },
-    });
-    write_json(&out.join("summary.json"), &summary)?;
-    Ok(RunReport {
-        out_dir: out.to_path_buf(),
-        summary,
-        final_structure: structure,
-    })
 }
