@@ -69,6 +69,9 @@ enum Cmd {
         /// Cheap variant (what CI runs).
         #[arg(long)]
         quick: bool,
+        /// Ensemble studies (timestep): read back finished runs of identical scenes in DIR/runs instead of running them again.
+        #[arg(long)]
+        reuse: bool,
     },
     /// The paper's figures from ensembles of seeds run in parallel (writes CSV + SVG, CLAIMS.md).
     Reproduce {
@@ -322,11 +325,17 @@ fn dispatch(cli: Cli) -> Result<()> {
                 }
             }
         }
-        Cmd::Study { name, out, quick } => {
+        Cmd::Study {
+            name,
+            out,
+            quick,
+            reuse,
+        } => {
             let out = out.unwrap_or_else(|| capfilm::studies::default_out(&name));
             let opts = capfilm::studies::StudyOptions {
                 quick,
                 sets: cli.sets.clone(),
+                reuse,
             };
             let v = capfilm::studies::run_study(&name, &out, &opts)?;
             if cli.json {

@@ -16,6 +16,7 @@ fn opts() -> StudyOptions {
     StudyOptions {
         quick: true,
         sets: Vec::new(),
+        reuse: false,
     }
 }
 

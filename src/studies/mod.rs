@@ -58,6 +58,9 @@ pub struct StudyOptions {
     pub quick: bool,
     /// `--set` overrides applied to every scene the study builds.
     pub sets: Vec<String>,
+    /// Ensemble studies (`timestep`): read back finished runs of identical
+    /// resolved scenes in `DIR/runs` instead of running them again.
+    pub reuse: bool,
 }
 
 /// Names of the studies `capfilm study` knows.

@@ -7,9 +7,7 @@
 //! variants) is run as an ensemble for each setting:
 //!
 //! - `verlet` (the paper's scheme, inertial) at Δt ∈ {0.25, 0.5, 1, 2, 4}×1e-10 s;
-//! - `rosenbrock` (inertial) at rtol ∈ {1e-2, 1e-3, 1e-4} (1e-6 took ≈ 1450 CPU-s per run here and 1e-7 is left out of
-//!   the default: at 500 particles it took 41 CPU-s per 0.3 µs here, median
-//!   step 6e-12 s, i.e. ~270 CPU-s per run and ~18 CPU-min for 4 seeds);
+//! - `rosenbrock` (inertial) at rtol ∈ {1e-2 … 1e-7};
 //! - `rosenbrock` at rtol = 1e-2 (the reproduction protocol) with
 //!   `solver.h_max_s` ∈ {1e-8, 1e-9, 1e-10} s (h_max bounds the O(h)
 //!   splitting error of the Brownian increments, DESIGN §4);
@@ -106,7 +104,7 @@ pub fn variants(quick: bool) -> Vec<Variant> {
             ],
         ));
     }
-    let rtols: &[i32] = &[4, 3, 2];
+    let rtols: &[i32] = if quick { &[4, 3, 2] } else { &[7, 6, 5, 4, 3, 2] };
     for &k in rtols {
         out.push(v(
             "rtol",
@@ -207,7 +205,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         }
     }
     let quiet = |_: EnsembleProgress| {};
-    let results = run_jobs(&jobs, false, &quiet)?;
+    let results = run_jobs(&jobs, opts.reuse, &quiet)?;
     let mut measured = Vec::new();
     for (var, r) in vars.iter().zip(&first) {
         let runs: Vec<SeedRun> = results
@@ -227,7 +225,11 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         opts,
         size,
         &measured,
-        results.len(),
+        (
+            results.len(),
+            results.iter().filter(|r| r.reused).count(),
+            results.iter().map(|r| r.wall_s()).sum::<f64>(),
+        ),
         wall,
         &findings,
         (df, p3),

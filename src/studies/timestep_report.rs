@@ -316,7 +316,7 @@ pub(super) fn write_report(
     opts: &StudyOptions,
     size: Size,
     measured: &[Measured],
-    n_runs: usize,
+    n_runs: (usize, usize, f64),
     wall: f64,
     findings: &Findings,
     chance: (f64, f64),
@@ -328,19 +328,18 @@ pub(super) fn write_report(
     let table = &findings.table;
     let mut rep = Report::new("Timestep sensitivity of the paper's observables");
     rep.para(&format!(
-        "Reduced paper scene: mono 100 nm with Table 1's parameters, **{} particles** at coverage 0.05, inertial model (lubrication and contact dashpot on) except where a setting says overdamped, Brownian on, **{} seeds** per setting (seed k starts every setting from the same placement), to **t_end = {} s**, output on a log grid (10 points per decade from 10 ns). {} settings, {} runs, {:.0} s wall on {} threads{}.",
+        "Reduced paper scene: mono 100 nm with Table 1's parameters, **{} particles** at coverage 0.05, inertial model (lubrication and contact dashpot on) except where a setting says overdamped, Brownian on, **{} seeds** per setting (seed k starts every setting from the same placement), to **t_end = {} s**, output on a log grid (10 points per decade from 10 ns). {} settings, {} runs ({} read back from an earlier invocation with `--reuse`; the runs' own wall times sum to {:.0} s), {:.0} s wall for this invocation on {} threads{}.",
         size.particles,
         size.seeds,
         sci(size.t_end_s, 2),
         measured.len(),
-        n_runs,
+        n_runs.0,
+        n_runs.1,
+        n_runs.2,
         wall,
         rayon::current_num_threads(),
         if opts.sets.is_empty() { String::new() } else { format!("; user overrides `{}`", opts.sets.join(" ")) }
     ));
-    if !opts.quick {
-        rep.para("rtol ≤ 1e-5 is not in the default set: a probe of this study at 500 particles took ≈ 1450 CPU-s per run to 2 µs at rtol = 1e-6 (seed 1; 170 CPU-s at 1e-4) and 41 CPU-s per 0.3 µs at 1e-7 (median step 6e-12 s, 16× below the paper's Verlet step), i.e. ~1.6 CPU-hours for 4 seeds at 1e-6 alone, which the shared 2-core budget did not allow beside the reproduction. The trend from 1e-2 to 1e-4 below shows whether tighter tolerances would be needed.");
-    }
     rep.para(&format!(
         "Each cell: mean ± s.d. over seeds; in brackets the difference from the global reference ({}), Welch's z (difference over its standard error) and the paired z (per-seed differences, same initial placement). A setting changes an observable *beyond the seed-to-seed spread* when z > {Z_RESOLVED} against the global reference or against its family's finest setting. Wall time is per run (s).",
         global.variant.label
