@@ -104,7 +104,11 @@ pub fn variants(quick: bool) -> Vec<Variant> {
             ],
         ));
     }
-    let rtols: &[i32] = if quick { &[4, 3, 2] } else { &[7, 6, 5, 4, 3, 2] };
+    let rtols: &[i32] = if quick {
+        &[4, 3, 2]
+    } else {
+        &[7, 6, 5, 4, 3, 2]
+    };
     for &k in rtols {
         out.push(v(
             "rtol",
