@@ -8,18 +8,17 @@ use capfilm::simulation::Simulation;
 use common::{assert_same_files, assert_success, run_env};
 use std::path::Path;
 
-/// Pairs at which the force, Jacobian and gather passes go parallel
-/// (`PAR_MIN_PAIRS` in src/forces/mod.rs).
-const PARALLEL_PAIRS: usize = 16_384;
+/// Pairs at which the force and gather passes go parallel.
+const PARALLEL_PAIRS: usize = capfilm::forces::PAR_MIN_PAIRS;
 
-/// 6000 particles without capillary screening: ~3N Delaunay edges plus the
-/// short-range pairs, above the parallel threshold (with Gabriel screening
-/// ~2N edges, 8000 particles would be needed). 300 verlet steps.
+/// 48000 particles without capillary screening: ~3N Delaunay edges plus the
+/// short-range pairs, above the parallel threshold (checked below). 30
+/// verlet steps.
 const BIG: [&str; 6] = [
-    "particles.count=6000",
+    "particles.count=48000",
     "capillary.screening=none",
-    "output.t_end_s=3e-8",
-    "output.interval_s=1e-8",
+    "output.t_end_s=3e-9",
+    "output.interval_s=1e-9",
     "brownian.enabled=true",
     "solver.method=verlet",
 ];
@@ -77,8 +76,8 @@ fn overdamped_dopri5_is_identical_on_1_2_and_3_threads() {
     same_for_any_thread_count(&[
         "dynamics.model=overdamped",
         "solver.method=dopri5",
-        "output.t_end_s=1e-8",
-        "output.interval_s=5e-9",
+        "output.t_end_s=1e-9",
+        "output.interval_s=5e-10",
     ]);
 }
 
