@@ -98,7 +98,17 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         r.matches = r.wall_s.map(|_| reference.matches(r.iof, r.nbl));
     }
     let ref1 = reference_runs[0].clone();
-    let ref_wall = ref1.wall_s.unwrap_or(reference.wall_s.0);
+    // the median over the reference seeds: the machine is shared, and one
+    // run's wall time can be 1.6× another's at identical work
+    let ref_wall = {
+        let mut w: Vec<f64> = reference_runs.iter().filter_map(|r| r.wall_s).collect();
+        w.sort_by(f64::total_cmp);
+        match w.len() {
+            0 => reference.wall_s.0,
+            k if k % 2 == 1 => w[k / 2],
+            k => 0.5 * (w[k / 2 - 1] + w[k / 2]),
+        }
+    };
     // a rung 3× slower than the reference cannot win: tighter rungs are skipped
     let give_up = 3.0 * ref_wall;
     let mut ladder_runs: Vec<RunResult> = Vec::new();

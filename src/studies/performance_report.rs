@@ -61,7 +61,7 @@ pub(super) fn write_report(
     let best_ad = &h["best_adaptive"];
     let rows = vec![
         vec![
-            "reference (verlet, inertial, Δt = 1e-10 s): wall".into(),
+            "reference (verlet, inertial, Δt = 1e-10 s): wall, median over its seeds".into(),
             format!(
                 "{} s ({} steps, {} µs/step)",
                 sci(ref_wall, 3),
@@ -269,8 +269,22 @@ pub(super) fn write_report(
         "Velocity Verlet (damping split), Δt = 1e-10 s, the paper scene at coverage 0.05 in a \
          partially aggregated configuration (hexagonal patches of 1–37 particles in contact, \
          `studies::performance_config`); {} steps each after the first, rebuilds included. Fit: \
-         µs/step ∝ N^{exponent:.3} (N log N would give ≈ 1.1 over this range).",
-        scaling.first().map_or(0, |p| p.steps)
+         µs/step ∝ N^{exponent:.3} (N log N would give ≈ 1.1 over this range).{}",
+        scaling.first().map_or(0, |p| p.steps),
+        match (scaling.first(), scaling.last()) {
+            (Some(a), Some(b)) if exponent > 1.15 => format!(
+                " That is steeper than N log N: the cost per particle-step grows {:.1}× from N = {} \
+                 to {}. The likely cause (not tested here) is memory locality: particles are stored \
+                 in placement order, not sorted in space, so at large N the pair loop's accesses \
+                 leave the caches. A spatial (e.g. Morton) ordering at placement would address it \
+                 but renumbers the particles and so changes every seeded output; it is left for a \
+                 later change.",
+                b.ns_per_particle_step / a.ns_per_particle_step,
+                a.n,
+                b.n
+            ),
+            _ => String::new(),
+        }
     ));
     let rows: Vec<Vec<String>> = scaling
         .iter()
@@ -321,6 +335,10 @@ pub(super) fn write_report(
 
     rep.section("(c) Time split of the reference run (seed 1)");
     let split = &h["reference"]["time_split_s"];
+    let seed1_wall = reference_runs
+        .first()
+        .and_then(|r| r.wall_s)
+        .unwrap_or(ref_wall);
     let mut rows = Vec::new();
     if let Some(m) = split.as_object() {
         for (k, v) in m {
@@ -328,7 +346,7 @@ pub(super) fn write_report(
             rows.push(vec![
                 k.clone(),
                 format!("{s:.3}"),
-                format!("{:.1}", 100.0 * s / ref_wall),
+                format!("{:.1}", 100.0 * s / seed1_wall),
             ]);
         }
     }
@@ -436,7 +454,7 @@ fn targets(
     let Some(r1) = reference_runs.first() else {
         return;
     };
-    let ref_wall = r1.wall_s.unwrap_or(f64::NAN);
+    let ref_wall = h["reference"]["wall_s"].as_f64().unwrap_or(f64::NAN);
     let ref_steps = (r1.accepted + r1.rejected).max(1) as f64;
     let us_step = 1e6 * ref_wall / ref_steps;
     let n = h["n"].as_f64().unwrap_or(2000.0);

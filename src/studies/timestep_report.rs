@@ -361,6 +361,9 @@ pub(super) fn write_report(
             flagged.iter().map(|f| format!("- {f}")).collect::<Vec<_>>().join("\n")
         ));
         rep.para("Every other setting and observable agrees with the reference within the spread.");
+        if flagged.iter().any(|f| f.starts_with("overdamped")) {
+            rep.para("A flag on an overdamped setting is a difference of the model, not of the numerics: the overdamped model drops the velocity-dependent pair forces (lubrication and the contact dashpot, DESIGN §2), so the last nanometres of each approach are not slowed and the film can run ahead early on. Compare the overdamped rows with each other (the family z) to see that the tolerance does not move it, and their t_end columns to see whether it persists.");
+        }
     }
     for (name, what) in [
         (
