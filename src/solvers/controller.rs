@@ -67,6 +67,51 @@ impl Controller {
     }
 }
 
+/// What the controller remembers between attempts: the next step to try,
+/// the previous accepted error (PI memory) and whether the last attempt was
+/// rejected (limits growth right after a rejection). Saved in checkpoints.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepMemory {
+    pub h: f64,
+    pub err_prev: f64,
+    pub last_rejected: bool,
+}
+
+impl Default for StepMemory {
+    fn default() -> Self {
+        StepMemory {
+            h: 0.0,
+            err_prev: 1e-4,
+            last_rejected: false,
+        }
+    }
+}
+
+impl Controller {
+    /// Bookkeeping after an accepted adaptive step of size `h` with error
+    /// `err`: the next step (a step `clipped` to reach a stop time does not
+    /// shrink the one after it), the PI memory, and the rejection flag.
+    pub fn accept(&self, m: &mut StepMemory, h: f64, err: f64, clipped: bool) {
+        let proposal = self.accepted(h, err, m.err_prev, m.last_rejected);
+        m.h = if clipped {
+            proposal.max(m.h).min(self.h_max)
+        } else {
+            proposal
+        };
+        m.err_prev = err.max(1e-4);
+        m.last_rejected = false;
+    }
+
+    /// Bookkeeping after a rejected attempt of size `h` with error `err`
+    /// (infinite for a non-finite attempt). Returns whether the next trial
+    /// collapsed below `h_min` (the caller reports it).
+    pub fn reject(&self, m: &mut StepMemory, h: f64, err: f64) -> bool {
+        m.last_rejected = true;
+        m.h = self.rejected(h, err);
+        m.h < self.h_min
+    }
+}
+
 /// Weighted maximum norm of `e` with weights from `y0`, `y1`.
 #[inline]
 pub fn error_norm(
@@ -139,6 +184,26 @@ mod tests {
         assert!(c.rejected(1e-3, 10.0) < 1e-3);
         assert_eq!(c.rejected(1e-3, f64::NAN), 2e-4);
         assert!(c.accepted(0.9, 1e-8, 1e-8, false) <= 1.0, "h_max");
+    }
+
+    #[test]
+    fn memory_bookkeeping() {
+        let c = Controller::new(5, 1.0, 1e-6);
+        let mut m = StepMemory {
+            h: 1e-2,
+            ..StepMemory::default()
+        };
+        // a step clipped to a stop time does not shrink the next one
+        c.accept(&mut m, 1e-4, 0.5, true);
+        assert_eq!(m.h, 1e-2f64.max(c.accepted(1e-4, 0.5, 1e-4, false)));
+        assert_eq!((m.err_prev, m.last_rejected), (0.5, false));
+        assert!(!c.reject(&mut m, 1e-3, 10.0));
+        assert!(m.last_rejected && m.h == c.rejected(1e-3, 10.0));
+        // growth after a rejection is capped at 1
+        c.accept(&mut m, 1e-3, 1e-6, false);
+        assert!(m.h <= 1e-3 && !m.last_rejected);
+        // collapse below h_min is reported
+        assert!(c.reject(&mut m, 2e-6, f64::INFINITY));
     }
 
     #[test]

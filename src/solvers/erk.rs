@@ -2,7 +2,7 @@
 //! step (Euler, Heun, RK4) or adaptive with a PI controller (DOPRI5 with
 //! FSAL and native dense output; DOP853 with its 5/3 error estimate).
 
-use super::controller::{error_norm, initial_step_finish, initial_step_h0, Controller};
+use super::controller::{error_norm, initial_step_finish, initial_step_h0, Controller, StepMemory};
 use super::tableau::{ErrorEstimate, Tableau, DOP853_BHH, DOP853_E, DOPRI5_D};
 use super::{hermite, OdeSystem, Solver, SolverState, StepInfo, StepStats};
 use crate::error::{Error, Result};
@@ -28,9 +28,7 @@ pub struct Erk {
     relative: Vec<f64>,
     /// `k[0]` holds f(t, y) for the current state.
     have_f: bool,
-    h: f64,
-    err_prev: f64,
-    last_rejected: bool,
+    mem: StepMemory,
     last: (f64, f64),
     stats: StepStats,
 }
@@ -40,7 +38,7 @@ impl Erk {
     pub fn fixed(tab: Tableau, dt: f64) -> Self {
         let mut s = Self::new(tab, 1.0, f64::INFINITY, 0.0, None);
         s.fixed = Some(dt);
-        s.h = dt;
+        s.mem.h = dt;
         s
     }
 
@@ -68,9 +66,7 @@ impl Erk {
             scale: Vec::new(),
             relative: Vec::new(),
             have_f: false,
-            h: 0.0,
-            err_prev: 1e-4,
-            last_rejected: false,
+            mem: StepMemory::default(),
             last: (0.0, 0.0),
             stats: StepStats::default(),
         }
@@ -217,8 +213,8 @@ impl Solver for Erk {
             self.stats.f_evals += 1;
             self.have_f = true;
         }
-        if self.h <= 0.0 {
-            self.h = match self.h_init {
+        if self.mem.h <= 0.0 {
+            self.mem.h = match self.h_init {
                 Some(h) => h,
                 None => {
                     let h0 = initial_step_h0(y, &self.k[0], self.rtol, &self.scale, &self.relative);
@@ -249,26 +245,23 @@ impl Solver for Erk {
             )));
         }
         loop {
-            let (h, clipped) = if self.h >= remaining * (1.0 - 1e-12)
-                || (self.fixed.is_none() && self.h * 1.01 >= remaining)
+            let (h, clipped) = if self.mem.h >= remaining * (1.0 - 1e-12)
+                || (self.fixed.is_none() && self.mem.h * 1.01 >= remaining)
             {
                 (remaining, true)
             } else {
-                (self.h, false)
+                (self.mem.h, false)
             };
             self.attempt(sys, *t, y, h);
             let err = self.error(y, h);
             let finite = self.ynew.iter().all(|v| v.is_finite());
             if self.fixed.is_none() && (!finite || err > 1.0 || !err.is_finite()) {
                 self.stats.rejected += 1;
-                self.last_rejected = true;
-                self.h = self
-                    .ctrl
-                    .rejected(h, if finite { err } else { f64::INFINITY });
-                if self.h < self.ctrl.h_min {
+                let err = if finite { err } else { f64::INFINITY };
+                if self.ctrl.reject(&mut self.mem, h, err) {
                     return Err(Error::Solver(format!(
                         "{}: step size collapsed to {:e} s (below solver.h_min_s = {:e} s) at t = {:e} s; the problem is too stiff for an explicit method at this tolerance",
-                        self.tab.name, self.h, self.ctrl.h_min, *t
+                        self.tab.name, self.mem.h, self.ctrl.h_min, *t
                     )));
                 }
                 continue;
@@ -306,17 +299,9 @@ impl Solver for Erk {
                 self.f1_valid = false;
             }
             if self.fixed.is_none() {
-                let proposal = self
-                    .ctrl
-                    .accepted(h, err, self.err_prev, self.last_rejected);
-                self.h = if clipped {
-                    proposal.max(self.h).min(self.ctrl.h_max)
-                } else {
-                    proposal
-                };
-                self.err_prev = err.max(1e-4);
+                self.ctrl.accept(&mut self.mem, h, err, clipped);
             }
-            self.last_rejected = false;
+            self.mem.last_rejected = false;
             return Ok(StepInfo { h, err });
         }
     }
@@ -369,19 +354,19 @@ impl Solver for Erk {
 
     fn save(&self) -> SolverState {
         SolverState {
-            h: self.h,
-            err_prev: self.err_prev,
+            h: self.mem.h,
+            err_prev: self.mem.err_prev,
             stats: self.stats,
-            last_rejected: self.last_rejected,
+            last_rejected: self.mem.last_rejected,
             aux: Vec::new(),
         }
     }
 
     fn restore(&mut self, s: &SolverState) {
-        self.h = s.h;
-        self.err_prev = s.err_prev;
+        self.mem.h = s.h;
+        self.mem.err_prev = s.err_prev;
         self.stats = s.stats;
-        self.last_rejected = s.last_rejected;
+        self.mem.last_rejected = s.last_rejected;
         self.have_f = false;
         self.f1_valid = false;
     }

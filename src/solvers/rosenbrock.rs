@@ -64,7 +64,7 @@ mod stages;
 
 use self::coeffs::Coeffs;
 use self::linsolve::StageSolver;
-use super::controller::{error_norm, initial_step_finish, initial_step_h0, Controller};
+use super::controller::{error_norm, initial_step_finish, initial_step_h0, Controller, StepMemory};
 use super::{hermite, Jacobian, JacobianKind, OdeSystem, Solver, SolverState, StepInfo, StepStats};
 use crate::error::{Error, Result};
 
@@ -150,9 +150,7 @@ pub struct Rosenbrock {
     w: Work,
     have_f: bool,
     f1_valid: bool,
-    h: f64,
-    err_prev: f64,
-    last_rejected: bool,
+    mem: StepMemory,
     last: (f64, f64),
     t1: f64,
     stats: StepStats,
@@ -177,9 +175,7 @@ impl Rosenbrock {
             w: Work::default(),
             have_f: false,
             f1_valid: false,
-            h: 0.0,
-            err_prev: 1e-4,
-            last_rejected: false,
+            mem: StepMemory::default(),
             last: (0.0, 0.0),
             t1: 0.0,
             stats: StepStats::default(),
@@ -190,7 +186,7 @@ impl Rosenbrock {
     /// studies); the last step is clipped to `t_stop`.
     pub fn with_fixed_step(mut self, h: f64) -> Self {
         self.fixed = Some(h);
-        self.h = h;
+        self.mem.h = h;
         self
     }
 
@@ -220,12 +216,10 @@ impl Rosenbrock {
 
     fn reject(&mut self, h: f64, err: f64, t: f64) -> Result<()> {
         self.stats.rejected += 1;
-        self.last_rejected = true;
-        self.h = self.ctrl.rejected(h, err);
-        if self.h < self.ctrl.h_min {
+        if self.ctrl.reject(&mut self.mem, h, err) {
             return Err(Error::Solver(format!(
                 "{}: step size collapsed to {:e} s (below solver.h_min_s = {:e} s) at t = {t:e} s",
-                self.co.name, self.h, self.ctrl.h_min
+                self.co.name, self.mem.h, self.ctrl.h_min
             )));
         }
         Ok(())
@@ -266,8 +260,8 @@ impl Solver for Rosenbrock {
             }
             self.have_f = true;
         }
-        if self.h <= 0.0 {
-            self.h = match self.h_init {
+        if self.mem.h <= 0.0 {
+            self.mem.h = match self.h_init {
                 Some(h) => h,
                 None => {
                     let h0 =
@@ -295,12 +289,12 @@ impl Solver for Rosenbrock {
             self.eval_jacobian(sys, *t, y, self.first_kind)?;
         }
         loop {
-            let (h, clipped) = if remaining <= self.h * (1.0 + 1e-6)
-                || (self.fixed.is_none() && self.h * 1.01 >= remaining)
+            let (h, clipped) = if remaining <= self.mem.h * (1.0 + 1e-6)
+                || (self.fixed.is_none() && self.mem.h * 1.01 >= remaining)
             {
                 (remaining, true)
             } else {
-                (self.h, false)
+                (self.mem.h, false)
             };
             if !clipped && *t + h == *t {
                 return Err(Error::Solver(format!(
@@ -363,17 +357,9 @@ impl Solver for Rosenbrock {
             self.have_jac = false;
             let err = if self.fixed.is_some() { 0.0 } else { err };
             if self.fixed.is_none() {
-                let proposal = self
-                    .ctrl
-                    .accepted(h, err, self.err_prev, self.last_rejected);
-                self.h = if clipped {
-                    proposal.max(self.h).min(self.ctrl.h_max)
-                } else {
-                    proposal
-                };
-                self.err_prev = err.max(1e-4);
+                self.ctrl.accept(&mut self.mem, h, err, clipped);
             }
-            self.last_rejected = false;
+            self.mem.last_rejected = false;
             return Ok(StepInfo { h, err });
         }
     }
@@ -422,19 +408,19 @@ impl Solver for Rosenbrock {
 
     fn save(&self) -> SolverState {
         SolverState {
-            h: self.h,
-            err_prev: self.err_prev,
+            h: self.mem.h,
+            err_prev: self.mem.err_prev,
             stats: self.stats,
-            last_rejected: self.last_rejected,
+            last_rejected: self.mem.last_rejected,
             aux: Vec::new(),
         }
     }
 
     fn restore(&mut self, s: &SolverState) {
-        self.h = s.h;
-        self.err_prev = s.err_prev;
+        self.mem.h = s.h;
+        self.mem.err_prev = s.err_prev;
         self.stats = s.stats;
-        self.last_rejected = s.last_rejected;
+        self.mem.last_rejected = s.last_rejected;
         self.invalidate();
     }
 }
