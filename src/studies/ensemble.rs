@@ -228,6 +228,18 @@ pub fn student_t_two_sided_p(t: f64, df: f64) -> f64 {
     puruspe::betai(0.5 * df, 0.5, df / (df + t * t))
 }
 
+/// Median (the mean of the two middle values for an even count; NaN when
+/// empty). Sorts `v`.
+pub fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let k = v.len();
+    match k {
+        0 => f64::NAN,
+        _ if k % 2 == 1 => v[k / 2],
+        _ => 0.5 * (v[k / 2 - 1] + v[k / 2]),
+    }
+}
+
 /// Mean and sample standard deviation (0 for fewer than two values).
 pub fn mean_sd(x: &[f64]) -> (f64, f64) {
     let n = x.len();
@@ -352,6 +364,13 @@ pub fn job_dir(root: &Path, group: &str, seed: u64) -> PathBuf {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn median_of_odd_even_and_empty() {
+        assert_eq!(super::median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(super::median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert!(super::median(&mut []).is_nan());
+    }
+
     #[test]
     fn student_t_tails_match_tables() {
         // two-sided critical values of Student's t (standard tables)

@@ -13,8 +13,9 @@
 //! report with the load average). The CSVs and figures are written by
 //! `performance_outputs`, `REPORT.md` by `performance_report`.
 
+use super::ensemble::mean_sd;
 use super::performance_methods::{
-    adaptive_diagnostics, candidates, mean_sd, scene_for, stiffest, timed_run, walk_ladder,
+    adaptive_diagnostics, candidates, scene_for, stiffest, timed_run, walk_ladder,
     AdaptiveDiagnostics, Reference, RunResult,
 };
 use super::performance_neighbors::{delaunay_staleness, short_list_exactness, DelaunayStaleness};
@@ -102,11 +103,10 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     // run's wall time can be 1.6× another's at identical work
     let ref_wall = {
         let mut w: Vec<f64> = reference_runs.iter().filter_map(|r| r.wall_s).collect();
-        w.sort_by(f64::total_cmp);
-        match w.len() {
-            0 => reference.wall_s.0,
-            k if k % 2 == 1 => w[k / 2],
-            k => 0.5 * (w[k / 2 - 1] + w[k / 2]),
+        if w.is_empty() {
+            reference.wall_s.0
+        } else {
+            super::ensemble::median(&mut w)
         }
     };
     // a rung 3× slower than the reference cannot win: tighter rungs are skipped

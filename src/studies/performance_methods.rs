@@ -10,6 +10,7 @@
 //! `capfilm run` of the scene (`run::run`, outputs included), timed in this
 //! process, one after another.
 
+use super::ensemble::{mean_sd, median};
 use super::performance_config::paper_scene;
 use crate::error::{Error, Result};
 use crate::neighbors::pairlist::SHORT;
@@ -265,17 +266,6 @@ pub fn timed_run(r: &Resolved, label: &str, knob: &str, value: f64, scratch: &Pa
     res
 }
 
-/// Mean and sample standard deviation.
-pub fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = if v.len() > 1 {
-        v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0)
-    } else {
-        0.0
-    };
-    (m, var.sqrt())
-}
 
 /// The reference statistics: (mean, sd) of IOF and NBL over seeds.
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -373,14 +363,6 @@ pub struct AdaptiveDiagnostics {
     /// Neighbour-list rebuild events and Jacobian pattern changes.
     pub rebuild_events: u64,
     pub pattern_changes: u64,
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// Regime code of every short-range pair of the frozen list at positions x:

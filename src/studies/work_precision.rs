@@ -136,7 +136,8 @@ fn chart(out: &Path, probs: &[Problem], pts: &[Point], fevals: bool) -> Result<(
     panels(&out.join(file), title, &figs, 2)
 }
 
-fn fmt_time(t: f64) -> String {
+/// A wall time in µs, ms or s.
+pub(super) fn fmt_time(t: f64) -> String {
     if t < 1e-3 {
         format!("{:.0} µs", t * 1e6)
     } else if t < 1.0 {

@@ -2,7 +2,7 @@
 //! measured points (so that they stay true when the study is regenerated).
 
 use super::report::sci;
-use super::work_precision::{algorithms, cheapest, TARGETS};
+use super::work_precision::{algorithms, cheapest, fmt_time, TARGETS};
 use super::work_precision_problems::Problem;
 use super::work_precision_runner::Point;
 
@@ -26,10 +26,10 @@ pub fn winner_text(p: &Problem, pts: &[Point], target: f64) -> Option<String> {
     Some(match all.get(1) {
         Some((m2, t2)) if *t2 < 1.3 * t => format!(
             "{m} is cheapest ({}; {m2} within timing noise, ×{:.2})",
-            fmt_t(t),
+            fmt_time(t),
             t2 / t
         ),
-        _ => format!("{m} is cheapest ({})", fmt_t(t)),
+        _ => format!("{m} is cheapest ({})", fmt_time(t)),
     })
 }
 
@@ -59,16 +59,6 @@ fn rows<'a>(
 ) -> impl Iterator<Item = &'a Point> {
     pts.iter()
         .filter(move |q| q.problem == problem && q.method == method && ok(q))
-}
-
-fn fmt_t(t: f64) -> String {
-    if t < 1e-3 {
-        format!("{:.0} µs", t * 1e6)
-    } else if t < 1.0 {
-        format!("{:.1} ms", t * 1e3)
-    } else {
-        format!("{t:.2} s")
-    }
 }
 
 /// "m (time)" of the cheapest point of `m` reaching `target`.
@@ -115,13 +105,13 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
             out.push(format!(
                 "- **`{key}` (smooth, non-stiff)**: the explicit adaptive pairs win. To reach 1e-7, {w} needs {}{}. \
                  Fixed-step RK4 needs {} and Euler {}.",
-                fmt_t(t),
+                fmt_time(t),
                 match ros {
-                    Some((m, tr)) => format!("; the best Rosenbrock method ({m}) {} (×{:.0})", fmt_t(tr), tr / t),
+                    Some((m, tr)) => format!("; the best Rosenbrock method ({m}) {} (×{:.0})", fmt_time(tr), tr / t),
                     None => String::new(),
                 },
-                at(pts, key, "rk4", 1e-7).map(|x| fmt_t(x.0)).unwrap_or("more than the budget".into()),
-                at(pts, key, "euler", 1e-7).map(|x| fmt_t(x.0)).unwrap_or("more than the budget (not reached)".into()),
+                at(pts, key, "rk4", 1e-7).map(|x| fmt_time(x.0)).unwrap_or("more than the budget".into()),
+                at(pts, key, "euler", 1e-7).map(|x| fmt_time(x.0)).unwrap_or("more than the budget (not reached)".into()),
             ));
         }
     }
@@ -143,7 +133,7 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
             match (r, dp) {
                 (Some(r), Some(dp)) => format!(
                     "at error ≤ 1e-7 rodas4 needs {} ({} f-evaluations) against dopri5's {} ({} f-evaluations), ×{:.0} faster",
-                    fmt_t(r.0), r.1, fmt_t(dp.0), dp.1, dp.0 / r.0
+                    fmt_time(r.0), r.1, fmt_time(dp.0), dp.1, dp.0 / r.0
                 ),
                 _ => "no Rosenbrock row reached 1e-7".into(),
             },
@@ -164,9 +154,9 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
                 "- **`contact`** (case E, lubrication off in overlap, d_min = 1 nm): milder stiffness; at 1e-7 {w} wins \
                  ({}), rodas4 {}, dopri5 {}: with the damping switched to the dashpot in overlap the resting pair is only \
                  moderately stiff (dashpot + drag rate ≈ 6e8 /s, ω ≈ 6e8 /s), and an explicit method's stability-limited steps cost little on two particles.",
-                fmt_t(t),
-                at(pts, k, "rodas4", 1e-7).map(|x| fmt_t(x.0)).unwrap_or("—".into()),
-                at(pts, k, "dopri5", 1e-7).map(|x| fmt_t(x.0)).unwrap_or("—".into()),
+                fmt_time(t),
+                at(pts, k, "rodas4", 1e-7).map(|x| fmt_time(x.0)).unwrap_or("—".into()),
+                at(pts, k, "dopri5", 1e-7).map(|x| fmt_time(x.0)).unwrap_or("—".into()),
             ));
         }
     }
@@ -251,9 +241,9 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
                 q.accepted + q.rejected
             ))
             .unwrap_or_default(),
-            per_step("rosenbrock").map(fmt_t).unwrap_or("—".into()),
-            per_step("rodas4").map(fmt_t).unwrap_or("—".into()),
-            per_step("dopri5").map(fmt_t).unwrap_or("—".into()),
+            per_step("rosenbrock").map(fmt_time).unwrap_or("—".into()),
+            per_step("rodas4").map(fmt_time).unwrap_or("—".into()),
+            per_step("dopri5").map(fmt_time).unwrap_or("—".into()),
         ));
     }
     // 6. dense output
