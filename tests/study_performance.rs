@@ -123,3 +123,49 @@ fn verlet_steps_do_not_allocate_between_rebuilds() {
         "allocations in {quiet_steps} steps without a rebuild"
     );
 }
+
+/// The adaptive step loops (dopri5, and Rosenbrock with its sparse
+/// factorisation reused while the pattern holds) do not allocate between
+/// neighbour rebuilds either.
+#[test]
+fn adaptive_steps_do_not_allocate_between_rebuilds() {
+    for method in ["dopri5", "rosenbrock"] {
+        let sets = [
+            format!("solver.method=\"{method}\""),
+            "solver.rtol=1e-3".to_string(),
+        ];
+        let (r, y) = clustered_state(400, 7, &sets).unwrap();
+        let mut sim = Simulation::with_state(&r, 0.0, y).unwrap();
+        sim.rebuild().unwrap();
+        for _ in 0..5 {
+            sim.step(f64::INFINITY).unwrap();
+        }
+        let (mut quiet_steps, mut allocs_in_quiet) = (0, 0);
+        for _ in 0..200 {
+            let b = (sim.rebuilder.builds, sim.rebuilder.short_builds);
+            let a0 = allocs();
+            sim.step(f64::INFINITY).unwrap();
+            let a1 = allocs();
+            if (sim.rebuilder.builds, sim.rebuilder.short_builds) == b {
+                quiet_steps += 1;
+                allocs_in_quiet += a1 - a0;
+            }
+        }
+        assert!(
+            quiet_steps > 20,
+            "{method}: {quiet_steps} steps without a rebuild"
+        );
+        let st = sim.stats();
+        // the method really ran: rejections happen, Rosenbrock factorises
+        assert!(st.accepted >= 200 && st.rejected > 0, "{method}: {st:?}");
+        assert_eq!(
+            st.factorizations > 0,
+            method == "rosenbrock",
+            "{method}: {st:?}"
+        );
+        assert_eq!(
+            allocs_in_quiet, 0,
+            "{method}: allocations in {quiet_steps} steps without a rebuild"
+        );
+    }
+}
