@@ -14,7 +14,7 @@
 //! (asymptote), so that F = −dU/dL along the line of centres.
 //!
 //! K0 and K1 come from `puruspe` (`Kn(0, x)`, `Kn(1, x)`), measured against
-//! mpmath at 40 digits (`data/reference/k1_mpmath.csv`) to ≤ 1.6e-15
+//! mpmath at 40 digits (`data/reference/k1_mpmath.csv`) to ≤ 3.0e-15
 //! relative on [1e-8, 60] (test `k1_matches_mpmath`).
 
 use super::PairTerm;
@@ -144,7 +144,10 @@ mod tests {
             worst = worst.max((k1(v[0]) - v[2]).abs() / v[2]);
             worst0 = worst0.max((k0(v[0]) - v[1]).abs() / v[1]);
         }
-        // puruspe's K1 is accurate to a few ulp over [1e-8, 60].
+        // puruspe's K1 is accurate to a few ulp over [1e-8, 60]; printed
+        // with `cargo test k1_matches_mpmath -- --nocapture` (the README's
+        // measured figure), asserted at the 1e-12 the issue asks for
+        eprintln!("worst relative error against mpmath: K1 {worst:e}, K0 {worst0:e}");
         assert!(worst <= 1e-12, "worst relative K1 error {worst:e}");
         assert!(worst0 <= 1e-12, "worst relative K0 error {worst0:e}");
     }

@@ -266,7 +266,6 @@ pub fn timed_run(r: &Resolved, label: &str, knob: &str, value: f64, scratch: &Pa
     res
 }
 
-
 /// The reference statistics: (mean, sd) of IOF and NBL over seeds.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Reference {

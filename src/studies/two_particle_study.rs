@@ -298,7 +298,7 @@ fn section_b(
 ) {
     rep.section("(b) The 1/L asymptote against K1, as a function of qL0");
     rep.para(&format!(
-        "Overdamped pair of 100 nm particles, L0 = {} m, contact at L_c = 200 nm (qL_c = qL0/5), q swept as a free parameter (`capillary.inverse_capillary_length_per_m`). Both references are inside the code: the closed form t = (L0² − L_c²)/(2C) of the 1/L force, and adaptive Gauss–Kronrod (QK15) quadrature of t = ∫ dL / rate(L) for K1 at relative tolerance 1e-13 (K1 from puruspe, 1.6e-15 relative against mpmath). The gap is t_K1/t_1/L − 1 (K1 is weaker than 1/L, so contact comes later).",
+        "Overdamped pair of 100 nm particles, L0 = {} m, contact at L_c = 200 nm (qL_c = qL0/5), q swept as a free parameter (`capillary.inverse_capillary_length_per_m`). Both references are inside the code: the closed form t = (L0² − L_c²)/(2C) of the 1/L force, and adaptive Gauss–Kronrod (QK15) quadrature of t = ∫ dL / rate(L) for K1 at relative tolerance 1e-13 (K1 from puruspe, within 3.0e-15 relative of mpmath over [1e-8, 60]). The gap is t_K1/t_1/L − 1 (K1 is weaker than 1/L, so contact comes later).",
         sci(K1_L0, 2)
     ));
     let rows: Vec<Vec<String>> = sweep
