@@ -18,6 +18,17 @@ fn run_into(out: &Path, sets: &[&str], n: usize) -> std::process::Output {
     run(&args)
 }
 
+/// Explicit Euler at h = 3e-8 s ≫ 2 m/ζ ≈ 5.5 ns with the speed guard off:
+/// |1 − h ζ/m| ≈ 10, so the velocities overflow to non-finite values after
+/// ~300 steps.
+const EULER_BLOW_UP: [&str; 5] = [
+    "solver.method=euler",
+    "solver.dt_s=3e-8",
+    "solver.max_speed_m_s=1e300",
+    "output.t_end_s=1e-4",
+    "output.interval_s=3e-7",
+];
+
 /// The time `t = <number> s` right after "stopped at" in a fault message.
 fn stop_time(msg: &str) -> f64 {
     let rest = msg.split("stopped at t = ").nth(1).expect("stop time");
@@ -82,18 +93,7 @@ fn explicit_euler_blow_up_is_reported_with_particle_and_force() {
     let out = d.path().join("run");
     // h = 3e-8 s ≫ 2 m/ζ ≈ 5.5 ns: |1 − h ζ/m| ≈ 10, velocities overflow
     // after ~300 steps
-    let o = run_into(
-        &out,
-        &[
-            "solver.method=euler",
-            "solver.dt_s=3e-8",
-            // the speed guard off, so the state runs on to non-finite values
-            "solver.max_speed_m_s=1e300",
-            "output.t_end_s=1e-4",
-            "output.interval_s=3e-7",
-        ],
-        40,
-    );
+    let o = run_into(&out, &EULER_BLOW_UP, 40);
     let msg = assert_clean_failure(
         "euler blow-up",
         &o,
@@ -153,15 +153,7 @@ fn fault_after_scheduled_checkpoints_keeps_both() {
     let out = d.path().join("run");
     let o = run_into(
         &out,
-        &[
-            "solver.method=euler",
-            "solver.dt_s=3e-8",
-            // the speed guard off, so the state runs on to non-finite values
-            "solver.max_speed_m_s=1e300",
-            "output.t_end_s=1e-4",
-            "output.interval_s=3e-7",
-            "output.checkpoint_interval_s=3e-6",
-        ],
+        &[&EULER_BLOW_UP[..], &["output.checkpoint_interval_s=3e-6"]].concat(),
         40,
     );
     let msg = assert_clean_failure("fault with checkpoints", &o, &["non-finite"]);
@@ -297,15 +289,7 @@ fn a_failed_rerun_leaves_no_stale_results() {
     assert!(out.join("final.csv").exists() && out.join("summary.json").exists());
     let o = run_into(
         &out,
-        &[
-            "solver.method=euler",
-            "solver.dt_s=3e-8",
-            // the speed guard off, so the state runs on to non-finite values
-            "solver.max_speed_m_s=1e300",
-            "output.t_end_s=1e-4",
-            "output.interval_s=3e-7",
-            "output.trajectory_interval_s=0",
-        ],
+        &[&EULER_BLOW_UP[..], &["output.trajectory_interval_s=0"]].concat(),
         40,
     );
     assert_clean_failure("failed rerun", &o, &["non-finite"]);
