@@ -185,7 +185,7 @@ pub fn conclusions(probs: &[Problem], pts: &[Point]) -> String {
         out.push(format!(
             "- **ROS3P follows the tolerance poorly on the contact problems**: its smallest error over rtol 1e-3…1e-10 \
              is {}. Its embedded estimate equals the main solution on linear dynamics (R ≡ R̂, see \
-             `rosenbrock_coeffs.rs`), and the resting contact is linear: steps grow without the error being seen. \
+             `rosenbrock/coeffs.rs`), and the resting contact is linear: steps grow without the error being seen. \
              Use rodas4 or ros34pw2 there.",
             ros3p.join(", ")
         ));

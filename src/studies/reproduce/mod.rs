@@ -52,32 +52,32 @@ pub struct SystemDef {
 pub const SYSTEMS: [SystemDef; 6] = [
     SystemDef {
         name: "mono-80nm",
-        toml: include_str!("../../data/scenes/mono-80nm.toml"),
+        toml: include_str!("../../../data/scenes/mono-80nm.toml"),
         binary: false,
     },
     SystemDef {
         name: "mono-100nm",
-        toml: include_str!("../../data/scenes/mono-100nm.toml"),
+        toml: include_str!("../../../data/scenes/mono-100nm.toml"),
         binary: false,
     },
     SystemDef {
         name: "mono-120nm",
-        toml: include_str!("../../data/scenes/mono-120nm.toml"),
+        toml: include_str!("../../../data/scenes/mono-120nm.toml"),
         binary: false,
     },
     SystemDef {
         name: "binary-80-100nm",
-        toml: include_str!("../../data/scenes/binary-80-100nm.toml"),
+        toml: include_str!("../../../data/scenes/binary-80-100nm.toml"),
         binary: true,
     },
     SystemDef {
         name: "binary-100-120nm",
-        toml: include_str!("../../data/scenes/binary-100-120nm.toml"),
+        toml: include_str!("../../../data/scenes/binary-100-120nm.toml"),
         binary: true,
     },
     SystemDef {
         name: "binary-80-120nm",
-        toml: include_str!("../../data/scenes/binary-80-120nm.toml"),
+        toml: include_str!("../../../data/scenes/binary-80-120nm.toml"),
         binary: true,
     },
 ];
@@ -369,5 +369,4 @@ pub fn reproduce(opts: &ReproduceOptions, progress: ProgressFn) -> Result<serde_
 }
 
 #[cfg(test)]
-#[path = "reproduce_tests.rs"]
 mod tests;

@@ -10,9 +10,8 @@
 //! written and continues bit-identically.
 //!
 //! The final outputs (`final.csv`, `rdf.csv`, the figures, `summary.json`)
-//! are written by the child module in `run_final.rs`.
+//! are written by the child module `final_outputs.rs`.
 
-#[path = "run_final.rs"]
 mod final_outputs;
 
 use crate::analysis::{self, Structure};

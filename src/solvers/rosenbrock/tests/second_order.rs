@@ -136,7 +136,7 @@ fn second_order_block_reduction_matches_the_analytic_spring() {
         }
     }
     // ROS3P: its embedded solution equals the main one on every linear
-    // constant-coefficient problem (see `rosenbrock_coeffs.rs`), so the
+    // constant-coefficient problem (see `rosenbrock/coeffs.rs`), so the
     // estimate is ~0 and a too large step is accepted with a wrong result
     let mut sys = stiff_springs(0.0);
     let v0 = sys.rates(0).0 * x0;

@@ -12,9 +12,8 @@
 //! The pair list is frozen while a step runs and replaced between steps only.
 //!
 //! The Jacobian and its sparsity pattern are assembled in
-//! `dynamics_jacobian.rs` (child module `jacobian`).
+//! `dynamics/jacobian.rs`.
 
-#[path = "dynamics_jacobian.rs"]
 mod jacobian;
 
 use crate::forces::{

@@ -1,4 +1,4 @@
-//! One Rosenbrock engine for every coefficient set (`rosenbrock_coeffs.rs`),
+//! One Rosenbrock engine for every coefficient set (`rosenbrock/coeffs.rs`),
 //! in the transformed form of Hairer & Wanner (II, §IV.7):
 //! (I/(hγ) − J) U_i = f(t + α_i h, y + Σ a_ij U_j) + Σ (c_ij/h) U_j,
 //! y1 = y + Σ m_i U_i, error estimate Σ (m_i − m̂_i) U_i, with the PI
@@ -8,7 +8,7 @@
 //!
 //! - **ROS34PW2** (the default `rosenbrock`), 3(2), stiffly accurate,
 //!   L-stable, and a W-method: its order conditions hold for *any* matrix in
-//!   place of J (checked in `rosenbrock_coeffs.rs`; the perturbed-Jacobian
+//!   place of J (checked in `rosenbrock/coeffs.rs`; the perturbed-Jacobian
 //!   test measures order 3 with 0.8 J). So it keeps its order with
 //!   `JacobianKind::SpdApprox`, the PSD part of each pair block, for which
 //!   A = M − hγKv − (hγ)²Kx is symmetric positive definite and sparse
@@ -53,13 +53,10 @@
 //! stage times t + α_i h are still passed to `rhs`.
 //!
 //! The attempt of one step (Jacobian, factorisation, stages) is in
-//! `rosenbrock_stages.rs`.
+//! `stages.rs`.
 
-#[path = "rosenbrock_coeffs.rs"]
 pub mod coeffs;
-#[path = "linsolve.rs"]
 pub mod linsolve;
-#[path = "rosenbrock_stages.rs"]
 mod stages;
 
 use self::coeffs::Coeffs;
@@ -426,5 +423,4 @@ impl Solver for Rosenbrock {
 }
 
 #[cfg(test)]
-#[path = "rosenbrock_tests.rs"]
 mod tests;

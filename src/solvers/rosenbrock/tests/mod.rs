@@ -412,8 +412,6 @@ fn large_steps_on_a_very_stiff_linear_problem() {
     }
 }
 
-#[path = "rosenbrock_tests_second_order.rs"]
 mod second_order;
 
-#[path = "rosenbrock_tests_api.rs"]
 mod api;

@@ -1,4 +1,4 @@
-//! The end of a run (child module of `run`, file `run_final.rs`): the final
+//! The end of a run (child module of `run`): the final
 //! structure and positions (`final.csv`), g(r) and its partials
 //! (`rdf.csv`), the figures (`iof_nbl.svg`, `rdf.svg`, `snapshot.svg`) and
 //! `summary.json` with the solver counters and the time split.
