@@ -57,6 +57,12 @@ def load(path):
         keep = [i for i, h in enumerate(rows[0]) if not is_exempt(h)]
         # rows are compared as a set: some studies order rows by wall time
         return sorted([r[i] for i in keep if i < len(r)] for r in rows)
+    if os.path.basename(path).startswith("checkpoint"):
+        # MAGIC line, u64 length + JSON metadata (wall time inside: stripped), u64 count + f64 state
+        with open(path, "rb") as f: b = f.read()
+        k = b.index(b"\n") + 1
+        m = int.from_bytes(b[k:k + 8], "little")
+        return (b[:k], strip(json.loads(b[k + 8:k + 8 + m])), b[k + 8 + m:])
     with open(path, "rb") as f: return f.read()
 bad = 0; n = 0
 for root, _, files in os.walk(base):

@@ -1,0 +1,282 @@
+//! The command line end to end: a small run writes every output of
+//! DESIGN §6 with the documented columns; `analyze`, `scene show` and
+//! `scene check` answer as documented.
+
+mod common;
+
+use common::{path, run, tmp};
+use std::collections::HashMap;
+
+const SMALL: [&str; 8] = [
+    "--set",
+    "particles.count=40",
+    "--set",
+    "output.t_end_s=2e-8",
+    "--set",
+    "output.interval_s=5e-9",
+    "--set",
+    "particles.coverage=0.2",
+];
+
+fn small_run(extra: &[&str]) -> (tempfile::TempDir, std::path::PathBuf) {
+    let d = tmp();
+    let out = path(&d, "run");
+    let mut args = vec!["run", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(&SMALL);
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert!(
+        o.status.success(),
+        "run failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    (d, out)
+}
+
+/// Parse an extended-XYZ comment line into key → value (quoted values kept whole).
+fn parse_extxyz_header(line: &str) -> HashMap<String, String> {
+    let mut out = HashMap::new();
+    let mut rest = line.trim();
+    while !rest.is_empty() {
+        let eq = rest.find('=').expect("key=value");
+        let key = rest[..eq].trim().to_string();
+        rest = &rest[eq + 1..];
+        let (val, tail) = if let Some(stripped) = rest.strip_prefix('"') {
+            let end = stripped.find('"').expect("closing quote");
+            (stripped[..end].to_string(), &stripped[end + 1..])
+        } else {
+            let end = rest.find(' ').unwrap_or(rest.len());
+            (rest[..end].to_string(), &rest[end..])
+        };
+        out.insert(key, val);
+        rest = tail.trim_start();
+    }
+    out
+}
+
+#[test]
+fn run_writes_every_output() {
+    let (_d, out) = small_run(&[]);
+    for f in [
+        "scene.resolved.toml",
+        "timeseries.csv",
+        "rdf.csv",
+        "trajectory.xyz",
+        "final.csv",
+        "summary.json",
+        "iof_nbl.svg",
+        "rdf.svg",
+        "snapshot.svg",
+    ] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    // timeseries: documented columns, one row per output time (0, 5, 10, 15, 20 ns)
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let mut lines = ts.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for c in [
+        "t_s",
+        "iof",
+        "nbl",
+        "mean_coordination",
+        "clusters",
+        "accepted_steps",
+        "rejected_steps",
+        "h_s",
+        "f_evals",
+    ] {
+        assert!(header.contains(&c), "timeseries.csv lacks column {c}");
+    }
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 5);
+    assert_eq!(rows[0][0], 0.0);
+    assert!((rows[4][0] - 2e-8).abs() < 1e-20);
+    // verlet at dt = 1e-10: 200 steps, f evaluated once per step plus once per rebuild
+    assert_eq!(rows[4][7], 200.0);
+    // rdf: uniform bins, columns r_over_d, g
+    let rdf = std::fs::read_to_string(out.join("rdf.csv")).unwrap();
+    assert!(rdf.starts_with("r_over_d,g"));
+    let r: Vec<f64> = rdf
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    let dr = r[1] - r[0];
+    assert!(r.windows(2).all(|w| ((w[1] - w[0]) - dr).abs() < 1e-9 * dr));
+    // final.csv
+    let fin = std::fs::read_to_string(out.join("final.csv")).unwrap();
+    assert!(fin.starts_with("id,x_m,y_m,radius_m"));
+    assert_eq!(fin.lines().count(), 41);
+    // summary.json
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["n"], 40);
+    assert_eq!(s["solver"]["method"], "verlet");
+    assert!(s["model"]["capillary"].is_string());
+    // snapshot: one circle per particle
+    let svg = std::fs::read_to_string(out.join("snapshot.svg")).unwrap();
+    assert_eq!(svg.matches("<circle").count(), 40);
+}
+
+#[test]
+fn trajectory_is_extended_xyz() {
+    let (_d, out) = small_run(&[]);
+    let text = std::fs::read_to_string(out.join("trajectory.xyz")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let mut at = 0;
+    let mut frames = 0;
+    while at < lines.len() {
+        let n: usize = lines[at].trim().parse().expect("atom count");
+        let h = parse_extxyz_header(lines[at + 1]);
+        let lat: Vec<f64> = h["Lattice"]
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(lat.len(), 9, "Lattice has 9 numbers");
+        assert_eq!(h["Properties"], "species:S:1:pos:R:3:radius:R:1:id:I:1");
+        let t: f64 = h["Time"].parse().unwrap();
+        assert!((0.0..=2e-8 * (1.0 + 1e-12)).contains(&t));
+        for k in 0..n {
+            let f: Vec<&str> = lines[at + 2 + k].split_whitespace().collect();
+            assert_eq!(f.len(), 6, "species x y z radius id");
+            assert!(f[0].chars().all(|c| c.is_ascii_alphabetic()));
+            for v in &f[1..5] {
+                v.parse::<f64>().unwrap();
+            }
+            assert_eq!(f[5].parse::<usize>().unwrap(), k);
+        }
+        at += n + 2;
+        frames += 1;
+    }
+    assert_eq!(frames, 5);
+}
+
+#[test]
+fn iof_rises_and_nbl_falls_in_a_dense_scene() {
+    let (_d, out) = small_run(&[
+        "--set",
+        "output.t_end_s=1e-7",
+        "--set",
+        "output.interval_s=5e-8",
+        "--set",
+        "particles.count=60",
+    ]);
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = ts
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let (first, last) = (&rows[0], &rows[rows.len() - 1]);
+    assert!(
+        last[3] > first[3],
+        "mean coordination grows: {} -> {}",
+        first[3],
+        last[3]
+    );
+    assert!(last[2] < first[2], "NBL falls: {} -> {}", first[2], last[2]);
+    assert!(
+        last[1] >= first[1],
+        "IOF does not fall: {} -> {}",
+        first[1],
+        last[1]
+    );
+}
+
+#[test]
+fn analyze_reports_json_and_rdf() {
+    let d = tmp();
+    // a perfect 4×4 square lattice at spacing 2R in a periodic box: k = 4, NBL = 1/3, IOF = 0
+    let r = 1e-7;
+    let mut csv = String::from("x_m,y_m,radius_m\n");
+    for i in 0..4 {
+        for j in 0..4 {
+            csv.push_str(&format!(
+                "{:e},{:e},{r:e}\n",
+                (i as f64 + 0.5) * 2.0 * r,
+                (j as f64 + 0.5) * 2.0 * r
+            ));
+        }
+    }
+    let p = path(&d, "pos.csv");
+    std::fs::write(&p, csv).unwrap();
+    let out = path(&d, "an");
+    let o = run(&[
+        "analyze",
+        p.to_str().unwrap(),
+        "--box",
+        "8e-7",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["n"], 16);
+    assert_eq!(v["iof"], 0.0);
+    assert!((v["nbl"].as_f64().unwrap() - 1.0 / 3.0).abs() < 1e-12);
+    assert!((v["mean_coordination"].as_f64().unwrap() - 4.0).abs() < 1e-12);
+    assert!(std::fs::read_to_string(out.join("rdf.csv"))
+        .unwrap()
+        .starts_with("r_over_d,g"));
+}
+
+#[test]
+fn scene_show_and_check() {
+    let o = run(&["scene", "show", "--set", "solver.rtol=1e-7"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("model choices"));
+    // the printed scene is itself a valid scene with every value filled in
+    let t: toml::Table = text.parse().expect("scene show prints TOML");
+    assert_eq!(t["solver"]["rtol"].as_float(), Some(1e-7));
+    assert_eq!(t["particles"]["count"].as_integer(), Some(2000));
+    assert_eq!(t["contact"]["spring_N_m"].as_float(), Some(1.0));
+    let side = t["box"]["side_m"].as_float().unwrap();
+    assert!((2000.0 * std::f64::consts::PI * 1e-14 / (side * side) - 0.05).abs() < 1e-12);
+    // the scene files live in the core crate (`data/` at the top level links there)
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../capfilm/data/scenes/mono-100nm.toml"
+    );
+    let o = run(&["scene", "check", file, "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["valid"], true);
+    assert_eq!(v["n"], 2000);
+}
+
+#[test]
+fn basic_bad_input_is_one_sentence() {
+    let d = tmp();
+    let bad = path(&d, "bad.toml");
+    for (text, key) in [
+        ("[particles]\ncuont = 3\n", "particles.cuont"),
+        ("[particles]\nradii_m = [-1e-7]\n", "particles.radii_m[0]"),
+        ("[particles]\ncoverage = 0.9\n", "particles.coverage"),
+        ("[particles]\ncount = 1\n", "particles.count"),
+        (
+            "[particles]\nradii_m = [8e-8, 1.2e-7]\nfractions = [0.5, 0.6]\n",
+            "particles.fractions",
+        ),
+        ("[solver]\ndt_s = 0.0\n", "solver.dt_s"),
+    ] {
+        std::fs::write(&bad, text).unwrap();
+        let out = path(&d, "never");
+        let o = run(&["run", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{text}");
+        assert!(err.contains(key), "'{key}' not named in: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "one sentence: {err}");
+        assert!(!err.contains("panicked"));
+        assert!(!out.exists(), "no output for bad input");
+    }
+    let o = run(&["run", "/nonexistent/scene.toml"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("/nonexistent/scene.toml"),
+        "{err}"
+    );
+}

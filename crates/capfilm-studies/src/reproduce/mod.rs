@@ -1,0 +1,332 @@
+//! `capfilm reproduce`: the paper's figures from ensembles of seeds.
+//!
+//! Six systems (`data/scenes/{mono-80nm, mono-100nm, mono-120nm,
+//! binary-80-100nm, binary-100-120nm, binary-80-120nm}.toml`), each run for
+//! K seeds in parallel ([`capfilm::ensemble`]) with the protocol overrides of
+//! [`PROTOCOL`] (then the user's `--set`s), into `DIR/runs/<system>/seed-k/`.
+//! From those runs:
+//!
+//! - Fig. 1 (`fig1_iof_nbl_mono.{csv,svg}`): IOF and NBL against time of the
+//!   three mono systems, mean and ±1 s.d. band over seeds;
+//! - Fig. 2 (`fig2_iof_nbl_binary.{csv,svg}`): the same for the binary
+//!   systems (80–100 first, the other two beside it);
+//! - Fig. 3 (`fig3_rdf_mono-100nm.{csv,svg}`): g(r) of the final mono 100 nm
+//!   structure ([`crate::reproduce_rdf`]);
+//! - Fig. 4a–c (`fig4{a,b,c}_rdf_<system>.{csv,svg}`): g(r) and the partials
+//!   of the three binary systems;
+//! - `snapshot_<system>.svg`: the final structure of seed 1;
+//! - `final_structure.csv`, `plateau.csv`, `reproduce.json` and `CLAIMS.md`
+//!   (every claim of the paper with our numbers and a verdict,
+//!   [`crate::reproduce_claims`]).
+//!
+//! The per-system measures are in [`crate::reproduce_results`], the CSV
+//! tables and Figs. 1–2 in [`crate::reproduce_figures`].
+
+use crate::reproduce_claims;
+use crate::reproduce_figures::{timeseries_figure, write_final_table, write_plateau_table};
+use crate::reproduce_rdf;
+use crate::reproduce_results::{curves, initial_positions, plateau, structure_stats};
+use capfilm::ensemble::{job_dir, run_jobs, EnsembleProgress, Job, SeedRun};
+use capfilm::error::{Error, Result};
+use capfilm::output::plots::snapshot;
+use capfilm::output::summary::write_json;
+use capfilm::scene::{Resolved, Scene};
+use capfilm::system::SimBox;
+use std::path::PathBuf;
+use std::time::Instant;
+
+pub use crate::reproduce_figures::{write_csv, Field, CURVE_COLUMNS};
+pub use crate::reproduce_results::{
+    first_crossing, interp, Curves, FinalStats, Plateau, SystemResult, PLATEAU_TOLERANCE,
+};
+
+pub use capfilm::scene::systems::{SystemDef, SYSTEMS};
+
+/// The reproduction protocol: overrides applied to every scene before the
+/// user's `--set`s. The overdamped model (ζ r' = ΣF: m/ζ ≈ 2.8 ns is far
+/// below the capillary approach time; it drops the contact dashpot and
+/// lubrication, and `paper/ASSUMPTIONS.md` checks it against the paper's
+/// inertial model) integrated with the sparse Rosenbrock method at a loose
+/// tolerance (the timestep study, `validation/timestep/REPORT.md`, checks
+/// that this does not move the observables beyond the seed spread), to
+/// 100 µs (10× the paper's 10 µs) on a log output grid of 10 points per
+/// decade from 10 ns, without trajectory files. The inertial model at the
+/// same tolerance costs ~1.6× more steps; on this shared 2-core machine the
+/// 48 runs to 100 µs take about 1900 CPU-seconds overdamped.
+pub const PROTOCOL: [&str; 8] = [
+    "dynamics.model=\"overdamped\"",
+    "solver.method=\"rosenbrock\"",
+    "solver.rtol=1e-2",
+    "output.time_grid=\"log\"",
+    "output.interval_s=1e-8",
+    "output.points_per_decade=10",
+    "output.t_end_s=1e-4",
+    "output.trajectory_interval_s=0",
+];
+
+/// Bond tolerances at which the final structures are re-analysed (the
+/// scene's ε = 0.05 is the main one).
+pub const EPS_SENSITIVITY: [f64; 3] = [0.02, 0.05, 0.10];
+
+/// Bins of the paper g(r) (0.01 mean diameters up to 5).
+pub const RDF_BINS: usize = 500;
+/// Range of the paper g(r) in mean diameters.
+pub const RDF_MAX_OVER_D: f64 = 5.0;
+
+/// What `capfilm reproduce` is asked to do.
+#[derive(Clone, Debug)]
+pub struct ReproduceOptions {
+    /// Figures to make (1–4); empty = all.
+    pub figures: Vec<u8>,
+    /// Systems to run (names of [`SYSTEMS`]); empty = those the figures need.
+    pub systems: Vec<String>,
+    /// Seeds per system (1..=K).
+    pub seeds: usize,
+    pub out: PathBuf,
+    /// `--set` overrides, applied after the protocol.
+    pub sets: Vec<String>,
+    /// Particle count instead of the paper's 2000.
+    pub particles: Option<usize>,
+    /// End time instead of the protocol's.
+    pub t_end_s: Option<f64>,
+    /// Read back finished runs of identical scenes instead of running them.
+    pub reuse: bool,
+}
+
+impl Default for ReproduceOptions {
+    fn default() -> Self {
+        ReproduceOptions {
+            figures: Vec::new(),
+            systems: Vec::new(),
+            seeds: 8,
+            out: PathBuf::from("paper"),
+            sets: Vec::new(),
+            particles: None,
+            t_end_s: None,
+            reuse: false,
+        }
+    }
+}
+
+/// Largest number of seeds accepted.
+pub const MAX_SEEDS: usize = 1000;
+
+impl ReproduceOptions {
+    pub fn check(&self) -> Result<()> {
+        if let Some(f) = self.figures.iter().find(|f| !(1..=4).contains(*f)) {
+            return Err(Error::Input(format!(
+                "--figure {f} is not a figure of the paper (allowed: 1, 2, 3, 4)"
+            )));
+        }
+        if self.seeds == 0 || self.seeds > MAX_SEEDS {
+            return Err(Error::Input(format!(
+                "--seeds {} is out of range (allowed: 1 to {MAX_SEEDS})",
+                self.seeds
+            )));
+        }
+        if let Some(s) = self
+            .systems
+            .iter()
+            .find(|s| !SYSTEMS.iter().any(|d| d.name == *s))
+        {
+            return Err(Error::Input(format!(
+                "--system '{s}' is not one of the paper's systems (allowed: {})",
+                SYSTEMS.map(|d| d.name).join(", ")
+            )));
+        }
+        if let Some(n) = self.particles {
+            if n < 10 {
+                return Err(Error::Input(format!(
+                    "--particles {n} is too few for the structure measures (allowed: at least 10)"
+                )));
+            }
+        }
+        if let Some(t) = self.t_end_s {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(Error::Input(format!(
+                    "--t-end {t} must be a positive time in seconds"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn wants(&self, fig: u8) -> bool {
+        self.figures.is_empty() || self.figures.contains(&fig)
+    }
+
+    /// The systems to run, in [`SYSTEMS`] order.
+    pub fn selected(&self) -> Vec<SystemDef> {
+        SYSTEMS
+            .iter()
+            .copied()
+            .filter(|d| {
+                if !self.systems.is_empty() {
+                    return self.systems.iter().any(|s| s == d.name);
+                }
+                (d.binary && (self.wants(2) || self.wants(4)))
+                    || (!d.binary && self.wants(1))
+                    || (d.name == "mono-100nm" && self.wants(3))
+            })
+            .collect()
+    }
+}
+
+/// The resolved scene of `sys` for seed `seed` under the protocol and the
+/// options.
+pub fn scene_for(sys: &SystemDef, seed: u64, opts: &ReproduceOptions) -> Result<Resolved> {
+    let mut sets: Vec<String> = PROTOCOL.iter().map(|s| s.to_string()).collect();
+    if let Some(n) = opts.particles {
+        sets.push(format!("particles.count={n}"));
+    }
+    if let Some(t) = opts.t_end_s {
+        sets.push(format!("output.t_end_s={t:e}"));
+    }
+    sets.extend(opts.sets.iter().cloned());
+    sets.push(format!("seed={seed}"));
+    Scene::from_toml_with_sets(sys.toml, &format!("data/scenes/{}.toml", sys.name), &sets)?
+        .resolve()
+}
+
+/// Progress of the whole reproduction (one bar).
+pub type ProgressFn<'a> = &'a (dyn Fn(EnsembleProgress) + Sync);
+
+/// Run the reproduction; returns its headline figures as JSON.
+pub fn reproduce(opts: &ReproduceOptions, progress: ProgressFn) -> Result<serde_json::Value> {
+    opts.check()?;
+    let start = Instant::now();
+    let systems = opts.selected();
+    let runs_root = opts.out.join("runs");
+    let mut jobs = Vec::new();
+    let mut first_scene = Vec::new();
+    for sys in &systems {
+        for k in 1..=opts.seeds as u64 {
+            let r = scene_for(sys, k, opts)?;
+            if k == 1 {
+                first_scene.push(r.clone());
+            }
+            jobs.push(Job {
+                group: sys.name.to_string(),
+                dir: job_dir(&runs_root, sys.name, k),
+                resolved: r,
+            });
+        }
+    }
+    std::fs::create_dir_all(&opts.out)
+        .map_err(|e| Error::io("create the output directory", &opts.out, e))?;
+    let results = run_jobs(&jobs, opts.reuse, progress)?;
+    let sim_wall = start.elapsed().as_secs_f64();
+    let mut out_sys = Vec::new();
+    for (sys, r) in systems.iter().zip(&first_scene) {
+        let runs: Vec<&SeedRun> = results.iter().filter(|x| x.group == sys.name).collect();
+        let finals: Vec<Vec<[f64; 2]>> = runs.iter().map(|x| x.positions.clone()).collect();
+        let c = curves(&runs)?;
+        let rdf = reproduce_rdf::metrics(r, &finals, sys.binary)?;
+        let bbox = SimBox::new(r.side, r.scene.bbox.boundary);
+        if let Some(x) = finals.first() {
+            snapshot(
+                &opts.out.join(format!("snapshot_{}.svg", sys.name)),
+                x,
+                &r.radii,
+                &r.species,
+                &bbox,
+                &format!(
+                    "{}: final structure of seed 1 at t = {:.3} µs",
+                    sys.name,
+                    1e6 * r.scene.output.t_end_s
+                ),
+            )?;
+        }
+        out_sys.push(SystemResult {
+            name: sys.name.to_string(),
+            binary: sys.binary,
+            radii_m: r.species_radii.clone(),
+            mean_diameter_m: 2.0 * r.radii.iter().sum::<f64>() / r.n as f64,
+            n: r.n,
+            seeds: runs.len(),
+            plateau: plateau(&runs, &c)?,
+            curves: c,
+            initial: structure_stats(r, &initial_positions(r, opts.seeds)?)?,
+            fin: structure_stats(r, &finals)?,
+            rdf,
+            run_wall_s: runs.iter().map(|x| x.wall_s()).sum(),
+            resolved: Some(r.clone()),
+        });
+    }
+    let mono: Vec<&SystemResult> = out_sys.iter().filter(|s| !s.binary).collect();
+    let binary: Vec<&SystemResult> = out_sys.iter().filter(|s| s.binary).collect();
+    let mut files = Vec::new();
+    if opts.wants(1) && !mono.is_empty() {
+        files.extend(timeseries_figure(
+            &opts.out,
+            "fig1_iof_nbl_mono",
+            "Fig. 1: IOF and NBL of the mono-disperse systems",
+            &mono,
+        )?);
+    }
+    if opts.wants(2) && !binary.is_empty() {
+        files.extend(timeseries_figure(
+            &opts.out,
+            "fig2_iof_nbl_binary",
+            "Fig. 2: IOF and NBL of the binary systems",
+            &binary,
+        )?);
+    }
+    if opts.wants(3) {
+        if let Some(s) = out_sys.iter().find(|s| s.name == "mono-100nm") {
+            files.extend(reproduce_rdf::figure3(&opts.out, s, &mono)?);
+        }
+    }
+    if opts.wants(4) {
+        for (k, s) in binary.iter().enumerate() {
+            let letter = ["a", "b", "c"].get(k).copied().unwrap_or("x");
+            files.extend(reproduce_rdf::figure4(&opts.out, letter, s)?);
+        }
+    }
+    write_final_table(&opts.out.join("final_structure.csv"), &out_sys, &results)?;
+    write_plateau_table(&opts.out.join("plateau.csv"), &out_sys)?;
+    let wall = start.elapsed().as_secs_f64();
+    let claims = reproduce_claims::write(&opts.out.join("CLAIMS.md"), &out_sys, opts, wall)?;
+    let reused = results.iter().filter(|r| r.reused).count();
+    let summary = serde_json::json!({
+        "protocol": PROTOCOL,
+        "sets": opts.sets,
+        "seeds": opts.seeds,
+        "particles": opts.particles,
+        "t_end_s": opts.t_end_s,
+        "threads": rayon::current_num_threads(),
+        "runs": results.len(),
+        "runs_reused": reused,
+        "wall_time_s": wall,
+        "simulation_wall_time_s": sim_wall,
+        "sum_of_run_wall_times_s": results.iter().map(|r| r.wall_s()).sum::<f64>(),
+        "systems": out_sys,
+        "claims": claims,
+        "files": files,
+    });
+    write_json(&opts.out.join("reproduce.json"), &summary)?;
+    let verdicts: Vec<String> = claims
+        .iter()
+        .map(|c| format!("{}: {}", c.id, c.verdict))
+        .collect();
+    Ok(serde_json::json!({
+        "headline": format!(
+            "{} runs ({} systems × {} seeds{}) in {:.0} s wall; plateau met for {} of {} systems; verdicts: {}",
+            results.len(),
+            out_sys.len(),
+            opts.seeds,
+            if reused > 0 { format!(", {reused} read back") } else { String::new() },
+            wall,
+            out_sys.iter().filter(|s| s.plateau.met).count(),
+            out_sys.len(),
+            verdicts.join(", ")
+        ),
+        "wall_time_s": wall,
+        "runs": results.len(),
+        "files": files,
+        "out": opts.out,
+    }))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,34 @@
+//! Shared set-up of the criterion benchmarks: the paper scene at N particles
+//! in a partially aggregated configuration (`studies::performance_config`),
+//! with its neighbour lists built.
+#![allow(dead_code)]
+
+use capfilm::init::clustered::clustered_state;
+use capfilm::simulation::Simulation;
+use criterion::Criterion;
+use std::time::Duration;
+
+/// A simulation of the paper scene with `n` particles, clustered, lists built.
+pub fn clustered_sim(n: usize, sets: &[&str]) -> Simulation {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let (r, y) = clustered_state(n, 1, &sets).expect("clustered state");
+    let mut sim = Simulation::with_state(&r, 0.0, y).expect("simulation");
+    sim.rebuild().expect("rebuild");
+    let pl = &sim.sys.pairs;
+    eprintln!(
+        "clustered N = {n}: {} pairs ({} capillary, {} short-range)",
+        pl.len(),
+        pl.count(capfilm::neighbors::pairlist::CAPILLARY),
+        pl.count(capfilm::neighbors::pairlist::SHORT)
+    );
+    sim
+}
+
+/// Criterion with a modest measurement time (the machine is shared).
+pub fn config() -> Criterion {
+    Criterion::default()
+        .sample_size(20)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .configure_from_args()
+}

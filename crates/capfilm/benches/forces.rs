@@ -1,0 +1,148 @@
+//! Force evaluation (all forces of the paper scene: capillary 1/L over the
+//! screened Delaunay edges, contact, vdW, lubrication, drag) and Jacobian
+//! assembly, N = 2000 and 32000, clustered configuration. Throughput is per
+//! particle.
+
+mod common;
+
+use capfilm::solvers::{Jacobian, JacobianKind, OdeSystem};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+
+fn forces(c: &mut Criterion) {
+    let mut g = c.benchmark_group("forces");
+    for n in bench_sizes() {
+        let mut sim = common::clustered_sim(n, &[]);
+        let y = sim.y.clone();
+        let mut dy = vec![0.0; y.len()];
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_with_input(BenchmarkId::new("rhs_inertial", n), &n, |b, _| {
+            b.iter(|| sim.sys.rhs(0.0, &y, &mut dy))
+        });
+        let p = 2 * n;
+        let mut a = vec![0.0; p];
+        g.bench_with_input(BenchmarkId::new("conservative_accel", n), &n, |b, _| {
+            b.iter(|| sim.sys.conservative_accel(&y[..p], &mut a))
+        });
+        let mut v = y[p..].to_vec();
+        g.bench_with_input(BenchmarkId::new("damp_half_step", n), &n, |b, _| {
+            b.iter(|| sim.sys.damp(&y[..p], &mut v, 0.5e-10, false))
+        });
+        // the two evaluation paths (bit-identical results), velocities on
+        let sys = &sim.sys;
+        let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
+        let x = capfilm::system::as_points(&y[..p]);
+        let vel = capfilm::system::as_points(&y[p..]);
+        let mut f = vec![[0.0; 2]; n];
+        let mut buf = Vec::new();
+        g.bench_with_input(BenchmarkId::new("eval_serial_fused", n), &n, |b, _| {
+            b.iter(|| {
+                sys.forces.eval_fused(
+                    &sys.particles,
+                    &sys.bbox,
+                    &sys.pairs,
+                    &consts,
+                    x,
+                    Some(vel),
+                    &mut f,
+                )
+            })
+        });
+        g.bench_with_input(BenchmarkId::new("eval_parallel_two_pass", n), &n, |b, _| {
+            b.iter(|| {
+                sys.forces.eval_two_pass(
+                    &sys.particles,
+                    &sys.bbox,
+                    &sys.pairs,
+                    &consts,
+                    x,
+                    Some(vel),
+                    &mut f,
+                    &mut buf,
+                    true,
+                )
+            })
+        });
+        let mut jac = Jacobian::default();
+        g.bench_with_input(BenchmarkId::new("jacobian_spd", n), &n, |b, _| {
+            b.iter(|| sim.sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac))
+        });
+    }
+    g.finish();
+}
+
+/// Locality: the same clustered configuration with the particle ids
+/// shuffled at random (as after random placement) and sorted along a Morton
+/// (Z-order) curve; serial fused force evaluation on each.
+fn locality(c: &mut Criterion) {
+    use capfilm::init::clustered::clustered_state;
+    use capfilm::simulation::Simulation;
+    use rand::seq::SliceRandom;
+    use rand::SeedableRng;
+    let mut g = c.benchmark_group("locality");
+    for n in bench_sizes().into_iter().filter(|&n| n >= 32000) {
+        let (r, y) = clustered_state(n, 1, &[]).unwrap();
+        let side = r.side;
+        let morton = |p: &[f64]| -> u64 {
+            let q = |v: f64| (((v.rem_euclid(side)) / side * 65535.0) as u64).min(65535);
+            let (mut x, mut yy) = (q(p[0]), q(p[1]));
+            let mut m = 0u64;
+            for b in 0..16 {
+                m |= ((x & 1) << (2 * b)) | ((yy & 1) << (2 * b + 1));
+                x >>= 1;
+                yy >>= 1;
+            }
+            m
+        };
+        let mut shuffled: Vec<usize> = (0..n).collect();
+        shuffled.shuffle(&mut rand_pcg::Pcg64::seed_from_u64(3));
+        let mut by_morton: Vec<usize> = (0..n).collect();
+        by_morton.sort_by_key(|&i| morton(&y[2 * i..2 * i + 2]));
+        g.throughput(Throughput::Elements(n as u64));
+        for (name, perm) in [
+            ("as_placed", (0..n).collect::<Vec<_>>()),
+            ("random_ids", shuffled),
+            ("morton_ids", by_morton),
+        ] {
+            let mut yp = vec![0.0; y.len()];
+            for (new, &old) in perm.iter().enumerate() {
+                yp[2 * new] = y[2 * old];
+                yp[2 * new + 1] = y[2 * old + 1];
+            }
+            let mut sim = Simulation::with_state(&r, 0.0, yp.clone()).unwrap();
+            sim.rebuild().unwrap();
+            let sys = &sim.sys;
+            let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
+            let x = capfilm::system::as_points(&yp[..2 * n]);
+            let mut f = vec![[0.0; 2]; n];
+            g.bench_with_input(
+                BenchmarkId::new(format!("eval_serial_fused_{name}"), n),
+                &n,
+                |b, _| {
+                    b.iter(|| {
+                        sys.forces.eval_fused(
+                            &sys.particles,
+                            &sys.bbox,
+                            &sys.pairs,
+                            &consts,
+                            x,
+                            None,
+                            &mut f,
+                        )
+                    })
+                },
+            );
+        }
+    }
+    g.finish();
+}
+
+criterion_group! {name = benches; config = common::config(); targets = forces, locality}
+criterion_main!(benches);
+
+/// N = 2000, 8000, 32000, or the list in `CAPFILM_BENCH_N` (comma-separated).
+fn bench_sizes() -> Vec<usize> {
+    std::env::var("CAPFILM_BENCH_N")
+        .ok()
+        .map(|s| s.split(',').filter_map(|v| v.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![2000, 8000, 32000])
+}

@@ -1,0 +1,124 @@
+//! Not a criterion benchmark: a fixed-work driver for instruction counts
+//! under `valgrind --tool=callgrind` (repeatable where wall times on a shared
+//! machine are not). `cargo bench --bench probe` runs a tiny default; set
+//! `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian`, `PROBE_N`
+//! and `PROBE_ITERS`, and run the built binary under callgrind, e.g.
+//!
+//! ```sh
+//! PROBE=verlet PROBE_N=2000 PROBE_ITERS=200 valgrind --tool=callgrind \
+//!     target/release/deps/probe-<hash>
+//! ```
+
+mod common;
+
+use capfilm::solvers::{Jacobian, JacobianKind, OdeSystem};
+use std::hint::black_box;
+
+fn main() {
+    let what = std::env::var("PROBE").unwrap_or_else(|_| "forces".into());
+    let n: usize = std::env::var("PROBE_N")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2000);
+    let iters: usize = std::env::var("PROBE_ITERS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+    if what == "ros" {
+        // adaptive ROS34PW2 on the paper scene from t = 0: rebuilds against
+        // Jacobian pattern changes
+        let model = std::env::var("PROBE_MODEL").unwrap_or_else(|_| "overdamped".into());
+        let sets = vec![
+            "solver.method=rosenbrock".to_string(),
+            format!("dynamics.model={model}"),
+            "solver.rtol=1e-2".to_string(),
+        ];
+        let r = capfilm::init::clustered::paper_scene(n, &sets).unwrap();
+        let mut sim = capfilm::simulation::Simulation::new(&r).unwrap();
+        sim.rebuild().unwrap();
+        let start = std::time::Instant::now();
+        for _ in 0..iters {
+            sim.step(1.0).unwrap();
+        }
+        let st = sim.stats();
+        eprintln!(
+            "ros {model} N = {n}: {iters} steps to t = {:.3e} s in {:.2} s: {} rejected, {} factorizations, {} rebuild events ({} triangulations), {} Jacobian patterns",
+            sim.t,
+            start.elapsed().as_secs_f64(),
+            st.rejected,
+            st.factorizations,
+            sim.rebuilder.builds + sim.rebuilder.short_builds,
+            sim.rebuilder.builds,
+            sim.sys.jac_pattern
+        );
+        return;
+    }
+    let mut sim = common::clustered_sim(n, &[]);
+    let y = sim.y.clone();
+    let p = 2 * n;
+    let mut dy = vec![0.0; y.len()];
+    let mut a = vec![0.0; p];
+    let mut v = y[p..].to_vec();
+    let mut x = y[..p].to_vec();
+    let mut jac = Jacobian::default();
+    let mut rb = sim.rebuilder.clone();
+    rb.policy = capfilm::scene::RebuildPolicy::EveryStep;
+    let xp: Vec<[f64; 2]> = capfilm::system::as_points(&y[..p]).to_vec();
+    let mut xm = xp.clone();
+    rb.build(&xm, &sim.sys.particles, &sim.sys.bbox, &sim.sys.forces)
+        .unwrap();
+    let start = std::time::Instant::now();
+    for k in 0..iters {
+        match what.as_str() {
+            "forces" => sim.sys.rhs(0.0, &y, &mut dy),
+            "accel" => {
+                sim.sys.conservative_accel(&y[..p], &mut a);
+            }
+            "damp" => {
+                sim.sys.damp(&y[..p], &mut v, 0.5e-10, k % 2 == 1);
+            }
+            "damp_build" => {
+                // new positions every call: the cache is rebuilt each time
+                x[0] += if k % 2 == 0 { 1e-15 } else { -1e-15 };
+                sim.sys.damp(&x, &mut v, 0.5e-10, false);
+            }
+            "verlet" => {
+                sim.step(f64::INFINITY).unwrap();
+            }
+            "rebuild" => sim.rebuild().unwrap(),
+            "retri" => {
+                // both lists rebuilt after a small move: flip repair + cell list
+                for (q, (a, b)) in xm.iter_mut().zip(&xp).enumerate() {
+                    let s = 1e-9 * (((q * 7 + k * 13) % 11) as f64 / 5.0 - 1.0);
+                    *a = [b[0] + s, b[1] - s];
+                }
+                black_box(
+                    rb.build(&xm, &sim.sys.particles, &sim.sys.bbox, &sim.sys.forces)
+                        .unwrap(),
+                );
+            }
+            "cells" => {
+                let gap = sim
+                    .sys
+                    .forces
+                    .short_range_gap(0.5 * sim.sys.particles.max_radius())
+                    + sim.rebuilder.skin;
+                black_box(capfilm::neighbors::pairs_within(
+                    &xp,
+                    &sim.sys.particles.radius,
+                    &sim.sys.bbox,
+                    gap,
+                ));
+            }
+            "jacobian" => {
+                sim.sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac);
+            }
+            other => panic!("unknown PROBE {other}"),
+        }
+    }
+    black_box((&dy, &a, &v, &jac.kx));
+    eprintln!(
+        "{what} N = {n}: {iters} iterations, {:.1} µs each",
+        start.elapsed().as_secs_f64() * 1e6 / iters as f64
+    );
+}

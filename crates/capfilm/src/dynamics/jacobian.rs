@@ -1,0 +1,265 @@
+//! The Jacobian of [`ParticleSystem`] (child module `jacobian` of
+//! `dynamics`): its sparsity pattern over the pairs (kept while it still
+//! contains every pair, see [`ParticleSystem::update_pairs`]) and the
+//! assembly of the mass, stiffness and damping triplets from the pair
+//! blocks of the force field.
+
+use super::ParticleSystem;
+use crate::scene::DynamicsModel;
+use crate::solvers::{Jacobian, JacobianKind};
+use crate::system::as_points;
+use std::time::Instant;
+
+impl ParticleSystem {
+    /// Settle the Jacobian pattern for the current pairs (see
+    /// [`ParticleSystem::update_pairs`]); returns whether it changed.
+    pub fn settle_jacobian_pattern(&mut self) -> bool {
+        let Some(keep) = self.jac_pending.take() else {
+            return false;
+        };
+        let pairs = &self.pairs.pairs;
+        let kept = keep
+            && !self.jac_pairs.is_empty()
+            && map_into(
+                &self.jac_pairs,
+                pairs,
+                &mut self.jac_slot,
+                &mut self.jac_absent,
+            );
+        if !kept {
+            let union = if keep {
+                merge_union(&self.jac_pairs, pairs)
+            } else {
+                Vec::new()
+            };
+            self.jac_pairs = if keep && union.len() * 4 <= pairs.len() * 5 {
+                union
+            } else {
+                pairs.clone()
+            };
+            let ok = map_into(
+                &self.jac_pairs,
+                pairs,
+                &mut self.jac_slot,
+                &mut self.jac_absent,
+            );
+            debug_assert!(ok, "a pattern built from the pairs contains them");
+            self.jac_pattern += 1;
+        }
+        !kept
+    }
+
+    /// The Jacobian at state `y` into `jac` (its pattern rebuilt when
+    /// [`ParticleSystem::jac_pattern`] changed); `OdeSystem::jacobian`.
+    pub(super) fn assemble_jacobian(
+        &mut self,
+        y: &[f64],
+        kind: JacobianKind,
+        jac: &mut Jacobian,
+    ) -> bool {
+        let start = Instant::now();
+        let n = self.n();
+        let x = as_points(&y[..2 * n]);
+        let v = match self.model {
+            DynamicsModel::Inertial => Some(as_points(&y[2 * n..])),
+            DynamicsModel::Overdamped => None,
+        };
+        self.forces.pair_blocks(
+            &self.particles,
+            &self.bbox,
+            &self.pairs,
+            x,
+            v,
+            kind == JacobianKind::SpdApprox,
+            &mut self.blocks,
+        );
+        self.settle_jacobian_pattern();
+        let np = self.jac_pairs.len();
+        let nt = 4 * n + 8 * np;
+        let p = &self.particles;
+        if jac.pattern != self.jac_pattern || jac.idx.len() != nt || jac.m != 2 * n {
+            jac.idx.clear();
+            for i in 0..n as u32 {
+                for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    jac.idx.push((2 * i + a, 2 * i + b));
+                }
+            }
+            for &[i, j] in &self.jac_pairs {
+                for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    jac.idx.push((2 * i + a, 2 * j + b));
+                }
+                for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    jac.idx.push((2 * j + a, 2 * i + b));
+                }
+            }
+            jac.pattern = self.jac_pattern;
+            jac.m = 2 * n;
+            jac.mass.clear();
+            jac.mass.resize(nt, 0.0);
+            jac.kx.clear();
+            jac.kx.resize(nt, 0.0);
+            jac.kv.clear();
+            jac.kv.resize(nt, 0.0);
+        }
+        jac.second_order = self.model == DynamicsModel::Inertial;
+        // diagonal blocks: mass, drag; the pair blocks are subtracted below
+        for i in 0..n {
+            let m = match self.model {
+                DynamicsModel::Inertial => p.mass[i],
+                DynamicsModel::Overdamped => p.zeta[i],
+            };
+            let drag = if self.model == DynamicsModel::Inertial && self.forces.drag {
+                -p.zeta[i]
+            } else {
+                0.0
+            };
+            jac.mass[4 * i..4 * i + 4].copy_from_slice(&[m, 0.0, 0.0, m]);
+            jac.kx[4 * i..4 * i + 4].copy_from_slice(&[0.0; 4]);
+            jac.kv[4 * i..4 * i + 4].copy_from_slice(&[drag, 0.0, 0.0, drag]);
+        }
+        for &slot in &self.jac_absent {
+            let off = 4 * n + 8 * slot as usize;
+            jac.kx[off..off + 8].copy_from_slice(&[0.0; 8]);
+            jac.kv[off..off + 8].copy_from_slice(&[0.0; 8]);
+        }
+        for (k, &[i, j]) in self.pairs.pairs.iter().enumerate() {
+            let b = &self.blocks[k];
+            let (i, j) = (i as usize, j as usize);
+            let off = 4 * n + 8 * self.jac_slot[k] as usize;
+            for e in 0..4 {
+                // ∂F_i/∂x_j = K, ∂F_j/∂x_i = K, ∂F_i/∂x_i = ∂F_j/∂x_j = −K
+                jac.kx[off + e] = b.k[e];
+                jac.kx[off + 4 + e] = b.k[e];
+                jac.kx[4 * i + e] -= b.k[e];
+                jac.kx[4 * j + e] -= b.k[e];
+                jac.kv[off + e] = b.d[e];
+                jac.kv[off + 4 + e] = b.d[e];
+                jac.kv[4 * i + e] -= b.d[e];
+                jac.kv[4 * j + e] -= b.d[e];
+            }
+        }
+        self.timing.jacobian += start.elapsed();
+        true
+    }
+}
+
+/// Slot in the sorted `pattern` of each pair of the sorted `pairs` (merge
+/// walk), and the slots no pair fills; false when a pair is not in `pattern`.
+fn map_into(
+    pattern: &[[u32; 2]],
+    pairs: &[[u32; 2]],
+    slot: &mut Vec<u32>,
+    absent: &mut Vec<u32>,
+) -> bool {
+    slot.clear();
+    absent.clear();
+    let mut s = 0usize;
+    for q in pairs {
+        while s < pattern.len() && pattern[s] < *q {
+            absent.push(s as u32);
+            s += 1;
+        }
+        if s == pattern.len() || pattern[s] != *q {
+            return false;
+        }
+        slot.push(s as u32);
+        s += 1;
+    }
+    absent.extend(s as u32..pattern.len() as u32);
+    true
+}
+
+/// Sorted union of two sorted pair lists.
+fn merge_union(a: &[[u32; 2]], b: &[[u32; 2]]) -> Vec<[u32; 2]> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() || j < b.len() {
+        match (a.get(i), b.get(j)) {
+            (Some(x), Some(y)) if x == y => {
+                out.push(*x);
+                i += 1;
+                j += 1;
+            }
+            (Some(x), Some(y)) if x < y => {
+                out.push(*x);
+                i += 1;
+            }
+            (Some(_), Some(y)) | (None, Some(y)) => {
+                out.push(*y);
+                j += 1;
+            }
+            (Some(x), None) => {
+                out.push(*x);
+                i += 1;
+            }
+            (None, None) => break,
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::init::clustered::clustered_state;
+    use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
+    use std::collections::BTreeMap;
+
+    /// Sum the triplets of `jac` into a map (row, col) → (kx, kv, mass).
+    fn dense(jac: &Jacobian) -> BTreeMap<(u32, u32), [f64; 3]> {
+        let mut m = BTreeMap::new();
+        for (t, &rc) in jac.idx.iter().enumerate() {
+            let e = m.entry(rc).or_insert([0.0; 3]);
+            e[0] += jac.kx[t];
+            e[1] += jac.kv[t];
+            e[2] += jac.mass[t];
+        }
+        m.retain(|_, v| v.iter().any(|x| *x != 0.0));
+        m
+    }
+
+    #[test]
+    fn superset_pattern_is_kept_and_gives_the_same_jacobian() {
+        let (r, mut y) = clustered_state(300, 9, &[]).unwrap();
+        let n = r.n;
+        for (q, v) in y[2 * n..].iter_mut().enumerate() {
+            *v = 0.01 * ((q * 31 % 17) as f64 / 8.0 - 1.0);
+        }
+        let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y.clone()).unwrap();
+        sim.rebuild().unwrap();
+        let sys = &mut sim.sys;
+        let full = sys.pairs.clone();
+        // a sub-list: every third pair dropped
+        let keep: Vec<usize> = (0..full.len()).filter(|k| k % 3 != 0).collect();
+        let cap: Vec<[u32; 2]> = keep
+            .iter()
+            .filter(|&&k| full.flags[k] & crate::neighbors::pairlist::CAPILLARY != 0)
+            .map(|&k| full.pairs[k])
+            .collect();
+        let short: Vec<[u32; 2]> = keep
+            .iter()
+            .filter(|&&k| full.flags[k] & crate::neighbors::pairlist::SHORT != 0)
+            .map(|&k| full.pairs[k])
+            .collect();
+        let sub = crate::neighbors::pairlist::PairList::from_sets(n, &cap, &short);
+        sys.settle_jacobian_pattern();
+        let id = sys.jac_pattern;
+        sys.update_pairs(sub.clone(), true);
+        assert!(!sys.settle_jacobian_pattern(), "sub-list: pattern kept");
+        assert_eq!(sys.jac_pattern, id);
+        let mut kept = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::Exact, &mut kept);
+        assert_eq!(kept.idx.len(), 4 * n + 8 * full.len());
+        sys.update_pairs(sub, false);
+        assert!(sys.settle_jacobian_pattern(), "fresh pattern");
+        let mut fresh = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::Exact, &mut fresh);
+        assert_eq!(
+            fresh.idx.len(),
+            4 * n + 8 * (full.len() - full.len().div_ceil(3))
+        );
+        assert_eq!(dense(&kept), dense(&fresh));
+        // the full list again: not covered by the fresh (sub) pattern
+        sys.update_pairs(full, true);
+        assert!(sys.settle_jacobian_pattern());
+    }
+}
