@@ -358,7 +358,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             reuse,
             sensitivity,
         } => {
-            use capfilm_studies::reproduce_sensitivity as sens;
+            use capfilm_studies::reproduce::sensitivity as sens;
             let default_seeds = if sensitivity {
                 sens::SEEDS
             } else if quick {

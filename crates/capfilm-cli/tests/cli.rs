@@ -1,5 +1,5 @@
 //! The command line end to end: a small run writes every output of
-//! DESIGN §6 with the documented columns; `analyze`, `scene show` and
+//! docs/DESIGN.md §6 with the documented columns; `analyze`, `scene show` and
 //! `scene check` answer as documented.
 
 mod common;

@@ -1,5 +1,5 @@
 //! Same scene and seed → byte-identical outputs whatever the number of
-//! threads (DESIGN §7), on a scene large enough that the force loop takes its
+//! threads (docs/DESIGN.md §7), on a scene large enough that the force loop takes its
 //! parallel path; a different seed gives different outputs.
 
 mod common;

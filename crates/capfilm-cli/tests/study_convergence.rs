@@ -7,16 +7,16 @@
 
 use capfilm::scene::Method;
 use capfilm::solvers::tableau::{DOPRI5, EULER, RK4};
-use capfilm_studies::convergence_det::{
+use capfilm_studies::convergence::deterministic::{
     adaptive_sweep, fit_asymptotic, fixed_levels, fixed_sweep, inertial_problem, k1_problem,
     overdamped_problem, rtol_grid,
 };
-use capfilm_studies::convergence_sde::{
+use capfilm_studies::convergence::sde::{
     equipartition, msd_free, predicted_ratio, stability_function, strong_sweep,
 };
 
 fn fixed_order(
-    p: &capfilm_studies::convergence_det::Problem,
+    p: &capfilm_studies::convergence::deterministic::Problem,
     m: Method,
     inertial: bool,
     theory: f64,

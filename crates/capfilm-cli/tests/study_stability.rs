@@ -4,10 +4,10 @@
 mod common;
 
 use capfilm::scene::Method;
+use capfilm_studies::stability::linear as lin;
+use capfilm_studies::stability::measure::{median_in, resting_pair, resting_pair_with, step_trace};
 use capfilm_studies::stability::{METHODS, PAPER_DMIN, PAPER_DT, PAPER_KP};
-use capfilm_studies::stability_linear as lin;
-use capfilm_studies::stability_measure::{median_in, resting_pair, resting_pair_with, step_trace};
-use capfilm_studies::work_precision_problems::case_e_scene;
+use capfilm_studies::work_precision::problems::case_e_scene;
 use capfilm_studies::StudyOptions;
 
 fn opts() -> StudyOptions {

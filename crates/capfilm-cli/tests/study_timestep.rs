@@ -5,7 +5,7 @@
 //! beyond the seed-to-seed spread; the overdamped model of the reproduction
 //! protocol agrees at t_end. (At t_end/10 it is measurably ahead — NBL lower
 //! by ≈ 0.025, z ≈ 5 at 6 seeds — because it drops lubrication and the
-//! contact dashpot, DESIGN §2; the study reports that, and this test does not
+//! contact dashpot, docs/DESIGN.md §2; the study reports that, and this test does not
 //! assert agreement there.)
 
 mod common;

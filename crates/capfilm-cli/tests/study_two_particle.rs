@@ -5,7 +5,7 @@
 use capfilm::scene::Method;
 use capfilm::verify::cases::{case_scene, reference_case, trajectory, EventFn};
 use capfilm::verify::two_particle::is_unavailable;
-use capfilm_studies::two_particle_study_parts::{
+use capfilm_studies::two_particle::measure::{
     inertial_gap, k1_gap, k1_sweep, k1_threshold, run_case, run_override, static_overlap, RTOL,
 };
 

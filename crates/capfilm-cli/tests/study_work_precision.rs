@@ -5,9 +5,9 @@
 mod common;
 
 use capfilm::scene::Method;
-use capfilm_studies::work_precision_problems as problems;
-use capfilm_studies::work_precision_runner::{measure, Algo, Point, Timing};
-use capfilm_studies::work_precision_summary::local_slope;
+use capfilm_studies::work_precision::problems;
+use capfilm_studies::work_precision::runner::{measure, Algo, Point, Timing};
+use capfilm_studies::work_precision::summary::local_slope;
 use capfilm_studies::StudyOptions;
 
 const T: Timing = Timing { max_reps: 1 };

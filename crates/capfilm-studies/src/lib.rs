@@ -10,42 +10,13 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod convergence;
-pub mod convergence_det;
-pub mod convergence_report;
-pub mod convergence_sde;
-pub mod convergence_text;
 pub mod performance;
-pub mod performance_methods;
-pub mod performance_neighbors;
-pub mod performance_outputs;
-pub mod performance_report;
-pub mod performance_scaling;
-pub mod performance_targets;
 pub mod report;
 pub mod reproduce;
-pub mod reproduce_claims;
-pub mod reproduce_claims_structure;
-pub mod reproduce_figures;
-pub mod reproduce_rdf;
-pub mod reproduce_results;
-pub mod reproduce_sensitivity;
 pub mod stability;
-pub mod stability_linear;
-pub mod stability_measure;
-pub mod stability_report;
 pub mod timestep;
-pub mod timestep_measure;
-pub mod timestep_report;
-pub mod two_particle_study;
-pub mod two_particle_study_output;
-pub mod two_particle_study_overrides;
-pub mod two_particle_study_parts;
+pub mod two_particle;
 pub mod work_precision;
-pub mod work_precision_ode;
-pub mod work_precision_problems;
-pub mod work_precision_runner;
-pub mod work_precision_sampling;
-pub mod work_precision_summary;
 
 use capfilm::error::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -81,7 +52,7 @@ pub fn default_out(name: &str) -> PathBuf {
 pub fn run_study(name: &str, out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     std::fs::create_dir_all(out).map_err(|e| Error::io("create the output directory", out, e))?;
     match name {
-        "two-particle" => two_particle_study::run(out, opts),
+        "two-particle" => two_particle::run(out, opts),
         "convergence" => convergence::run(out, opts),
         "work-precision" => work_precision::run(out, opts),
         "stability" => stability::run(out, opts),

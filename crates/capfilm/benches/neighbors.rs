@@ -33,7 +33,7 @@ fn neighbors(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("full_rebuild", n), &n, |b, _| {
             b.iter(|| {
                 rb.reset();
-                rb.build(&x, p, &bbox, &sim.sys.forces).unwrap()
+                rb.build(&x, p, &bbox).unwrap()
             })
         });
     }

@@ -65,8 +65,7 @@ fn main() {
     rb.policy = capfilm::scene::RebuildPolicy::EveryStep;
     let xp: Vec<[f64; 2]> = capfilm::system::as_points(&y[..p]).to_vec();
     let mut xm = xp.clone();
-    rb.build(&xm, &sim.sys.particles, &sim.sys.bbox, &sim.sys.forces)
-        .unwrap();
+    rb.build(&xm, &sim.sys.particles, &sim.sys.bbox).unwrap();
     let start = std::time::Instant::now();
     for k in 0..iters {
         match what.as_str() {
@@ -92,10 +91,7 @@ fn main() {
                     let s = 1e-9 * (((q * 7 + k * 13) % 11) as f64 / 5.0 - 1.0);
                     *a = [b[0] + s, b[1] - s];
                 }
-                black_box(
-                    rb.build(&xm, &sim.sys.particles, &sim.sys.bbox, &sim.sys.forces)
-                        .unwrap(),
-                );
+                black_box(rb.build(&xm, &sim.sys.particles, &sim.sys.bbox).unwrap());
             }
             "cells" => {
                 let gap = sim

@@ -2,7 +2,7 @@
 //! ODE), the solver and the noise together (rapier's pipeline idea): each
 //! call to [`Simulation::step`] rebuilds the frozen pair list if the policy
 //! asks, takes one accepted deterministic step, then adds the Brownian
-//! increment of that step (Euler–Maruyama splitting, DESIGN §4).
+//! increment of that step (Euler–Maruyama splitting, docs/DESIGN.md §4).
 //! Observers and outputs sit outside (`run.rs`, `studies/`).
 
 use crate::dynamics::ParticleSystem;
@@ -68,6 +68,7 @@ impl Simulation {
             s.neighbors.displacement_fraction * r_min,
             s.neighbors.skin_fraction * r_min,
             screening(r),
+            sys.forces.pair_ranges(&sys.particles),
         );
         let noise = if s.brownian.enabled {
             let kt = K_B * s.liquid.temperature_k;
@@ -146,7 +147,7 @@ impl Simulation {
         let x = crate::system::as_points(&self.y[..2 * self.n()]);
         let pl = self
             .rebuilder
-            .build(x, &self.sys.particles, &self.sys.bbox, &self.sys.forces)?;
+            .build(x, &self.sys.particles, &self.sys.bbox)?;
         self.sys.update_pairs(pl, keep);
         if keep {
             // new pairs: drop f, J and the numeric factorisation; a linear

@@ -11,21 +11,26 @@
 //! - Fig. 2 (`fig2_iof_nbl_binary.{csv,svg}`): the same for the binary
 //!   systems (80–100 first, the other two beside it);
 //! - Fig. 3 (`fig3_rdf_mono-100nm.{csv,svg}`): g(r) of the final mono 100 nm
-//!   structure ([`crate::reproduce_rdf`]);
+//!   structure ([`crate::reproduce::rdf`]);
 //! - Fig. 4a–c (`fig4{a,b,c}_rdf_<system>.{csv,svg}`): g(r) and the partials
 //!   of the three binary systems;
 //! - `snapshot_<system>.svg`: the final structure of seed 1;
 //! - `final_structure.csv`, `plateau.csv`, `reproduce.json` and `CLAIMS.md`
 //!   (every claim of the paper with our numbers and a verdict,
-//!   [`crate::reproduce_claims`]).
+//!   [`crate::reproduce::claims`]).
 //!
-//! The per-system measures are in [`crate::reproduce_results`], the CSV
-//! tables and Figs. 1–2 in [`crate::reproduce_figures`].
+//! The per-system measures are in [`crate::reproduce::results`], the CSV
+//! tables and Figs. 1–2 in [`crate::reproduce::figures`].
 
-use crate::reproduce_claims;
-use crate::reproduce_figures::{timeseries_figure, write_final_table, write_plateau_table};
-use crate::reproduce_rdf;
-use crate::reproduce_results::{curves, initial_positions, plateau, structure_stats};
+pub mod claims;
+pub mod figures;
+pub mod rdf;
+pub mod results;
+pub mod sensitivity;
+pub mod structure_claims;
+
+use crate::reproduce::figures::{timeseries_figure, write_final_table, write_plateau_table};
+use crate::reproduce::results::{curves, initial_positions, plateau, structure_stats};
 use capfilm::ensemble::{job_dir, run_jobs, EnsembleProgress, Job, SeedRun};
 use capfilm::error::{Error, Result};
 use capfilm::output::plots::snapshot;
@@ -35,8 +40,8 @@ use capfilm::system::SimBox;
 use std::path::PathBuf;
 use std::time::Instant;
 
-pub use crate::reproduce_figures::{write_csv, Field, CURVE_COLUMNS};
-pub use crate::reproduce_results::{
+pub use crate::reproduce::figures::{write_csv, Field, CURVE_COLUMNS};
+pub use crate::reproduce::results::{
     first_crossing, interp, Curves, FinalStats, Plateau, SystemResult, PLATEAU_TOLERANCE,
 };
 
@@ -221,7 +226,7 @@ pub fn reproduce(opts: &ReproduceOptions, progress: ProgressFn) -> Result<serde_
         let runs: Vec<&SeedRun> = results.iter().filter(|x| x.group == sys.name).collect();
         let finals: Vec<Vec<[f64; 2]>> = runs.iter().map(|x| x.positions.clone()).collect();
         let c = curves(&runs)?;
-        let rdf = reproduce_rdf::metrics(r, &finals, sys.binary)?;
+        let rdf = rdf::metrics(r, &finals, sys.binary)?;
         let bbox = SimBox::new(r.side, r.scene.bbox.boundary);
         if let Some(x) = finals.first() {
             snapshot(
@@ -274,19 +279,19 @@ pub fn reproduce(opts: &ReproduceOptions, progress: ProgressFn) -> Result<serde_
     }
     if opts.wants(3) {
         if let Some(s) = out_sys.iter().find(|s| s.name == "mono-100nm") {
-            files.extend(reproduce_rdf::figure3(&opts.out, s, &mono)?);
+            files.extend(rdf::figure3(&opts.out, s, &mono)?);
         }
     }
     if opts.wants(4) {
         for (k, s) in binary.iter().enumerate() {
             let letter = ["a", "b", "c"].get(k).copied().unwrap_or("x");
-            files.extend(reproduce_rdf::figure4(&opts.out, letter, s)?);
+            files.extend(rdf::figure4(&opts.out, letter, s)?);
         }
     }
     write_final_table(&opts.out.join("final_structure.csv"), &out_sys, &results)?;
     write_plateau_table(&opts.out.join("plateau.csv"), &out_sys)?;
     let wall = start.elapsed().as_secs_f64();
-    let claims = reproduce_claims::write(&opts.out.join("CLAIMS.md"), &out_sys, opts, wall)?;
+    let claims = claims::write(&opts.out.join("CLAIMS.md"), &out_sys, opts, wall)?;
     let reused = results.iter().filter(|r| r.reused).count();
     let summary = serde_json::json!({
         "protocol": PROTOCOL,

@@ -1,9 +1,9 @@
-//! Bonds and coordination (DESIGN §5).
+//! Bonds and coordination (docs/DESIGN.md §5).
 
 use crate::neighbors::pairs_within;
 use crate::system::SimBox;
 
-/// The bond criterion of DESIGN §5: centre distance L ≤ (1 + ε)(R_i + R_j),
+/// The bond criterion of docs/DESIGN.md §5: centre distance L ≤ (1 + ε)(R_i + R_j),
 /// given L² = `r2` and ε = `tolerance` (default 0.05).
 #[inline]
 pub fn is_bond(r2: f64, ri: f64, rj: f64, tolerance: f64) -> bool {

@@ -1,4 +1,4 @@
-//! Clusters: connected components of the bond graph (DESIGN §5), by
+//! Clusters: connected components of the bond graph (docs/DESIGN.md §5), by
 //! union–find.
 
 /// Cluster statistics of a bond graph.

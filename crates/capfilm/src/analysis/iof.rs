@@ -1,4 +1,4 @@
-//! Island order fraction (DESIGN §5).
+//! Island order fraction (docs/DESIGN.md §5).
 
 use super::bonds::is_bond;
 use crate::neighbors::Triangulation;
@@ -30,7 +30,7 @@ pub fn bonded_triangles(
         .count()
 }
 
-/// IOF (DESIGN §5): the fraction of Delaunay triangles (periodic, each
+/// IOF (docs/DESIGN.md §5): the fraction of Delaunay triangles (periodic, each
 /// once) whose three edges are all bonds; 0 for a dispersed system, 1 for
 /// perfect hexagonal packing. Defined as 0 when there are no triangles
 /// (N < 3 or collinear centres).

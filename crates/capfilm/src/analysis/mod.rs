@@ -1,4 +1,4 @@
-//! Structure measures (DESIGN §5): bonds and coordination, IOF, NBL
+//! Structure measures (docs/DESIGN.md §5): bonds and coordination, IOF, NBL
 //! (paper Eq. 10), g(r) and partials (paper Eq. 11), clusters, hexatic ψ6.
 //!
 //! A bond is a pair whose centre distance is ≤ (1 + ε)(R_i + R_j)
@@ -29,7 +29,7 @@ use crate::error::{Error, Result};
 use crate::neighbors::Triangulation;
 use crate::system::SimBox;
 
-/// The scalar structure measures of one configuration (DESIGN §5, §6
+/// The scalar structure measures of one configuration (docs/DESIGN.md §5, §6
 /// `timeseries.csv`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Structure {

@@ -1,4 +1,4 @@
-//! Number of bonds lacking, NBL (paper Eq. 10, DESIGN §5).
+//! Number of bonds lacking, NBL (paper Eq. 10, docs/DESIGN.md §5).
 
 /// N(k): how many particles have exactly k bonds, for k = 0..=max k.
 pub fn coordination_histogram(k: &[u32]) -> Vec<usize> {

@@ -1,5 +1,5 @@
 //! Radial distribution function g(r) and its partials (paper Eq. 11,
-//! DESIGN §5).
+//! docs/DESIGN.md §5).
 
 use crate::error::{Error, Result};
 use crate::neighbors::CellList;

@@ -1,5 +1,5 @@
 //! Structure measures on configurations whose answers are derived by hand
-//! (DESIGN §5): hexagonal and square lattices, hard-core Poisson sets.
+//! (docs/DESIGN.md §5): hexagonal and square lattices, hard-core Poisson sets.
 
 use std::f64::consts::PI;
 

@@ -1,5 +1,5 @@
 //! The first-order ODE right-hand side y' = f(t, y) of the particle system
-//! (DESIGN §2, §4), for the two dynamics models:
+//! (docs/DESIGN.md §2, §4), for the two dynamics models:
 //!
 //! - inertial (the paper): y = (x, v), 4N unknowns, x' = v, m v' = ΣF(x, v)
 //!   including Stokes drag −ζv;
@@ -311,16 +311,12 @@ impl OdeSystem for ParticleSystem {
             c.tau = tau;
             c.x.clear();
             c.x.extend_from_slice(x);
-            let lub = self
-                .forces
-                .lubrication
-                .map(|l| (l.min_gap, l.through_contact));
             damped_pairs(
                 &self.damp_consts,
                 &self.bbox,
                 as_points(x),
                 tau,
-                lub,
+                self.forces.lubrication,
                 &mut c.pairs,
             );
         }

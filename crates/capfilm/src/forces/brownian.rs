@@ -2,7 +2,7 @@
 //!
 //! per component N(0, σ²),  σ = sqrt(12π k_B T μ R / Δt) = sqrt(2 k_B T ζ / Δt)
 //!
-//! (DESIGN §2). As an increment over a step h it is the impulse
+//! (docs/DESIGN.md §2). As an increment over a step h it is the impulse
 //! sqrt(2 k_B T ζ) ΔW with ΔW ~ N(0, h): velocities change by
 //! sqrt(2 k_B T ζ)/m · ΔW (inertial), positions by sqrt(2 k_B T / ζ) · ΔW
 //! (overdamped, D = k_B T/ζ). The increments are added after each accepted
@@ -44,7 +44,7 @@ impl Brownian {
     }
 }
 
-/// σ of the random force over a step Δt: sqrt(12π k_B T μ R / Δt) (DESIGN §2).
+/// σ of the random force over a step Δt: sqrt(12π k_B T μ R / Δt) (docs/DESIGN.md §2).
 pub fn force_sigma(kt: f64, viscosity: f64, radius: f64, dt: f64) -> f64 {
     (12.0 * std::f64::consts::PI * kt * viscosity * radius / dt).sqrt()
 }

@@ -8,7 +8,7 @@
 //! writes it) and q = sqrt(ρ_l g / γ). For qL ≪ 1, K1(x) → 1/x and
 //!
 //! F = 2π γ Q_i Q_j / L                  (paper Eq. 4, corrected: the paper's
-//! extra factor q is stray and its "qL ≫ 1" should read qL ≪ 1; DESIGN §9).
+//! extra factor q is stray and its "qL ≫ 1" should read qL ≪ 1; docs/DESIGN.md §9).
 //!
 //! The potential is U = −2πγ Q_i Q_j K0(qL) (Bessel) or 2πγ Q_i Q_j ln L
 //! (asymptote), so that F = −dU/dL along the line of centres.
@@ -60,6 +60,20 @@ pub fn asymptote_error(x: f64) -> f64 {
     }
 }
 
+/// Eq. 4 (corrected): s = 2πγ Q_i Q_j / L from the pair's prefactor
+/// 2πγ Q_i Q_j and 1/L. The one formula of the 1/L force.
+#[inline(always)]
+pub fn force_asymptotic(prefactor: f64, inv_l: f64) -> f64 {
+    prefactor * inv_l
+}
+
+/// Eq. 3: s = 2πγ Q_i Q_j q K1(qL) from the pair's prefactor. The one
+/// formula of the Bessel force.
+#[inline(always)]
+pub fn force_bessel(prefactor: f64, q: f64, l: f64) -> f64 {
+    prefactor * q * k1(q * l)
+}
+
 impl Capillary {
     /// Scalar attraction s (N) and ds/dL at centre distance `l` for charges
     /// product `qq` = Q_i Q_j.
@@ -100,8 +114,8 @@ impl Capillary {
     #[inline]
     pub fn force(&self, prefactor: f64, l: f64, inv_l: f64) -> f64 {
         match self.form {
-            CapillaryForm::Asymptotic => prefactor * inv_l,
-            CapillaryForm::Bessel => prefactor * self.q * k1(self.q * l),
+            CapillaryForm::Asymptotic => force_asymptotic(prefactor, inv_l),
+            CapillaryForm::Bessel => force_bessel(prefactor, self.q, l),
         }
     }
 
@@ -184,7 +198,7 @@ mod tests {
 
     #[test]
     fn asymptote_error_matches_design_table() {
-        // DESIGN §9: qL K1(qL) = 0.99999 at 1e-3, 0.985 at 0.1, 0.60 at 1.
+        // docs/DESIGN.md §9: qL K1(qL) = 0.99999 at 1e-3, 0.985 at 0.1, 0.60 at 1.
         assert!((asymptote_error(1e-3) - 3.8e-6).abs() < 1e-6);
         assert!((asymptote_error(0.1) - 0.0151).abs() < 5e-4);
         assert!((asymptote_error(1.0) - 0.398).abs() < 1e-3);

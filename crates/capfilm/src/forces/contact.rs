@@ -4,7 +4,7 @@
 //!
 //! β = −ln e / sqrt(π² + ln² e) from the restitution coefficient e, m_ij the
 //! reduced mass, v_n = (v_j − v_i)·n the relative normal velocity (negative on
-//! approach). The dashpot acts in overlap only (DESIGN §2). Potential ½ k_p δ².
+//! approach). The dashpot acts in overlap only (docs/DESIGN.md §2). Potential ½ k_p δ².
 
 use super::PairTerm;
 
@@ -24,6 +24,12 @@ pub fn beta_from_restitution(e: f64) -> f64 {
 }
 
 impl Contact {
+    /// Whether the contact acts at surface gap `gap` (overlap only).
+    #[inline(always)]
+    pub fn acts(gap: f64) -> bool {
+        gap < 0.0
+    }
+
     /// Dashpot coefficient c = 2β sqrt(m_ij k_p) in kg/s.
     #[inline]
     pub fn damping(&self, m_red: f64) -> f64 {
@@ -33,7 +39,7 @@ impl Contact {
     /// Pair term (s > 0 attracts) at surface gap `gap` = L − R_i − R_j.
     #[inline]
     pub fn term(&self, gap: f64, vn: f64, m_red: f64) -> PairTerm {
-        if gap >= 0.0 {
+        if !Self::acts(gap) {
             return PairTerm::default();
         }
         let delta = -gap;
@@ -49,16 +55,16 @@ impl Contact {
     /// coefficient `c` (0 without damping): the hot path of the force loop.
     #[inline]
     pub fn force(&self, gap: f64, vn: f64, c: f64) -> f64 {
-        if gap >= 0.0 {
-            0.0
-        } else {
+        if Self::acts(gap) {
             self.spring * gap + c * vn
+        } else {
+            0.0
         }
     }
 
     /// ½ k_p δ² in overlap.
     pub fn potential(&self, gap: f64) -> f64 {
-        if gap < 0.0 {
+        if Self::acts(gap) {
             0.5 * self.spring * gap * gap
         } else {
             0.0

@@ -15,7 +15,7 @@
 //! are computed once per neighbour build.
 
 use super::kernel::delta;
-use super::ForceField;
+use super::{Contact, ForceField, Lubrication};
 use crate::neighbors::pairlist::PairList;
 use crate::system::{Particles, SimBox};
 
@@ -117,14 +117,15 @@ pub struct DampedPair {
 
 /// The damped pairs at positions `x` over `tau` (in the order of `consts`),
 /// with damping coefficient c = dashpot (overlap) + lubrication (where it
-/// acts), the formulas of [`ForceField::pair_damping`]; pairs with c = 0
+/// acts), the coefficients of `Contact::damping` and
+/// `Lubrication::coefficient` over m_ij; pairs with c = 0
 /// are left out. `through` keeps lubrication on in overlap.
 pub fn damped_pairs(
     consts: &[DampConst],
     bbox: &SimBox,
     x: &[[f64; 2]],
     tau: f64,
-    lub: Option<(f64, bool)>,
+    lub: Option<Lubrication>,
     out: &mut Vec<DampedPair>,
 ) {
     out.clear();
@@ -140,14 +141,10 @@ fn damped_pairs_in<const PER: bool>(
     bbox: &SimBox,
     x: &[[f64; 2]],
     tau: f64,
-    lub: Option<(f64, bool)>,
+    lub: Option<Lubrication>,
     out: &mut Vec<DampedPair>,
 ) {
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
-    let (lub_on, min_gap, through) = match lub {
-        Some((m, t)) => (true, m, t),
-        None => (false, 0.0, false),
-    };
     // the same rate gives the same factor: mono-disperse contacts share one
     let mut memo = (f64::NAN, 0.0);
     for d in consts {
@@ -158,9 +155,11 @@ fn damped_pairs_in<const PER: bool>(
         }
         let l = l2.sqrt();
         let gap = l - d.rsum;
-        let mut rate = if gap < 0.0 { d.dash_rate } else { 0.0 };
-        if lub_on && !(gap >= d.range || (gap <= 0.0 && !through)) {
-            rate += d.lub_rate / gap.max(min_gap);
+        let mut rate = if Contact::acts(gap) { d.dash_rate } else { 0.0 };
+        if let Some(lu) = &lub {
+            if lu.acts(gap, d.range) {
+                rate += d.lub_rate / lu.floored(gap);
+            }
         }
         if rate == 0.0 {
             continue;

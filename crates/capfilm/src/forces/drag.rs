@@ -1,4 +1,4 @@
-//! Stokes drag on each particle: F = −6π μ R v = −ζ v (DESIGN §2).
+//! Stokes drag on each particle: F = −6π μ R v = −ζ v (docs/DESIGN.md §2).
 //! In the inertial model it enters m v' = ΣF; in the overdamped model ζ is
 //! the mobility's inverse, ζ r' = ΣF.
 

@@ -24,7 +24,7 @@
 //! and every position-independent quantity of a pair is a [`PairConst`]
 //! computed once per neighbour build.
 
-use super::{drag, ForceField, PairConst};
+use super::{capillary, drag, Contact, ForceField, Lubrication, PairConst, Vdw};
 use crate::neighbors::pairlist::{PairList, CAPILLARY, SHORT};
 use crate::system::{round_even, Particles, SimBox};
 use rayon::prelude::*;
@@ -37,20 +37,16 @@ use rayon::prelude::*;
 /// the parallel path only starts beyond N ≈ 55000.
 pub const PAR_MIN_PAIRS: usize = 131_072;
 
-/// The force law's loop-invariant switches and constants.
+/// The force law's loop-invariant switches and the short-range laws
+/// (small `Copy` values, so the loop holds them in registers).
 #[derive(Clone, Copy, Debug)]
 struct Law {
     cap: bool,
     bessel: bool,
     q: f64,
-    contact: bool,
-    spring: f64,
-    vdw: bool,
-    vdw_min: f64,
-    vdw_cut: f64,
-    lub: bool,
-    lub_min: f64,
-    through: bool,
+    contact: Option<Contact>,
+    vdw: Option<Vdw>,
+    lub: Option<Lubrication>,
 }
 
 impl Law {
@@ -60,20 +56,15 @@ impl Law {
             cap: cap.is_some(),
             bessel: cap.is_some_and(|c| c.form == super::CapillaryForm::Bessel),
             q: cap.map_or(0.0, |c| c.q),
-            contact: ff.contact.is_some(),
-            spring: ff.contact.map_or(0.0, |c| c.spring),
-            vdw: ff.vdw.is_some(),
-            vdw_min: ff.vdw.map_or(0.0, |v| v.min_gap),
-            vdw_cut: ff.vdw.map_or(0.0, |v| v.cutoff_gap),
-            lub: ff.lubrication.is_some(),
-            lub_min: ff.lubrication.map_or(0.0, |l| l.min_gap),
-            through: ff.lubrication.is_some_and(|l| l.through_contact),
+            contact: ff.contact,
+            vdw: ff.vdw,
+            lub: ff.lubrication,
         }
     }
 
     /// The scalar pair force s (> 0 attracts), the formulas of each force's
-    /// `force` function (capillary, contact, vdw, lubrication) in the order
-    /// of [`ForceField::pair_force`]. `vn` is `None` without velocities.
+    /// `force` function, summed in the order capillary, contact, vdw,
+    /// lubrication. `vn` is `None` without velocities.
     #[inline(always)]
     fn s<const BES: bool>(
         &self,
@@ -86,34 +77,21 @@ impl Law {
         let mut s = 0.0;
         if self.cap && flags & CAPILLARY != 0 {
             s += if BES {
-                c.capillary * self.q * super::capillary::k1(self.q * l)
+                capillary::force_bessel(c.capillary, self.q, l)
             } else {
-                c.capillary * inv_l
+                capillary::force_asymptotic(c.capillary, inv_l)
             };
         }
         if flags & SHORT != 0 {
             let gap = l - c.rsum;
-            if self.contact {
-                s += if gap >= 0.0 {
-                    0.0
-                } else {
-                    self.spring * gap + c.dashpot * vn.unwrap_or(0.0)
-                };
+            if let Some(ct) = &self.contact {
+                s += ct.force(gap, vn.unwrap_or(0.0), c.dashpot);
             }
-            if self.vdw {
-                s += if gap >= self.vdw_cut {
-                    0.0
-                } else {
-                    let d = gap.max(self.vdw_min);
-                    c.vdw / (d * d)
-                };
+            if let Some(w) = &self.vdw {
+                s += w.force(gap, c.vdw);
             }
-            if let (true, Some(vn)) = (self.lub, vn) {
-                s += if gap >= c.lubrication_range || (gap <= 0.0 && !self.through) {
-                    0.0
-                } else {
-                    c.lubrication * vn / gap.max(self.lub_min)
-                };
+            if let (Some(lu), Some(vn)) = (&self.lub, vn) {
+                s += lu.force(gap, vn, c.lubrication, c.lubrication_range);
             }
         }
         s

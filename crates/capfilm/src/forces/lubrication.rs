@@ -4,7 +4,7 @@
 //!
 //! with v_n = (v_j − v_i)·n (negative on approach, so F is repulsive then),
 //! the gap d floored at d_min; in overlap the contact dashpot takes over,
-//! unless `through_contact` keeps it acting with d = d_min (DESIGN §2).
+//! unless `through_contact` keeps it acting with d = d_min (docs/DESIGN.md §2).
 
 use super::PairTerm;
 
@@ -22,14 +22,28 @@ pub struct Lubrication {
 }
 
 impl Lubrication {
+    /// Whether the force acts at surface gap `gap` for a pair of range
+    /// d_lub = `range`: inside the range, and in overlap only with
+    /// `through_contact`. The one statement of the cut-off.
+    #[inline(always)]
+    pub fn acts(&self, gap: f64, range: f64) -> bool {
+        !(gap >= range || (gap <= 0.0 && !self.through_contact))
+    }
+
+    /// The gap the force sees: max(d, d_min).
+    #[inline(always)]
+    pub fn floored(&self, gap: f64) -> f64 {
+        gap.max(self.min_gap)
+    }
+
     /// Damping coefficient c = 6πμ R_ij² / max(d, d_min) (kg/s) where the
     /// force acts, else 0.
     #[inline]
     pub fn coefficient(&self, gap: f64, r_red: f64) -> f64 {
-        if gap >= self.range_factor * r_red || (gap <= 0.0 && !self.through_contact) {
+        if !self.acts(gap, self.range_factor * r_red) {
             return 0.0;
         }
-        self.six_pi_mu * r_red * r_red / gap.max(self.min_gap)
+        self.six_pi_mu * r_red * r_red / self.floored(gap)
     }
 
     /// 6πμ R_ij², the pair's prefactor, and its range d_lub.
@@ -41,10 +55,10 @@ impl Lubrication {
     /// The force alone from the prefactor and range: the hot path.
     #[inline]
     pub fn force(&self, gap: f64, vn: f64, prefactor: f64, range: f64) -> f64 {
-        if gap >= range || (gap <= 0.0 && !self.through_contact) {
+        if !self.acts(gap, range) {
             return 0.0;
         }
-        prefactor * vn / gap.max(self.min_gap)
+        prefactor * vn / self.floored(gap)
     }
 
     /// Pair term (s > 0 attracts) at gap `gap`, normal velocity `vn`.

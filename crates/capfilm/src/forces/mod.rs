@@ -27,6 +27,7 @@ pub mod vertical;
 mod tests_kernel;
 
 use crate::neighbors::pairlist::{PairList, CAPILLARY, SHORT};
+use crate::neighbors::rebuild::PairRanges;
 use crate::system::{Particles, SimBox};
 use rayon::prelude::*;
 
@@ -107,6 +108,15 @@ impl ForceField {
         g
     }
 
+    /// What the neighbour rebuilder needs of the field, for particles `p`.
+    pub fn pair_ranges(&self, p: &Particles) -> PairRanges {
+        PairRanges {
+            capillary: self.capillary.is_some(),
+            short_range: self.has_short_range(),
+            short_gap: self.short_range_gap(0.5 * p.max_radius()),
+        }
+    }
+
     /// Whether any short-range force is on.
     pub fn has_short_range(&self) -> bool {
         self.contact.is_some() || self.vdw.is_some() || self.lubrication.is_some()
@@ -136,13 +146,13 @@ impl ForceField {
             let (ri, rj) = (p.radius[i], p.radius[j]);
             let rsum = ri + rj;
             let gap = l - rsum;
-            if gap < 0.0 {
+            if Contact::acts(gap) {
                 if let Some(c) = &self.contact {
                     let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
                     t += c.term(gap, vn.unwrap_or(0.0), m_red);
                 }
             }
-            let in_vdw = self.vdw.is_some_and(|v| gap < v.cutoff_gap);
+            let in_vdw = self.vdw.is_some_and(|v| v.acts(gap));
             let lub = match (&self.lubrication, vn) {
                 (Some(lu), Some(vn)) => Some((lu, vn)),
                 _ => None,
@@ -180,32 +190,6 @@ impl ForceField {
                 }
             })
             .collect()
-    }
-
-    /// The scalar pair force s (> 0 attracts) alone, from the pair's
-    /// constants: the hot path of [`ForceField::eval`], the same formulas as
-    /// [`ForceField::pair_term`] without the derivatives.
-    #[inline]
-    pub fn pair_force(&self, c: &PairConst, flags: u8, l: f64, inv_l: f64, vn: Option<f64>) -> f64 {
-        let mut s = 0.0;
-        if flags & CAPILLARY != 0 {
-            if let Some(cap) = &self.capillary {
-                s += cap.force(c.capillary, l, inv_l);
-            }
-        }
-        if flags & SHORT != 0 {
-            let gap = l - c.rsum;
-            if let Some(ct) = &self.contact {
-                s += ct.force(gap, vn.unwrap_or(0.0), c.dashpot);
-            }
-            if let Some(v) = &self.vdw {
-                s += v.force(gap, c.vdw);
-            }
-            if let (Some(lu), Some(vn)) = (&self.lubrication, vn) {
-                s += lu.force(gap, vn, c.lubrication, c.lubrication_range);
-            }
-        }
-        s
     }
 
     /// Jacobian blocks of every pair (see [`PairBlocks`]):
@@ -273,28 +257,6 @@ impl ForceField {
         } else {
             out.iter_mut().enumerate().for_each(|(k, b)| block(k, b));
         }
-    }
-
-    /// Velocity-damping coefficient of pair k (dashpot in overlap plus
-    /// lubrication), kg/s: ∂s/∂v_n. Used by the implicit damping splitting.
-    #[inline]
-    pub fn pair_damping(&self, p: &Particles, flags: u8, i: usize, j: usize, l: f64) -> f64 {
-        if flags & SHORT == 0 {
-            return 0.0;
-        }
-        let (ri, rj) = (p.radius[i], p.radius[j]);
-        let rsum = ri + rj;
-        let gap = l - rsum;
-        let mut c = 0.0;
-        if let Some(ct) = &self.contact {
-            if gap < 0.0 {
-                c += ct.damping(p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]));
-            }
-        }
-        if let Some(lu) = &self.lubrication {
-            c += lu.coefficient(gap, ri * rj / rsum);
-        }
-        c
     }
 
     /// Magnitude of each force family's total on particle `i` (fault

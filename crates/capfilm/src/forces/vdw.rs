@@ -4,7 +4,7 @@
 //! F = A R_ij / (6 d²),   R_ij = R_i R_j / (R_i + R_j),   attractive,
 //!
 //! with the surface gap d floored at d_min (so the force is constant in
-//! overlap) and cut off for d ≥ d_cut (DESIGN §2). Potential
+//! overlap) and cut off for d ≥ d_cut (docs/DESIGN.md §2). Potential
 //! U = −A R_ij/6 (1/d − 1/d_cut) for d_min ≤ d < d_cut, continued linearly
 //! below d_min.
 
@@ -22,10 +22,16 @@ pub struct Vdw {
 }
 
 impl Vdw {
+    /// Whether the attraction acts at surface gap `gap` (below the cut-off).
+    #[inline(always)]
+    pub fn acts(&self, gap: f64) -> bool {
+        gap < self.cutoff_gap
+    }
+
     /// Pair term at surface gap `gap` for reduced radius `r_red`.
     #[inline]
     pub fn term(&self, gap: f64, r_red: f64) -> PairTerm {
-        if gap >= self.cutoff_gap {
+        if !self.acts(gap) {
             return PairTerm::default();
         }
         if gap > self.min_gap {
@@ -53,7 +59,7 @@ impl Vdw {
     /// The force alone from the prefactor: the hot path of the force loop.
     #[inline]
     pub fn force(&self, gap: f64, prefactor: f64) -> f64 {
-        if gap >= self.cutoff_gap {
+        if !self.acts(gap) {
             return 0.0;
         }
         let d = gap.max(self.min_gap);
@@ -62,7 +68,7 @@ impl Vdw {
 
     /// Potential (J), zero at the cut-off.
     pub fn potential(&self, gap: f64, r_red: f64) -> f64 {
-        if gap >= self.cutoff_gap {
+        if !self.acts(gap) {
             return 0.0;
         }
         let a = self.hamaker * r_red / 6.0;

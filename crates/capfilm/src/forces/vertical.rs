@@ -2,7 +2,7 @@
 //!
 //! F_z = −2π γ R sin φ sin(θ + φ)   (paper Eq. 2, corrected: the paper writes
 //! sin θ sin(θ + φ); the first factor is the contact-line radius R sin φ over
-//! R, DESIGN §9). Out of plane: reported in the summary, not integrated by
+//! R, docs/DESIGN.md §9). Out of plane: reported in the summary, not integrated by
 //! the 2D model.
 
 /// F_z in N (negative: pulls the particle into the film).

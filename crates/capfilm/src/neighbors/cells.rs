@@ -1,4 +1,4 @@
-//! Cell list for short-range pairs (DESIGN §3: contact, van der Waals and
+//! Cell list for short-range pairs (docs/DESIGN.md §3: contact, van der Waals and
 //! lubrication act between all pairs within their short range).
 //!
 //! Square cells of side ≥ the cut-off r_c: any pair closer than r_c lies in

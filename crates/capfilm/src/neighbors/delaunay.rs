@@ -1,4 +1,4 @@
-//! Delaunay triangulation of the particle centres with spade (DESIGN §3),
+//! Delaunay triangulation of the particle centres with spade (docs/DESIGN.md §3),
 //! periodic by ghost copies.
 //!
 //! ## Periodic boundary: ghosts and the margin rule

@@ -1,4 +1,4 @@
-//! Which pairs interact (DESIGN §3): the Delaunay triangulation of the
+//! Which pairs interact (docs/DESIGN.md §3): the Delaunay triangulation of the
 //! particle centres (capillary neighbours, with optional screening) and a
 //! cell list (short-range pairs: contact, van der Waals, lubrication).
 //!
@@ -10,7 +10,7 @@
 //!   after [`Screening`].
 //! - [`pairs_within`] / [`CellList`]: all pairs closer than a cut-off, O(N).
 //!
-//! ## Screening rule (DESIGN §3, after Uzi, Ostrovski & Levy)
+//! ## Screening rule (docs/DESIGN.md §3, after Uzi, Ostrovski & Levy)
 //!
 //! Uzi, Ostrovski & Levy screen the lateral capillary interaction of two
 //! Delaunay neighbours when a third particle stands between them; their
@@ -24,7 +24,7 @@
 //! the pair; the diametral disk is the natural "between" region (every point
 //! of it sees ij under an angle ≥ 90°), and the rule has no free parameter.
 //! [`Screening::None`] keeps every Delaunay edge (the un-screened variant
-//! DESIGN §3 asks to keep as an option).
+//! docs/DESIGN.md §3 asks to keep as an option).
 
 mod cells;
 mod delaunay;
@@ -44,7 +44,7 @@ pub use flips::FlipMesh;
 pub use screening::{capillary_edges, Screening};
 
 /// A Delaunay triangulation of particle centres, as flat sorted index lists
-/// (DESIGN §3).
+/// (docs/DESIGN.md §3).
 ///
 /// - `edges`: every Delaunay neighbour pair once, `[i, j]` with `i < j`,
 ///   sorted lexicographically (flat and sorted for locality in force loops).

@@ -1,4 +1,4 @@
-//! When and how the frozen pair list is rebuilt (DESIGN §3).
+//! When and how the frozen pair list is rebuilt (docs/DESIGN.md §3).
 //!
 //! Two lists with two triggers, both checked between steps only:
 //! - the capillary pairs (periodic Delaunay of the centres, screened) are
@@ -15,7 +15,7 @@
 //!   missing: the list is exact (the Verlet-list argument, with the sharper
 //!   two-largest-displacements trigger instead of 2 max |Δx|). Checked at
 //!   every step of a run against a fresh `pairs_within` by the performance
-//!   study (`studies::performance_neighbors`).
+//!   study (`capfilm study performance`, part (e)).
 //! - a re-triangulation first tries to repair the previous triangulation by
 //!   edge flips (`flips.rs`, exact Delaunay again, ~5× cheaper than spade at
 //!   N = 2000) and triangulates afresh with spade when that fails (a
@@ -29,14 +29,29 @@
 use super::pairlist::PairList;
 use super::{capillary_edges, delaunay_with_info, pairs_within, FlipMesh, Screening};
 use crate::error::Result;
-use crate::forces::ForceField;
 use crate::scene::RebuildPolicy;
 use crate::system::{Particles, SimBox};
+
+/// What the rebuilder needs to know of the force field: which lists exist
+/// and how far the short-range forces reach (filled by
+/// `ForceField::pair_ranges`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairRanges {
+    /// The capillary force is on (a triangulation is needed).
+    pub capillary: bool,
+    /// Some short-range force (contact, vdW, lubrication) is on.
+    pub short_range: bool,
+    /// Reach of the short-range forces in surface gap, for the largest
+    /// reduced radius of the scene, m (`ForceField::short_range_gap`).
+    pub short_gap: f64,
+}
 
 /// Rebuild policy and bookkeeping.
 #[derive(Clone, Debug)]
 pub struct Rebuilder {
     pub policy: RebuildPolicy,
+    /// Which lists to build and the short-range reach (fixed for a run).
+    pub ranges: PairRanges,
     /// Displacement that triggers a new triangulation, m.
     pub threshold: f64,
     /// Skin of the short-range list, m (rebuilt at half of it).
@@ -100,9 +115,16 @@ fn moved_more_than(x: &[[f64; 2]], reference: &[[f64; 2]], d: f64) -> bool {
 }
 
 impl Rebuilder {
-    pub fn new(policy: RebuildPolicy, threshold: f64, skin: f64, screening: Screening) -> Self {
+    pub fn new(
+        policy: RebuildPolicy,
+        threshold: f64,
+        skin: f64,
+        screening: Screening,
+        ranges: PairRanges,
+    ) -> Self {
         Rebuilder {
             policy,
+            ranges,
             threshold,
             skin,
             screening,
@@ -132,16 +154,11 @@ impl Rebuilder {
 
     /// Rebuild the stale parts (both after `reset`) at positions `x` (state
     /// positions, unwrapped) and return the merged pair list.
-    pub fn build(
-        &mut self,
-        x: &[[f64; 2]],
-        p: &Particles,
-        bbox: &SimBox,
-        ff: &ForceField,
-    ) -> Result<PairList> {
+    pub fn build(&mut self, x: &[[f64; 2]], p: &Particles, bbox: &SimBox) -> Result<PairList> {
+        let ranges = self.ranges;
         let n = x.len();
         if self.tri_stale(x) {
-            self.cap = if ff.capillary.is_some() {
+            self.cap = if ranges.capillary {
                 let repaired = self
                     .mesh
                     .as_mut()
@@ -170,14 +187,13 @@ impl Rebuilder {
             self.builds += 1;
         }
         if self.short_stale(x) {
-            self.short = if ff.has_short_range() {
-                let r_red_max = 0.5 * p.max_radius();
+            self.short = if ranges.short_range {
                 let skin = if self.policy == RebuildPolicy::EveryStep {
                     0.0
                 } else {
                     self.skin
                 };
-                pairs_within(x, &p.radius, bbox, ff.short_range_gap(r_red_max) + skin)
+                pairs_within(x, &p.radius, bbox, ranges.short_gap + skin)
             } else {
                 Vec::new()
             };

@@ -1,5 +1,5 @@
 //! Screening of the capillary interaction between Delaunay neighbours
-//! (DESIGN §3; the rule and its rationale are in the `neighbors` module
+//! (docs/DESIGN.md §3; the rule and its rationale are in the `neighbors` module
 //! documentation).
 
 use super::Triangulation;

@@ -1,5 +1,5 @@
 //! `capfilm run`: the main job. Drives a [`Simulation`] to `t_end`, observes
-//! the structure at the output times, and writes the outputs of DESIGN §6:
+//! the structure at the output times, and writes the outputs of docs/DESIGN.md §6:
 //! `scene.resolved.toml`, `timeseries.csv`, `trajectory.xyz`, `final.csv`,
 //! `rdf.csv`, `summary.json`, SVG figures and checkpoints.
 //!

@@ -1,5 +1,5 @@
 //! The scene file (TOML): every key optional, defaults = the paper's Table 1
-//! for the mono-disperse 100 nm system (DESIGN.md §8). Unknown keys are
+//! for the mono-disperse 100 nm system (docs/DESIGN.md §8). Unknown keys are
 //! rejected. `resolve` turns a parsed scene into a checked [`Resolved`]
 //! scene with derived values (box side, species of each particle).
 

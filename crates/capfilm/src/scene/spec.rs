@@ -194,7 +194,7 @@ pub struct LubricationSpec {
     pub enabled: bool,
     /// Gap floor d_min of the 1/d law.
     pub min_gap_m: f64,
-    /// Range d_lub in units of the reduced radius R_ij (DESIGN: d_lub = R_ij).
+    /// Range d_lub in units of the reduced radius R_ij (docs/DESIGN.md §2: d_lub = R_ij).
     pub range_over_reduced_radius: f64,
     /// Keep lubrication on through contact (gap floored at `min_gap_m`).
     pub through_contact: bool,
@@ -229,7 +229,7 @@ impl Default for BrownianSpec {
     }
 }
 
-/// Dynamics model (DESIGN.md §2).
+/// Dynamics model (docs/DESIGN.md §2).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum DynamicsModel {
@@ -253,7 +253,7 @@ impl Default for DynamicsSpec {
     }
 }
 
-/// Integration method (DESIGN.md §4).
+/// Integration method (docs/DESIGN.md §4).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Hash)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {

@@ -1,5 +1,5 @@
 //! Event location (contact onset, two-particle contact time) with a
-//! *relative* time tolerance (DESIGN §4): SI times are ~1e-7 s, so an
+//! *relative* time tolerance (docs/DESIGN.md §4): SI times are ~1e-7 s, so an
 //! absolute tolerance of a few ε would limit contact times to ~1e-9
 //! relative.
 //!

@@ -1,4 +1,4 @@
-//! Time integration of the first-order ODE y' = f(t, y) (DESIGN §4).
+//! Time integration of the first-order ODE y' = f(t, y) (docs/DESIGN.md §4).
 //!
 //! As in diffsol, a solver does not own the loop or the state: `step`
 //! advances one accepted step of the caller's `(t, y)`, and the caller may

@@ -1,4 +1,4 @@
-//! Brownian increments for the Euler–Maruyama splitting (DESIGN §4).
+//! Brownian increments for the Euler–Maruyama splitting (docs/DESIGN.md §4).
 //!
 //! The deterministic step of size h is attempted and accepted or rejected on
 //! its own error estimate; only after acceptance the increment

@@ -324,8 +324,9 @@ fn system_at(r: &Resolved, y: &[f64]) -> Result<crate::dynamics::ParticleSystem>
         1.0,
         1.0,
         crate::setup::screening(r),
+        sys.forces.pair_ranges(&sys.particles),
     );
-    let pl = rb.build(&x, &sys.particles, &sys.bbox, &sys.forces)?;
+    let pl = rb.build(&x, &sys.particles, &sys.bbox)?;
     sys.set_pairs(pl);
     Ok(sys)
 }

@@ -1,0 +1,377 @@
+//! `capfilm study performance`: what the paper scene costs, with which
+//! method it is cheapest at matching accuracy, how the cost grows with N,
+//! where the time goes, how much memory it takes, and whether the neighbour
+//! lists the rebuild policy uses are the ones a full rebuild would give.
+//! Writes `REPORT.md`, CSVs and SVGs (default `validation/performance/`).
+//!
+//! Parts: (a) methods at matching observables (`methods`),
+//! (b) scaling in N (`scaling`), (c) the time split of the
+//! reference run, (d) peak memory, (e) neighbour-list exactness and
+//! staleness (`neighbors`), (f) what limits the adaptive
+//! solvers. Wall times are measured in this process, one run after another;
+//! on a shared machine they carry the load of the moment (stated in the
+//! report with the load average). The CSVs and figures are written by
+//! `outputs`, `REPORT.md` by `report`.
+
+pub mod methods;
+pub mod neighbors;
+pub mod outputs;
+pub mod report;
+pub mod scaling;
+pub mod targets;
+
+use crate::performance::methods::{
+    adaptive_diagnostics, candidates, scene_for, stiffest, timed_run, walk_ladder,
+    AdaptiveDiagnostics, Reference, RunResult,
+};
+use crate::performance::neighbors::{delaunay_staleness, short_list_exactness, DelaunayStaleness};
+use crate::performance::outputs::write_outputs;
+use crate::performance::report::write_report;
+use crate::performance::scaling::{scaling_point, vm_hwm_kb, ScalingPoint};
+use crate::report::{loglog_fit, sci};
+use crate::StudyOptions;
+use capfilm::ensemble::mean_sd;
+use capfilm::error::{Error, Result};
+use serde_json::json;
+use std::path::Path;
+
+/// LAMMPS reference (issue text): 2000 particles, 1/L to 2 µm, Brownian at
+/// Δt = 1e-10 s on one core: ~1.05 ms/step.
+pub(super) const LAMMPS_PARTICLE_STEPS_PER_S: f64 = 1.9e6;
+/// Reference step of the paper.
+const DT_REF: f64 = 1e-10;
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
+}
+
+pub(super) fn opt(x: Option<f64>, d: usize) -> String {
+    x.map_or("failed".into(), |v| sci(v, d))
+}
+
+fn progress(msg: &str) {
+    eprintln!("study performance: {msg}");
+}
+
+/// Run the study into `out`; returns its headline figures.
+pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
+    let quick = opts.quick;
+    let load_before = load_average();
+    let threads = rayon::current_num_threads();
+    let (n, t_end, interval) = if quick {
+        (60usize, 1e-7, 1e-8)
+    } else {
+        (2000usize, 1e-5, 1e-7)
+    };
+    let seeds: u64 = 4;
+    let mut common: Vec<String> = vec![
+        format!("output.t_end_s={t_end:e}"),
+        format!("output.interval_s={interval:e}"),
+    ];
+    if quick {
+        common.push("particles.coverage=0.2".into());
+    }
+    common.extend(opts.sets.iter().cloned());
+    let scratch = out.join(".runs");
+    std::fs::create_dir_all(&scratch)
+        .map_err(|e| Error::io("create the scratch directory", &scratch, e))?;
+
+    // (a) reference on `seeds` seeds
+    let mut reference_runs = Vec::new();
+    for seed in 1..=seeds {
+        let r = scene_for(
+            n,
+            &common,
+            &["solver.method=verlet".to_string()],
+            "dt_s",
+            DT_REF,
+            seed,
+        )?;
+        let res = timed_run(&r, "verlet inertial (reference)", "dt_s", DT_REF, &scratch);
+        progress(&format!(
+            "reference seed {seed}: {} s, IOF {:.4}, NBL {:.4}{}",
+            opt(res.wall_s, 3),
+            res.iof,
+            res.nbl,
+            res.error
+                .as_deref()
+                .map_or(String::new(), |e| format!(" ({e})"))
+        ));
+        reference_runs.push(res);
+    }
+    let reference = Reference::from_runs(&reference_runs)?;
+    for r in reference_runs.iter_mut() {
+        r.matches = r.wall_s.map(|_| reference.matches(r.iof, r.nbl));
+    }
+    let ref1 = reference_runs[0].clone();
+    // the median over the reference seeds: the machine is shared, and one
+    // run's wall time can be 1.6× another's at identical work
+    let ref_wall = {
+        let mut w: Vec<f64> = reference_runs.iter().filter_map(|r| r.wall_s).collect();
+        if w.is_empty() {
+            reference.wall_s.0
+        } else {
+            capfilm::ensemble::median(&mut w)
+        }
+    };
+    // a rung 3× slower than the reference cannot win: tighter rungs are skipped
+    let give_up = 3.0 * ref_wall;
+    let mut ladder_runs: Vec<RunResult> = Vec::new();
+    for c in candidates(quick) {
+        let mut log = |r: &RunResult| {
+            progress(&format!(
+                "{} {} = {:e}: {} s, IOF {:.4}, NBL {:.4}, match {:?}{}",
+                r.label,
+                r.knob,
+                r.value,
+                opt(r.wall_s, 3),
+                r.iof,
+                r.nbl,
+                r.matches,
+                r.error
+                    .as_deref()
+                    .map_or(String::new(), |e| format!(" ({e})"))
+            ))
+        };
+        ladder_runs.extend(walk_ladder(
+            &c, n, &common, &reference, give_up, &scratch, &mut log,
+        )?);
+    }
+    // fastest matching run (the reference itself is a candidate)
+    let mut all: Vec<&RunResult> = vec![&ref1];
+    all.extend(
+        ladder_runs
+            .iter()
+            .filter(|r| r.matches == Some(true) && r.eligible),
+    );
+    let fastest = all
+        .iter()
+        .copied()
+        .filter(|r| r.wall_s.is_some())
+        .min_by(|a, b| {
+            a.wall_s
+                .unwrap_or(f64::MAX)
+                .total_cmp(&b.wall_s.unwrap_or(f64::MAX))
+        })
+        .cloned()
+        .unwrap_or_else(|| ref1.clone());
+    // validate the fastest on the other seeds
+    let mut fastest_seeds = vec![fastest.clone()];
+    if fastest.label != ref1.label {
+        let c = candidates(quick)
+            .into_iter()
+            .find(|c| c.label == fastest.label)
+            .ok_or_else(|| Error::Solver("performance study: lost the fastest candidate".into()))?;
+        for seed in 2..=seeds {
+            let r = scene_for(n, &common, &c.sets, c.knob, fastest.value, seed)?;
+            let mut res = timed_run(&r, c.label, c.knob, fastest.value, &scratch);
+            res.matches = res.wall_s.map(|_| reference.matches(res.iof, res.nbl));
+            progress(&format!(
+                "validation {} seed {seed}: {} s, IOF {:.4}, NBL {:.4}",
+                res.label,
+                opt(res.wall_s, 3),
+                res.iof,
+                res.nbl
+            ));
+            fastest_seeds.push(res);
+        }
+    }
+    let fs_ok: Vec<&RunResult> = fastest_seeds
+        .iter()
+        .filter(|r| r.wall_s.is_some())
+        .collect();
+    let fs_iof = mean_sd(&fs_ok.iter().map(|r| r.iof).collect::<Vec<_>>());
+    let fs_nbl = mean_sd(&fs_ok.iter().map(|r| r.nbl).collect::<Vec<_>>());
+    let fs_wall = mean_sd(
+        &fs_ok
+            .iter()
+            .map(|r| r.wall_s.unwrap_or(0.0))
+            .collect::<Vec<_>>(),
+    );
+    // seed means agree within 2 standard errors of their difference
+    let k = fs_ok.len().max(1) as f64;
+    let se =
+        |a: (f64, f64), b: (f64, f64)| (a.1 * a.1 / reference.seeds as f64 + b.1 * b.1 / k).sqrt();
+    let seed_means_agree = (fs_iof.0 - reference.iof.0).abs()
+        <= 2.0 * se(reference.iof, fs_iof).max(1e-3)
+        && (fs_nbl.0 - reference.nbl.0).abs() <= 2.0 * se(reference.nbl, fs_nbl).max(1e-3);
+    let hwm_methods = vm_hwm_kb();
+
+    // (f) what limits the adaptive solvers: diagnostics on the early phase,
+    // and on variants of the scene with the non-smooth parts removed one by
+    // one (same tolerance)
+    let t_diag = if quick { 2e-8 } else { 1e-6 };
+    let mut diags: Vec<AdaptiveDiagnostics> = Vec::new();
+    let mut diag_cases: Vec<(String, Vec<String>, f64)> = Vec::new();
+    for c in candidates(quick).into_iter().filter(|c| c.adaptive) {
+        let tried: Vec<&RunResult> = ladder_runs.iter().filter(|r| r.label == c.label).collect();
+        let Some(last) = tried.last() else { continue };
+        diag_cases.push((c.label.to_string(), c.sets.clone(), last.value));
+        if c.label == "rosenbrock overdamped" {
+            let mut v = c.sets.clone();
+            v.push("brownian.enabled=false".into());
+            diag_cases.push((format!("{}, no Brownian", c.label), v.clone(), last.value));
+            v.push("vdw.enabled=false".into());
+            diag_cases.push((
+                format!("{}, no Brownian, no vdW", c.label),
+                v.clone(),
+                last.value,
+            ));
+            v.push("neighbors.displacement_fraction=1".into());
+            v.push("neighbors.skin_fraction=0.8".into());
+            diag_cases.push((
+                format!("{}, no Brownian, no vdW, 4x rarer rebuilds", c.label),
+                v,
+                last.value,
+            ));
+        }
+    }
+    for (label, sets, value) in &diag_cases {
+        let r = scene_for(n, &common, sets, "rtol", *value, 1)?;
+        match adaptive_diagnostics(&r, label, t_diag) {
+            Ok(d) => {
+                progress(&format!(
+                    "diagnostics {}: {} accepted, {} rejected",
+                    d.label, d.accepted, d.rejected
+                ));
+                diags.push(d);
+            }
+            Err(e) => progress(&format!("diagnostics {label} failed: {e}")),
+        }
+    }
+
+    // (b) scaling
+    let (ns, steps): (Vec<usize>, u64) = if quick {
+        (vec![200, 800], 20)
+    } else {
+        (vec![2000, 8000, 32000, 128000], 300)
+    };
+    let mut scaling: Vec<ScalingPoint> = Vec::new();
+    for &m in &ns {
+        let p = scaling_point(m, steps, &opts.sets)?;
+        progress(&format!(
+            "scaling N = {m}: {:.1} µs/step, {:.1} ns/particle-step",
+            p.us_per_step, p.ns_per_particle_step
+        ));
+        scaling.push(p);
+    }
+    let (exponent, _, _) = loglog_fit(
+        &scaling
+            .iter()
+            .map(|p| (p.n as f64, p.us_per_step))
+            .collect::<Vec<_>>(),
+    );
+
+    // (e) neighbour lists
+    let exact_steps = if quick { 200 } else { 3000 };
+    let r_ex = scene_for(
+        n,
+        &common,
+        &["solver.method=verlet".into()],
+        "dt_s",
+        DT_REF,
+        1,
+    )?;
+    let exact = short_list_exactness(&r_ex, exact_steps)?;
+    progress(&format!(
+        "short-range list: {} missing of {} in-range pairs over {} steps",
+        exact.missing, exact.in_range_pairs, exact.steps
+    ));
+    let (fractions, st_steps, every): (Vec<f64>, u64, u64) = if quick {
+        (vec![0.25], 100, 10)
+    } else {
+        (vec![0.05, 0.1, 0.25, 0.5, 1.0], 2000, 20)
+    };
+    let mut stale: Vec<DelaunayStaleness> = Vec::new();
+    for &fr in &fractions {
+        let s = delaunay_staleness(&r_ex, fr, st_steps, every)?;
+        progress(&format!(
+            "Delaunay staleness at {fr}: mean {:.2e}, max {:.2e}",
+            s.mean_differing_fraction, s.max_differing_fraction
+        ));
+        stale.push(s);
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+
+    // outputs
+    let figures = write_outputs(
+        out,
+        &reference_runs,
+        &ladder_runs,
+        &fastest_seeds,
+        &scaling,
+        &stale,
+        &diags,
+    )?;
+    let ref_ps = n as f64 * ref1.steps as f64 / ref_wall;
+    let ratio = ref_wall / fastest.wall_s.unwrap_or(ref_wall);
+    let adaptive_best = ladder_runs
+        .iter()
+        .filter(|r| {
+            r.matches == Some(true)
+                && candidates(quick)
+                    .iter()
+                    .any(|c| c.adaptive && c.label == r.label)
+        })
+        .min_by(|a, b| {
+            a.wall_s
+                .unwrap_or(f64::MAX)
+                .total_cmp(&b.wall_s.unwrap_or(f64::MAX))
+        });
+    let headline = json!({
+        "n": n,
+        "t_end_s": t_end,
+        "threads": threads,
+        "load_average_before": load_before,
+        "load_average_after": load_average(),
+        "reference": {
+            "method": "verlet", "dynamics": "inertial", "dt_s": DT_REF,
+            "wall_s": ref_wall, "steps": ref1.steps,
+            "particle_steps_per_s": ref_ps,
+            "vs_lammps": ref_ps / LAMMPS_PARTICLE_STEPS_PER_S,
+            "seeds": reference.seeds,
+            "iof_mean_sd": [reference.iof.0, reference.iof.1],
+            "nbl_mean_sd": [reference.nbl.0, reference.nbl.1],
+            "time_split_s": ref1.split,
+        },
+        "fastest": {
+            "label": fastest.label, "knob": fastest.knob, "value": fastest.value,
+            "wall_s": fastest.wall_s, "ratio_vs_reference": ratio,
+            "seed_mean_iof": fs_iof.0, "seed_mean_nbl": fs_nbl.0,
+            "seed_means_agree": seed_means_agree,
+        },
+        "best_adaptive": adaptive_best.map(|r| json!({
+            "label": r.label, "rtol": r.value, "wall_s": r.wall_s,
+            "ratio_vs_reference": ref_wall / r.wall_s.unwrap_or(f64::NAN),
+        })),
+        "scaling_exponent": exponent,
+        "stiffest_pair_law_n_m": stiffest(&scene_for(n, &common, &[], "dt_s", DT_REF, 1)?).0,
+        "scaling": scaling,
+        "peak_memory_kb_after_methods": hwm_methods,
+        "short_list_missing_pairs": exact.missing,
+        "short_list_in_range_pairs": exact.in_range_pairs,
+        "short_list_steps": exact.steps,
+        "delaunay_staleness": stale,
+        "figures": figures,
+    });
+    capfilm::output::summary::write_json(&out.join("summary.json"), &headline)?;
+    write_report(
+        out,
+        &headline,
+        &reference,
+        &reference_runs,
+        &ladder_runs,
+        &fastest,
+        &fastest_seeds,
+        (fs_iof, fs_nbl, fs_wall, seed_means_agree),
+        &scaling,
+        exponent,
+        &exact,
+        &stale,
+        &diags,
+        quick,
+    )?;
+    Ok(headline)
+}

@@ -1,0 +1,88 @@
+//! Part of the performance study: cost per step and per particle-step of
+//! the fixed-step Verlet run against the particle count, and peak memory.
+//!
+//! Each N is the paper scene (mono 100 nm, coverage 0.05, Brownian on) in a
+//! partially aggregated configuration (`capfilm::init::clustered`), so that the
+//! short-range forces and the damping split do the work they do mid-run; the
+//! first step (initial lists) is excluded, the rebuilds the steps trigger
+//! are included.
+
+use capfilm::error::Result;
+use capfilm::init::clustered::clustered_state;
+use capfilm::simulation::Simulation;
+use serde::Serialize;
+use std::time::Instant;
+
+/// One particle count.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ScalingPoint {
+    pub n: usize,
+    pub steps: u64,
+    pub pairs: usize,
+    /// Set-up: scene, placement, initial triangulation and pair list, s.
+    pub setup_s: f64,
+    pub wall_s: f64,
+    pub us_per_step: f64,
+    pub ns_per_particle_step: f64,
+    pub particle_steps_per_s: f64,
+    pub triangulations: u64,
+    pub flip_repairs: u64,
+    pub short_builds: u64,
+    /// Time split of the steps, s.
+    pub forces_s: f64,
+    pub rebuild_s: f64,
+    pub noise_s: f64,
+    /// Peak resident memory of this process after this N (VmHWM), kB.
+    pub vm_hwm_kb: Option<u64>,
+}
+
+/// VmHWM (peak resident set) of this process in kB, from /proc/self/status.
+pub fn vm_hwm_kb() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+/// Time `steps` Verlet steps of the clustered paper scene with `n` particles.
+pub fn scaling_point(n: usize, steps: u64, sets: &[String]) -> Result<ScalingPoint> {
+    let t0 = Instant::now();
+    let (r, y) = clustered_state(n, 1, sets)?;
+    let mut sim = Simulation::with_state(&r, 0.0, y)?;
+    sim.rebuild()?;
+    // the first step evaluates the initial acceleration
+    sim.step(f64::INFINITY)?;
+    let setup_s = t0.elapsed().as_secs_f64();
+    let (b0, f0, s0) = (
+        sim.rebuilder.builds,
+        sim.rebuilder.flip_builds,
+        sim.rebuilder.short_builds,
+    );
+    let (tm0, ts0) = (sim.timers, sim.sys.timing);
+    let start = Instant::now();
+    for _ in 0..steps {
+        sim.step(f64::INFINITY)?;
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let ps = n as f64 * steps as f64;
+    Ok(ScalingPoint {
+        n,
+        steps,
+        pairs: sim.sys.pairs.len(),
+        setup_s,
+        wall_s: wall,
+        us_per_step: 1e6 * wall / steps as f64,
+        ns_per_particle_step: 1e9 * wall / ps,
+        particle_steps_per_s: ps / wall,
+        triangulations: sim.rebuilder.builds - b0,
+        flip_repairs: sim.rebuilder.flip_builds - f0,
+        short_builds: sim.rebuilder.short_builds - s0,
+        forces_s: (sim.sys.timing.rhs - ts0.rhs).as_secs_f64(),
+        rebuild_s: (sim.timers.rebuild - tm0.rebuild).as_secs_f64(),
+        noise_s: (sim.timers.noise - tm0.noise).as_secs_f64(),
+        vm_hwm_kb: vm_hwm_kb(),
+    })
+}

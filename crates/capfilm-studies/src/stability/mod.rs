@@ -1,0 +1,351 @@
+//! `capfilm study stability`: where each method fails.
+//!
+//! 1. A map over (k_p, d_min) of the largest stable fixed Δt of euler,
+//!    verlet-explicit, verlet (split), heun and rk4 for two particles resting
+//!    in contact with lubrication through contact, measured by bisection
+//!    (`measure`) against the linear-stability prediction
+//!    (`linear`), with the paper's Δt = 1e-10 s on the map.
+//! 2. The adaptive explicit method pinned at its stability limit: DOPRI5's
+//!    accepted steps on the stiffer case E variant against the local limit
+//!    x_R/|λ_max| (x_R ≈ 3.31), next to the Rosenbrock method's.
+
+pub mod linear;
+pub mod measure;
+pub mod report;
+
+use crate::report::sci;
+use crate::stability::linear as lin;
+use crate::stability::measure::{
+    median_in, resting_pair, resting_pair_with, step_trace, Bracket, RestingPair, StepTrace,
+};
+use crate::work_precision::problems::case_e_scene;
+use crate::StudyOptions;
+use capfilm::error::Result;
+use capfilm::output::csv_out::write_table;
+use capfilm::output::plots::{line_chart, panels, Axis, Panel, Series};
+use capfilm::scene::Method;
+use std::path::Path;
+use std::time::Instant;
+
+/// The fixed-step methods of the map.
+pub const METHODS: [Method; 5] = [
+    Method::Euler,
+    Method::VerletExplicit,
+    Method::Verlet,
+    Method::Heun,
+    Method::Rk4,
+];
+
+/// The paper's time step (s) and parameters (k_p = 1 N/m, d_min = 0.4 nm).
+pub const PAPER_DT: f64 = 1e-10;
+pub const PAPER_KP: f64 = 1.0;
+pub const PAPER_DMIN: f64 = 0.4e-9;
+
+/// Resting phase of the stiff case E (settled after contact at ≈ 0.5 µs).
+pub const REST: (f64, f64) = (1e-6, 2e-6);
+
+/// One map cell for one method.
+#[derive(Clone, Debug)]
+pub struct Cell {
+    pub k_p: f64,
+    pub d_min: f64,
+    pub method: Method,
+    pub predicted: f64,
+    /// Midpoint of the measured bracket.
+    pub measured: f64,
+    pub bracket: Bracket,
+}
+
+/// Map axes of the full or quick study. k_p starts at 0.3 N/m: below
+/// 2πγ sin²φ = 0.113 N/m (plus the vdW share) no resting contact exists,
+/// the 1/L attraction beats the spring at every overlap.
+pub fn axes(quick: bool) -> (Vec<f64>, Vec<f64>) {
+    if quick {
+        (vec![1.0, 100.0], vec![0.4e-9, 4e-9])
+    } else {
+        (
+            vec![0.3, 1.0, 10.0, 100.0],
+            vec![0.2e-9, 0.4e-9, 1e-9, 4e-9],
+        )
+    }
+}
+
+/// Steps per stability run and relative bisection width.
+pub fn run_length(quick: bool) -> (usize, f64) {
+    if quick {
+        (4000, 2e-3)
+    } else {
+        (20000, 2e-4)
+    }
+}
+
+/// The map: every (k_p, d_min) pair and method.
+pub fn map(opts: &StudyOptions) -> Result<(Vec<RestingPair>, Vec<Cell>)> {
+    let (kps, dmins) = axes(opts.quick);
+    let (steps, rel) = run_length(opts.quick);
+    let mut pairs = Vec::new();
+    let mut cells = Vec::new();
+    for &k in &kps {
+        for &d in &dmins {
+            let rp = resting_pair(k, d, opts)?;
+            for m in METHODS {
+                let bracket = rp.measured(m, steps, rel)?;
+                cells.push(Cell {
+                    k_p: k,
+                    d_min: d,
+                    method: m,
+                    predicted: rp.predicted(m),
+                    measured: bracket.mid(),
+                    bracket,
+                });
+            }
+            pairs.push(rp);
+        }
+    }
+    Ok((pairs, cells))
+}
+
+fn eig_text(rp: &RestingPair) -> String {
+    let e = rp.eigenvalues();
+    if e[0].im == 0.0 {
+        format!("{}, {}", sci(e[0].re, 3), sci(e[1].re, 3))
+    } else {
+        format!("{} ± {}i", sci(e[0].re, 3), sci(e[0].im.abs(), 3))
+    }
+}
+
+fn map_chart(out: &Path, cells: &[Cell], kps: &[f64]) -> Result<()> {
+    let mut figs: Vec<Panel> = Vec::new();
+    let dmins: Vec<f64> = cells.iter().map(|c| c.d_min * 1e9).collect();
+    let lo = dmins.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = dmins.iter().cloned().fold(0.0, f64::max);
+    for m in METHODS {
+        let mut series = Vec::new();
+        let mut ymin = PAPER_DT;
+        let mut ymax = PAPER_DT;
+        for &k in kps {
+            let pts: Vec<(f64, f64)> = cells
+                .iter()
+                .filter(|c| c.method == m && c.k_p == k)
+                .map(|c| (c.d_min * 1e9, c.measured))
+                .collect();
+            for p in &pts {
+                ymin = ymin.min(p.1);
+                ymax = ymax.max(p.1);
+            }
+            series.push(Series::new(format!("k_p = {k} N/m"), pts).with_markers());
+        }
+        series
+            .push(Series::new("paper Δt = 1e-10 s", vec![(lo, PAPER_DT), (hi, PAPER_DT)]).dashed());
+        figs.push((
+            m.name().to_string(),
+            Axis::log("d_min (nm)"),
+            // headroom above the data for the legend
+            Axis::log("largest stable Δt (s)").with_range(0.5 * ymin, 30.0 * ymax),
+            series,
+        ));
+    }
+    let dev: Vec<Series> = METHODS
+        .iter()
+        .map(|&m| {
+            Series::new(
+                m.name(),
+                cells
+                    .iter()
+                    .filter(|c| c.method == m)
+                    .map(|c| (c.d_min * 1e9, 100.0 * (c.measured / c.predicted - 1.0)))
+                    .collect(),
+            )
+            .scatter()
+        })
+        .collect();
+    figs.push((
+        "measured / predicted − 1, every k_p".into(),
+        Axis::log("d_min (nm)"),
+        Axis::linear("deviation (%)").with_range(-0.1, 0.1),
+        dev,
+    ));
+    panels(
+        &out.join("stability_map.svg"),
+        "Largest stable fixed step (measured) of a pair resting in contact, lubrication through contact",
+        &figs,
+        2,
+    )
+}
+
+fn trace_chart(out: &Path, traces: &[StepTrace]) -> Result<()> {
+    let mut series = Vec::new();
+    for tr in traces {
+        series.push(Series::new(
+            format!("{} accepted h", tr.method),
+            tr.steps.iter().map(|s| (s.0, s.1)).collect(),
+        ));
+    }
+    if let Some(tr) = traces.first() {
+        series.push(
+            Series::new(
+                "DOPRI5 linear limit x_R/|λ_max| along the dopri5 run",
+                tr.steps.iter().map(|s| (s.0, s.2)).collect(),
+            )
+            .dashed(),
+        );
+    }
+    line_chart(
+        &out.join("dopri5_steps.svg"),
+        "Accepted step sizes, stiff case E (through-contact lubrication, d_min = 0.4 nm), rtol = 1e-6",
+        &Axis::linear("t (s)"),
+        &Axis::log("h (s)").with_range(5e-12, 3e-6),
+        &series,
+    )
+}
+
+/// Run the study into `out`.
+pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
+    let start = Instant::now();
+    let (kps, _) = axes(opts.quick);
+    let (steps, rel) = run_length(opts.quick);
+    let (pairs, cells) = map(opts)?;
+    let map_s = start.elapsed().as_secs_f64();
+    let rows: Vec<Vec<f64>> = cells
+        .iter()
+        .map(|c| {
+            let rp = pairs
+                .iter()
+                .find(|p| p.k_p == c.k_p && p.d_min == c.d_min)
+                .map(|p| (p.a, p.b, p.overlap))
+                .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+            vec![
+                c.k_p,
+                c.d_min,
+                METHODS.iter().position(|m| *m == c.method).unwrap_or(0) as f64,
+                rp.0,
+                rp.1,
+                rp.2,
+                c.predicted,
+                c.bracket.stable,
+                c.bracket.unstable,
+                c.measured / c.predicted - 1.0,
+                c.bracket.runs as f64,
+            ]
+        })
+        .collect();
+    write_table(
+        &out.join("stability_map.csv"),
+        &[
+            "k_p_N_m",
+            "d_min_m",
+            "method_index",
+            "a_per_s2",
+            "b_per_s",
+            "overlap_m",
+            "predicted_dt_s",
+            "largest_stable_dt_s",
+            "smallest_unstable_dt_s",
+            "rel_diff_midpoint",
+            "runs",
+        ],
+        &rows,
+    )?;
+    map_chart(out, &cells, &kps)?;
+
+    // the paper's point
+    let paper = resting_pair(PAPER_KP, PAPER_DMIN, opts)?;
+    let mut verdicts = Vec::new();
+    for m in METHODS {
+        let stable = paper.is_stable(m, PAPER_DT, steps)?;
+        verdicts.push((m, paper.predicted(m), stable));
+    }
+    // the scene default: lubrication off in overlap
+    let paper_default = resting_pair_with(PAPER_KP, PAPER_DMIN, false, opts)?;
+    let mut default_verdicts = Vec::new();
+    for m in METHODS {
+        let stable = paper_default.is_stable(m, PAPER_DT, steps)?;
+        default_verdicts.push((m, paper_default.predicted(m), stable));
+    }
+
+    // dopri5 pinned vs rosenbrock
+    let stiff = case_e_scene(true, opts)?;
+    let t_end = if opts.quick { 1.2e-6 } else { 2e-6 };
+    let rest = (REST.0, t_end);
+    let dop = step_trace(&stiff, Method::Dopri5, 1e-6, t_end)?;
+    let ros = step_trace(&stiff, Method::Rosenbrock, 1e-6, t_end);
+    let mut traces = vec![dop.clone()];
+    if let Ok(r) = &ros {
+        traces.push(r.clone());
+    }
+    // the CSV and the chart keep every step whose h or limit moved by more
+    // than 2 % since the last kept one, every 100th, and the last
+    for tr in traces.iter_mut() {
+        tr.steps = thin(&tr.steps);
+    }
+    let mut trace_rows = Vec::new();
+    for (k, tr) in traces.iter().enumerate() {
+        for s in &tr.steps {
+            trace_rows.push(vec![k as f64, s.0, s.1, s.2]);
+        }
+    }
+    write_table(
+        &out.join("dopri5_steps.csv"),
+        &["method_index", "t_s", "h_s", "dopri5_limit_s"],
+        &trace_rows,
+    )?;
+    trace_chart(out, &traces)?;
+    let total = start.elapsed().as_secs_f64();
+    crate::stability::report::write(
+        out,
+        opts,
+        &crate::stability::report::Inputs {
+            pairs: &pairs,
+            cells: &cells,
+            paper: &paper,
+            verdicts: &verdicts,
+            paper_default: &paper_default,
+            default_verdicts: &default_verdicts,
+            dop: &dop,
+            ros: ros.as_ref().map_err(|e| e.to_string()),
+            rest,
+            steps,
+            rel,
+            map_s,
+            total_s: total,
+        },
+    )
+}
+
+/// Steps thinned for output: those where h or the limit changed by more than
+/// 2 % since the last kept step, every 100th, and the last.
+fn thin(steps: &[(f64, f64, f64)]) -> Vec<(f64, f64, f64)> {
+    let mut out: Vec<(f64, f64, f64)> = Vec::new();
+    for (k, s) in steps.iter().enumerate() {
+        let keep = match out.last() {
+            None => true,
+            Some(l) => {
+                k % 100 == 0
+                    || k + 1 == steps.len()
+                    || (s.1 / l.1 - 1.0).abs() > 0.02
+                    || (s.2 / l.2 - 1.0).abs() > 0.02
+            }
+        };
+        if keep {
+            out.push(*s);
+        }
+    }
+    out
+}
+
+/// Eigenvalues as text (for the report).
+pub fn eigenvalue_text(rp: &RestingPair) -> String {
+    eig_text(rp)
+}
+
+/// The DOPRI5 real stability interval x_R.
+pub fn dopri5_x_real() -> f64 {
+    lin::tableau_of(Method::Dopri5)
+        .map(lin::real_limit)
+        .unwrap_or(f64::NAN)
+}
+
+/// Median step and limit of a trace in the resting phase.
+pub fn resting_medians(tr: &StepTrace, rest: (f64, f64)) -> Option<(f64, f64)> {
+    median_in(tr, rest.0, rest.1)
+}
