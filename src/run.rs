@@ -22,7 +22,7 @@ use crate::output::atomic::{write_atomic, AppendCsv};
 use crate::output::checkpoint::{self, CheckpointMeta};
 use crate::output::csv_out::read_table;
 use crate::output::xyz::XyzWriter;
-use crate::scene::{OutputSpec, Resolved, Scene, TimeGrid};
+use crate::scene::{OutputSpec, Resolved, TimeGrid};
 use crate::simulation::Simulation;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -251,7 +251,11 @@ pub fn resume(dir: &Path, progress: &mut dyn FnMut(Progress)) -> Result<RunRepor
         .find(|p| p.exists())
         .ok_or_else(|| Error::Input(format!("run --resume: no checkpoint ('{CHECKPOINT}') in '{}'; set output.checkpoint_interval_s to write checkpoints", dir.display())))?;
     let (meta, y) = checkpoint::read(&path)?;
-    let scene = Scene::from_toml(&meta.scene_toml, &path.display().to_string())?;
+    let scene = crate::scene::toml_error::scene_from_labelled_toml(
+        &meta.scene_toml,
+        &format!("the scene stored in checkpoint '{}'", path.display()),
+        &path.display().to_string(),
+    )?;
     let r = scene.resolve()?;
     let mut sim = Simulation::with_state(&r, meta.t, y)
         .map_err(|e| Error::Input(format!("checkpoint '{}': {e}", path.display())))?;

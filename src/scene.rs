@@ -60,23 +60,13 @@ impl Default for Scene {
 impl Scene {
     /// Parse TOML text; `origin` names the file in error messages.
     pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
-        let value: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            Error::Scene(format!(
-                "scene file '{origin}' is not valid TOML: {}",
-                one_line(e.message())
-            ))
-        })?;
+        let value = toml_error::parse_table(&format!("scene file '{origin}'"), text)?;
         Scene::from_table(value, origin)
     }
 
     /// Parse TOML text and apply `--set key.path=VALUE` overrides.
     pub fn from_toml_with_sets(text: &str, origin: &str, sets: &[String]) -> Result<Scene> {
-        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            Error::Scene(format!(
-                "scene file '{origin}' is not valid TOML: {}",
-                one_line(e.message())
-            ))
-        })?;
+        let mut table = toml_error::parse_table(&format!("scene file '{origin}'"), text)?;
         for s in sets {
             apply_set(&mut table, s)?;
         }
@@ -262,7 +252,8 @@ fn check_keys(table: &toml::Table, schema: &toml::Table, prefix: &str, origin: &
 }
 
 /// Apply one `key.path=VALUE` override. VALUE is parsed as a TOML value; a bare
-/// word that is not valid TOML is taken as a string.
+/// word that is not valid TOML is taken as a string, unless it opens or closes
+/// like TOML (`[`, `{`, `"`, `'`): then it is a TOML error naming its column.
 pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<()> {
     let (path, raw) = set
         .split_once('=')
@@ -274,7 +265,7 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<()> {
             "--set '{set}': the key path '{path}' is empty or has an empty part"
         )));
     }
-    let value = parse_value(raw);
+    let value = toml_error::parse_set_value(set, raw)?;
     let schema = schema();
     let parts: Vec<&str> = path.split('.').collect();
     // check the path against the schema
@@ -314,14 +305,6 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<()> {
     }
     t.insert(parts[parts.len() - 1].to_string(), value);
     Ok(())
-}
-
-fn parse_value(raw: &str) -> toml::Value {
-    let doc = format!("v = {raw}");
-    match doc.parse::<toml::Table>() {
-        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
-        Err(_) => toml::Value::String(raw.to_string()),
-    }
 }
 
 #[cfg(test)]
@@ -379,6 +362,7 @@ mod tests {
 
 mod particles;
 mod spec;
+pub mod toml_error;
 mod validate;
 pub use particles::largest_remainder;
 pub use spec::*;

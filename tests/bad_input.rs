@@ -56,9 +56,20 @@ fn refuse_file(text: &[u8], needles: &[&str]) {
 fn malformed_scene_files() {
     refuse_file(
         b"name = \"x\"\n[particles\ncount = 3\n",
-        &["not valid TOML"],
+        &[
+            "not valid TOML",
+            "at line 2, column 11",
+            "line 2 reads `[particles`",
+        ],
     );
-    refuse_file(b"[particles]\ncount = = 3\n", &["not valid TOML"]);
+    refuse_file(
+        b"[particles]\ncount = = 3\n",
+        &[
+            "not valid TOML",
+            "at line 2, column 9",
+            "line 2 reads `count = = 3`",
+        ],
+    );
     refuse_file(b"\xff\xfe\x00garbage", &["read the scene file"]);
     refuse_file(
         b"[particles]\ncuont = 3\n",
@@ -276,6 +287,22 @@ fn unknown_names_and_bad_set_arguments() {
     refuse_sets(&["=3"], &["empty"]);
     refuse_sets(&["solver..dt_s=1"], &["empty part"]);
     refuse_sets(&["solver.dt_s=abc"], &["solver.dt_s", "number"]);
+    // meant as TOML (opens an array): a TOML error at that flag, not a string
+    refuse_sets(
+        &["particles.count=[1"],
+        &[
+            "--set 'particles.count=[1'",
+            "not valid TOML at line 1, column 3",
+            "line 1 reads `[1`",
+        ],
+    );
+    refuse_sets(
+        &["name=\"unclosed"],
+        &[
+            "--set 'name=\"unclosed'",
+            "not valid TOML at line 1, column",
+        ],
+    );
     refuse_sets(&["solver.dt_s=[1e-10]"], &["solver.dt_s", "number"]);
     refuse_sets(
         &["solver.method=verlet-explicit", "dynamics.model=overdamped"],

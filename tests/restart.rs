@@ -332,3 +332,40 @@ fn stop_hook_rejects_a_bad_value() {
     );
     assert_clean_failure("hook", &o, &[STOP_AFTER_CHECKPOINTS_ENV]);
 }
+
+#[test]
+fn a_checkpoint_scene_that_is_not_toml_names_its_line_and_column() {
+    let d = common::tmp();
+    let dir = d.path().join("run");
+    let good = make_checkpoint(&dir);
+    let ts_before = std::fs::read(dir.join("timeseries.csv")).unwrap();
+    // the stored scene is scene.resolved.toml; break its [solver] header
+    let stored = std::fs::read_to_string(dir.join("scene.resolved.toml")).unwrap();
+    let line = stored.lines().position(|l| l == "[solver]").unwrap() + 1;
+    let k = good
+        .windows(8)
+        .position(|w| w == b"[solver]")
+        .expect("[solver] in the checkpoint");
+    let mut bad = good.clone();
+    bad[k + 7] = b'}';
+    std::fs::write(dir.join("checkpoint.bin"), &bad).unwrap();
+    let o = resume(&dir, &[]);
+    let at = format!("at line {line}, column 8");
+    let shown = format!("line {line} reads `[solver}}`");
+    assert_clean_failure(
+        "scene in checkpoint",
+        &o,
+        &[
+            "the scene stored in checkpoint",
+            "checkpoint.bin",
+            "not valid TOML",
+            &at,
+            &shown,
+        ],
+    );
+    assert_eq!(
+        std::fs::read(dir.join("timeseries.csv")).unwrap(),
+        ts_before,
+        "a refused resume must not touch the outputs"
+    );
+}
