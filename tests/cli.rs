@@ -136,12 +136,18 @@ fn trajectory_is_extended_xyz() {
             .collect();
         assert_eq!(lat.len(), 9, "Lattice has 9 numbers");
         assert_eq!(h["Properties"], "species:S:1:pos:R:3:radius:R:1:id:I:1");
+        // ASE and OVITO need real element symbols and the unit: species 0 is Au
+        assert_eq!(h["species_map"], "0:Au", "mono run");
+        assert_eq!(
+            (h["length_unit"].as_str(), h["time_unit"].as_str()),
+            ("m", "s")
+        );
         let t: f64 = h["Time"].parse().unwrap();
         assert!((0.0..=2e-8 * (1.0 + 1e-12)).contains(&t));
         for k in 0..n {
             let f: Vec<&str> = lines[at + 2 + k].split_whitespace().collect();
             assert_eq!(f.len(), 6, "species x y z radius id");
-            assert!(f[0].chars().all(|c| c.is_ascii_alphabetic()));
+            assert_eq!(f[0], "Au");
             for v in &f[1..5] {
                 v.parse::<f64>().unwrap();
             }

@@ -13,6 +13,7 @@ pub mod format;
 pub mod plots;
 pub mod summary;
 pub mod xyz;
+pub mod xyz_species;
 
 pub use atomic::{write_atomic, AppendCsv, Cell};
 pub use csv_out::{read_positions, read_table, write_positions, write_table, POSITIONS_HEADER};

@@ -4,19 +4,22 @@
 //!
 //! ```text
 //! N
-//! Lattice="L 0 0 0 L 0 0 0 L" Properties=species:S:1:pos:R:3:radius:R:1:id:I:1 Time=<t_s> pbc="T T F"
-//! A x y 0 radius id        (N lines)
+//! Lattice="L 0 0 0 L 0 0 0 L" Properties=species:S:1:pos:R:3:radius:R:1:id:I:1 Time=<t_s> pbc="T T F" species_map="0:Au 1:W" length_unit=m time_unit=s
+//! Au x y 0 radius id        (N lines)
 //! ```
 //!
-//! * Units are SI: metres and seconds.
+//! * Units are SI: metres and seconds, said on every comment line
+//!   (`length_unit=m time_unit=s`: OVITO and ASE assume Å otherwise).
 //! * The cell is the square box side L in x and y; the third cell vector has
 //!   a nominal length equal to the box side as well (the film has no
 //!   modelled thickness; all particles sit at z = 0), and is not periodic.
 //!   An open box writes `pbc="F F F"` and unwrapped positions; a periodic
 //!   box writes `pbc="T T F"` and positions wrapped into `[0, L)²`.
-//! * `species` is a letter per species index (0 → `A`, 1 → `B`, …, see
-//!   [`species_symbol`]); `id` is the 0-based particle index, as in
-//!   `final.csv`.
+//! * `species` is an element symbol per species index (0 → `Au`, 1 → `W`,
+//!   …, see [`super::xyz_species`]: ASE reads the column as chemical
+//!   symbols, OVITO makes one coloured type per symbol); `species_map` on
+//!   the comment line lists index:symbol for the species present. `id` is
+//!   the 0-based particle index, as in `final.csv`.
 //! * Floats use the round-trip `{:e}` format of [`super::format`].
 //!
 //! A frame is formatted into one buffer and written with one `write_all`
@@ -29,13 +32,16 @@ use std::path::{Path, PathBuf};
 
 use super::atomic::{reopen_truncated, write_atomic, LineScanner};
 use super::format::push_f64;
+use super::xyz_species::{species_map, xyz_symbol};
 use crate::error::{Error, Result};
 use crate::system::SimBox;
 
 /// The `Properties` declaration of every frame.
 pub const XYZ_PROPERTIES: &str = "species:S:1:pos:R:3:radius:R:1:id:I:1";
 
-/// The species symbol of species index `s`: `A`…`Z`, then `S26`, `S27`, ….
+/// The species name of species index `s` in rdf.csv and the figures:
+/// `A`…`Z`, then `S26`, `S27`, … (trajectory.xyz writes
+/// [`xyz_symbol`] instead).
 pub fn species_symbol(s: u8) -> String {
     if s < 26 {
         char::from(b'A' + s).to_string()
@@ -81,13 +87,16 @@ pub fn format_frame(
     buf.push_str(" Time=");
     push_f64(buf, time_s);
     buf.push_str(if bbox.is_periodic() {
-        " pbc=\"T T F\"\n"
+        " pbc=\"T T F\""
     } else {
-        " pbc=\"F F F\"\n"
+        " pbc=\"F F F\""
     });
+    buf.push_str(" species_map=\"");
+    buf.push_str(&species_map(species));
+    buf.push_str("\" length_unit=m time_unit=s\n");
     for (i, ((p, &r), &s)) in points.iter().zip(radii).zip(species).enumerate() {
         let w = bbox.wrap(*p);
-        buf.push_str(&species_symbol(s));
+        buf.push_str(xyz_symbol(s));
         buf.push(' ');
         push_f64(buf, w[0]);
         buf.push(' ');
@@ -268,6 +277,12 @@ mod tests {
         assert_eq!((lattice[0], lattice[4], lattice[8]), (2e-6, 2e-6, 2e-6));
         assert_eq!(h["pbc"], "T T F");
         assert_eq!(h["Time"].parse::<f64>().unwrap(), 3.5e-8);
+        assert_eq!(h["species_map"], "0:Au 1:W");
+        assert_eq!(
+            (h["length_unit"].as_str(), h["time_unit"].as_str()),
+            ("m", "s")
+        );
+        assert_eq!(h.len(), 7, "{h:?}");
         // Properties: name:type:count triples, in this order.
         let props: Vec<&str> = h["Properties"].split(':').collect();
         let triples: Vec<(&str, &str, usize)> = props
@@ -308,7 +323,7 @@ mod tests {
             assert_eq!(f[3], "0");
             assert_eq!(f[4].parse::<f64>().unwrap(), radii[i]);
             assert_eq!(f[5].parse::<usize>().unwrap(), i);
-            assert_eq!(f[0], species_symbol(species[i]));
+            assert_eq!(f[0], ["Au", "W"][usize::from(species[i])]);
         }
         // Wrapped: -1e-7 → 1.9e-6 (periodic).
         let x1: f64 = lines[3].split_whitespace().nth(1).unwrap().parse().unwrap();
@@ -323,7 +338,11 @@ mod tests {
         format_frame(&mut s, 0.0, &pts, &radii, &species, &b).unwrap();
         let lines: Vec<&str> = s.lines().collect();
         assert_eq!(parse_header(lines[1])["pbc"], "F F F");
-        assert!(lines[3].starts_with("B -1e-7 2.5e-6 0 8e-8 1"));
+        assert!(
+            lines[3].starts_with("W -1e-7 2.5e-6 0 8e-8 1"),
+            "{}",
+            lines[3]
+        );
         assert!(format_frame(&mut s, 0.0, &pts, &radii[..1], &species, &b).is_err());
     }
 
