@@ -16,7 +16,8 @@ read `trajectory.xyz` and the script asserts:
   (species index 0 -> Au, 1 -> W, ...), the comment line's `species_map`
   and length unit are there, each particle's symbol is the one of its
   radius in `particles.radii_m`, and the number of types (1 for mono,
-  2 for binary: ASE symbols and OVITO particle types) is the number of radii.
+  2 for binary: ASE symbols and OVITO particle types) is the number of radii,
+  each OVITO type with its own colour.
 
 Tolerances: the file prints every float in shortest round-trip form, so a
 reader that parses into float64 must give back the exact value; the
@@ -227,6 +228,12 @@ def check_ovito(exp):
     check(
         len(kinds) == len(exp.radii),
         f"{exp.run.name}: OVITO sees particle types {kinds}, the scene has {len(exp.radii)}",
+    )
+    # each type gets its own colour (a shared dummy symbol would lose this)
+    colours = {t.name: tuple(np.round(t.color, 3)) for t in data.particles.particle_types.types}
+    check(
+        len(set(colours.values())) == len(colours),
+        f"{exp.run.name}: OVITO gives types the same colour: {colours}",
     )
     return nframes, kinds, dev, dtype
 
