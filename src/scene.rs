@@ -62,6 +62,7 @@ impl Scene {
     pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
         let value = toml_error::parse_table(&format!("scene file '{origin}'"), text)?;
         Scene::from_table(value, origin)
+            .map_err(|e| toml_error::with_key_place(e, origin, text, &[]))
     }
 
     /// Parse TOML text and apply `--set key.path=VALUE` overrides.
@@ -70,7 +71,12 @@ impl Scene {
         for s in sets {
             apply_set(&mut table, s)?;
         }
+        let overridden: Vec<&str> = sets
+            .iter()
+            .filter_map(|s| s.split_once('=').map(|(p, _)| p.trim()))
+            .collect();
         Scene::from_table(table, origin)
+            .map_err(|e| toml_error::with_key_place(e, origin, text, &overridden))
     }
 
     fn from_table(table: toml::Table, origin: &str) -> Result<Scene> {

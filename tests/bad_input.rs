@@ -73,16 +73,27 @@ fn malformed_scene_files() {
     refuse_file(b"\xff\xfe\x00garbage", &["read the scene file"]);
     refuse_file(
         b"[particles]\ncuont = 3\n",
-        &["particles.cuont", "allowed here"],
+        &[
+            "particles.cuont",
+            "allowed here",
+            "the key is at line 2, column 1: `cuont = 3`",
+        ],
     );
     refuse_file(
         b"[solverr]\nmethod = \"rk4\"\n",
-        &["solverr", "allowed here"],
+        &["solverr", "allowed here", "line 1, column 2: `[solverr]`"],
     );
-    refuse_file(b"particles = 3\n", &["particles", "must be a table"]);
     refuse_file(
-        b"[particles]\ncount = \"many\"\n",
-        &["particles.count", "whole number"],
+        b"particles = 3\n",
+        &["particles", "must be a table", "line 1, column 1"],
+    );
+    refuse_file(
+        b"seed = 2\n\n[particles]\ncount = \"many\"\n",
+        &[
+            "particles.count",
+            "whole number",
+            "line 4, column 1: `count = \"many\"`",
+        ],
     );
     refuse_file(
         b"[particles]\nradii_m = 1e-7\n",

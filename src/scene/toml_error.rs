@@ -53,6 +53,7 @@ pub fn parse_table(label: &str, text: &str) -> Result<toml::Table> {
 /// and values name `origin` as scene errors do.
 pub fn scene_from_labelled_toml(text: &str, label: &str, origin: &str) -> Result<Scene> {
     Scene::from_table(parse_table(label, text)?, origin)
+        .map_err(|e| with_key_place(e, origin, text, &[]))
 }
 
 /// The value of a `--set key.path=VALUE` flag (`set` is the whole flag
@@ -85,6 +86,67 @@ fn looks_like_toml(raw: &str) -> bool {
     const OPEN: [char; 4] = ['[', '{', '"', '\''];
     const CLOSE: [char; 4] = [']', '}', '"', '\''];
     raw.starts_with(OPEN) || raw.ends_with(CLOSE)
+}
+
+/// Where the key `path` (dotted, e.g. `particles.count`) sits in the TOML
+/// `text`: line, column and that line (see [`locate`]); None when the text
+/// does not parse or does not hold the key.
+pub fn key_place(text: &str, path: &str) -> Option<(usize, usize, String)> {
+    let root = toml::de::DeTable::parse(text).ok()?;
+    let mut table = root.get_ref();
+    let parts: Vec<&str> = path.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let (key, value) = table.iter().find(|(k, _)| k.get_ref() == part)?;
+        if i + 1 == parts.len() {
+            return Some(locate(text, key.span().start));
+        }
+        match value.get_ref() {
+            toml::de::DeValue::Table(t) => table = t,
+            _ => return None,
+        }
+    }
+    None
+}
+
+/// A scene error about a key of the scene file `text` (unknown key, not a
+/// table, a value of the wrong type) with the key's line and column added;
+/// `overridden` are the `--set` key paths (a key they set or replace is not
+/// where the file has it, so gets no place). Other errors are returned
+/// unchanged.
+pub fn with_key_place(err: Error, origin: &str, text: &str, overridden: &[&str]) -> Error {
+    let Error::Scene(msg) = &err else {
+        return err;
+    };
+    let Some(path) = named_key(msg, origin) else {
+        return err;
+    };
+    let touches = |p: &&str| {
+        *p == path || path.starts_with(&format!("{p}.")) || p.starts_with(&format!("{path}."))
+    };
+    if overridden.iter().any(touches) {
+        return err;
+    }
+    match key_place(text, path) {
+        Some((line, column, line_text)) => Error::Scene(format!(
+            "{msg}; the key is at line {line}, column {column}: `{}`",
+            window(&line_text, column)
+        )),
+        None => err,
+    }
+}
+
+/// The key path a scene-file error of `Scene::from_table` names.
+fn named_key<'m>(msg: &'m str, origin: &str) -> Option<&'m str> {
+    let rest = msg.strip_prefix(&format!("scene file '{origin}': "))?;
+    let quoted = |after: &str| {
+        let r = rest.strip_prefix(after)?;
+        r.split_once('\'').map(|(p, _)| p)
+    };
+    let path = quoted("unknown key '")
+        .or_else(|| quoted("key '"))
+        .or_else(|| rest.split_once(" = ").map(|(p, _)| p))?;
+    let bare = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.';
+    (!path.is_empty() && path.chars().all(bare)).then_some(path)
 }
 
 /// 1-based line and column (in characters) of byte `at` of `text`, and that
@@ -221,6 +283,38 @@ mod tests {
             v("[1, 2]"),
             toml::Value::Array(vec![toml::Value::Integer(1), toml::Value::Integer(2)])
         );
+    }
+
+    #[test]
+    fn keys_are_found_with_their_line() {
+        let t = "name = \"x\"\n\n[particles]\n  count = \"many\"\n[solverr]\nm = 1\n";
+        assert_eq!(
+            key_place(t, "particles.count"),
+            Some((4, 3, "  count = \"many\"".into()))
+        );
+        assert_eq!(key_place(t, "solverr"), Some((5, 2, "[solverr]".into())));
+        assert_eq!(key_place(t, "name"), Some((1, 1, "name = \"x\"".into())));
+        assert_eq!(key_place(t, "particles.nope"), None);
+        assert_eq!(key_place(t, "name.x"), None);
+        assert_eq!(key_place("[a", "a"), None);
+        let e = Error::Scene("scene file 'f': particles.count = \"many\" is not allowed: x".into());
+        let m = with_key_place(e, "f", t, &[]).to_string();
+        assert!(
+            m.ends_with("is not allowed: x; the key is at line 4, column 3: `  count = \"many\"`"),
+            "{m}"
+        );
+        let e = Error::Scene("scene file 'f': unknown key 'solverr' (allowed here: a, b)".into());
+        let m = with_key_place(e, "f", t, &[]).to_string();
+        assert!(
+            m.ends_with("the key is at line 5, column 2: `[solverr]`"),
+            "{m}"
+        );
+        // a key a --set replaced is not where the file has it
+        let e = Error::Scene("scene file 'f': particles.count = 3 is not allowed: x".into());
+        let m = with_key_place(e, "f", t, &["particles.count"]).to_string();
+        assert!(!m.contains("line"), "{m}");
+        let e = Error::Scene("scene file 'f': particles.coverage = 0.9 is out of range".into());
+        assert!(!with_key_place(e, "f", t, &[]).to_string().contains("line"));
     }
 
     #[test]
