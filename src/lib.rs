@@ -18,6 +18,7 @@ pub mod output;
 pub mod run;
 pub mod scene;
 pub mod setup;
+pub mod sweep;
 pub mod simulation;
 pub mod solvers;
 pub mod studies;

@@ -103,6 +103,8 @@ enum Cmd {
         #[arg(long, conflicts_with_all = ["figures", "systems", "quick"])]
         sensitivity: bool,
     },
+    /// Parameter sweeps and ensembles on a local pool or as a SLURM job array; status, collect, submit --missing.
+    Sweep(capfilm::sweep::cli::SweepArgs),
     /// Structure measures (IOF, NBL, coordination, g(r)) of a configuration.
     Analyze {
         /// CSV with columns x_m, y_m, radius_m.
@@ -198,13 +200,16 @@ fn main() {
     let cli = parse_cli();
     if let Err(e) = dispatch(cli) {
         eprintln!("error: {e}");
-        std::process::exit(1);
+        // a run stopped by SIGTERM exits 143, so a batch system sees the signal
+        let stopped = capfilm::run::stop::requested();
+        std::process::exit(if stopped { capfilm::run::stop::STOPPED_EXIT_CODE } else { 1 });
     }
 }
 
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.cmd {
         Cmd::Run { scene, out, resume } => {
+            capfilm::run::stop::install()?;
             let mut pb: Option<ProgressBar> = None;
             let mut cb = |p: capfilm::run::Progress| {
                 let bar = pb.get_or_insert_with(|| progress_bar(p.t_end));
@@ -395,6 +400,22 @@ fn dispatch(cli: Cli) -> Result<()> {
                 if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
                     println!("{h}");
                 }
+            }
+        }
+        Cmd::Sweep(args) => {
+            capfilm::run::stop::install()?;
+            let pb = ensemble_bar();
+            let cb = |done: usize, total: usize| {
+                pb.set_position((1000 * done / total.max(1)) as u64);
+                pb.set_message(format!("{done}/{total} runs done"));
+            };
+            let v = capfilm::sweep::cli::dispatch(args, &cli.sets, &cb);
+            pb.finish_and_clear();
+            let v = v?;
+            if cli.json {
+                out!("{v}");
+            } else if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                out!("{h}");
             }
         }
         Cmd::Analyze {

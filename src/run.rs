@@ -14,6 +14,8 @@
 
 #[path = "run_final.rs"]
 mod final_outputs;
+#[path = "run_stop.rs"]
+pub mod stop;
 
 use crate::analysis::{self, Structure};
 use crate::error::{Error, Result};
@@ -309,6 +311,9 @@ fn drive(
         let t_ck = checkpoint_time(&o, next_ckpt);
         let t_stop = t_out.min(t_ck);
         while sim.t < t_stop {
+            if stop::requested() {
+                return Err(stopped(&sim, out, next_ckpt));
+            }
             if let Err(e) = sim.step(t_stop) {
                 return Err(fail(
                     &mut sim,
@@ -425,4 +430,24 @@ fn fail(
         }
         other => Error::Solver(format!("the run stopped at t = {:e} s: {other}; {where_saved}", sim.t)),
     }
+}
+
+/// The error of a run stopped by SIGTERM ([`stop`]): nothing is written; the
+/// last scheduled checkpoint (if any) is where `run --resume` continues.
+fn stopped(sim: &Simulation, out: &Path, next_ckpt: u64) -> Error {
+    let o = &sim.resolved.scene.output;
+    let resume = if next_ckpt > 0 && out.join(CHECKPOINT).exists() {
+        format!(
+            "continue from the last scheduled checkpoint (t = {:e} s) with 'capfilm run --resume {}'",
+            checkpoint_time(o, next_ckpt - 1),
+            out.display()
+        )
+    } else {
+        "no scheduled checkpoint was written yet, so a new run starts from t = 0".to_string()
+    };
+    Error::Solver(format!(
+        "the run in '{}' stopped on SIGTERM at t = {:e} s; {resume}",
+        out.display(),
+        sim.t
+    ))
 }
