@@ -6,7 +6,9 @@
 //! `<values>-s<seed>-<hash>` where `<values>` is the run's grid values made
 //! file-name safe (a readable prefix, cut to 48 characters) and `<hash>` the
 //! first 10 hex digits of the 64-bit FNV-1a hash of the canonical override
-//! list `key=value;...` (keys sorted) followed by `seed=<seed>`.
+//! list `key=value;...` (keys sorted) followed by `seed=<seed>`, passed
+//! through the splitmix64 finaliser (FNV alone changes only a few digits
+//! when the last byte changes, so seeds 1 and 2 would look alike).
 
 use crate::scene::toml_float;
 use std::hash::Hasher;
@@ -43,6 +45,14 @@ pub fn canonical_overrides(overrides: &[(String, toml::Value)], seed: u64) -> St
     kv.join(";")
 }
 
+/// The splitmix64 finaliser (Steele, Lea & Flood 2014): every input bit
+/// moves about half the output bits.
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+    z ^ (z >> 31)
+}
+
 fn safe(s: &str) -> String {
     s.chars()
         .map(|c| {
@@ -61,7 +71,7 @@ fn safe(s: &str) -> String {
 pub fn run_id(overrides: &[(String, toml::Value)], seed: u64) -> String {
     let mut h = fnv::FnvHasher::default();
     h.write(canonical_overrides(overrides, seed).as_bytes());
-    let hash = format!("{:016x}", h.finish());
+    let hash = format!("{:016x}", mix(h.finish()));
     let values: Vec<String> = overrides
         .iter()
         .map(|(_, v)| match v {
