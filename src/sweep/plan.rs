@@ -126,12 +126,14 @@ pub fn plan(path: &Path) -> Result<Plan> {
         }
         Ok(())
     };
-    // [set]: every override on its own first, so that an error names it
+    // [set]: every override parsed on its own first (unknown keys, wrong
+    // types), so that an error names it; then all together (ranges, which
+    // may depend on each other: t_end_s and interval_s)
     let mut sets = Vec::new();
     for (k, v) in &spec.set {
         reserved(k, "set")?;
         let s = set_string(k, v);
-        resolve(&base, &scene_origin, std::slice::from_ref(&s))
+        Scene::from_toml_with_sets(&base, &scene_origin, std::slice::from_ref(&s))
             .map_err(|e| bad(format!("[set] \"{k}\" = {}: {}", canonical(v), inner(&e))))?;
         sets.push(s);
     }
@@ -262,12 +264,14 @@ pub fn plan(path: &Path) -> Result<Plan> {
     })
 }
 
-/// The first key (as a path) whose value differs between two TOML texts.
+/// The keys (as paths) whose values differ between two scene texts, the
+/// ones a user sets first (the derived `box.side_m` and `particles.count`
+/// last), at most three.
 fn first_difference(a: &str, b: &str) -> String {
     let (Ok(ta), Ok(tb)) = (a.parse::<toml::Table>(), b.parse::<toml::Table>()) else {
         return "its scene".into();
     };
-    fn walk(a: &toml::Table, b: &toml::Table, prefix: &str) -> Option<String> {
+    fn walk(a: &toml::Table, b: &toml::Table, prefix: &str, out: &mut Vec<(String, String)>) {
         let keys: BTreeSet<&String> = a.keys().chain(b.keys()).collect();
         for k in keys {
             let path = if prefix.is_empty() {
@@ -277,21 +281,29 @@ fn first_difference(a: &str, b: &str) -> String {
             };
             match (a.get(k), b.get(k)) {
                 (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
-                    if let Some(p) = walk(x, y, &path) {
-                        return Some(p);
-                    }
+                    walk(x, y, &path, out)
                 }
                 (x, y) if x != y => {
                     let show =
                         |v: Option<&toml::Value>| v.map_or("(unset)".to_string(), canonical);
-                    return Some(format!("{path} = {} there, {} here", show(x), show(y)));
+                    let text = format!("{path} = {} there, {} here", show(x), show(y));
+                    out.push((path, text));
                 }
                 _ => {}
             }
         }
-        None
     }
-    walk(&ta, &tb, "").unwrap_or_else(|| "its scene".into())
+    let mut d = Vec::new();
+    walk(&ta, &tb, "", &mut d);
+    d.sort_by_key(|(p, _)| p == "box.side_m" || p == "particles.count");
+    if d.is_empty() {
+        return "its scene".into();
+    }
+    d.into_iter()
+        .take(3)
+        .map(|(_, t)| t)
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// Check that `out` is empty, absent, or holds this same sweep (possibly
