@@ -18,10 +18,10 @@ pub mod output;
 pub mod run;
 pub mod scene;
 pub mod setup;
-pub mod sweep;
 pub mod simulation;
 pub mod solvers;
 pub mod studies;
+pub mod sweep;
 pub mod system;
 
 pub use error::{Error, Result};

@@ -202,7 +202,11 @@ fn main() {
         eprintln!("error: {e}");
         // a run stopped by SIGTERM exits 143, so a batch system sees the signal
         let stopped = capfilm::run::stop::requested();
-        std::process::exit(if stopped { capfilm::run::stop::STOPPED_EXIT_CODE } else { 1 });
+        std::process::exit(if stopped {
+            capfilm::run::stop::STOPPED_EXIT_CODE
+        } else {
+            1
+        });
     }
 }
 

@@ -20,10 +20,18 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// Fields of `summary.json` that measure wall time (they differ run to run).
-const WALL_FIELDS: [&str; 4] = ["wall_time_s", "time_split_s", "per_step_us", "particle_steps_per_s"];
+const WALL_FIELDS: [&str; 4] = [
+    "wall_time_s",
+    "time_split_s",
+    "per_step_us",
+    "particle_steps_per_s",
+];
 
 fn require_slurm() {
-    let ok = Command::new("sinfo").arg("-h").output().is_ok_and(|o| o.status.success());
+    let ok = Command::new("sinfo")
+        .arg("-h")
+        .output()
+        .is_ok_and(|o| o.status.success());
     assert!(
         ok,
         "no SLURM cluster answers (sinfo failed): start one with scripts/slurm-local.sh start"
@@ -47,17 +55,24 @@ fn wait_queue_empty(dir: &Path, timeout: Duration) -> Value {
     let start = Instant::now();
     loop {
         let v = status(dir);
-        let busy = v["counts"]["pending"].as_u64().unwrap() + v["counts"]["running"].as_u64().unwrap();
+        let busy =
+            v["counts"]["pending"].as_u64().unwrap() + v["counts"]["running"].as_u64().unwrap();
         if busy == 0 {
             return v;
         }
-        assert!(start.elapsed() < timeout, "SLURM tasks still busy after {timeout:?}: {v}");
+        assert!(
+            start.elapsed() < timeout,
+            "SLURM tasks still busy after {timeout:?}: {v}"
+        );
         std::thread::sleep(Duration::from_millis(500));
     }
 }
 
 fn wait_for(what: &str, timeout: Duration, mut cond: impl FnMut() -> bool) {
-    assert!(common::wait_until(timeout, &mut cond), "timed out waiting for {what}");
+    assert!(
+        common::wait_until(timeout, &mut cond),
+        "timed out waiting for {what}"
+    );
 }
 
 fn files(dir: &Path) -> Vec<PathBuf> {
@@ -96,11 +111,20 @@ fn assert_same_sweep(local: &Path, slurm: &Path) -> usize {
             continue;
         }
         let b = slurm.join(rel);
-        assert!(b.exists(), "{} is missing in the SLURM sweep", rel.display());
+        assert!(
+            b.exists(),
+            "{} is missing in the SLURM sweep",
+            rel.display()
+        );
         if name == "summary.json" {
             assert_eq!(without_wall(&a), without_wall(&b), "{}", rel.display());
         } else {
-            common::assert_same_files(&rel.display().to_string(), a.parent().unwrap(), b.parent().unwrap(), &[name]);
+            common::assert_same_files(
+                &rel.display().to_string(),
+                a.parent().unwrap(),
+                b.parent().unwrap(),
+                &[name],
+            );
         }
         n += 1;
     }
@@ -114,7 +138,12 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 }
 
 fn run_ids(dir: &Path) -> Vec<String> {
-    status(dir)["runs"].as_array().unwrap().iter().map(|r| r["id"].as_str().unwrap().to_string()).collect()
+    status(dir)["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["id"].as_str().unwrap().to_string())
+        .collect()
 }
 
 #[test]
@@ -129,8 +158,20 @@ fn slurm_sweep_is_byte_identical_to_local_and_resubmits_missing_runs() {
     );
     let local = d.path().join("local");
     let slurm = d.path().join("slurm");
-    json(&["sweep", spec.to_str().unwrap(), "--out", local.to_str().unwrap()]);
-    let v = json(&["sweep", spec.to_str().unwrap(), "--out", slurm.to_str().unwrap(), "--engine", "slurm"]);
+    json(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        local.to_str().unwrap(),
+    ]);
+    let v = json(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        slurm.to_str().unwrap(),
+        "--engine",
+        "slurm",
+    ]);
     assert!(v["job_id"].as_str().unwrap().parse::<u64>().is_ok(), "{v}");
     let script = std::fs::read_to_string(slurm.join("sweep.sbatch")).unwrap();
     assert!(script.contains("#SBATCH --array=0-3%2\n"), "{script}");
@@ -149,9 +190,20 @@ fn slurm_sweep_is_byte_identical_to_local_and_resubmits_missing_runs() {
         }
     }
     let st = status(&slurm);
-    assert_eq!((st["counts"]["missing"].as_u64(), st["counts"]["done"].as_u64()), (Some(1), Some(3)), "{st}");
+    assert_eq!(
+        (
+            st["counts"]["missing"].as_u64(),
+            st["counts"]["done"].as_u64()
+        ),
+        (Some(1), Some(3)),
+        "{st}"
+    );
     let o = common::run(&["sweep", "collect", slurm.to_str().unwrap()]);
-    common::assert_clean_failure("collect with a lost run", &o, &[&ids[2], "missing", "--missing"]);
+    common::assert_clean_failure(
+        "collect with a lost run",
+        &o,
+        &[&ids[2], "missing", "--missing"],
+    );
     let v = json(&["sweep", "submit", slurm.to_str().unwrap(), "--missing"]);
     assert_eq!(v["submitted"], 1, "{v}");
     assert_eq!(v["array"], "2%2", "{v}");
@@ -165,7 +217,11 @@ fn slurm_sweep_is_byte_identical_to_local_and_resubmits_missing_runs() {
 
 fn slurm_cmd(args: &[&str]) {
     let o = Command::new(args[0]).args(&args[1..]).output().unwrap();
-    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 #[test]
@@ -180,16 +236,27 @@ fn slurm_task_stopped_by_sigterm_and_requeued_is_byte_identical() {
     );
     let local = d.path().join("local");
     let slurm = d.path().join("slurm");
-    let v = json(&["sweep", spec.to_str().unwrap(), "--out", slurm.to_str().unwrap(), "--engine", "slurm"]);
+    let v = json(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        slurm.to_str().unwrap(),
+        "--engine",
+        "slurm",
+    ]);
     let job = v["job_id"].as_str().unwrap().to_string();
     let task = format!("{job}_0");
     let run = slurm.join("runs").join(&run_ids(&slurm)[0]);
     // at the first scheduled checkpoint (1 µs of 5), SIGTERM to the task's batch shell
-    wait_for("the first checkpoint", Duration::from_secs(600), || run.join("checkpoint.bin").exists());
-    slurm_cmd(&["scancel", "--batch", "--signal=TERM", &task]);
-    wait_for("the stopped task's exit code", Duration::from_secs(120), || {
-        std::fs::read_to_string(run.join("exit_code")).is_ok_and(|s| s.trim() == "143")
+    wait_for("the first checkpoint", Duration::from_secs(600), || {
+        run.join("checkpoint.bin").exists()
     });
+    slurm_cmd(&["scancel", "--batch", "--signal=TERM", &task]);
+    wait_for(
+        "the stopped task's exit code",
+        Duration::from_secs(120),
+        || std::fs::read_to_string(run.join("exit_code")).is_ok_and(|s| s.trim() == "143"),
+    );
     let st = wait_queue_empty(&slurm, Duration::from_secs(120));
     assert_eq!(st["counts"]["stopped"], 1, "{st}");
     let err = std::fs::read_to_string(run.join("stderr.log")).unwrap();
@@ -201,15 +268,30 @@ fn slurm_task_stopped_by_sigterm_and_requeued_is_byte_identical() {
         .unwrap_or_else(|| panic!("no stop in stderr.log: {err}"));
     assert!((1e-6..5e-6).contains(&t), "stopped at t = {t}, not mid-way");
     // the uninterrupted reference, while the cluster is idle
-    json(&["sweep", spec.to_str().unwrap(), "--out", local.to_str().unwrap()]);
+    json(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        local.to_str().unwrap(),
+    ]);
     // requeue; SLURM holds a requeued job back for two minutes unless told otherwise
     slurm_cmd(&["scontrol", "requeue", &task]);
-    slurm_cmd(&["scontrol", "update", &format!("JobId={task}"), "StartTime=now"]);
-    wait_for("the requeued task", Duration::from_secs(600), || run.join("summary.json").exists());
+    slurm_cmd(&[
+        "scontrol",
+        "update",
+        &format!("JobId={task}"),
+        "StartTime=now",
+    ]);
+    wait_for("the requeued task", Duration::from_secs(600), || {
+        run.join("summary.json").exists()
+    });
     let st = wait_queue_empty(&slurm, Duration::from_secs(120));
     assert_eq!(st["counts"]["done"], 1, "{st}");
     json(&["sweep", "collect", slurm.to_str().unwrap()]);
     assert_same_sweep(&local, &slurm);
     let log = std::fs::read_to_string(slurm.join("slurm").join(format!("{job}_0.out"))).unwrap();
-    assert!(log.contains("restart 1"), "the task was not requeued: {log}");
+    assert!(
+        log.contains("restart 1"),
+        "the task was not requeued: {log}"
+    );
 }

@@ -5,7 +5,9 @@
 
 mod common;
 
-use common::{assert_clean_failure, assert_same_files, assert_success, run, run_env, EXACT_OUTPUTS};
+use common::{
+    assert_clean_failure, assert_same_files, assert_success, run, run_env, EXACT_OUTPUTS,
+};
 use std::path::{Path, PathBuf};
 
 /// A small, fast sweep (30 particles, 20 ns) with `grid` lines.
@@ -31,7 +33,12 @@ fn manifest(dir: &Path) -> Vec<Vec<String>> {
 }
 
 fn sweep(spec: &Path, out: &Path) -> std::process::Output {
-    run(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap()])
+    run(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
 }
 
 #[test]
@@ -46,14 +53,22 @@ fn local_sweep_ids_manifest_tables_and_task_equivalence() {
     let o = sweep(&spec, &out);
     assert_success("sweep", &o);
     let m = manifest(&out);
-    assert_eq!(m[0], ["id", "seed", "capillary.filling_angle_deg", "status"]);
+    assert_eq!(
+        m[0],
+        ["id", "seed", "capillary.filling_angle_deg", "status"]
+    );
     assert_eq!(m.len(), 5);
     for r in &m[1..] {
         assert_eq!(r[3], "done", "{r:?}");
         assert!(r[0].starts_with(&format!("{}-s{}-", r[2], r[1])), "{r:?}");
         // the resolved scene carries the override, the seed and a scheduled checkpoint interval
-        let scene = std::fs::read_to_string(out.join("runs").join(&r[0]).join("scene.resolved.toml")).unwrap();
-        assert!(scene.contains(&format!("filling_angle_deg = {}", r[2])), "{scene}");
+        let scene =
+            std::fs::read_to_string(out.join("runs").join(&r[0]).join("scene.resolved.toml"))
+                .unwrap();
+        assert!(
+            scene.contains(&format!("filling_angle_deg = {}", r[2])),
+            "{scene}"
+        );
         assert!(scene.contains(&format!("seed = {}\n", r[1])), "{scene}");
         assert!(scene.contains("checkpoint_interval_s = 2e-9"), "{scene}");
     }
@@ -76,7 +91,11 @@ fn local_sweep_ids_manifest_tables_and_task_equivalence() {
     let mut points = 0;
     for rec in rd.records() {
         let rec = rec.unwrap();
-        let v: Vec<f64> = iofs.iter().filter(|(g, _)| *g == rec[0]).map(|(_, x)| *x).collect();
+        let v: Vec<f64> = iofs
+            .iter()
+            .filter(|(g, _)| *g == rec[0])
+            .map(|(_, x)| *x)
+            .collect();
         assert_eq!(v.len(), 2);
         assert_eq!(&rec[1], "2");
         let mean = (v[0] + v[1]) / 2.0;
@@ -91,7 +110,11 @@ fn local_sweep_ids_manifest_tables_and_task_equivalence() {
     let task = d.path().join("task");
     let o = run(&[
         "run",
-        out.join("runs").join(id).join("scene.resolved.toml").to_str().unwrap(),
+        out.join("runs")
+            .join(id)
+            .join("scene.resolved.toml")
+            .to_str()
+            .unwrap(),
         "--out",
         task.to_str().unwrap(),
     ]);
@@ -106,9 +129,18 @@ fn local_sweep_ids_manifest_tables_and_task_equivalence() {
     let spec2 = write(
         d.path(),
         "s2.toml",
-        &sweep_text("[1, 2, 3]", "\"capillary.filling_angle_deg\" = [20.0, 25.0, 30.0]"),
+        &sweep_text(
+            "[1, 2, 3]",
+            "\"capillary.filling_angle_deg\" = [20.0, 25.0, 30.0]",
+        ),
     );
-    let o = run(&["--json", "sweep", spec2.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = run(&[
+        "--json",
+        "sweep",
+        spec2.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_success("extended sweep", &o);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["already_done"], 4, "{v}");
@@ -118,7 +150,10 @@ fn local_sweep_ids_manifest_tables_and_task_equivalence() {
     for id in &before {
         assert!(after.contains(id), "{id} renamed: {after:?}");
     }
-    assert_eq!(std::fs::read(out.join("runs").join(id).join("timeseries.csv")).unwrap(), ts_before);
+    assert_eq!(
+        std::fs::read(out.join("runs").join(id).join("timeseries.csv")).unwrap(),
+        ts_before
+    );
     // a fresh directory with the extended sweep gives the same ids
     let fresh = d.path().join("fresh");
     assert_success("fresh", &sweep(&spec2, &fresh));
@@ -133,14 +168,24 @@ fn local_sweep_ids_manifest_tables_and_task_equivalence() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["counts"]["done"], 9, "{v}");
     let tables = std::fs::read(out.join("ensemble_means.csv")).unwrap();
-    assert_success("collect", &run(&["sweep", "collect", out.to_str().unwrap()]));
-    assert_eq!(std::fs::read(out.join("ensemble_means.csv")).unwrap(), tables);
+    assert_success(
+        "collect",
+        &run(&["sweep", "collect", out.to_str().unwrap()]),
+    );
+    assert_eq!(
+        std::fs::read(out.join("ensemble_means.csv")).unwrap(),
+        tables
+    );
 }
 
 #[test]
 fn collect_lists_missing_and_failed_runs_with_their_stderr() {
     let d = common::tmp();
-    let spec = write(d.path(), "s.toml", &sweep_text("[1, 2]", "\"solver.rtol\" = [1e-6]"));
+    let spec = write(
+        d.path(),
+        "s.toml",
+        &sweep_text("[1, 2]", "\"solver.rtol\" = [1e-6]"),
+    );
     let out = d.path().join("out");
     assert_success("sweep", &sweep(&spec, &out));
     let m = manifest(&out);
@@ -149,17 +194,37 @@ fn collect_lists_missing_and_failed_runs_with_their_stderr() {
     std::fs::write(lost.join("exit_code"), "1\n").unwrap();
     std::fs::write(lost.join("stderr.log"), "error: the node caught fire\n").unwrap();
     let o = run(&["sweep", "collect", out.to_str().unwrap()]);
-    assert_clean_failure("collect", &o, &["1 of 2 runs", &m[1][0], "failed", "the node caught fire", "--missing"]);
+    assert_clean_failure(
+        "collect",
+        &o,
+        &[
+            "1 of 2 runs",
+            &m[1][0],
+            "failed",
+            "the node caught fire",
+            "--missing",
+        ],
+    );
     let o = run(&["--json", "sweep", "status", out.to_str().unwrap()]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["counts"]["failed"], 1, "{v}");
     assert_eq!(v["counts"]["done"], 1, "{v}");
     // a local sweep run again reruns only that one
-    let o = run(&["--json", "sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = run(&[
+        "--json",
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_success("rerun", &o);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     // (from its last scheduled checkpoint, as a requeued task would)
-    assert_eq!(v["ran"].as_u64().unwrap() + v["resumed"].as_u64().unwrap(), 1, "{v}");
+    assert_eq!(
+        v["ran"].as_u64().unwrap() + v["resumed"].as_u64().unwrap(),
+        1,
+        "{v}"
+    );
     assert_eq!(v["already_done"], 1, "{v}");
 }
 
@@ -188,15 +253,16 @@ fn sigterm_stops_a_run_which_resumes_bit_identically() {
     let out = d.path().join("stopped");
     let mut a = vec!["run".to_string(), "--out".into(), out.display().to_string()];
     a.extend(args.iter().cloned());
-    let mut child = common::capfilm()
+    let child = common::capfilm()
         .args(&a)
         .stderr(std::process::Stdio::piped())
         .stdout(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    assert!(common::wait_until(std::time::Duration::from_secs(120), || out
-        .join("checkpoint.bin")
-        .exists()));
+    assert!(common::wait_until(
+        std::time::Duration::from_secs(120),
+        || out.join("checkpoint.bin").exists()
+    ));
     let kill = std::process::Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
@@ -231,11 +297,23 @@ fn refuse(text: &str, needles: &[&str]) {
 
 #[test]
 fn bad_sweep_files_are_refused_before_anything_is_written() {
-    refuse("scene = \"mono-100nm\"\nseeds = [1]\nsedes = [2]\n", &["bad-sweep.toml", "line 3, column 1", "sedes"]);
-    refuse("scene = \"mono-100nm\"\nseeds = [1\n", &["bad-sweep.toml", "line 2"]);
+    refuse(
+        "scene = \"mono-100nm\"\nseeds = [1]\nsedes = [2]\n",
+        &["bad-sweep.toml", "line 3, column 1", "sedes"],
+    );
+    refuse(
+        "scene = \"mono-100nm\"\nseeds = [1\n",
+        &["bad-sweep.toml", "line 2"],
+    );
     refuse("scene = \"mono-100nm\"\nseeds = []\n", &["seeds", "empty"]);
-    refuse("scene = \"mono-100nm\"\nseeds = [1, 1]\n", &["seed 1 twice"]);
-    refuse("scene = \"no-such-system\"\nseeds = [1]\n", &["no-such-system", "mono-100nm"]);
+    refuse(
+        "scene = \"mono-100nm\"\nseeds = [1, 1]\n",
+        &["seed 1 twice"],
+    );
+    refuse(
+        "scene = \"no-such-system\"\nseeds = [1]\n",
+        &["no-such-system", "mono-100nm"],
+    );
     refuse(
         &sweep_text("[1]", "\"capillary.filling_angle\" = [20.0]"),
         &["[grid]", "capillary.filling_angle"],
@@ -244,7 +322,10 @@ fn bad_sweep_files_are_refused_before_anything_is_written() {
         "scene = \"mono-100nm\"\nseeds = [1]\n[set]\n\"solver.rtool\" = 1e-6\n",
         &["[set]", "solver.rtool"],
     );
-    refuse(&sweep_text("[1]", "\"capillary.filling_angle_deg\" = []"), &["capillary.filling_angle_deg", "empty"]);
+    refuse(
+        &sweep_text("[1]", "\"capillary.filling_angle_deg\" = []"),
+        &["capillary.filling_angle_deg", "empty"],
+    );
     refuse(&sweep_text("[1]", ""), &["[grid] has no keys"]);
     refuse(
         &sweep_text("[1]", "\"capillary.filling_angle_deg\" = [20.0, 200.0]"),
@@ -254,19 +335,32 @@ fn bad_sweep_files_are_refused_before_anything_is_written() {
         "scene = \"mono-100nm\"\nseeds = [1]\n[set]\n\"particles.coverage\" = 2.0\n",
         &["particles.coverage", "2"],
     );
-    refuse(&sweep_text("[1]", "\"capillary.filling_angle_deg\" = 20.0"), &["must be a list"]);
-    refuse(&sweep_text("[1]", "\"particles.count\" = [10, 20]"), &["particles.count", "[set] and in [grid]"]);
+    refuse(
+        &sweep_text("[1]", "\"capillary.filling_angle_deg\" = 20.0"),
+        &["must be a list"],
+    );
+    refuse(
+        &sweep_text("[1]", "\"particles.count\" = [10, 20]"),
+        &["particles.count", "[set] and in [grid]"],
+    );
     refuse(&sweep_text("[1]", "\"seed\" = [1, 2]"), &["seeds = [...]"]);
 }
 
 #[test]
 fn an_out_holding_a_different_sweep_or_no_sbatch_is_refused() {
     let d = common::tmp();
-    let spec = write(d.path(), "s.toml", &sweep_text("[1]", "\"solver.rtol\" = [1e-6]"));
+    let spec = write(
+        d.path(),
+        "s.toml",
+        &sweep_text("[1]", "\"solver.rtol\" = [1e-6]"),
+    );
     let out = d.path().join("out");
     assert_success("sweep", &sweep(&spec, &out));
     let listing = |p: &Path| {
-        let mut v: Vec<String> = walk(p).into_iter().map(|x| x.display().to_string()).collect();
+        let mut v: Vec<String> = walk(p)
+            .into_iter()
+            .map(|x| x.display().to_string())
+            .collect();
         v.sort();
         v
     };
@@ -276,16 +370,35 @@ fn an_out_holding_a_different_sweep_or_no_sbatch_is_refused() {
         "other.toml",
         &sweep_text("[1]", "\"solver.rtol\" = [1e-6]").replace("0.3", "0.2"),
     );
-    assert_clean_failure("different sweep", &sweep(&other, &out), &["holds a different sweep", "particles.coverage"]);
-    let other = write(d.path(), "other2.toml", &sweep_text("[1]", "\"solver.dt_s\" = [1e-10]"));
-    assert_clean_failure("other grid", &sweep(&other, &out), &["holds a different sweep", "solver.dt_s"]);
+    assert_clean_failure(
+        "different sweep",
+        &sweep(&other, &out),
+        &["holds a different sweep", "particles.coverage"],
+    );
+    let other = write(
+        d.path(),
+        "other2.toml",
+        &sweep_text("[1]", "\"solver.dt_s\" = [1e-10]"),
+    );
+    assert_clean_failure(
+        "other grid",
+        &sweep(&other, &out),
+        &["holds a different sweep", "solver.dt_s"],
+    );
     assert_eq!(listing(&out), before);
     // no sbatch on the PATH: one sentence, nothing written
     let empty = d.path().join("empty-bin");
     std::fs::create_dir(&empty).unwrap();
     let out2 = d.path().join("out2");
     let o = common::capfilm()
-        .args(["sweep", spec.to_str().unwrap(), "--out", out2.to_str().unwrap(), "--engine", "slurm"])
+        .args([
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            out2.to_str().unwrap(),
+            "--engine",
+            "slurm",
+        ])
         .env("PATH", &empty)
         .output()
         .unwrap();

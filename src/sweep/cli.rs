@@ -121,8 +121,17 @@ pub fn dispatch(
                 sbatch: Vec::new(),
                 capfilm: f.capfilm,
             };
-            if a.engine == Engine::Local && (flags.partition.is_some() || flags.account.is_some() || flags.time.is_some() || flags.mem.is_some() || flags.throttle.is_some()) {
-                return Err(Error::Input("--partition, --account, --time, --mem and --throttle are for --engine slurm".into()));
+            if a.engine == Engine::Local
+                && (flags.partition.is_some()
+                    || flags.account.is_some()
+                    || flags.time.is_some()
+                    || flags.mem.is_some()
+                    || flags.throttle.is_some())
+            {
+                return Err(Error::Input(
+                    "--partition, --account, --time, --mem and --throttle are for --engine slurm"
+                        .into(),
+                ));
             }
             commands::start(&sweep, &out, a.engine, &flags, progress)
         }

@@ -50,8 +50,7 @@ fn read_manifest(dir: &Path) -> Result<Manifest> {
 /// The state of every run of the sweep in `dir` (queue first, then folder).
 pub fn states(dir: &Path, m: &Manifest) -> Result<Vec<RunState>> {
     let q = slurm::queue(dir, m.rows.len())?;
-    Ok(m
-        .rows
+    Ok(m.rows
         .iter()
         .zip(q)
         .map(|(r, q)| q.unwrap_or_else(|| state::of_folder(&dir.join("runs").join(&r.id))))

@@ -106,9 +106,15 @@ mod tests {
         ];
         let b = vec![a[1].clone(), a[0].clone()];
         // the hash is of the sorted list: same hash whatever the key order
-        assert_eq!(run_id(&a, 1)[run_id(&a, 1).len() - 10..], run_id(&b, 1)[run_id(&b, 1).len() - 10..]);
+        assert_eq!(
+            run_id(&a, 1)[run_id(&a, 1).len() - 10..],
+            run_id(&b, 1)[run_id(&b, 1).len() - 10..]
+        );
         assert_ne!(run_id(&a, 1), run_id(&a, 2));
-        assert_eq!(run_id(&a, 3), "20.0_1e-6-s3-".to_string() + &run_id(&a, 3)[13..]);
+        assert_eq!(
+            run_id(&a, 3),
+            "20.0_1e-6-s3-".to_string() + &run_id(&a, 3)[13..]
+        );
         assert_eq!(run_id(&[], 7).len(), "s7-".len() + 10);
         // FNV-1a 64 of the canonical text: fixed forever (stable ids)
         let mut h = fnv::FnvHasher::default();

@@ -63,7 +63,11 @@ fn one(dir: &Path, scene_toml: &str) -> Result<How> {
 /// Run every run of `plan` (already written into `out` by
 /// [`super::prepare`]) on the global rayon pool. `progress(done, total)`
 /// is called from the worker threads.
-pub fn run(plan: &Plan, out: &Path, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<LocalOutcome> {
+pub fn run(
+    plan: &Plan,
+    out: &Path,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<LocalOutcome> {
     let total = plan.runs.len();
     let done = AtomicUsize::new(0);
     let results: Vec<(usize, How)> = plan

@@ -53,8 +53,8 @@ impl Manifest {
 
     pub fn read(path: &Path) -> Result<Manifest> {
         let bad = |m: String| Error::Input(format!("manifest '{}': {m}", path.display()));
-        let mut rd = csv::Reader::from_path(path)
-            .map_err(|e| bad(format!("cannot be read ({e})")))?;
+        let mut rd =
+            csv::Reader::from_path(path).map_err(|e| bad(format!("cannot be read ({e})")))?;
         let header: Vec<String> = rd
             .headers()
             .map_err(|e| bad(e.to_string()))?
@@ -67,7 +67,7 @@ impl Manifest {
             || header[header.len() - 1] != "status"
         {
             return Err(bad(
-                "the header must be id, seed, <grid keys...>, status".into(),
+                "the header must be id, seed, <grid keys...>, status".into()
             ));
         }
         let grid_keys = header[2..header.len() - 1].to_vec();
@@ -82,9 +82,13 @@ impl Manifest {
                     header.len()
                 )));
             }
-            let seed = rec[1]
-                .parse::<u64>()
-                .map_err(|_| bad(format!("row {}: seed '{}' is not an integer", k + 2, &rec[1])))?;
+            let seed = rec[1].parse::<u64>().map_err(|_| {
+                bad(format!(
+                    "row {}: seed '{}' is not an integer",
+                    k + 2,
+                    &rec[1]
+                ))
+            })?;
             rows.push(Row {
                 id: rec[0].to_string(),
                 seed,

@@ -9,8 +9,8 @@
 //! not depend on where it ran, and a run stopped by SIGTERM resumes from
 //! its last scheduled checkpoint bit-identically.
 
-pub mod collect;
 pub mod cli;
+pub mod collect;
 pub mod commands;
 pub mod ids;
 pub mod local;

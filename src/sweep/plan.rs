@@ -47,7 +47,9 @@ impl Plan {
                     id: r.id.clone(),
                     seed: r.seed,
                     values: r.values.iter().map(canonical).collect(),
-                    status: state::of_folder(&dir.join("runs").join(&r.id)).name().into(),
+                    status: state::of_folder(&dir.join("runs").join(&r.id))
+                        .name()
+                        .into(),
                 })
                 .collect(),
         }
@@ -181,10 +183,7 @@ pub fn plan(path: &Path) -> Result<Plan> {
             let mut seen = BTreeSet::new();
             for x in vals {
                 if !seen.insert(canonical(x)) {
-                    return Err(bad(format!(
-                        "[grid] \"{k}\" lists {} twice",
-                        canonical(x)
-                    )));
+                    return Err(bad(format!("[grid] \"{k}\" lists {} twice", canonical(x))));
                 }
                 let mut s = sets.clone();
                 s.push(set_string(k, x));
@@ -284,8 +283,7 @@ fn first_difference(a: &str, b: &str) -> String {
                     walk(x, y, &path, out)
                 }
                 (x, y) if x != y => {
-                    let show =
-                        |v: Option<&toml::Value>| v.map_or("(unset)".to_string(), canonical);
+                    let show = |v: Option<&toml::Value>| v.map_or("(unset)".to_string(), canonical);
                     let text = format!("{path} = {} there, {} here", show(x), show(y));
                     out.push((path, text));
                 }
@@ -382,6 +380,8 @@ pub fn prepare(plan: &Plan, out: &Path) -> Result<()> {
 /// Whether a run folder holds a finished run of exactly this scene.
 pub fn is_done(dir: &Path, scene_toml: &str) -> bool {
     state::of_folder(dir) == RunState::Done
-        && std::fs::read_to_string(dir.join("scene.resolved.toml")).ok().as_deref()
+        && std::fs::read_to_string(dir.join("scene.resolved.toml"))
+            .ok()
+            .as_deref()
             == Some(scene_toml)
 }

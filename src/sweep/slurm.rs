@@ -80,7 +80,9 @@ fn sh(s: &str) -> String {
 /// without white space, which `#SBATCH` cannot quote).
 pub fn check(opts: &SlurmOptions, dir: &Path) -> Result<()> {
     let d = dir.display().to_string();
-    if d.chars().any(|c| c.is_whitespace() || c == '\'' || c == '"') {
+    if d.chars()
+        .any(|c| c.is_whitespace() || c == '\'' || c == '"')
+    {
         return Err(Error::Input(format!(
             "--out '{d}': the SLURM engine needs a directory path without spaces or quotes (#SBATCH lines cannot quote them)"
         )));
@@ -100,10 +102,7 @@ pub fn check(opts: &SlurmOptions, dir: &Path) -> Result<()> {
             }
         }
     }
-    for (name, v) in [
-        ("cpus_per_task", s.cpus_per_task),
-        ("throttle", s.throttle),
-    ] {
+    for (name, v) in [("cpus_per_task", s.cpus_per_task), ("throttle", s.throttle)] {
         if v == Some(0) {
             return Err(Error::Input(format!(
                 "[slurm] {name} = 0 is out of range: an integer ≥ 1"
@@ -130,12 +129,21 @@ pub fn script(dir: &Path, n: usize, opts: &SlurmOptions, capfilm: &Path) -> Stri
     t.push_str("#!/bin/bash\n");
     t.push_str("# capfilm sweep: one array task per row of manifest.csv (written by capfilm; resubmit with `capfilm sweep submit DIR --missing`)\n");
     t.push_str("#SBATCH --job-name=capfilm-sweep\n");
-    t.push_str(&format!("#SBATCH --array=0-{}%{throttle}\n", n.saturating_sub(1)));
+    t.push_str(&format!(
+        "#SBATCH --array=0-{}%{throttle}\n",
+        n.saturating_sub(1)
+    ));
     t.push_str("#SBATCH --requeue\n");
-    t.push_str(&format!("#SBATCH --signal=B:TERM@{}\n", s.signal_s.unwrap_or(120)));
+    t.push_str(&format!(
+        "#SBATCH --signal=B:TERM@{}\n",
+        s.signal_s.unwrap_or(120)
+    ));
     t.push_str("#SBATCH --open-mode=append\n");
     t.push_str(&format!("#SBATCH --output={d}/{SLURM_DIR}/%A_%a.out\n"));
-    t.push_str(&format!("#SBATCH --ntasks=1\n#SBATCH --cpus-per-task={}\n", s.cpus_per_task.unwrap_or(1)));
+    t.push_str(&format!(
+        "#SBATCH --ntasks=1\n#SBATCH --cpus-per-task={}\n",
+        s.cpus_per_task.unwrap_or(1)
+    ));
     if let Some(v) = &s.partition {
         t.push_str(&format!("#SBATCH --partition={v}\n"));
     }
@@ -156,7 +164,11 @@ pub fn script(dir: &Path, n: usize, opts: &SlurmOptions, capfilm: &Path) -> Stri
         t.push_str(l);
         t.push('\n');
     }
-    t.push_str(&format!("DIR={}\nCAPFILM={}\n", sh(&d), sh(&capfilm.display().to_string())));
+    t.push_str(&format!(
+        "DIR={}\nCAPFILM={}\n",
+        sh(&d),
+        sh(&capfilm.display().to_string())
+    ));
     t.push_str(
         r#"id=$(awk -F, -v row=$((SLURM_ARRAY_TASK_ID + 2)) 'NR == row { print $1 }' "$DIR/manifest.csv")
 if [ -z "$id" ]; then
@@ -194,8 +206,11 @@ exit "$rc"
 pub fn write_script(dir: &Path, n: usize, opts: &SlurmOptions) -> Result<PathBuf> {
     let capfilm = match &opts.spec.capfilm {
         Some(p) => PathBuf::from(p),
-        None => std::env::current_exe()
-            .map_err(|e| Error::Input(format!("cannot find the capfilm binary for the tasks ({e}); give it with --capfilm PATH")))?,
+        None => std::env::current_exe().map_err(|e| {
+            Error::Input(format!(
+                "cannot find the capfilm binary for the tasks ({e}); give it with --capfilm PATH"
+            ))
+        })?,
     };
     let slurm_dir = dir.join(SLURM_DIR);
     std::fs::create_dir_all(&slurm_dir).map_err(|e| Error::io("create", &slurm_dir, e))?;
@@ -221,16 +236,14 @@ pub fn submit(dir: &Path, array: Option<&str>) -> Result<String> {
         return Err(Error::Input(format!(
             "sbatch refused '{}': {}",
             dir.join(super::SBATCH).display(),
-            String::from_utf8_lossy(&out.stderr).split_whitespace().collect::<Vec<_>>().join(" ")
+            String::from_utf8_lossy(&out.stderr)
+                .split_whitespace()
+                .collect::<Vec<_>>()
+                .join(" ")
         )));
     }
     let text = String::from_utf8_lossy(&out.stdout);
-    let id = text
-        .trim()
-        .split(';')
-        .next()
-        .unwrap_or("")
-        .to_string();
+    let id = text.trim().split(';').next().unwrap_or("").to_string();
     if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
         return Err(Error::Input(format!(
             "sbatch printed no job id ('{}')",
