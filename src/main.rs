@@ -72,6 +72,11 @@ enum Cmd {
         /// Ensemble studies (timestep): read back finished runs of identical scenes in DIR/runs instead of running them again.
         #[arg(long)]
         reuse: bool,
+        /// Ensemble studies (timestep): run on this machine, or hand the runs to SLURM as a job array (then 'capfilm sweep collect DIR').
+        #[arg(long, default_value = "local", value_parser = capfilm::sweep::cli::parse_engine)]
+        engine: capfilm::sweep::commands::Engine,
+        #[command(flatten)]
+        slurm: capfilm::sweep::cli::SlurmFlags,
     },
     /// The paper's figures from ensembles of seeds run in parallel (writes CSV + SVG, CLAIMS.md).
     Reproduce {
@@ -102,6 +107,11 @@ enum Cmd {
         /// Instead of the figures: the sensitivity runs of the assumed values (mono 100 nm, 500 particles, 4 seeds, 30 µs) into DIR/sensitivity.
         #[arg(long, conflicts_with_all = ["figures", "systems", "quick"])]
         sensitivity: bool,
+        /// Run on this machine, or hand the runs to SLURM as a job array (then 'capfilm sweep collect DIR').
+        #[arg(long, default_value = "local", value_parser = capfilm::sweep::cli::parse_engine)]
+        engine: capfilm::sweep::commands::Engine,
+        #[command(flatten)]
+        slurm: capfilm::sweep::cli::SlurmFlags,
     },
     /// Parameter sweeps and ensembles on a local pool or as a SLURM job array; status, collect, submit --missing.
     Sweep(capfilm::sweep::cli::SweepArgs),
@@ -339,14 +349,33 @@ fn dispatch(cli: Cli) -> Result<()> {
             out,
             quick,
             reuse,
+            engine,
+            slurm,
         } => {
+            let slurm_engine = engine == capfilm::sweep::commands::Engine::Slurm;
+            if slurm_engine && name != "timestep" {
+                anyhow::bail!("--engine slurm: study '{name}' runs no ensemble of scenes; of the studies only 'timestep' can go to SLURM");
+            }
             let out = out.unwrap_or_else(|| capfilm::studies::default_out(&name));
             let opts = capfilm::studies::StudyOptions {
                 quick,
                 sets: cli.sets.clone(),
                 reuse,
             };
-            let v = capfilm::studies::run_study(&name, &out, &opts)?;
+            let study = || capfilm::studies::run_study(&name, &out, &opts);
+            let v = if slurm_engine {
+                capfilm::sweep::jobs::with_slurm(capfilm::sweep::cli::handoff(slurm), study)?
+            } else {
+                study()?
+            };
+            if v.get("job_id").is_some() {
+                if cli.json {
+                    out!("{v}");
+                } else if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                    out!("{h}");
+                }
+                return Ok(());
+            }
             if cli.json {
                 out!("{v}");
             } else {
@@ -366,6 +395,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             quick,
             reuse,
             sensitivity,
+            engine,
+            slurm,
         } => {
             use capfilm::studies::reproduce_sensitivity as sens;
             let default_seeds = if sensitivity {
@@ -390,13 +421,28 @@ fn dispatch(cli: Cli) -> Result<()> {
                 pb.set_position((1000.0 * p.fraction) as u64);
                 pb.set_message(format!("{}/{} runs done", p.jobs_done, p.jobs));
             };
-            let v = if sensitivity {
-                sens::run(&opts, &cb)
+            let run = || {
+                if sensitivity {
+                    sens::run(&opts, &cb)
+                } else {
+                    capfilm::studies::reproduce::reproduce(&opts, &cb)
+                }
+            };
+            let v = if engine == capfilm::sweep::commands::Engine::Slurm {
+                capfilm::sweep::jobs::with_slurm(capfilm::sweep::cli::handoff(slurm), run)
             } else {
-                capfilm::studies::reproduce::reproduce(&opts, &cb)
+                run()
             };
             pb.finish_and_clear();
             let v = v?;
+            if v.get("job_id").is_some() {
+                if cli.json {
+                    println!("{v}");
+                } else if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                    println!("{h}");
+                }
+                return Ok(());
+            }
             if cli.json {
                 println!("{v}");
             } else {

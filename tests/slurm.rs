@@ -295,3 +295,105 @@ fn slurm_task_stopped_by_sigterm_and_requeued_is_byte_identical() {
         "the task was not requeued: {log}"
     );
 }
+
+/// `summary.json`/`reproduce.json` without wall-time fields (any key with
+/// "wall" in it) and `runs_reused` (how the outputs were made: all runs are
+/// read back after a SLURM sweep), recursively.
+fn strip_wall(v: &mut Value) {
+    match v {
+        Value::Object(o) => {
+            o.retain(|k, _| {
+                !k.contains("wall") && k != "runs_reused" && !WALL_FIELDS.contains(&k.as_str())
+            });
+            o.values_mut().for_each(strip_wall);
+        }
+        Value::Array(a) => a.iter_mut().for_each(strip_wall),
+        _ => {}
+    }
+}
+
+#[test]
+#[ignore = "needs a SLURM cluster: scripts/slurm-local.sh start"]
+fn slurm_reproduce_gives_the_local_paper_outputs() {
+    require_slurm();
+    let d = common::tmp();
+    let local = d.path().join("local");
+    let slurm = d.path().join("slurm");
+    let args = [
+        "reproduce",
+        "--quick",
+        "--system",
+        "mono-100nm",
+        "--figure",
+        "1",
+        "--seeds",
+        "2",
+        "--particles",
+        "100",
+        "--t-end",
+        "5e-7",
+    ];
+    let mut a = args.to_vec();
+    a.extend(["--out", local.to_str().unwrap()]);
+    assert_success("local reproduce", &common::run(&a));
+    let mut a = args.to_vec();
+    a.extend(["--out", slurm.to_str().unwrap(), "--engine", "slurm"]);
+    let v = json(&a);
+    assert_eq!(v["submitted"], 2, "{v}");
+    let st = wait_queue_empty(&slurm, Duration::from_secs(600));
+    assert_eq!(st["counts"]["done"], 2, "{st}");
+    json(&["sweep", "collect", slurm.to_str().unwrap()]);
+    let mut n = 0;
+    for f in files(&local) {
+        let rel = f.strip_prefix(&local).unwrap();
+        let name = rel.file_name().unwrap().to_str().unwrap();
+        if name.starts_with("checkpoint") {
+            continue;
+        }
+        let g = slurm.join(rel);
+        assert!(g.exists(), "{} missing after sweep collect", rel.display());
+        if name.ends_with(".json") {
+            let mut x: Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
+            let mut y: Value = serde_json::from_slice(&std::fs::read(&g).unwrap()).unwrap();
+            strip_wall(&mut x);
+            strip_wall(&mut y);
+            assert_eq!(x, y, "{}", rel.display());
+        } else if name == "CLAIMS.md" {
+            // its one wall-time figure masked
+            let mask = |p: &Path| -> String {
+                let t = std::fs::read_to_string(p).unwrap();
+                let key = "Wall time of this `capfilm reproduce`: ";
+                match t.split_once(key) {
+                    Some((a, b)) => format!("{a}{key}X{}", &b[b.find(" s on").unwrap()..]),
+                    None => t,
+                }
+            };
+            assert_eq!(mask(&f), mask(&g), "CLAIMS.md");
+        } else if name == "final_structure.csv" {
+            // every column but the runs' wall times
+            let cut = |p: &Path| -> Vec<String> {
+                std::fs::read_to_string(p)
+                    .unwrap()
+                    .lines()
+                    .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+                    .collect()
+            };
+            assert!(std::fs::read_to_string(&f)
+                .unwrap()
+                .lines()
+                .next()
+                .unwrap()
+                .ends_with(",wall_s"));
+            assert_eq!(cut(&f), cut(&g));
+        } else {
+            common::assert_same_files(
+                &rel.display().to_string(),
+                f.parent().unwrap(),
+                g.parent().unwrap(),
+                &[name],
+            );
+        }
+        n += 1;
+    }
+    assert!(n >= 10, "only {n} files compared");
+}

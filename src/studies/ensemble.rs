@@ -117,6 +117,12 @@ pub fn run_jobs(
     reuse: bool,
     progress: &(dyn Fn(EnsembleProgress) + Sync),
 ) -> Result<Vec<SeedRun>> {
+    // `--engine slurm`: the jobs go to a job array instead (crate::sweep::jobs)
+    let reuse = match crate::sweep::jobs::hand_off(jobs) {
+        crate::sweep::jobs::Decision::Local => reuse,
+        crate::sweep::jobs::Decision::AllDone => true,
+        crate::sweep::jobs::Decision::Stop(e) => return Err(e),
+    };
     let weights: Vec<f64> = jobs
         .iter()
         .map(|j| j.resolved.n as f64 * j.resolved.scene.output.t_end_s)

@@ -20,7 +20,7 @@ pub struct SweepArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Where the runs go: a pool on this machine, or a SLURM job array.
-    #[arg(long, default_value = "local", value_parser = clap::builder::ValueParser::new(|s: &str| s.parse::<Engine>()))]
+    #[arg(long, default_value = "local", value_parser = parse_engine)]
     pub engine: Engine,
     #[command(flatten)]
     pub slurm: SlurmFlags,
@@ -136,4 +136,34 @@ pub fn dispatch(
             commands::start(&sweep, &out, a.engine, &flags, progress)
         }
     }
+}
+
+/// The SLURM hand-off of a study run with `--engine slurm` (the flags, and
+/// this process's arguments as the command `sweep collect` runs again).
+pub fn handoff(f: SlurmFlags) -> super::jobs::Handoff {
+    let flags = SlurmSpec {
+        partition: f.partition,
+        account: f.account,
+        time: f.time,
+        mem: f.mem,
+        cpus_per_task: f.cpus_per_task,
+        throttle: f.throttle,
+        signal_s: f.signal_s,
+        setup: Vec::new(),
+        sbatch: Vec::new(),
+        capfilm: f.capfilm,
+    };
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    super::jobs::Handoff {
+        opts: super::slurm::SlurmOptions::merge(&SlurmSpec::default(), &flags),
+        command: super::jobs::collect_command(&argv),
+        cwd: std::env::current_dir()
+            .map(|d| d.display().to_string())
+            .unwrap_or_else(|_| ".".into()),
+    }
+}
+
+/// Parse `--engine`.
+pub fn parse_engine(s: &str) -> std::result::Result<Engine, String> {
+    s.parse()
 }

@@ -208,6 +208,13 @@ pub fn collect(dir: &Path, partial: bool) -> Result<Value> {
     let st = states(dir, &m)?;
     update_manifest(dir, &mut m, &st)?;
     let bad = not_done(dir, &m, &st);
+    if let Some((cmd, cwd)) = super::jobs::stored_command(dir)? {
+        // a study's ensemble: the study itself, reading the runs back
+        if !bad.is_empty() {
+            return Err(incomplete(dir, &bad, m.rows.len()));
+        }
+        return run_study_command(dir, &cmd, &cwd, m.rows.len());
+    }
     if !bad.is_empty() && !partial {
         return Err(incomplete(dir, &bad, m.rows.len()));
     }
@@ -266,5 +273,32 @@ pub fn submit_missing(dir: &Path) -> Result<Value> {
         "array": array,
         "ids": ids,
         "headline": format!("resubmitted {} runs as job {job} (--array={array})", idx.len()),
+    }))
+}
+
+fn run_study_command(dir: &Path, cmd: &[String], cwd: &Path, n: usize) -> Result<Value> {
+    let exe = std::env::current_exe().map_err(|e| {
+        Error::Input(format!(
+            "cannot find the capfilm binary to run the study ({e})"
+        ))
+    })?;
+    let status = std::process::Command::new(exe)
+        .args(cmd)
+        .current_dir(cwd)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .map_err(|e| Error::Input(format!("cannot run 'capfilm {}': {e}", cmd.join(" "))))?;
+    if !status.success() {
+        return Err(Error::Input(format!(
+            "'capfilm {}' (the collection of '{}') failed with {status}",
+            cmd.join(" "),
+            dir.display()
+        )));
+    }
+    Ok(json!({
+        "dir": dir.display().to_string(),
+        "runs": n,
+        "command": cmd,
+        "headline": format!("{n} runs collected: ran 'capfilm {}'", cmd.join(" ")),
     }))
 }

@@ -13,6 +13,7 @@ pub mod cli;
 pub mod collect;
 pub mod commands;
 pub mod ids;
+pub mod jobs;
 pub mod local;
 pub mod manifest;
 pub mod plan;
