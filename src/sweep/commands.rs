@@ -192,13 +192,21 @@ pub fn status(dir: &Path) -> Result<Value> {
         .enumerate()
         .map(|(k, (r, s))| json!({"task": k, "id": r.id, "seed": r.seed, "state": s.name()}))
         .collect();
+    let nd = not_done(dir, &m, &st);
+    let mut headline = count_line(&st);
+    for b in nd.iter().filter(|b| b.state != "pending").take(10) {
+        headline.push_str(&format!("\n  {} {}", b.state, b.id));
+        if let Some(last) = b.stderr_tail.lines().last() {
+            headline.push_str(&format!(": {last}"));
+        }
+    }
     Ok(json!({
         "dir": dir.display().to_string(),
         "counts": counts(&st),
         "jobs": slurm::job_ids(dir),
         "runs": runs,
-        "not_done": not_done(dir, &m, &st),
-        "headline": count_line(&st),
+        "not_done": nd,
+        "headline": headline,
     }))
 }
 
