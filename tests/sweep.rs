@@ -420,3 +420,87 @@ fn walk(p: &Path) -> Vec<PathBuf> {
     }
     v
 }
+
+#[test]
+fn engine_flags_are_refused_where_they_do_not_apply() {
+    let d = common::tmp();
+    let empty = d.path().join("empty-bin");
+    std::fs::create_dir(&empty).unwrap();
+    let no_sbatch = |args: &[&str]| {
+        common::capfilm()
+            .args(args)
+            .env("PATH", &empty)
+            .output()
+            .unwrap()
+    };
+    let p = d.path().join("paper");
+    let o = no_sbatch(&[
+        "reproduce",
+        "--quick",
+        "--system",
+        "mono-100nm",
+        "--figure",
+        "1",
+        "--seeds",
+        "1",
+        "--particles",
+        "20",
+        "--t-end",
+        "1e-8",
+        "--out",
+        p.to_str().unwrap(),
+        "--engine",
+        "slurm",
+    ]);
+    assert_clean_failure(
+        "reproduce without sbatch",
+        &o,
+        &["'sbatch' is not on the PATH"],
+    );
+    assert!(walk(&p).is_empty(), "files written: {:?}", walk(&p));
+    let o = run(&[
+        "study",
+        "stability",
+        "--quick",
+        "--engine",
+        "slurm",
+        "--out",
+        d.path().join("st").to_str().unwrap(),
+    ]);
+    assert_clean_failure("study stability on slurm", &o, &["stability", "timestep"]);
+    let o = run(&["reproduce", "--engine", "cloud"]);
+    assert_clean_failure("unknown engine", &o, &["cloud", "local or slurm"]);
+    // a local sweep directory has no job array to resubmit
+    let spec = write(
+        d.path(),
+        "s.toml",
+        &sweep_text("[1]", "\"solver.rtol\" = [1e-6]"),
+    );
+    let out = d.path().join("out");
+    assert_success("sweep", &sweep(&spec, &out));
+    let o = run(&["sweep", "submit", out.to_str().unwrap(), "--missing"]);
+    assert_clean_failure(
+        "submit a local sweep",
+        &o,
+        &["sweep.sbatch", "--engine slurm"],
+    );
+    let o = run(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--partition",
+        "x",
+    ]);
+    assert_clean_failure("partition on local", &o, &["--engine slurm"]);
+    let o = run(&[
+        "sweep",
+        "status",
+        d.path().join("nothing").to_str().unwrap(),
+    ]);
+    assert_clean_failure(
+        "status of no sweep",
+        &o,
+        &["holds no sweep", "manifest.csv"],
+    );
+}
