@@ -211,6 +211,16 @@ fn slurm_sweep_is_byte_identical_to_local_and_resubmits_missing_runs() {
     assert_eq!(st["counts"]["done"], 4, "{st}");
     let v = json(&["sweep", "submit", slurm.to_str().unwrap(), "--missing"]);
     assert_eq!(v["submitted"], 0, "{v}");
+    // the same sweep again into the same directory: nothing left to submit
+    let v = json(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        slurm.to_str().unwrap(),
+        "--engine",
+        "slurm",
+    ]);
+    assert_eq!(v["submitted"], 0, "{v}");
     json(&["sweep", "collect", slurm.to_str().unwrap()]);
     assert_same_sweep(&local, &slurm);
 }

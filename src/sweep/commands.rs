@@ -137,7 +137,32 @@ pub fn start(
             slurm::require("sbatch")?;
             prepare(&p, out)?;
             slurm::write_script(&abs, n, &opts)?;
-            let job = slurm::submit(&abs, None)?;
+            // runs already done (an extended sweep in the same --out) are not submitted
+            let done: Vec<bool> = p
+                .runs
+                .iter()
+                .map(|r| super::plan::is_done(&out.join("runs").join(&r.id), &r.scene_toml))
+                .collect();
+            let idx: Vec<usize> = (0..n).filter(|&k| !done[k]).collect();
+            if idx.is_empty() {
+                return Ok(json!({
+                    "engine": "slurm",
+                    "dir": out.display().to_string(),
+                    "runs": n,
+                    "submitted": 0,
+                    "headline": format!("all {n} runs are done; nothing submitted; the tables: 'capfilm sweep collect {}'", out.display()),
+                }));
+            }
+            let array = if idx.len() == n {
+                None
+            } else {
+                let mut a = slurm::index_list(&idx);
+                if let Some(k) = slurm::throttle(&abs) {
+                    a.push_str(&format!("%{k}"));
+                }
+                Some(a)
+            };
+            let job = slurm::submit(&abs, array.as_deref())?;
             let mut m = read_manifest(out)?;
             let st: Vec<RunState> = m
                 .rows
@@ -153,8 +178,9 @@ pub fn start(
                 "dir": out.display().to_string(),
                 "runs": n,
                 "job_id": job,
+                "submitted": idx.len(),
                 "script": abs.join(super::SBATCH).display().to_string(),
-                "headline": format!("submitted job {job}: {n} array tasks ({}); watch with 'capfilm sweep status {}'", abs.join(super::SBATCH).display(), out.display()),
+                "headline": format!("submitted job {job}: {} of {n} runs as array tasks ({}); watch with 'capfilm sweep status {}'", idx.len(), abs.join(super::SBATCH).display(), out.display()),
             }))
         }
     }
