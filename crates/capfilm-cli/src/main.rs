@@ -1,5 +1,7 @@
 //! The `capfilm` command line: parse arguments, call the library, print.
 
+mod sweep_args;
+
 use anyhow::Result;
 use capfilm::scene;
 use clap::{Parser, Subcommand};
@@ -72,6 +74,11 @@ enum Cmd {
         /// Ensemble studies (timestep): read back finished runs of identical scenes in DIR/runs instead of running them again.
         #[arg(long)]
         reuse: bool,
+        /// Ensemble studies (timestep): run on this machine, or hand the runs to SLURM as a job array (then 'capfilm sweep collect DIR').
+        #[arg(long, default_value = "local", value_parser = sweep_args::parse_engine)]
+        engine: capfilm::sweep::commands::Engine,
+        #[command(flatten)]
+        slurm: sweep_args::SlurmFlags,
     },
     /// The paper's figures from ensembles of seeds run in parallel (writes CSV + SVG, CLAIMS.md).
     Reproduce {
@@ -102,7 +109,14 @@ enum Cmd {
         /// Instead of the figures: the sensitivity runs of the assumed values (mono 100 nm, 500 particles, 4 seeds, 30 µs) into DIR/sensitivity.
         #[arg(long, conflicts_with_all = ["figures", "systems", "quick"])]
         sensitivity: bool,
+        /// Run on this machine, or hand the runs to SLURM as a job array (then 'capfilm sweep collect DIR').
+        #[arg(long, default_value = "local", value_parser = sweep_args::parse_engine)]
+        engine: capfilm::sweep::commands::Engine,
+        #[command(flatten)]
+        slurm: sweep_args::SlurmFlags,
     },
+    /// Parameter sweeps and ensembles on a local pool or as a SLURM job array; status, collect, submit --missing.
+    Sweep(sweep_args::SweepArgs),
     /// Structure measures (IOF, NBL, coordination, g(r)) of a configuration.
     Analyze {
         /// CSV with columns x_m, y_m, radius_m.
@@ -198,13 +212,20 @@ fn main() {
     let cli = parse_cli();
     if let Err(e) = dispatch(cli) {
         eprintln!("error: {e}");
-        std::process::exit(1);
+        // a run stopped by SIGTERM exits 143, so a batch system sees the signal
+        let stopped = capfilm::run::stop::requested();
+        std::process::exit(if stopped {
+            capfilm::run::stop::STOPPED_EXIT_CODE
+        } else {
+            1
+        });
     }
 }
 
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.cmd {
         Cmd::Run { scene, out, resume } => {
+            capfilm::run::stop::install()?;
             let mut pb: Option<ProgressBar> = None;
             let mut cb = |p: capfilm::run::Progress| {
                 let bar = pb.get_or_insert_with(|| progress_bar(p.t_end));
@@ -330,14 +351,33 @@ fn dispatch(cli: Cli) -> Result<()> {
             out,
             quick,
             reuse,
+            engine,
+            slurm,
         } => {
+            let slurm_engine = engine == capfilm::sweep::commands::Engine::Slurm;
+            if slurm_engine && name != "timestep" {
+                anyhow::bail!("--engine slurm: study '{name}' runs no ensemble of scenes; of the studies only 'timestep' can go to SLURM");
+            }
             let out = out.unwrap_or_else(|| capfilm_studies::default_out(&name));
             let opts = capfilm_studies::StudyOptions {
                 quick,
                 sets: cli.sets.clone(),
                 reuse,
             };
-            let v = capfilm_studies::run_study(&name, &out, &opts)?;
+            let study = || capfilm_studies::run_study(&name, &out, &opts);
+            let v = if slurm_engine {
+                capfilm::sweep::jobs::with_slurm(sweep_args::handoff(slurm), study)?
+            } else {
+                study()?
+            };
+            if v.get("job_id").is_some() {
+                if cli.json {
+                    out!("{v}");
+                } else if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                    out!("{h}");
+                }
+                return Ok(());
+            }
             if cli.json {
                 out!("{v}");
             } else {
@@ -357,6 +397,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             quick,
             reuse,
             sensitivity,
+            engine,
+            slurm,
         } => {
             use capfilm_studies::reproduce::sensitivity as sens;
             let default_seeds = if sensitivity {
@@ -381,13 +423,28 @@ fn dispatch(cli: Cli) -> Result<()> {
                 pb.set_position((1000.0 * p.fraction) as u64);
                 pb.set_message(format!("{}/{} runs done", p.jobs_done, p.jobs));
             };
-            let v = if sensitivity {
-                sens::run(&opts, &cb)
+            let run = || {
+                if sensitivity {
+                    sens::run(&opts, &cb)
+                } else {
+                    capfilm_studies::reproduce::reproduce(&opts, &cb)
+                }
+            };
+            let v = if engine == capfilm::sweep::commands::Engine::Slurm {
+                capfilm::sweep::jobs::with_slurm(sweep_args::handoff(slurm), run)
             } else {
-                capfilm_studies::reproduce::reproduce(&opts, &cb)
+                run()
             };
             pb.finish_and_clear();
             let v = v?;
+            if v.get("job_id").is_some() {
+                if cli.json {
+                    println!("{v}");
+                } else if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                    println!("{h}");
+                }
+                return Ok(());
+            }
             if cli.json {
                 println!("{v}");
             } else {
@@ -395,6 +452,22 @@ fn dispatch(cli: Cli) -> Result<()> {
                 if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
                     println!("{h}");
                 }
+            }
+        }
+        Cmd::Sweep(args) => {
+            capfilm::run::stop::install()?;
+            let pb = ensemble_bar();
+            let cb = |done: usize, total: usize| {
+                pb.set_position((1000 * done / total.max(1)) as u64);
+                pb.set_message(format!("{done}/{total} runs done"));
+            };
+            let v = sweep_args::dispatch(args, &cli.sets, &cb);
+            pb.finish_and_clear();
+            let v = v?;
+            if cli.json {
+                out!("{v}");
+            } else if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                out!("{h}");
             }
         }
         Cmd::Analyze {

@@ -21,6 +21,7 @@ pub mod scene;
 pub mod setup;
 pub mod simulation;
 pub mod solvers;
+pub mod sweep;
 pub mod system;
 pub mod verify;
 
