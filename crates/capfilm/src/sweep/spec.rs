@@ -14,6 +14,7 @@
 //! ```
 
 use crate::error::{Error, Result};
+use crate::scene::toml_error;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -58,25 +59,21 @@ pub struct SweepSpec {
     pub slurm: SlurmSpec,
 }
 
-/// "line L, column C" of a byte offset in `text` (both from 1).
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, col)
-}
-
-/// One sentence for a TOML error of the sweep file, with the line and column
-/// of the toml crate's span. (Kept in one function so that a shared TOML
-/// error formatter can replace it.)
+/// One sentence for a TOML error of the sweep file: a syntax error through
+/// the shared formatter (`scene::toml_error::describe`: line, column and the
+/// line itself); a key or value the sweep schema refuses with its place too.
 pub fn toml_error(origin: &str, text: &str, e: &toml::de::Error) -> String {
+    let label = format!("sweep file '{origin}'");
+    if let Err(syntax) = text.parse::<toml::Table>() {
+        return toml_error::describe(&label, text, &syntax);
+    }
     let msg = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
     match e.span() {
         Some(span) => {
-            let (l, c) = line_col(text, span.start);
-            format!("sweep file '{origin}', line {l}, column {c}: {msg}")
+            let (l, c, line) = toml_error::locate(text, span.start);
+            format!("{label}: {msg}; at line {l}, column {c}: `{}`", line.trim())
         }
-        None => format!("sweep file '{origin}': {msg}"),
+        None => format!("{label}: {msg}"),
     }
 }
 
@@ -103,7 +100,10 @@ mod tests {
     fn toml_errors_name_line_and_column() {
         let e = SweepSpec::parse("scene = \"x\"\nseeds = [1, 2\n", "s.toml").unwrap_err();
         let m = e.to_string();
-        assert!(m.starts_with("sweep file 's.toml', line 2"), "{m}");
+        assert!(
+            m.starts_with("sweep file 's.toml' is not valid TOML at line 2"),
+            "{m}"
+        );
         let e = SweepSpec::parse("scene = \"x\"\nseeds = [1]\nsedes = 3\n", "s.toml").unwrap_err();
         let m = e.to_string();
         assert!(m.contains("line 3, column 1") && m.contains("sedes"), "{m}");
