@@ -72,6 +72,9 @@ enum Cmd {
         /// Ensemble studies (timestep): read back finished runs of identical scenes in DIR/runs instead of running them again.
         #[arg(long)]
         reuse: bool,
+        /// performance only: run just the LAMMPS side-by-side and the per-step floor (writes LAMMPS.md).
+        #[arg(long)]
+        lammps: bool,
     },
     /// The paper's figures from ensembles of seeds run in parallel (writes CSV + SVG, CLAIMS.md).
     Reproduce {
@@ -330,6 +333,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             out,
             quick,
             reuse,
+            lammps,
         } => {
             let out = out.unwrap_or_else(|| capfilm::studies::default_out(&name));
             let opts = capfilm::studies::StudyOptions {
@@ -337,6 +341,21 @@ fn dispatch(cli: Cli) -> Result<()> {
                 sets: cli.sets.clone(),
                 reuse,
             };
+            if lammps {
+                if name != "performance" {
+                    anyhow::bail!("--lammps applies to the performance study only, not '{name}'");
+                }
+                let v = capfilm::studies::lammps_bench::run(&out, &opts)?;
+                if cli.json {
+                    out!("{v}");
+                } else {
+                    out!("wrote {}", out.join("LAMMPS.md").display());
+                    if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                        out!("{h}");
+                    }
+                }
+                return Ok(());
+            }
             let v = capfilm::studies::run_study(&name, &out, &opts)?;
             if cli.json {
                 out!("{v}");

@@ -1,0 +1,53 @@
+//! The named per-step floor of the paper's scheme at N = 2000 (issue 16,
+//! part 3): three plain loops over prepared arrays on the paper scene's own
+//! pairs (clustered configuration, `studies::floor`) — the conservative
+//! force pass, the pairwise damping split, 2N normal variates with the
+//! kick–drift update — each alone and together, next to one step of the
+//! scheme itself (`verlet_step`, as in `benches/steps.rs`) on the same
+//! configuration. `capfilm study performance --lammps` times the same loops
+//! in its own run and prints "paper step / floor".
+
+mod common;
+
+use capfilm::studies::floor::{Floor, FLOOR_N};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use std::hint::black_box;
+
+fn floor(c: &mut Criterion) {
+    let n = FLOOR_N;
+    let mut g = c.benchmark_group("floor");
+    g.throughput(Throughput::Elements(n as u64));
+    let mut f = Floor::paper(n, &[]).expect("floor arrays");
+    eprintln!(
+        "floor N = {n}: {} pairs ({} capillary, {} short-range)",
+        f.pairs, f.capillary_pairs, f.short_pairs
+    );
+    g.bench_with_input(BenchmarkId::new("forces", n), &n, |b, _| {
+        b.iter(|| f.forces())
+    });
+    g.bench_with_input(BenchmarkId::new("damping_split", n), &n, |b, _| {
+        b.iter(|| f.damping())
+    });
+    g.bench_with_input(BenchmarkId::new("noise_and_update", n), &n, |b, _| {
+        b.iter(|| f.noise())
+    });
+    f.reset();
+    g.bench_with_input(BenchmarkId::new("floor_step", n), &n, |b, _| {
+        b.iter(|| {
+            f.step();
+            black_box(f.damped_pairs())
+        })
+    });
+    let mut sim = common::clustered_sim(n, &[]);
+    g.bench_with_input(BenchmarkId::new("verlet_step", n), &n, |b, _| {
+        b.iter(|| sim.step(f64::INFINITY).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = common::config();
+    targets = floor
+}
+criterion_main!(benches);

@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Install LAMMPS (the PyPI wheel lammps==2025.7.22.4.0) into a virtual
+# environment for the side-by-side benchmark (`capfilm study performance
+# --lammps`) and the force check (scripts/lammps/check_forces.py).
+#
+# The wheel links against an MPICH-ABI `libmpi.so.12`; Debian ships it as
+# `libmpich12` (libmpich.so.12). It is linked under the name libmpi.so.12
+# into $LAMMPS_HOME/lib, which `env.sh` puts on LD_LIBRARY_PATH.
+#
+# Idempotent: a second run checks and returns. Prints the paths to use.
+# Usage: scripts/lammps/install.sh            (LAMMPS_HOME defaults to ~/.cache/capfilm-lammps)
+#        source "$LAMMPS_HOME/env.sh"         (then `python -c 'import lammps'` works)
+set -euo pipefail
+LAMMPS_VERSION="2025.7.22.4.0"
+LAMMPS_HOME="${LAMMPS_HOME:-$HOME/.cache/capfilm-lammps}"
+VENV="$LAMMPS_HOME/venv"
+LIBDIR="$LAMMPS_HOME/lib"
+mkdir -p "$LAMMPS_HOME" "$LIBDIR"
+
+find_libmpich() {
+    # Debian: /usr/lib/<triplet>/libmpich.so.12
+    ldconfig -p 2>/dev/null | awk '/libmpich\.so\.12 /{print $NF; exit}'
+}
+
+lib="$(find_libmpich || true)"
+if [ -z "$lib" ]; then
+    echo "install.sh: libmpich.so.12 not found; installing Debian's libmpich12" >&2
+    if [ "$(id -u)" -ne 0 ]; then
+        echo "install.sh: need root for apt-get install libmpich12" >&2
+        exit 1
+    fi
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq libmpich12 mpich >/dev/null
+    lib="$(find_libmpich || true)"
+    if [ -z "$lib" ]; then
+        echo "install.sh: libmpich12 installed but libmpich.so.12 not in ldconfig" >&2
+        exit 1
+    fi
+fi
+ln -sf "$lib" "$LIBDIR/libmpi.so.12"
+
+if [ ! -x "$VENV/bin/python" ]; then
+    python3 -m venv "$VENV"
+fi
+if ! "$VENV/bin/python" -m pip show lammps 2>/dev/null | grep -q "^Version: $LAMMPS_VERSION\$"; then
+    "$VENV/bin/python" -m pip install -q --disable-pip-version-check "lammps==$LAMMPS_VERSION"
+fi
+
+cat > "$LAMMPS_HOME/env.sh" <<ENV
+# source this file: puts the LAMMPS venv and libmpi.so.12 on the paths
+export LAMMPS_HOME="$LAMMPS_HOME"
+export PATH="$VENV/bin:\$PATH"
+export LD_LIBRARY_PATH="$LIBDIR\${LD_LIBRARY_PATH:+:\$LD_LIBRARY_PATH}"
+export CAPFILM_LAMMPS_PYTHON="$VENV/bin/python"
+ENV
+
+# smoke test: the wheel loads and reports its version
+LD_LIBRARY_PATH="$LIBDIR${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$VENV/bin/python" - <<'PY'
+import lammps
+lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+print("install.sh: LAMMPS", lmp.version(), "OK")
+lmp.close()
+PY
+echo "install.sh: source $LAMMPS_HOME/env.sh"
