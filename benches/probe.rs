@@ -1,7 +1,7 @@
 //! Not a criterion benchmark: a fixed-work driver for instruction counts
 //! under `valgrind --tool=callgrind` (repeatable where wall times on a shared
 //! machine are not). `cargo bench --bench probe` runs a tiny default; set
-//! `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian`, `PROBE_N`
+//! `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise`, `PROBE_N`
 //! and `PROBE_ITERS`, and run the built binary under callgrind, e.g.
 //!
 //! ```sh
@@ -67,6 +67,7 @@ fn main() {
     let mut xm = xp.clone();
     rb.build(&xm, &sim.sys.particles, &sim.sys.bbox, &sim.sys.forces)
         .unwrap();
+    let mut floor = capfilm::studies::floor::Floor::from_sim(&sim).unwrap();
     let start = std::time::Instant::now();
     for k in 0..iters {
         match what.as_str() {
@@ -113,6 +114,11 @@ fn main() {
             "jacobian" => {
                 sim.sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac);
             }
+            // the named floor's loops (studies::floor, benches/floor.rs)
+            "floor" => floor.step(),
+            "floor_forces" => floor.forces(),
+            "floor_damp" => floor.damping(),
+            "floor_noise" => floor.noise(),
             other => panic!("unknown PROBE {other}"),
         }
     }

@@ -12,7 +12,7 @@
 #        source "$LAMMPS_HOME/env.sh"         (then `python -c 'import lammps'` works)
 set -euo pipefail
 LAMMPS_VERSION="2025.7.22.4.0"
-LAMMPS_HOME="${LAMMPS_HOME:-$HOME/.cache/capfilm-lammps}"
+LAMMPS_HOME="${LAMMPS_HOME:-${HOME:-/root}/.cache/capfilm-lammps}"
 VENV="$LAMMPS_HOME/venv"
 LIBDIR="$LAMMPS_HOME/lib"
 mkdir -p "$LAMMPS_HOME" "$LIBDIR"
@@ -23,8 +23,9 @@ find_libmpich() {
 }
 
 lib="$(find_libmpich || true)"
-if [ -z "$lib" ]; then
-    echo "install.sh: libmpich.so.12 not found; installing Debian's libmpich12" >&2
+if [ -z "$lib" ] || ! command -v mpiexec >/dev/null; then
+    # libmpich12: the MPICH-ABI libmpi.so.12 the wheel links; mpich: mpiexec (2 ranks)
+    echo "install.sh: libmpich.so.12 or mpiexec not found; installing Debian's libmpich12 and mpich" >&2
     if [ "$(id -u)" -ne 0 ]; then
         echo "install.sh: need root for apt-get install libmpich12" >&2
         exit 1
@@ -47,19 +48,18 @@ if ! "$VENV/bin/python" -m pip show lammps 2>/dev/null | grep -q "^Version: $LAM
     "$VENV/bin/python" -m pip install -q --disable-pip-version-check "lammps==$LAMMPS_VERSION"
 fi
 
+# the wheel's real executable (venv/bin/lmp is a Python wrapper)
+LMP="$("$VENV/bin/python" -c 'import lammps, os; print(os.path.join(os.path.dirname(lammps.__file__), "lmp"))')"
 cat > "$LAMMPS_HOME/env.sh" <<ENV
 # source this file: puts the LAMMPS venv and libmpi.so.12 on the paths
 export LAMMPS_HOME="$LAMMPS_HOME"
 export PATH="$VENV/bin:\$PATH"
 export LD_LIBRARY_PATH="$LIBDIR\${LD_LIBRARY_PATH:+:\$LD_LIBRARY_PATH}"
-export CAPFILM_LAMMPS_PYTHON="$VENV/bin/python"
+export CAPFILM_LMP="$LMP"
 ENV
 
-# smoke test: the wheel loads and reports its version
-LD_LIBRARY_PATH="$LIBDIR${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$VENV/bin/python" - <<'PY'
-import lammps
-lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-print("install.sh: LAMMPS", lmp.version(), "OK")
-lmp.close()
-PY
+# smoke test: the executable starts and reports its version; mpiexec for 2 ranks
+LD_LIBRARY_PATH="$LIBDIR${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$LMP" -h \
+    | awk '/Massively Parallel Simulator/{sub(/.*Simulator - /, ""); print "install.sh: LAMMPS " $0 " OK"; exit}'
+command -v mpiexec >/dev/null || echo "install.sh: no mpiexec (Debian's mpich): the 2-rank LAMMPS runs will be skipped" >&2
 echo "install.sh: source $LAMMPS_HOME/env.sh"

@@ -44,11 +44,48 @@ use std::time::Instant;
 /// N of the named floor (the paper scene's N).
 pub const FLOOR_N: usize = 2000;
 
+/// One pair of the list: indices and per-pair constants.
+#[derive(Clone, Copy, Debug)]
+struct FPair {
+    i: u32,
+    j: u32,
+    /// 2πγ Q_i Q_j on capillary edges, else 0.
+    cap: f64,
+    /// R_i + R_j; −∞ for a pair that is not short-range (gap +∞: no spring, no vdW).
+    rsum: f64,
+    /// A R_ij / 6.
+    vdw: f64,
+}
+
+/// One damped-pair candidate (a short-range pair): constants of the split.
+#[derive(Clone, Copy, Debug)]
+struct FDamp {
+    i: u32,
+    j: u32,
+    rsum: f64,
+    reach2: f64,
+    dash: f64,
+    lub: f64,
+    range: f64,
+    ai: f64,
+    aj: f64,
+}
+
+/// One damped pair at the current positions.
+#[derive(Clone, Copy, Debug)]
+struct FDamped {
+    i: u32,
+    j: u32,
+    n: [f64; 2],
+    g: f64,
+    ai: f64,
+    aj: f64,
+}
+
 /// Prepared arrays of the floor loops.
 pub struct Floor {
     pub n: usize,
-    /// Pairs of the list, capillary edges, short-range pairs, damped-pair
-    /// candidates (the short-range pairs).
+    /// Pairs of the list, capillary edges, short-range pairs.
     pub pairs: usize,
     pub capillary_pairs: usize,
     pub short_pairs: usize,
@@ -56,41 +93,23 @@ pub struct Floor {
     inv_side: f64,
     periodic: bool,
     dt: f64,
-    x: Vec<f64>,
-    y: Vec<f64>,
-    vx: Vec<f64>,
-    vy: Vec<f64>,
-    ax: Vec<f64>,
-    ay: Vec<f64>,
+    x: Vec<[f64; 2]>,
+    v: Vec<[f64; 2]>,
+    a: Vec<[f64; 2]>,
     inv_m: Vec<f64>,
     kick: Vec<f64>,
     drag: Vec<f64>,
-    // pairs (structure of arrays)
-    pi: Vec<u32>,
-    pj: Vec<u32>,
-    cap: Vec<f64>,
-    short: Vec<bool>,
-    rsum: Vec<f64>,
-    vdw: Vec<f64>,
+    pl: Vec<FPair>,
     spring: f64,
     vdw_min: f64,
     vdw_cut: f64,
-    // damped-pair candidates and the damped pairs of the current positions
-    di: Vec<u32>,
-    dj: Vec<u32>,
-    drsum: Vec<f64>,
-    dreach2: Vec<f64>,
-    ddash: Vec<f64>,
-    dlub: Vec<f64>,
-    drange: Vec<f64>,
-    dai: Vec<f64>,
-    daj: Vec<f64>,
+    dc: Vec<FDamp>,
     lub_min: f64,
     lub_on: bool,
     lub_through: bool,
-    damped: Vec<(u32, u32, [f64; 2], f64, f64, f64)>,
+    damped: Vec<FDamped>,
     rng: Pcg64,
-    x0: (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>),
+    x0: (Vec<[f64; 2]>, Vec<[f64; 2]>),
 }
 
 /// Median wall time of each loop and of the three together, µs.
@@ -132,17 +151,51 @@ impl Floor {
         let ff = &sys.forces;
         let dt = sim.resolved.scene.solver.dt_s;
         let tau = 0.5 * dt;
-        let pos = &sim.y[..2 * n];
-        let vel = &sim.y[2 * n..];
-        let x: Vec<f64> = (0..n).map(|i| pos[2 * i]).collect();
-        let yy: Vec<f64> = (0..n).map(|i| pos[2 * i + 1]).collect();
-        let vx: Vec<f64> = (0..n).map(|i| vel[2 * i]).collect();
-        let vy: Vec<f64> = (0..n).map(|i| vel[2 * i + 1]).collect();
+        let x: Vec<[f64; 2]> = crate::system::as_points(&sim.y[..2 * n]).to_vec();
+        let v: Vec<[f64; 2]> = crate::system::as_points(&sim.y[2 * n..]).to_vec();
         let kt = K_B * sim.resolved.scene.liquid.temperature_k;
         let amp = Brownian::inertial(kt, &p.zeta, &p.mass).amplitude;
         let sqrt_dt = dt.sqrt();
         let pl = &sys.pairs;
-        let mut f = Floor {
+        let pairs = pl
+            .pairs
+            .iter()
+            .zip(&pl.flags)
+            .map(|(&[i, j], &flags)| {
+                let (iu, ju) = (i as usize, j as usize);
+                let (ri, rj) = (p.radius[iu], p.radius[ju]);
+                FPair {
+                    i,
+                    j,
+                    cap: match &ff.capillary {
+                        Some(c) if flags & CAPILLARY != 0 => c.prefactor(iu, ju),
+                        _ => 0.0,
+                    },
+                    rsum: if flags & SHORT != 0 {
+                        ri + rj
+                    } else {
+                        f64::NEG_INFINITY
+                    },
+                    vdw: ff.vdw.map_or(0.0, |w| w.prefactor(ri * rj / (ri + rj))),
+                }
+            })
+            .collect();
+        let dc = ff
+            .damping_consts(p, pl)
+            .into_iter()
+            .map(|d| FDamp {
+                i: d.i,
+                j: d.j,
+                rsum: d.rsum,
+                reach2: d.reach2,
+                dash: d.dash_rate,
+                lub: d.lub_rate,
+                range: d.range,
+                ai: d.ai,
+                aj: d.aj,
+            })
+            .collect::<Vec<_>>();
+        Ok(Floor {
             n,
             pairs: pl.len(),
             capillary_pairs: pl.count(CAPILLARY),
@@ -162,129 +215,74 @@ impl Floor {
                     }
                 })
                 .collect(),
-            ax: vec![0.0; n],
-            ay: vec![0.0; n],
-            pi: Vec::with_capacity(pl.len()),
-            pj: Vec::with_capacity(pl.len()),
-            cap: Vec::with_capacity(pl.len()),
-            short: Vec::with_capacity(pl.len()),
-            rsum: Vec::with_capacity(pl.len()),
-            vdw: Vec::with_capacity(pl.len()),
+            a: vec![[0.0; 2]; n],
+            pl: pairs,
             spring: ff.contact.map_or(0.0, |c| c.spring),
-            vdw_min: ff.vdw.map_or(0.0, |v| v.min_gap),
-            vdw_cut: ff.vdw.map_or(f64::NEG_INFINITY, |v| v.cutoff_gap),
-            di: Vec::new(),
-            dj: Vec::new(),
-            drsum: Vec::new(),
-            dreach2: Vec::new(),
-            ddash: Vec::new(),
-            dlub: Vec::new(),
-            drange: Vec::new(),
-            dai: Vec::new(),
-            daj: Vec::new(),
+            vdw_min: ff.vdw.map_or(0.0, |w| w.min_gap),
+            vdw_cut: ff.vdw.map_or(f64::NEG_INFINITY, |w| w.cutoff_gap),
+            damped: Vec::with_capacity(dc.len()),
+            dc,
             lub_min: ff.lubrication.map_or(0.0, |l| l.min_gap),
             lub_on: ff.lubrication.is_some(),
             lub_through: ff.lubrication.is_some_and(|l| l.through_contact),
-            damped: Vec::with_capacity(pl.short.len()),
             rng: Pcg64::seed_from_u64(sim.resolved.scene.seed),
-            x0: (x.clone(), yy.clone(), vx.clone(), vy.clone()),
+            x0: (x.clone(), v.clone()),
             x,
-            y: yy,
-            vx,
-            vy,
-        };
-        for (k, &[i, j]) in pl.pairs.iter().enumerate() {
-            let flags = pl.flags[k];
-            let (iu, ju) = (i as usize, j as usize);
-            let (ri, rj) = (p.radius[iu], p.radius[ju]);
-            let r_red = ri * rj / (ri + rj);
-            f.pi.push(i);
-            f.pj.push(j);
-            f.cap.push(match &ff.capillary {
-                Some(c) if flags & CAPILLARY != 0 => c.prefactor(iu, ju),
-                _ => 0.0,
-            });
-            f.short.push(flags & SHORT != 0);
-            f.rsum.push(ri + rj);
-            f.vdw.push(ff.vdw.map_or(0.0, |v| v.prefactor(r_red)));
-        }
-        for d in ff.damping_consts(p, pl) {
-            f.di.push(d.i);
-            f.dj.push(d.j);
-            f.drsum.push(d.rsum);
-            f.dreach2.push(d.reach2);
-            f.ddash.push(d.dash_rate);
-            f.dlub.push(d.lub_rate);
-            f.drange.push(d.range);
-            f.dai.push(d.ai);
-            f.daj.push(d.aj);
-        }
-        Ok(f)
-    }
-
-    #[inline(always)]
-    fn delta(&self, i: usize, j: usize) -> (f64, f64) {
-        let mut dx = self.x[j] - self.x[i];
-        let mut dy = self.y[j] - self.y[i];
-        if self.periodic {
-            dx -= self.side * round_even(dx * self.inv_side);
-            dy -= self.side * round_even(dy * self.inv_side);
-        }
-        (dx, dy)
+            v,
+        })
     }
 
     /// Loop 1: conservative pair forces into accelerations.
     pub fn forces(&mut self) {
-        self.ax.iter_mut().for_each(|a| *a = 0.0);
-        self.ay.iter_mut().for_each(|a| *a = 0.0);
-        for k in 0..self.pi.len() {
-            let (i, j) = (self.pi[k] as usize, self.pj[k] as usize);
-            let (dx, dy) = self.delta(i, j);
-            let l2 = dx * dx + dy * dy;
+        let (side, inv, per) = (self.side, self.inv_side, self.periodic);
+        let (spring, vdw_min, vdw_cut) = (self.spring, self.vdw_min, self.vdw_cut);
+        let (x, a) = (&self.x, &mut self.a);
+        a.iter_mut().for_each(|f| *f = [0.0; 2]);
+        for p in &self.pl {
+            let (i, j) = (p.i as usize, p.j as usize);
+            let r = delta(side, inv, per, x[i], x[j]);
+            let l2 = r[0] * r[0] + r[1] * r[1];
             let inv_l = 1.0 / l2.sqrt();
             let l = l2 * inv_l;
-            let mut s = self.cap[k] * inv_l;
-            if self.short[k] {
-                let gap = l - self.rsum[k];
-                if gap < 0.0 {
-                    s += self.spring * gap;
-                }
-                if gap < self.vdw_cut {
-                    let d = gap.max(self.vdw_min);
-                    s += self.vdw[k] / (d * d);
-                }
+            let mut s = p.cap * inv_l;
+            let gap = l - p.rsum;
+            if gap < 0.0 {
+                s += spring * gap;
             }
-            let (fx, fy) = (s * dx * inv_l, s * dy * inv_l);
-            self.ax[i] += fx;
-            self.ay[i] += fy;
-            self.ax[j] -= fx;
-            self.ay[j] -= fy;
+            if gap < vdw_cut {
+                let d = gap.max(vdw_min);
+                s += p.vdw / (d * d);
+            }
+            let f = [s * r[0] * inv_l, s * r[1] * inv_l];
+            a[i] = [a[i][0] + f[0], a[i][1] + f[1]];
+            a[j] = [a[j][0] - f[0], a[j][1] - f[1]];
         }
-        for i in 0..self.n {
-            self.ax[i] *= self.inv_m[i];
-            self.ay[i] *= self.inv_m[i];
+        for (f, im) in a.iter_mut().zip(&self.inv_m) {
+            *f = [f[0] * im, f[1] * im];
         }
     }
 
     /// Loop 2: the damping split of one step (geometry once, two half sweeps).
     pub fn damping(&mut self) {
         let tau = 0.5 * self.dt;
+        let (side, inv, per) = (self.side, self.inv_side, self.periodic);
+        let (lub_on, lub_min, through) = (self.lub_on, self.lub_min, self.lub_through);
+        let x = &self.x;
         self.damped.clear();
         // one exponential per distinct rate in a row (mono-disperse contacts
         // share one), as the scheme does
         let mut memo = (f64::NAN, 0.0);
-        for k in 0..self.di.len() {
-            let (i, j) = (self.di[k] as usize, self.dj[k] as usize);
-            let (dx, dy) = self.delta(i, j);
-            let l2 = dx * dx + dy * dy;
-            if l2 >= self.dreach2[k] || l2 == 0.0 {
+        for d in &self.dc {
+            let r = delta(side, inv, per, x[d.i as usize], x[d.j as usize]);
+            let l2 = r[0] * r[0] + r[1] * r[1];
+            if l2 >= d.reach2 || l2 == 0.0 {
                 continue;
             }
             let l = l2.sqrt();
-            let gap = l - self.drsum[k];
-            let mut rate = if gap < 0.0 { self.ddash[k] } else { 0.0 };
-            if self.lub_on && gap < self.drange[k] && (gap > 0.0 || self.lub_through) {
-                rate += self.dlub[k] / gap.max(self.lub_min);
+            let gap = l - d.rsum;
+            let mut rate = if gap < 0.0 { d.dash } else { 0.0 };
+            if lub_on && gap < d.range && (gap > 0.0 || through) {
+                rate += d.lub / gap.max(lub_min);
             }
             if rate == 0.0 {
                 continue;
@@ -292,58 +290,40 @@ impl Floor {
             if memo.0 != rate {
                 memo = (rate, (-rate * tau).exp() - 1.0);
             }
-            let g = memo.1;
             let inv_l = 1.0 / l;
-            self.damped.push((
-                self.di[k],
-                self.dj[k],
-                [dx * inv_l, dy * inv_l],
-                g,
-                self.dai[k],
-                self.daj[k],
-            ));
+            self.damped.push(FDamped {
+                i: d.i,
+                j: d.j,
+                n: [r[0] * inv_l, r[1] * inv_l],
+                g: memo.1,
+                ai: d.ai,
+                aj: d.aj,
+            });
         }
-        // reverse half sweep ending the step, then drag
-        for k in (0..self.damped.len()).rev() {
-            self.apply(k);
-        }
-        self.apply_drag();
-        // drag, then the forward half sweep starting the next step
-        self.apply_drag();
-        for k in 0..self.damped.len() {
-            self.apply(k);
-        }
-    }
-
-    #[inline(always)]
-    fn apply(&mut self, k: usize) {
-        let (i, j, n, g, ai, aj) = self.damped[k];
-        let (i, j) = (i as usize, j as usize);
-        let w = (self.vx[j] - self.vx[i]) * n[0] + (self.vy[j] - self.vy[i]) * n[1];
-        let dw = w * g;
-        self.vx[i] -= dw * ai * n[0];
-        self.vy[i] -= dw * ai * n[1];
-        self.vx[j] += dw * aj * n[0];
-        self.vy[j] += dw * aj * n[1];
-    }
-
-    fn apply_drag(&mut self) {
-        for i in 0..self.n {
-            self.vx[i] *= self.drag[i];
-            self.vy[i] *= self.drag[i];
-        }
+        let v = &mut self.v;
+        // reverse half sweep ending the step, drag; drag, forward half sweep
+        // starting the next step
+        self.damped.iter().rev().for_each(|d| apply(v, d));
+        drag(v, &self.drag);
+        drag(v, &self.drag);
+        self.damped.iter().for_each(|d| apply(v, d));
     }
 
     /// Loop 3: 2N normal variates as velocity kicks, with the kick–drift update.
     pub fn noise(&mut self) {
         let h = self.dt;
-        for i in 0..self.n {
-            let zx: f64 = StandardNormal.sample(&mut self.rng);
-            let zy: f64 = StandardNormal.sample(&mut self.rng);
-            self.vx[i] += self.ax[i] * h + self.kick[i] * zx;
-            self.vy[i] += self.ay[i] * h + self.kick[i] * zy;
-            self.x[i] += self.vx[i] * h;
-            self.y[i] += self.vy[i] * h;
+        let rng = &mut self.rng;
+        for (((x, v), a), k) in self
+            .x
+            .iter_mut()
+            .zip(&mut self.v)
+            .zip(&self.a)
+            .zip(&self.kick)
+        {
+            let zx: f64 = StandardNormal.sample(rng);
+            let zy: f64 = StandardNormal.sample(rng);
+            *v = [v[0] + a[0] * h + k * zx, v[1] + a[1] * h + k * zy];
+            *x = [x[0] + v[0] * h, x[1] + v[1] * h];
         }
     }
 
@@ -357,9 +337,7 @@ impl Floor {
     /// Back to the prepared state (positions and velocities of set-up).
     pub fn reset(&mut self) {
         self.x.clone_from(&self.x0.0);
-        self.y.clone_from(&self.x0.1);
-        self.vx.clone_from(&self.x0.2);
-        self.vy.clone_from(&self.x0.3);
+        self.v.clone_from(&self.x0.1);
     }
 
     /// Damped pairs at the current positions (after a `damping` call).
@@ -370,7 +348,11 @@ impl Floor {
     /// A checksum of the state (keeps the loops from being optimised away
     /// and lets tests compare runs).
     pub fn checksum(&self) -> f64 {
-        self.x.iter().chain(&self.y).sum::<f64>() + self.vx.iter().chain(&self.vy).sum::<f64>()
+        self.x
+            .iter()
+            .chain(&self.v)
+            .map(|p| p[0] + p[1])
+            .sum::<f64>()
     }
 
     /// Time the three loops: `repeats` × `iters` floor steps (each repeat
@@ -416,5 +398,34 @@ impl Floor {
             noise_us: n,
             total_us: f + d + n,
         }
+    }
+}
+
+/// Minimum-image vector from `a` to `b`, as the force kernel computes it.
+#[inline(always)]
+fn delta(side: f64, inv: f64, periodic: bool, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    let mut dx = b[0] - a[0];
+    let mut dy = b[1] - a[1];
+    if periodic {
+        dx -= side * round_even(dx * inv);
+        dy -= side * round_even(dy * inv);
+    }
+    [dx, dy]
+}
+
+/// The exact flow of one damped pair's normal relative velocity over τ.
+#[inline(always)]
+fn apply(v: &mut [[f64; 2]], d: &FDamped) {
+    let (i, j) = (d.i as usize, d.j as usize);
+    let (vi, vj) = (v[i], v[j]);
+    let w = (vj[0] - vi[0]) * d.n[0] + (vj[1] - vi[1]) * d.n[1];
+    let dw = w * d.g;
+    v[i] = [vi[0] - dw * d.ai * d.n[0], vi[1] - dw * d.ai * d.n[1]];
+    v[j] = [vj[0] + dw * d.aj * d.n[0], vj[1] + dw * d.aj * d.n[1]];
+}
+
+fn drag(v: &mut [[f64; 2]], f: &[f64]) {
+    for (vi, f) in v.iter_mut().zip(f) {
+        *vi = [vi[0] * f, vi[1] * f];
     }
 }

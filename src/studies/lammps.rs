@@ -24,9 +24,9 @@
 //! `pair_style table linear N` with a file in `RSQ` form of the same N
 //! points between r_lo and the cut-off uses the file's values at its nodes
 //! (no spline resampling) and interpolates F/r linearly in r² between them.
-//! With r_lo = R (half the contact distance) and N − 1 a multiple of
-//! (r_c² − r_lo²)/(4R² − r_lo²) = 133 at the paper's R = 100 nm, the spring's
-//! onset r = 2R is a node, so F/r is smooth in every bin and the linear
+//! r_lo and N are chosen so that the spring's onset r = 2R is a node (at the
+//! paper's R = 100 nm: r_lo = 0.2 R, N = 19999, a bin width of 2e-16 m² in
+//! r², 0.5 nm in r at contact), so F/r is smooth in every bin and the linear
 //! interpolation error is at most h²/8 · max|d²(F/r)/d(r²)²| · r over the bin
 //! (h the bin width in r²); [`AnchorScene::table_force_interpolated`]
 //! evaluates it exactly as LAMMPS does, and the force check compares
@@ -113,15 +113,20 @@ impl AnchorScene {
             )));
         }
         let s = &r.scene;
-        let r_lo = radius;
-        // N − 1 a multiple of (rc² − r_lo²)/(4R² − r_lo²) when that is an
-        // integer (it is 133 at R = 100 nm), so that r = 2R is a node
-        let ratio = (CUTOFF_M * CUTOFF_M - r_lo * r_lo) / (4.0 * radius * radius - r_lo * r_lo);
-        let m = if (ratio - ratio.round()).abs() < 1e-9 {
-            ratio.round() as usize
-        } else {
-            1
-        };
+        // r = 2R on a node: with M = (rc² − r_lo²)/(4R² − r_lo²) an integer
+        // and N − 1 a multiple of M. r_lo² = (4R² M − rc²)/(M − 1) grows with
+        // M towards 4R²; the smallest M > rc²/(4R²) with r_lo ≥ 0.1 R (M = 101,
+        // r_lo = 0.2 R at the paper's R = 100 nm). Overdamped LAMMPS pairs do
+        // reach r < R (the unscreened 1/L sum over every pair within 2 µm
+        // squeezes clusters against the 1 N/m spring), so r_lo stays well
+        // below R.
+        let (rc2, d2) = (CUTOFF_M * CUTOFF_M, 4.0 * radius * radius);
+        let mut m = (rc2 / d2).floor() as usize + 1;
+        let lo2 = |m: usize| (d2 * m as f64 - rc2) / (m as f64 - 1.0);
+        while lo2(m) < 0.01 * radius * radius {
+            m += 1;
+        }
+        let r_lo = lo2(m).sqrt();
         let table_points = (20_000 / m).max(1) * m + 1;
         Ok(AnchorScene {
             n: r.n,

@@ -28,9 +28,15 @@ use crate::error::{Error, Result};
 use serde_json::json;
 use std::path::Path;
 
-/// LAMMPS reference (issue text): 2000 particles, 1/L to 2 µm, Brownian at
-/// Δt = 1e-10 s on one core: ~1.05 ms/step.
-pub(super) const LAMMPS_PARTICLE_STEPS_PER_S: f64 = 1.9e6;
+/// LAMMPS's particle-steps/s on 1 rank, measured side by side in this run
+/// (`lammps_bench`, headline key "lammps"); None without LAMMPS.
+pub(super) fn lammps_ps(h: &serde_json::Value) -> Option<f64> {
+    h["lammps"]["configs"].as_array()?.iter().find_map(|c| {
+        (c["code"] == "LAMMPS" && c["ranks"] == 1 && c["threads"] == 1)
+            .then(|| c["particle_steps_per_s"].as_f64())
+            .flatten()
+    })
+}
 /// Reference step of the paper.
 const DT_REF: f64 = 1e-10;
 
@@ -298,6 +304,8 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         &stale,
         &diags,
     )?;
+    // LAMMPS side by side and the per-step floor, in this run (LAMMPS.md)
+    let side = super::lammps_bench::run(out, opts)?;
     let ref_ps = n as f64 * ref1.steps as f64 / ref_wall;
     let ratio = ref_wall / fastest.wall_s.unwrap_or(ref_wall);
     let adaptive_best = ladder_runs
@@ -323,7 +331,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
             "method": "verlet", "dynamics": "inertial", "dt_s": DT_REF,
             "wall_s": ref_wall, "steps": ref1.steps,
             "particle_steps_per_s": ref_ps,
-            "vs_lammps": ref_ps / LAMMPS_PARTICLE_STEPS_PER_S,
+            "vs_lammps": side["lammps"]["capfilm_vs_lammps_1_1"],
             "seeds": reference.seeds,
             "iof_mean_sd": [reference.iof.0, reference.iof.1],
             "nbl_mean_sd": [reference.nbl.0, reference.nbl.1],
@@ -348,6 +356,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         "short_list_steps": exact.steps,
         "delaunay_staleness": stale,
         "figures": figures,
+        "lammps": side["lammps"],
     });
     crate::output::summary::write_json(&out.join("summary.json"), &headline)?;
     write_report(

@@ -2,7 +2,7 @@
 //! text and tables of parts (a)–(f), written from the headline JSON and the
 //! measured runs. The CSVs and figures are in `performance_outputs`.
 
-use super::performance::{opt, LAMMPS_PARTICLE_STEPS_PER_S};
+use super::performance::{lammps_ps, opt};
 use super::performance_methods::{AdaptiveDiagnostics, Reference, RunResult, STABILITY_MARGIN};
 use super::performance_neighbors::{DelaunayStaleness, ShortExactness};
 use super::performance_scaling::ScalingPoint;
@@ -72,13 +72,10 @@ pub(super) fn write_report(
                 )
             ),
         ],
+        vec!["reference particle-steps/s".into(), sci(ref_ps, 3)],
         vec![
-            "reference particle-steps/s vs LAMMPS (1.9e6)".into(),
-            format!(
-                "{} ({:.1}×)",
-                sci(ref_ps, 3),
-                ref_ps / LAMMPS_PARTICLE_STEPS_PER_S
-            ),
+            "capfilm / LAMMPS particle-steps/s, side by side in this run (LAMMPS.md)".into(),
+            super::lammps_bench::headline(&h["lammps"]),
         ],
         vec![
             "fastest at matching observables".into(),
@@ -295,10 +292,7 @@ pub(super) fn write_report(
                 format!("{:.1}", p.us_per_step),
                 format!("{:.1}", p.ns_per_particle_step),
                 sci(p.particle_steps_per_s, 3),
-                format!(
-                    "{:.1}",
-                    p.particle_steps_per_s / LAMMPS_PARTICLE_STEPS_PER_S
-                ),
+                lammps_ps(h).map_or("-".into(), |l| format!("{:.1}", p.particle_steps_per_s / l)),
                 format!("{} ({} flips)", p.triangulations, p.flip_repairs),
                 p.short_builds.to_string(),
                 format!(
@@ -319,7 +313,7 @@ pub(super) fn write_report(
             "µs/step",
             "ns/particle-step",
             "particle-steps/s",
-            "× LAMMPS",
+            "× LAMMPS (N = 2000, 1 rank, this run)",
             "triangulations",
             "short-list builds",
             "% forces / rebuild / noise",

@@ -1,16 +1,12 @@
 //! The "Against the targets" section of the performance report: fixed-step
-//! throughput against the LAMMPS figure, cost per step against its floor,
+//! throughput against LAMMPS measured side by side in the same run, cost
+//! per step against the named floor measured in the same run,
 //! the adaptive/fixed-step ratio and what limits it, the main job's time.
 
 use super::performance::opt;
 use super::performance_methods::{AdaptiveDiagnostics, RunResult};
 use super::report::{sci, Report};
 use std::fmt::Write as _;
-
-/// The floor of one fixed step at N = 2000 measured on this machine before
-/// the project (the issue's figures): force loop with 1/L 45 µs + noise
-/// 25 µs.
-const STEP_FLOOR_US: f64 = 70.0;
 
 fn met(ok: bool) -> &'static str {
     if ok {
@@ -36,26 +32,41 @@ pub(super) fn targets(
     let ref_wall = h["reference"]["wall_s"].as_f64().unwrap_or(f64::NAN);
     let ref_steps = (r1.accepted + r1.rejected).max(1) as f64;
     let us_step = 1e6 * ref_wall / ref_steps;
-    let n = h["n"].as_f64().unwrap_or(2000.0);
-    // the floor scales with N (both parts are per particle)
-    let floor_us = STEP_FLOOR_US * n / 2000.0;
-    let x_lammps = h["reference"]["vs_lammps"].as_f64().unwrap_or(f64::NAN);
+    let lm = &h["lammps"];
     let mut t = String::new();
+    match (
+        lm["capfilm_vs_lammps_1_1"].as_f64(),
+        lm["capfilm_vs_lammps_best"].as_f64(),
+    ) {
+        (Some(x1), Some(xb)) => {
+            let _ = writeln!(
+                t,
+                "- **Fixed-step throughput against LAMMPS**, side by side in this run (`LAMMPS.md`: {}, N = {}, {} steps, medians of {} interleaved rounds): the paper's scheme runs {x1:.2}× LAMMPS's particle-steps/s at 1 thread / 1 rank each (target ≥ 5×: {}) and {xb:.2}× at each one's best configuration (target: ahead, {}).",
+                lm["lammps"].as_str().unwrap_or("LAMMPS"),
+                lm["n"],
+                lm["steps"],
+                lm["rounds"],
+                met(x1 >= 5.0),
+                met(xb > 1.0)
+            );
+        }
+        _ => {
+            let _ = writeln!(
+                t,
+                "- **Fixed-step throughput against LAMMPS**: not measured, LAMMPS is not installed here ({}); `LAMMPS.md` says how to install it.",
+                lm["lammps_missing"].as_str().unwrap_or("it failed")
+            );
+        }
+    }
+    let fl = &lm["floor"];
     let _ = writeln!(
         t,
-        "- **Fixed-step throughput**: Verlet at the paper's Δt = 1e-10 s runs {} particle-steps/s, \
-         {x_lammps:.1}× the LAMMPS figure of 1.9e6 (target ≥ 5×: {}).",
-        sci(h["reference"]["particle_steps_per_s"].as_f64().unwrap_or(f64::NAN), 3),
-        met(x_lammps >= 5.0)
-    );
-    let _ = writeln!(
-        t,
-        "- **Cost per step**: {us_step:.0} µs per step for the whole run (forces, damping split, \
-         noise, rebuilds, 100 structure analyses and the files) against the floor of ≈ \
-         {floor_us:.0} µs (at N = 2000: force loop 45 µs + noise 25 µs, scaled by N): {:.1}× \
-         (target within 3×: {}).",
-        us_step / floor_us,
-        met(us_step <= 3.0 * floor_us)
+        "- **Cost per step**: the paper step at N = {} (clustered configuration, rebuilds included) costs {:.1} µs against the named floor (`benches/floor.rs`: force pass, damping split, 2N variates with kicks, on the same pairs) of {:.1} µs, measured interleaved in this run: {:.2}× (target ≤ 1.3×: {}). The whole reference run above costs {us_step:.0} µs per step (100 structure analyses and the files included).",
+        fl["floor"]["n"],
+        fl["paper_us_median"].as_f64().unwrap_or(f64::NAN),
+        fl["floor_us_median"].as_f64().unwrap_or(f64::NAN),
+        fl["ratio"].as_f64().unwrap_or(f64::NAN),
+        met(fl["ratio"].as_f64().is_some_and(|r| r <= 1.3))
     );
     let best = &h["best_adaptive"];
     let b = ladder.iter().find(|r| {
