@@ -5,6 +5,8 @@
 //! forces from that table against capfilm's 1/L + spring at a few
 //! distances, within the table's interpolation bound.
 
+mod common;
+
 use capfilm::init::initial_positions;
 use capfilm::studies::lammps::{AnchorScene, Lammps, CUTOFF_M, INSTALL_HINT};
 use capfilm::studies::performance_config::paper_scene;
@@ -208,4 +210,129 @@ fn lammps_forces_match_capfilm() {
         assert!((f1[0] + f2[0]).abs() <= 1e-12 * want.abs());
         assert!(f1[1].abs() <= 1e-12 * want.abs() && f2[1].abs() <= 1e-12 * want.abs());
     }
+}
+
+/// The floor's force loop computes the scheme's conservative accelerations
+/// (same pairs, same laws; it sums in the same pair order, so only the
+/// rounding of the running sums may differ: 1e-12 of the largest |a|).
+#[test]
+fn floor_forces_are_the_schemes_conservative_forces() {
+    use capfilm::solvers::OdeSystem;
+    let (r, y) = capfilm::studies::performance_config::clustered_state(2000, 1, &[]).unwrap();
+    let mut sim = capfilm::simulation::Simulation::with_state(&r, 0.0, y).unwrap();
+    sim.rebuild().unwrap();
+    let mut f = capfilm::studies::floor::Floor::from_sim(&sim).unwrap();
+    f.forces();
+    let n = sim.n();
+    let x = sim.y[..2 * n].to_vec();
+    let mut a = vec![0.0; 2 * n];
+    assert!(sim.sys.conservative_accel(&x, &mut a));
+    let fa = f.accelerations();
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for i in 0..n {
+        for c in 0..2 {
+            let d = (fa[i][c] - a[2 * i + c]).abs();
+            assert!(
+                d <= 1e-12 * scale,
+                "particle {i}.{c}: floor {} vs scheme {}",
+                fa[i][c],
+                a[2 * i + c]
+            );
+        }
+    }
+    // and the damping loop finds damped pairs in this clustered state
+    f.damping();
+    assert!(f.damped_pairs() > 0 && f.damped_pairs() <= f.short_pairs);
+}
+
+/// `capfilm study performance --lammps --quick`: LAMMPS.md with its
+/// sections, the floor measured, capfilm bit-identical on 1 and 2 threads;
+/// LAMMPS's numbers where it is installed, else the install hint.
+#[test]
+fn lammps_side_by_side_quick_writes_its_report() {
+    let d = common::tmp();
+    let out = d.path().join("perf");
+    let o = common::run(&[
+        "study",
+        "performance",
+        "--lammps",
+        "--quick",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    common::assert_success("study performance --lammps --quick", &o);
+    let report = std::fs::read_to_string(out.join("LAMMPS.md")).unwrap();
+    for s in [
+        "## Side by side",
+        "### What each code computes",
+        "lubrication",
+        "Delaunay",
+        "## The per-step floor",
+        "paper step / floor",
+    ] {
+        assert!(report.contains(s), "LAMMPS.md lacks {s}");
+    }
+    let h: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("lammps.json")).unwrap()).unwrap();
+    assert_eq!(h["capfilm_1_2_threads_bit_identical"], true);
+    let fl = &h["floor"];
+    for k in ["paper_us_median", "floor_us_median", "ratio"] {
+        let v = fl[k].as_f64().unwrap();
+        assert!(v.is_finite() && v > 0.0, "floor {k} = {v}");
+    }
+    if Lammps::find().is_ok() {
+        assert!(h["capfilm_vs_lammps_1_1"].as_f64().is_some_and(|x| x > 0.0));
+    } else {
+        assert!(report.contains("LAMMPS is not installed") && report.contains("install.sh"));
+    }
+    assert!(
+        !out.join(".lammps-runs").exists(),
+        "scratch runs left behind"
+    );
+}
+
+#[test]
+fn lammps_flag_is_for_the_performance_study_only() {
+    let d = common::tmp();
+    let out = d.path().join("x");
+    let o = common::run(&[
+        "study",
+        "stability",
+        "--lammps",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    common::assert_clean_failure("study stability --lammps", &o, &["--lammps", "performance"]);
+}
+
+/// Without LAMMPS the side-by-side section says so and how to install it,
+/// and the capfilm and floor parts still run.
+#[test]
+fn without_lammps_the_report_says_how_to_install_it() {
+    let d = common::tmp();
+    let out = d.path().join("perf");
+    let empty = d.path().join("no-lammps");
+    let o = common::run_env(
+        &[
+            "study",
+            "performance",
+            "--lammps",
+            "--quick",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[
+            ("CAPFILM_LMP", ""),
+            ("LAMMPS_HOME", empty.to_str().unwrap()),
+            ("PATH", "/usr/bin:/bin"),
+        ],
+    );
+    common::assert_success("study performance --lammps --quick without LAMMPS", &o);
+    let report = std::fs::read_to_string(out.join("LAMMPS.md")).unwrap();
+    assert!(report.contains("LAMMPS is not installed"), "{report}");
+    assert!(report.contains("scripts/lammps/install.sh"));
+    assert!(report.contains("paper step / floor"));
+    let h: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("lammps.json")).unwrap()).unwrap();
+    assert!(h["capfilm_vs_lammps_1_1"].is_null());
 }

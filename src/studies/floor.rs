@@ -340,6 +340,11 @@ impl Floor {
         self.v.clone_from(&self.x0.1);
     }
 
+    /// Accelerations of the last `forces` call (particle order).
+    pub fn accelerations(&self) -> &[[f64; 2]] {
+        &self.a
+    }
+
     /// Damped pairs at the current positions (after a `damping` call).
     pub fn damped_pairs(&self) -> usize {
         self.damped.len()

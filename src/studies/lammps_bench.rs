@@ -530,6 +530,14 @@ fn write_report(
             if xb > 1.0 { "met" } else { "**not met**" },
         );
     }
+    let cores = std::thread::available_parallelism().map_or(2, |c| c.get());
+    let max_load = runs.iter().map(|r| r.load1).fold(0.0, f64::max);
+    if max_load > cores as f64 {
+        let _ = writeln!(
+            t,
+            "**The 1-minute load reached {max_load:.1} on {cores} cores during these runs** (other work on the shared machine): the 2-rank and 2-thread configurations then compete for cores with other processes (MPI ranks and OpenMP threads wait for their slowest partner), so their times measure the machine's load more than the codes; the 1-rank / 1-thread ratio is the robust one.\n"
+        );
+    }
     let _ = writeln!(
         t,
         "capfilm's final positions with 1 and 2 threads: {}.\n",
@@ -591,11 +599,14 @@ fn write_report(
     if let Some(c) = single(configs, "capfilm").and_then(|c| c.us_per_step) {
         let _ = writeln!(
             t,
-            "The side-by-side run (from the random start, outputs included) costs {c:.1} µs per step with 1 thread: {:.2}× the floor.\n",
-            c / floor.floor_us_median
+            "For scale: the side-by-side run costs {c:.1} µs per step with 1 thread, outputs included, but from the random start, where far fewer pairs are in contact or in lubrication range than in the clustered configuration of the floor (whose damping split covers {} damped pairs), so it is not a ratio to the floor.\n",
+            ft.damped_pairs
         );
     }
+    let _ = writeln!(
+        t,
+        "The floor draws 2N variates because the scheme does (one per velocity component; the issue's \"4N\" would be a scheme with separate position and velocity increments). It follows the scheme's own algorithms (exact pairwise split with the exponential reused while consecutive pairs share a rate, two half sweeps), so what it leaves out is the scheme's bookkeeping: the neighbour-rebuild check and the rebuilds, the state copies and update loops of the Verlet step, the damping cache, the noise buffer. A cheaper algorithm (fewer exponentials, skipping pairs whose rate is unchanged) could go below it.\n"
+    );
     let _ = writeln!(t, "Every timed run is in `lammps.csv` (with the 1-minute load at its start); `lammps.json` has the medians.");
-    let _ = runs;
     std::fs::write(path, t).map_err(|e| Error::io("write", path, e))
 }
