@@ -74,7 +74,7 @@ pub(super) fn write_report(
         ],
         vec!["reference particle-steps/s".into(), sci(ref_ps, 3)],
         vec![
-            "capfilm / LAMMPS particle-steps/s, side by side in this run (LAMMPS.md)".into(),
+            "side by side with LAMMPS in this run (LAMMPS.md)".into(),
             super::lammps_bench::headline(&h["lammps"]),
         ],
         vec![
@@ -313,7 +313,7 @@ pub(super) fn write_report(
             "µs/step",
             "ns/particle-step",
             "particle-steps/s",
-            "× LAMMPS (N = 2000, 1 rank, this run)",
+            "× LAMMPS (1 rank, at the side-by-side N, this run)",
             "triangulations",
             "short-list builds",
             "% forces / rebuild / noise",
