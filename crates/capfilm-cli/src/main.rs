@@ -79,6 +79,9 @@ enum Cmd {
         engine: capfilm::sweep::commands::Engine,
         #[command(flatten)]
         slurm: sweep_args::SlurmFlags,
+        /// performance only: run just the LAMMPS side-by-side and the per-step floor (writes LAMMPS.md).
+        #[arg(long)]
+        lammps: bool,
     },
     /// The paper's figures from ensembles of seeds run in parallel (writes CSV + SVG, CLAIMS.md).
     Reproduce {
@@ -353,6 +356,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             reuse,
             engine,
             slurm,
+            lammps,
         } => {
             let slurm_engine = engine == capfilm::sweep::commands::Engine::Slurm;
             if slurm_engine && name != "timestep" {
@@ -364,6 +368,21 @@ fn dispatch(cli: Cli) -> Result<()> {
                 sets: cli.sets.clone(),
                 reuse,
             };
+            if lammps {
+                if name != "performance" {
+                    anyhow::bail!("--lammps applies to the performance study only, not '{name}'");
+                }
+                let v = capfilm_studies::performance::lammps::side_by_side::run(&out, &opts)?;
+                if cli.json {
+                    out!("{v}");
+                } else {
+                    out!("wrote {}", out.join("LAMMPS.md").display());
+                    if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                        out!("{h}");
+                    }
+                }
+                return Ok(());
+            }
             let study = || capfilm_studies::run_study(&name, &out, &opts);
             let v = if slurm_engine {
                 capfilm::sweep::jobs::with_slurm(sweep_args::handoff(slurm), study)?

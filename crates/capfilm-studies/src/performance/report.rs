@@ -5,7 +5,7 @@
 use crate::performance::methods::{AdaptiveDiagnostics, Reference, RunResult, STABILITY_MARGIN};
 use crate::performance::neighbors::{DelaunayStaleness, ShortExactness};
 use crate::performance::scaling::ScalingPoint;
-use crate::performance::{opt, LAMMPS_PARTICLE_STEPS_PER_S};
+use crate::performance::{lammps_ps, opt};
 use crate::report::{sci, Report};
 use capfilm::error::Result;
 use std::fmt::Write as _;
@@ -72,13 +72,10 @@ pub(super) fn write_report(
                 )
             ),
         ],
+        vec!["reference particle-steps/s".into(), sci(ref_ps, 3)],
         vec![
-            "reference particle-steps/s vs LAMMPS (1.9e6)".into(),
-            format!(
-                "{} ({:.1}×)",
-                sci(ref_ps, 3),
-                ref_ps / LAMMPS_PARTICLE_STEPS_PER_S
-            ),
+            "side by side with LAMMPS in this run (LAMMPS.md)".into(),
+            crate::performance::lammps::side_by_side::headline(&h["lammps"]),
         ],
         vec![
             "fastest at matching observables".into(),
@@ -295,10 +292,7 @@ pub(super) fn write_report(
                 format!("{:.1}", p.us_per_step),
                 format!("{:.1}", p.ns_per_particle_step),
                 sci(p.particle_steps_per_s, 3),
-                format!(
-                    "{:.1}",
-                    p.particle_steps_per_s / LAMMPS_PARTICLE_STEPS_PER_S
-                ),
+                lammps_ps(h).map_or("-".into(), |l| format!("{:.1}", p.particle_steps_per_s / l)),
                 format!("{} ({} flips)", p.triangulations, p.flip_repairs),
                 p.short_builds.to_string(),
                 format!(
@@ -319,7 +313,7 @@ pub(super) fn write_report(
             "µs/step",
             "ns/particle-step",
             "particle-steps/s",
-            "× LAMMPS",
+            "× LAMMPS (1 rank, at the side-by-side N, this run)",
             "triangulations",
             "short-list builds",
             "% forces / rebuild / noise",

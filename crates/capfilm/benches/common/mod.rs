@@ -1,9 +1,9 @@
 //! Shared set-up of the criterion benchmarks: the paper scene at N particles
-//! in a partially aggregated configuration (`studies::performance_config`),
+//! in a partially aggregated configuration (`capfilm::init::clustered`),
 //! with its neighbour lists built.
 #![allow(dead_code)]
 
-use capfilm::init::clustered::clustered_state;
+use capfilm::init::clustered::clustered_simulation;
 use capfilm::simulation::Simulation;
 use criterion::Criterion;
 use std::time::Duration;
@@ -11,9 +11,7 @@ use std::time::Duration;
 /// A simulation of the paper scene with `n` particles, clustered, lists built.
 pub fn clustered_sim(n: usize, sets: &[&str]) -> Simulation {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let (r, y) = clustered_state(n, 1, &sets).expect("clustered state");
-    let mut sim = Simulation::with_state(&r, 0.0, y).expect("simulation");
-    sim.rebuild().expect("rebuild");
+    let sim = clustered_simulation(n, 1, &sets).expect("clustered state");
     let pl = &sim.sys.pairs;
     eprintln!(
         "clustered N = {n}: {} pairs ({} capillary, {} short-range)",

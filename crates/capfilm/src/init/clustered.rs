@@ -141,6 +141,19 @@ pub fn clustered_state(n: usize, seed: u64, sets: &[String]) -> Result<(Resolved
     Ok((r, y))
 }
 
+/// A simulation at the clustered state of [`clustered_state`] with its pair
+/// lists built: the configuration the benchmarks and the probes measure.
+pub fn clustered_simulation(
+    n: usize,
+    seed: u64,
+    sets: &[String],
+) -> Result<crate::simulation::Simulation> {
+    let (r, y) = clustered_state(n, seed, sets)?;
+    let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y)?;
+    sim.rebuild()?;
+    Ok(sim)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

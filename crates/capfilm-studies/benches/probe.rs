@@ -1,15 +1,13 @@
 //! Not a criterion benchmark: a fixed-work driver for instruction counts
 //! under `valgrind --tool=callgrind` (repeatable where wall times on a shared
 //! machine are not). `cargo bench --bench probe` runs a tiny default; set
-//! `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian`, `PROBE_N`
+//! `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise`, `PROBE_N`
 //! and `PROBE_ITERS`, and run the built binary under callgrind, e.g.
 //!
 //! ```sh
 //! PROBE=verlet PROBE_N=2000 PROBE_ITERS=200 valgrind --tool=callgrind \
 //!     target/release/deps/probe-<hash>
 //! ```
-
-mod common;
 
 use capfilm::solvers::{Jacobian, JacobianKind, OdeSystem};
 use std::hint::black_box;
@@ -53,7 +51,8 @@ fn main() {
         );
         return;
     }
-    let mut sim = common::clustered_sim(n, &[]);
+    let mut sim =
+        capfilm::init::clustered::clustered_simulation(n, 1, &[]).expect("clustered state");
     let y = sim.y.clone();
     let p = 2 * n;
     let mut dy = vec![0.0; y.len()];
@@ -66,6 +65,7 @@ fn main() {
     let xp: Vec<[f64; 2]> = capfilm::system::as_points(&y[..p]).to_vec();
     let mut xm = xp.clone();
     rb.build(&xm, &sim.sys.particles, &sim.sys.bbox).unwrap();
+    let mut floor = capfilm_studies::performance::floor::Floor::from_sim(&sim).unwrap();
     let start = std::time::Instant::now();
     for k in 0..iters {
         match what.as_str() {
@@ -109,6 +109,11 @@ fn main() {
             "jacobian" => {
                 sim.sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac);
             }
+            // the named floor's loops (studies::floor, benches/floor.rs)
+            "floor" => floor.step(),
+            "floor_forces" => floor.forces(),
+            "floor_damp" => floor.damping(),
+            "floor_noise" => floor.noise(),
             other => panic!("unknown PROBE {other}"),
         }
     }
