@@ -19,7 +19,7 @@ mkdir -p "$LAMMPS_HOME" "$LIBDIR"
 
 find_libmpich() {
     # Debian: /usr/lib/<triplet>/libmpich.so.12
-    ldconfig -p 2>/dev/null | awk '/libmpich\.so\.12 /{print $NF; exit}'
+    ldconfig -p 2>/dev/null | awk '/libmpich\.so\.12 / && !found {print $NF; found = 1}'
 }
 
 lib="$(find_libmpich || true)"
@@ -59,7 +59,9 @@ export CAPFILM_LMP="$LMP"
 ENV
 
 # smoke test: the executable starts and reports its version; mpiexec for 2 ranks
+# (awk reads all of lmp's output: an early exit would end lmp with SIGPIPE,
+# which pipefail turns into the script's failure)
 LD_LIBRARY_PATH="$LIBDIR${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$LMP" -h \
-    | awk '/Massively Parallel Simulator/{sub(/.*Simulator - /, ""); print "install.sh: LAMMPS " $0 " OK"; exit}'
+    | awk '/Massively Parallel Simulator/ && !found {sub(/.*Simulator - /, ""); print "install.sh: LAMMPS " $0 " OK"; found = 1}'
 command -v mpiexec >/dev/null || echo "install.sh: no mpiexec (Debian's mpich): the 2-rank LAMMPS runs will be skipped" >&2
 echo "install.sh: source $LAMMPS_HOME/env.sh"

@@ -594,7 +594,11 @@ fn write_report(
         floor.floor_us_median,
         floor.paper_us_median,
         floor.ratio,
-        if floor.ratio <= 1.3 { "met" } else { "**not met**" }
+        if floor.ratio <= 1.3 {
+            "met in this run's wall times, which vary up to 1.6× between repeats on this shared machine; the probe's instruction counts (`PROFILE.md`) decide"
+        } else {
+            "**not met**"
+        }
     );
     if let Some(c) = single(configs, "capfilm").and_then(|c| c.us_per_step) {
         let _ = writeln!(
