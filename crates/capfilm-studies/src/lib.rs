@@ -14,6 +14,7 @@ pub mod performance;
 pub mod report;
 pub mod reproduce;
 pub mod stability;
+pub mod template;
 pub mod timestep;
 pub mod two_particle;
 pub mod work_precision;
@@ -55,7 +56,7 @@ pub fn run_study(name: &str, out: &Path, opts: &StudyOptions) -> Result<serde_js
         "two-particle" => two_particle::run(out, opts),
         "convergence" => convergence::run(out, opts),
         "work-precision" => work_precision::run(out, opts),
-        "stability" => stability::run(out, opts),
+        "stability" => stability::run(out, opts).and_then(|r| r.summary_json()),
         "timestep" => timestep::run(out, opts),
         "performance" => performance::run(out, opts),
         other => Err(Error::Input(format!(

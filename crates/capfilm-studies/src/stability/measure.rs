@@ -12,6 +12,10 @@
 //! being ~1e-16 E0). A mode with |ρ| = 1 + η grows by (1 + η)^steps between
 //! the two windows, so the bisection resolves η ≈ 1e-4 at 4000 steps.
 
+use crate::stability::limits::{
+    DT_START, ENERGY_FLOOR, ENERGY_GROWTH, LAST_WINDOW_TENTHS, LINEAR_REGIME, MID_WINDOW_TENTHS,
+    PERTURBATION, RESTITUTION,
+};
 use crate::stability::linear::{self as lin};
 use crate::StudyOptions;
 use capfilm::error::{Error, Result};
@@ -46,7 +50,7 @@ pub fn resting_sets(k_p: f64, d_min: f64, through_contact: bool) -> Vec<String> 
         "dynamics.model=inertial".into(),
         "contact.enabled=true".into(),
         format!("contact.spring_N_m={k_p:e}"),
-        "contact.restitution=0.5".into(),
+        format!("contact.restitution={RESTITUTION}"),
         "vdw.enabled=true".into(),
         format!("vdw.min_gap_m={d_min:e}"),
         "lubrication.enabled=true".into(),
@@ -182,7 +186,7 @@ impl RestingPair {
     /// (exciting the fast mode too), centre-of-mass velocity 0.1 b u0 along y.
     fn initial_state(&self, sim: &Simulation) -> Vec<f64> {
         let mut y = sim.y.clone();
-        let u0 = 1e-3 * self.overlap;
+        let u0 = PERTURBATION * self.overlap;
         let w0 = -self.b * u0;
         let c = [0.5 * (y[0] + y[2]), y[1]];
         let l = self.l_eq + u0;
@@ -231,9 +235,13 @@ impl RestingPair {
         let (u0, w0, e0) = self.perturbation(&sim.y);
         // linear regime: the overlap stays within δ_eq (1 ± 0.1), the
         // velocity within 100× its initial scale
-        let u_max = 100.0 * u0.abs();
-        let w_max = 100.0 * w0.abs().max(self.a.max(0.0).sqrt() * u0.abs());
-        let (mid_lo, mid_hi, last) = (steps * 4 / 10, steps / 2, steps - (steps / 10).max(1));
+        let u_max = LINEAR_REGIME * u0.abs();
+        let w_max = LINEAR_REGIME * w0.abs().max(self.a.max(0.0).sqrt() * u0.abs());
+        let (mid_lo, mid_hi, last) = (
+            steps * MID_WINDOW_TENTHS.0 / 10,
+            steps * MID_WINDOW_TENTHS.1 / 10,
+            steps - (steps * LAST_WINDOW_TENTHS / 10).max(1),
+        );
         let (mut e_mid, mut e_last) = (0.0f64, 0.0f64);
         for k in 0..steps {
             let t_stop = sim.t + 2.0 * dt;
@@ -251,7 +259,7 @@ impl RestingPair {
                 e_last = e_last.max(e);
             }
         }
-        Ok(e_last <= 1e-12 * e0 || e_last <= 1.5 * e_mid)
+        Ok(e_last <= ENERGY_FLOOR * e0 || e_last <= ENERGY_GROWTH * e_mid)
     }
 
     /// Largest stable Δt of `m`, found without using the prediction: from
@@ -264,7 +272,7 @@ impl RestingPair {
             runs += 1;
             self.is_stable(m, dt, steps)
         };
-        let mut lo = 1e-13;
+        let mut lo = DT_START;
         while !stable(lo)? {
             lo *= 0.5;
             if lo < 1e-18 {

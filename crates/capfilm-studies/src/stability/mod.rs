@@ -9,11 +9,18 @@
 //!    accepted steps on the stiffer case E variant against the local limit
 //!    x_R/|λ_max| (x_R ≈ 3.31), next to the Rosenbrock method's.
 
+pub mod limits;
 pub mod linear;
 pub mod measure;
 pub mod report;
+pub mod result;
 
-use crate::report::sci;
+pub use result::StabilityResult;
+
+use crate::stability::limits::{
+    FULL_REL_WIDTH, FULL_STEPS, QUICK_REL_WIDTH, QUICK_STEPS, THIN_CHANGE, THIN_EVERY,
+    TRACE_END_FULL, TRACE_END_QUICK, TRACE_RTOL,
+};
 use crate::stability::linear as lin;
 use crate::stability::measure::{
     median_in, resting_pair, resting_pair_with, step_trace, Bracket, RestingPair, StepTrace,
@@ -73,9 +80,9 @@ pub fn axes(quick: bool) -> (Vec<f64>, Vec<f64>) {
 /// Steps per stability run and relative bisection width.
 pub fn run_length(quick: bool) -> (usize, f64) {
     if quick {
-        (4000, 2e-3)
+        (QUICK_STEPS, QUICK_REL_WIDTH)
     } else {
-        (20000, 2e-4)
+        (FULL_STEPS, FULL_REL_WIDTH)
     }
 }
 
@@ -103,15 +110,6 @@ pub fn map(opts: &StudyOptions) -> Result<(Vec<RestingPair>, Vec<Cell>)> {
         }
     }
     Ok((pairs, cells))
-}
-
-fn eig_text(rp: &RestingPair) -> String {
-    let e = rp.eigenvalues();
-    if e[0].im == 0.0 {
-        format!("{}, {}", sci(e[0].re, 3), sci(e[1].re, 3))
-    } else {
-        format!("{} ± {}i", sci(e[0].re, 3), sci(e[0].im.abs(), 3))
-    }
 }
 
 fn map_chart(out: &Path, cells: &[Cell], kps: &[f64]) -> Result<()> {
@@ -200,7 +198,7 @@ fn trace_chart(out: &Path, traces: &[StepTrace]) -> Result<()> {
 }
 
 /// Run the study into `out`.
-pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
+pub fn run(out: &Path, opts: &StudyOptions) -> Result<StabilityResult> {
     let start = Instant::now();
     let (kps, _) = axes(opts.quick);
     let (steps, rel) = run_length(opts.quick);
@@ -265,10 +263,14 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
 
     // dopri5 pinned vs rosenbrock
     let stiff = case_e_scene(true, opts)?;
-    let t_end = if opts.quick { 1.2e-6 } else { 2e-6 };
+    let t_end = if opts.quick {
+        TRACE_END_QUICK
+    } else {
+        TRACE_END_FULL
+    };
     let rest = (REST.0, t_end);
-    let dop = step_trace(&stiff, Method::Dopri5, 1e-6, t_end)?;
-    let ros = step_trace(&stiff, Method::Rosenbrock, 1e-6, t_end);
+    let dop = step_trace(&stiff, Method::Dopri5, TRACE_RTOL, t_end)?;
+    let ros = step_trace(&stiff, Method::Rosenbrock, TRACE_RTOL, t_end);
     let mut traces = vec![dop.clone()];
     if let Ok(r) = &ros {
         traces.push(r.clone());
@@ -291,8 +293,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     )?;
     trace_chart(out, &traces)?;
     let total = start.elapsed().as_secs_f64();
-    crate::stability::report::write(
-        out,
+    let res = crate::stability::report::result(
         opts,
         &crate::stability::report::Inputs {
             pairs: &pairs,
@@ -309,7 +310,9 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
             map_s,
             total_s: total,
         },
-    )
+    )?;
+    crate::stability::report::write(out, &res)?;
+    Ok(res)
 }
 
 /// Steps thinned for output: those where h or the limit changed by more than
@@ -320,10 +323,10 @@ fn thin(steps: &[(f64, f64, f64)]) -> Vec<(f64, f64, f64)> {
         let keep = match out.last() {
             None => true,
             Some(l) => {
-                k % 100 == 0
+                k % THIN_EVERY == 0
                     || k + 1 == steps.len()
-                    || (s.1 / l.1 - 1.0).abs() > 0.02
-                    || (s.2 / l.2 - 1.0).abs() > 0.02
+                    || (s.1 / l.1 - 1.0).abs() > THIN_CHANGE
+                    || (s.2 / l.2 - 1.0).abs() > THIN_CHANGE
             }
         };
         if keep {
@@ -331,11 +334,6 @@ fn thin(steps: &[(f64, f64, f64)]) -> Vec<(f64, f64, f64)> {
         }
     }
     out
-}
-
-/// Eigenvalues as text (for the report).
-pub fn eigenvalue_text(rp: &RestingPair) -> String {
-    eig_text(rp)
 }
 
 /// The DOPRI5 real stability interval x_R.
