@@ -4,9 +4,13 @@
 mod common;
 
 use capfilm::scene::Method;
+use capfilm_studies::stability::limits::{
+    MAP_AGREEMENT, PINNED_BAND, QUICK_REL_WIDTH, QUICK_STEPS, ROSENBROCK_FEVAL_GAIN,
+    ROSENBROCK_STEP_GAIN, TRACE_END_QUICK, TRACE_RTOL,
+};
 use capfilm_studies::stability::linear as lin;
 use capfilm_studies::stability::measure::{median_in, resting_pair, resting_pair_with, step_trace};
-use capfilm_studies::stability::{METHODS, PAPER_DMIN, PAPER_DT, PAPER_KP};
+use capfilm_studies::stability::{METHODS, PAPER_DMIN, PAPER_DT, PAPER_KP, REST};
 use capfilm_studies::work_precision::problems::case_e_scene;
 use capfilm_studies::StudyOptions;
 
@@ -14,8 +18,8 @@ fn opts() -> StudyOptions {
     StudyOptions::default()
 }
 
-/// Measured limits (bisection without the prediction) within 2 % of the
-/// linear prediction at three map points: the paper's (real eigenvalues,
+/// Measured limits (bisection without the prediction) within the study's
+/// claim `MAP_AGREEMENT` (1 %) of the linear prediction at three map points: the paper's (real eigenvalues,
 /// damping-dominated), a stiff spring with a wide gap floor (complex
 /// eigenvalues) and a soft spring (capillary softening 12 % of k_p).
 #[test]
@@ -24,17 +28,21 @@ fn measured_limits_match_the_linear_prediction() {
         let rp = resting_pair(k, d, &opts()).unwrap();
         for m in METHODS {
             let pred = rp.predicted(m);
-            let b = rp.measured(m, 4000, 2e-3).unwrap();
+            let b = rp.measured(m, QUICK_STEPS, QUICK_REL_WIDTH).unwrap();
             let rel = b.mid() / pred - 1.0;
             assert!(
-                rel.abs() < 0.02,
+                rel.abs() < MAP_AGREEMENT,
                 "{} at k_p = {k}, d_min = {d:e}: measured {:e} (bracket {:e}..{:e}), predicted {pred:e}",
                 m.name(),
                 b.mid(),
                 b.stable,
                 b.unstable
             );
-            assert!(b.contains(pred, 0.01), "{}: {b:?} vs {pred:e}", m.name());
+            assert!(
+                b.contains(pred, MAP_AGREEMENT),
+                "{}: {b:?} vs {pred:e}",
+                m.name()
+            );
         }
     }
 }
@@ -93,7 +101,7 @@ fn paper_time_step_is_stable_only_for_the_split_verlet() {
     let rp = resting_pair(PAPER_KP, PAPER_DMIN, &opts()).unwrap();
     assert!((4.4e10..4.7e10).contains(&rp.b), "b = {:e}", rp.b);
     for m in METHODS {
-        let stable = rp.is_stable(m, PAPER_DT, 4000).unwrap();
+        let stable = rp.is_stable(m, PAPER_DT, QUICK_STEPS).unwrap();
         let pred = rp.predicted(m) >= PAPER_DT;
         assert_eq!(stable, pred, "{}: measured vs predicted verdict", m.name());
         assert_eq!(stable, m == Method::Verlet, "{}", m.name());
@@ -107,39 +115,49 @@ fn paper_time_step_is_stable_only_for_the_split_verlet() {
     assert!((6.0e8..6.6e8).contains(&soft.b), "b = {:e}", soft.b);
     for m in METHODS {
         assert!(soft.predicted(m) > PAPER_DT, "{}", m.name());
-        assert!(soft.is_stable(m, PAPER_DT, 4000).unwrap(), "{}", m.name());
+        assert!(
+            soft.is_stable(m, PAPER_DT, QUICK_STEPS).unwrap(),
+            "{}",
+            m.name()
+        );
     }
 }
 
 /// On the stiffer case E variant DOPRI5's accepted steps at rest sit within
-/// a factor 2 of its linear-stability limit x_R/|λ_max| (≈ 7.3e-11 s), while
-/// the Rosenbrock W-method takes steps ≥ 100× larger and ≥ 10× fewer
-/// f-evaluations at the same rtol = 1e-6.
+/// `PINNED_BAND` (a factor 2) of its linear-stability limit x_R/|λ_max|
+/// (≈ 7.3e-11 s), while the Rosenbrock W-method takes steps
+/// ≥ `ROSENBROCK_STEP_GAIN` (100×) larger and ≥ `ROSENBROCK_FEVAL_GAIN` (10×)
+/// fewer f-evaluations at the same rtol (`TRACE_RTOL`).
 #[test]
 fn dopri5_is_pinned_at_its_limit_and_rosenbrock_is_not() {
     let r = case_e_scene(true, &opts()).unwrap();
-    let t_end = 1.2e-6;
-    let dop = step_trace(&r, Method::Dopri5, 1e-6, t_end).unwrap();
-    let (h, limit) = median_in(&dop, 1e-6, t_end).unwrap();
+    let t_end = TRACE_END_QUICK;
+    let dop = step_trace(&r, Method::Dopri5, TRACE_RTOL, t_end).unwrap();
+    let (h, limit) = median_in(&dop, REST.0, t_end).unwrap();
     assert!((6.5e-11..8e-11).contains(&limit), "limit {limit:e}");
     assert!(
-        (0.5..2.0).contains(&(h / limit)),
+        (PINNED_BAND.0..PINNED_BAND.1).contains(&(h / limit)),
         "dopri5 median h {h:e} vs limit {limit:e}"
     );
-    let ros = step_trace(&r, Method::Rosenbrock, 1e-6, t_end).unwrap();
-    let (hr, _) = median_in(&ros, 1e-6, t_end).unwrap();
-    assert!(hr > 100.0 * limit, "rosenbrock median h {hr:e}");
+    let ros = step_trace(&r, Method::Rosenbrock, TRACE_RTOL, t_end).unwrap();
+    let (hr, _) = median_in(&ros, REST.0, t_end).unwrap();
     assert!(
-        10 * ros.f_evals <= dop.f_evals,
+        hr > ROSENBROCK_STEP_GAIN * limit,
+        "rosenbrock median h {hr:e}"
+    );
+    assert!(
+        ROSENBROCK_FEVAL_GAIN * ros.f_evals as f64 <= dop.f_evals as f64,
         "f-evals: rosenbrock {} vs dopri5 {}",
         ros.f_evals,
         dop.f_evals
     );
 }
 
-/// The quick study through the CLI: files written and its JSON figures.
+/// The quick study through the CLI: its `--json` figures, the typed result
+/// it writes (`stability.json`, the same figures and every map cell) and the
+/// numbers its REPORT.md renders from that result.
 #[test]
-fn quick_study_writes_its_report() {
+fn quick_study_writes_its_result_and_report() {
     let dir = common::tmp();
     let out = dir.path().join("stab");
     let o = common::run(&[
@@ -152,11 +170,16 @@ fn quick_study_writes_its_report() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert!(v["worst_rel_diff"].as_f64().unwrap() < 0.01, "{v}");
+    let worst = v["worst_rel_diff"].as_f64().unwrap();
+    assert!(worst < MAP_AGREEMENT, "{v}");
     assert_eq!(v["paper_dt_stable"], serde_json::json!(["verlet"]));
-    assert!(v["fevals_ratio"].as_f64().unwrap() >= 10.0, "{v}");
+    assert!(
+        v["fevals_ratio"].as_f64().unwrap() >= ROSENBROCK_FEVAL_GAIN,
+        "{v}"
+    );
     for f in [
         "REPORT.md",
+        "stability.json",
         "stability_map.csv",
         "stability_map.svg",
         "dopri5_steps.csv",
@@ -164,6 +187,49 @@ fn quick_study_writes_its_report() {
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
+    // the result file holds the --json figures unchanged, and more
+    let text = std::fs::read_to_string(out.join("stability.json")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for (k, x) in v.as_object().unwrap() {
+        assert_eq!(&r[k], x, "{k}");
+    }
+    // 2 × 2 map points × 5 methods; every cell within the worst deviation
+    let pairs = r["pairs"].as_array().unwrap();
+    assert_eq!(pairs.len(), 4);
+    assert_eq!(r["cells"].as_u64(), Some(4 * METHODS.len() as u64));
+    let inside = r["inside"].as_u64().unwrap();
+    assert!(inside <= 4 * METHODS.len() as u64);
+    for p in pairs {
+        let cells = p["cells"].as_array().unwrap();
+        assert_eq!(cells.len(), METHODS.len());
+        for (c, m) in cells.iter().zip(METHODS) {
+            assert_eq!(c["method"], m.name());
+            let rel = c["rel_diff"].as_f64().unwrap();
+            assert!(rel.abs() <= worst, "{c}");
+            let mid = (c["largest_stable_s"].as_f64().unwrap()
+                * c["smallest_unstable_s"].as_f64().unwrap())
+            .sqrt();
+            assert_eq!(c["measured_s"].as_f64(), Some(mid));
+        }
+    }
+    assert_eq!(r["limits"]["map_agreement"].as_f64(), Some(MAP_AGREEMENT));
+    assert_eq!(r["limits"]["paper_dt"].as_f64(), Some(PAPER_DT));
+    assert_eq!(r["steps"].as_u64(), Some(QUICK_STEPS as u64));
+    let pinned = r["adaptive"]["dopri5"]["h_over_limit"].as_f64().unwrap();
+    assert!((PINNED_BAND.0..PINNED_BAND.1).contains(&pinned), "{pinned}");
+    // the paper's point: only the split Verlet stable, as predicted
+    for verdict in r["paper"]["verdicts"].as_array().unwrap() {
+        assert_eq!(verdict["measured_stable"], verdict["predicted_stable"]);
+        let verlet = verdict["method"] == Method::Verlet.name();
+        assert_eq!(verdict["measured_stable"].as_bool(), Some(verlet));
+    }
+    // REPORT.md shows the result's numbers as the template formats them
     let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
-    assert!(report.contains("cargo run --release -- study stability"));
+    for number in [
+        format!("{:.2} %", 100.0 * worst),
+        format!("{:.2} ×", pinned),
+        format!("{inside} of {}", 4 * METHODS.len()),
+    ] {
+        assert!(report.contains(&number), "{number} not in REPORT.md");
+    }
 }
