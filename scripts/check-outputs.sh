@@ -38,7 +38,8 @@ base, new = sys.argv[1], sys.argv[2]
 # The performance study picks which variants get more seeds, and which is "fastest", by wall
 # time: those choices are exempt too (its methods.csv is compared on the rows both runs have).
 exempt_sub = ("wall", "per_step_us", "particle_steps_per_s", "time_split", "load", "vm_hwm",
-              "fastest", "best_adaptive", "vs_lammps", "scaling_exponent", "peak_memory")
+              "fastest", "best_adaptive", "vs_lammps", "scaling_exponent", "peak_memory",
+              "lammps", "floor", "loop_s", "_us")
 exempt_exact = {"setup_s", "us_per_step", "ns_per_particle_step", "forces_s", "rebuild_s",
                 "noise_s", "time_s", "timed_runs"}
 def is_exempt(k):
@@ -67,7 +68,8 @@ def load(path):
 bad = 0; n = 0
 for root, _, files in os.walk(base):
     for fn in files:
-        if fn.endswith((".svg", ".md")): continue
+        # the LAMMPS side by side is timings only (and absent where LAMMPS is not installed)
+        if fn.endswith((".svg", ".md")) or fn.startswith("lammps"): continue
         p = os.path.join(root, fn); q = os.path.join(new, os.path.relpath(p, base))
         n += 1
         if not os.path.exists(q): print("missing:", q); bad += 1; continue
