@@ -22,7 +22,6 @@ fn fixed_order(
     theory: f64,
 ) {
     let s = fixed_sweep(p, m, theory, &fixed_levels(m, inertial, true), 4).unwrap();
-    assert!(s.available);
     assert!(
         (s.fit.slope - theory).abs() <= 0.15,
         "{} on {}: slope {:.3}, local {:?}",
@@ -129,7 +128,6 @@ fn adaptive_tolerance_proportionality_and_work_exponents() {
                 continue;
             }
             let s = adaptive_sweep(p, m, order, &rtol_grid(true), 4).unwrap();
-            assert!(s.available, "{} is not built", m.name());
             checked += 1;
             if !(inertial && m == Method::Dop853) {
                 assert!(

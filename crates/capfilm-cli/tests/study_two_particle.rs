@@ -4,7 +4,6 @@
 
 use capfilm::scene::Method;
 use capfilm::verify::cases::{case_scene, reference_case, trajectory, EventFn};
-use capfilm::verify::two_particle::is_unavailable;
 use capfilm_studies::two_particle::measure::{
     inertial_gap, k1_gap, k1_sweep, k1_threshold, run_case, run_override, static_overlap, RTOL,
 };
@@ -18,14 +17,6 @@ fn case_a_and_c_contact_times_within_ten_rtol() {
     for case in ['A', 'C'] {
         for m in [Method::Rosenbrock, Method::Dopri5] {
             let run = run_case(case, m, &[]).expect("case runs");
-            if !run.available {
-                eprintln!(
-                    "{}: not built in this tree, skipped ({})",
-                    m.name(),
-                    run.note
-                );
-                continue;
-            }
             assert!(
                 run.rel_error <= 10.0 * RTOL,
                 "case {case} {}: t = {:e} vs {:e}, rel {:e}",
@@ -50,7 +41,6 @@ fn case_a_and_c_contact_times_within_ten_rtol() {
 fn case_e_events_and_settled_overlap() {
     for m in [Method::Rosenbrock, Method::Dopri5] {
         let run = run_case('E', m, &[]).expect("case E runs");
-        assert!(run.available, "{}: {}", m.name(), run.note);
         assert!(
             run.rel_error <= 10.0 * RTOL,
             "{}: contact rel {:e}",
@@ -249,11 +239,4 @@ fn trajectory_events_do_not_depend_on_output_rows() {
     let st = trajectory(&s, &[], &ev, Some(0), 1e-6).unwrap();
     let c = st.events[0].unwrap();
     assert!((c - exact).abs() < 1e-9 * exact, "{c:e} {exact:e}");
-    // a solver error that is not the "not built yet" stub is no stub
-    assert!(!is_unavailable(&capfilm::Error::Solver(
-        "step size collapsed".into()
-    )));
-    assert!(is_unavailable(&capfilm::Error::Solver(
-        "rosenbrock: not built yet".into()
-    )));
 }

@@ -15,7 +15,7 @@ use capfilm::scene::{Method, Resolved};
 use capfilm::simulation::Simulation;
 use capfilm::solvers::rosenbrock::{Rosenbrock, Scheme};
 use capfilm::verify::cases::{case_scene, reference_case};
-use capfilm::verify::two_particle::{is_unavailable, pair_distance};
+use capfilm::verify::two_particle::pair_distance;
 
 /// A deterministic test problem with an exact value of L at time `t`.
 #[derive(Clone, Debug)]
@@ -100,8 +100,7 @@ pub struct RunPoint {
 }
 
 /// Run `method` on `p` with step `dt` (fixed) or tolerance `rtol` (adaptive).
-/// `Ok(None)` when the method is not available in this build.
-pub fn run_point(p: &Problem, method: Method, x: f64) -> Result<Option<RunPoint>> {
+pub fn run_point(p: &Problem, method: Method, x: f64) -> Result<RunPoint> {
     run_point_mode(p, method, x, !method.is_adaptive())
 }
 
@@ -118,12 +117,7 @@ pub fn rosenbrock_scheme(m: Method) -> Option<Scheme> {
 /// As [`run_point`], with `fixed` selecting constant steps of size `x` also
 /// for the Rosenbrock schemes (`Rosenbrock::with_fixed_step`, exact
 /// Jacobian as the scene would choose for two particles).
-pub fn run_point_mode(
-    p: &Problem,
-    method: Method,
-    x: f64,
-    fixed: bool,
-) -> Result<Option<RunPoint>> {
+pub fn run_point_mode(p: &Problem, method: Method, x: f64, fixed: bool) -> Result<RunPoint> {
     let mut r = p.r.clone();
     r.scene.solver.method = method;
     if method.is_adaptive() && !fixed {
@@ -144,19 +138,15 @@ pub fn run_point_mode(
                 .with_fixed_step(x),
         );
     }
-    match sim.advance_to(p.t) {
-        Ok(()) => {}
-        Err(e) if is_unavailable(&e) => return Ok(None),
-        Err(e) => return Err(e),
-    }
+    sim.advance_to(p.t)?;
     let st = sim.stats();
-    Ok(Some(RunPoint {
+    Ok(RunPoint {
         x,
         err: (pair_distance(&sim.y) - p.l_ref).abs(),
         f_evals: st.f_evals,
         steps: st.accepted,
         rejected: st.rejected,
-    }))
+    })
 }
 
 /// A least-squares slope over a chosen range of a sweep.
@@ -212,7 +202,6 @@ pub fn fit_asymptotic(pts: &[(f64, f64)], floor: f64, n: usize) -> Fit {
 pub struct Sweep {
     pub problem: &'static str,
     pub method: Method,
-    pub available: bool,
     pub theory: f64,
     pub points: Vec<RunPoint>,
     /// Fixed step: slope of err against Δt. Adaptive: slope against rtol.
@@ -236,22 +225,14 @@ pub fn fixed_sweep(
     n_fit: usize,
 ) -> Result<Sweep> {
     let mut points = Vec::new();
-    let mut available = true;
     for &k in levels {
-        match run_point_mode(p, method, p.t / 2f64.powi(k as i32), true)? {
-            Some(pt) => points.push(pt),
-            None => {
-                available = false;
-                break;
-            }
-        }
+        points.push(run_point_mode(p, method, p.t / 2f64.powi(k as i32), true)?);
     }
     let pts: Vec<(f64, f64)> = points.iter().map(|q| (q.x, q.err)).collect();
     let fit = fit_asymptotic(&pts, floor_of(p), n_fit);
     Ok(Sweep {
         problem: p.name,
         method,
-        available,
         theory,
         points,
         fit,
@@ -269,15 +250,8 @@ pub fn adaptive_sweep(
     n_fit: usize,
 ) -> Result<Sweep> {
     let mut points = Vec::new();
-    let mut available = true;
     for &tol in rtols {
-        match run_point(p, method, tol)? {
-            Some(pt) => points.push(pt),
-            None => {
-                available = false;
-                break;
-            }
-        }
+        points.push(run_point(p, method, tol)?);
     }
     // in sweep order x decreases; the fit selects the last (tightest) points
     let pts: Vec<(f64, f64)> = points.iter().map(|q| (q.x, q.err)).collect();
@@ -287,7 +261,6 @@ pub fn adaptive_sweep(
     Ok(Sweep {
         problem: p.name,
         method,
-        available,
         theory: order,
         points,
         fit,

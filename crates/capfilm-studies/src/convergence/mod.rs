@@ -149,8 +149,7 @@ pub fn measure(opts: &StudyOptions) -> Result<Results> {
     ];
     let mut reference_checks = Vec::new();
     for p in &problems {
-        let chk = run_point(p, Method::Dop853, 1e-13)?.map(|q| q.err / p.l_ref);
-        reference_checks.push(chk.unwrap_or(f64::NAN));
+        reference_checks.push(run_point(p, Method::Dop853, 1e-13)?.err / p.l_ref);
     }
     let mut fixed = Vec::new();
     for (pi, p) in problems.iter().enumerate() {

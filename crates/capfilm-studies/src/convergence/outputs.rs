@@ -26,17 +26,6 @@ fn fixed_rows(sweeps: &[Sweep]) -> Vec<Vec<String>> {
     sweeps
         .iter()
         .map(|s| {
-            if !s.available || s.points.is_empty() {
-                return vec![
-                    s.problem.into(),
-                    s.method.name().into(),
-                    format!("{}", s.theory),
-                    "n/a (not built)".into(),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                ];
-            }
             let f = &s.fit;
             vec![
                 s.problem.into(),
@@ -64,17 +53,6 @@ fn adaptive_rows(sweeps: &[Sweep]) -> Vec<Vec<String>> {
     sweeps
         .iter()
         .map(|s| {
-            if !s.available || s.points.is_empty() {
-                return vec![
-                    s.problem.into(),
-                    s.method.name().into(),
-                    format!("{}", s.theory),
-                    "n/a (not built)".into(),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                ];
-            }
             let (f, w) = (&s.fit, &s.fit_work);
             vec![
                 s.problem.into(),
@@ -100,7 +78,7 @@ fn sweep_series(sweeps: &[Sweep], problem: &str, work: bool) -> Vec<Series> {
     let mut v = Vec::new();
     for s in sweeps
         .iter()
-        .filter(|s| s.problem == problem && s.available && !s.points.is_empty())
+        .filter(|s| s.problem == problem && !s.points.is_empty())
     {
         let pts: Vec<(f64, f64)> = s
             .points
@@ -304,11 +282,7 @@ pub fn write(out: &Path, res: &Results, wall: f64) -> Result<serde_json::Value> 
     let mut ps: Vec<Panel> = Vec::new();
     for model in ["overdamped", "inertial"] {
         let mut series = Vec::new();
-        for s in res
-            .strong
-            .iter()
-            .filter(|s| s.model == model && s.available)
-        {
+        for s in res.strong.iter().filter(|s| s.model == model) {
             let pts: Vec<(f64, f64)> = s.h.iter().copied().zip(s.mean.iter().copied()).collect();
             let band: Vec<(f64, f64, f64)> = (0..s.h.len())
                 .map(|k| {
@@ -379,11 +353,7 @@ pub fn write(out: &Path, res: &Results, wall: f64) -> Result<serde_json::Value> 
         }
     }
     for m in methods {
-        let es: Vec<_> = res
-            .equipartition
-            .iter()
-            .filter(|e| e.method == m && e.available)
-            .collect();
+        let es: Vec<_> = res.equipartition.iter().filter(|e| e.method == m).collect();
         if es.is_empty() {
             continue;
         }
@@ -439,29 +409,17 @@ pub fn headline(res: &Results, wall: f64) -> serde_json::Value {
     let fixed: Vec<_> = res
         .fixed
         .iter()
-        .filter(|s| s.available)
         .map(|s| json!({"problem": s.problem, "method": s.method.name(), "theory": s.theory, "observed": s.fit.slope}))
         .collect();
     let adaptive: Vec<_> = res
         .adaptive
         .iter()
-        .filter(|s| s.available)
         .map(|s| json!({"problem": s.problem, "method": s.method.name(), "order": s.theory, "slope_rtol": s.fit.slope, "order_from_work": -s.fit_work.slope}))
         .collect();
     let strong: Vec<_> = res
         .strong
         .iter()
-        .filter(|s| s.available)
         .map(|s| json!({"model": s.model, "method": s.method.name(), "observed": s.slope, "se": s.slope_se}))
-        .collect();
-    let unavailable: Vec<&str> = res
-        .fixed
-        .iter()
-        .chain(&res.adaptive)
-        .filter(|s| !s.available)
-        .map(|s| s.method.name())
-        .collect::<std::collections::BTreeSet<_>>()
-        .into_iter()
         .collect();
     json!({
         "wall_s": wall,
@@ -470,7 +428,7 @@ pub fn headline(res: &Results, wall: f64) -> serde_json::Value {
         "strong": strong,
         "msd": res.msd.iter().map(|m| json!({"D": m.d, "ratio": m.ratio, "se": m.se})).collect::<Vec<_>>(),
         "equipartition": res.equipartition.iter().map(|e| json!({"method": e.method.name(), "x": e.x, "ratio": e.ratio, "ci": e.ci, "predicted": e.predicted})).collect::<Vec<_>>(),
-        "unavailable_methods": unavailable,
+        "unavailable_methods": Vec::<&str>::new(),
         "n_fit_fixed": N_FIT_FIXED,
         "n_fit_adaptive": N_FIT_ADAPTIVE,
     })

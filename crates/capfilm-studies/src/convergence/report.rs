@@ -10,11 +10,7 @@ use std::path::Path;
 /// Observed weak order of the equipartition bias: slope of log(ratio − 1)
 /// against log(h/τ), measured and predicted, for one method.
 pub fn bias_slopes(res: &Results, m: Method) -> (f64, f64) {
-    let es: Vec<_> = res
-        .equipartition
-        .iter()
-        .filter(|e| e.method == m && e.available)
-        .collect();
+    let es: Vec<_> = res.equipartition.iter().filter(|e| e.method == m).collect();
     let meas: Vec<(f64, f64)> = es.iter().map(|e| (e.x, e.ratio - 1.0)).collect();
     let pred: Vec<(f64, f64)> = es.iter().map(|e| (e.x, e.predicted - 1.0)).collect();
     (loglog_fit(&meas).0, loglog_fit(&pred).0)
@@ -37,42 +33,19 @@ pub fn report(
         "cargo run --release -- study convergence{}",
         if res.quick { " --quick" } else { "" }
     ));
-    let unavailable: Vec<&str> = res
-        .fixed
-        .iter()
-        .chain(&res.adaptive)
-        .filter(|s| !s.available)
-        .map(|s| s.method.name())
-        .chain(
-            res.strong
-                .iter()
-                .filter(|s| !s.available)
-                .map(|s| s.method.name()),
-        )
-        .collect::<std::collections::BTreeSet<_>>()
-        .into_iter()
-        .collect();
     rep.para(&format!(
-        "Wall time {wall:.1} s ({}).{}",
+        "Wall time {wall:.1} s ({}).",
         res.timings
             .iter()
             .map(|(n, t)| format!("{n} {t:.1} s"))
             .collect::<Vec<_>>()
             .join(", "),
-        if unavailable.is_empty() {
-            String::new()
-        } else {
-            format!(
-                " **Not available in this build** (the solver is a stub that returns \"not built yet\"): {}; their rows read n/a.",
-                unavailable.join(", ")
-            )
-        }
     ));
 
     // ---- summary
     rep.section("Summary: fitted orders against theory");
     let mut rows = Vec::new();
-    for s in res.fixed.iter().filter(|s| s.available) {
+    for s in res.fixed.iter() {
         rows.push(vec![
             s.method.name().to_string(),
             s.problem.to_string(),
@@ -85,11 +58,7 @@ pub fn report(
             ),
         ]);
     }
-    for s in res
-        .adaptive
-        .iter()
-        .filter(|s| s.available && !s.points.is_empty())
-    {
+    for s in res.adaptive.iter().filter(|s| !s.points.is_empty()) {
         rows.push(vec![
             s.method.name().to_string(),
             s.problem.to_string(),
@@ -102,7 +71,7 @@ pub fn report(
             ),
         ]);
     }
-    for s in res.strong.iter().filter(|s| s.available) {
+    for s in res.strong.iter() {
         rows.push(vec![
             s.method.name().to_string(),
             format!("{} + Brownian", s.model),
@@ -215,7 +184,7 @@ pub fn report(
         let v: Vec<f64> = res
             .adaptive
             .iter()
-            .filter(|s| s.method == m && s.available)
+            .filter(|s| s.method == m)
             .map(|s| if work { -s.fit_work.slope } else { s.fit.slope })
             .filter(|x| x.is_finite())
             .collect();
@@ -225,9 +194,7 @@ pub fn report(
         format!("{lo:.2}–{hi:.2}")
     };
     let ros3p_d = res.adaptive.iter().find(|s| {
-        s.method == Method::Ros3p
-            && s.available
-            && Some(s.problem) == res.problems.get(2).map(|p| p.name)
+        s.method == Method::Ros3p && Some(s.problem) == res.problems.get(2).map(|p| p.name)
     });
     rep.para(&format!(
         "**ROS3P does not follow the tolerance on the inertial problem** (slope {:.2} against rtol, work exponent {:.2}): its embedded formula coincides with the main one on linear constant-coefficient problems ((b − b̂)ᵀB^k𝟙 = 0 for all k, documented in `solvers/rosenbrock.rs`), so the estimate does not see the error of the linear drag part and accepts steps that are too large. Its fixed-step order is fine (above); as the solver documentation says, use it with fixed steps or a tight h_max. ROS34PW2 (the default) and Rodas4 show tolerance proportionality (slopes {} and {}) and work exponents {} and {} on the three problems.",
@@ -250,17 +217,6 @@ pub fn report(
         .strong
         .iter()
         .map(|s| {
-            if !s.available {
-                return vec![
-                    s.model.into(),
-                    s.method.name().into(),
-                    "n/a".into(),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                ];
-            }
             vec![
                 s.model.into(),
                 s.method.name().into(),
@@ -345,17 +301,6 @@ pub fn report(
         .equipartition
         .iter()
         .map(|e| {
-            if !e.available {
-                return vec![
-                    e.method.name().into(),
-                    format!("{}", e.x),
-                    "n/a".into(),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                ];
-            }
             vec![
                 e.method.name().into(),
                 format!("{}", e.x),
@@ -383,7 +328,6 @@ pub fn report(
     let zs: Vec<f64> = res
         .equipartition
         .iter()
-        .filter(|e| e.available)
         .map(|e| (e.ratio - e.predicted) / (e.ci / 1.96))
         .collect();
     let zmax = zs.iter().fold(0.0f64, |a, z| a.max(z.abs()));
@@ -405,7 +349,7 @@ fn fixed_of(
     let name = res.problems.get(k)?.name;
     res.fixed
         .iter()
-        .find(|s| s.method == m && s.problem == name && s.available)
+        .find(|s| s.method == m && s.problem == name)
 }
 
 /// The finest local slope inside the fitted range of a sweep.
@@ -438,7 +382,7 @@ fn ok(pass: bool, above: bool) -> String {
 
 fn summary_words(res: &Results) -> String {
     let mut notes = Vec::new();
-    for s in res.fixed.iter().filter(|s| s.available) {
+    for s in res.fixed.iter() {
         if (s.fit.slope - s.theory).abs() > 0.15 {
             notes.push(format!(
                 "{} on {}: {:.2} against {}",
@@ -449,7 +393,7 @@ fn summary_words(res: &Results) -> String {
             ));
         }
     }
-    for s in res.adaptive.iter().filter(|s| s.available) {
+    for s in res.adaptive.iter() {
         if -s.fit_work.slope < s.theory - 1.0 {
             notes.push(format!(
                 "{} on {} (adaptive): work exponent {:.2} against {}",
@@ -460,7 +404,7 @@ fn summary_words(res: &Results) -> String {
             ));
         }
     }
-    for s in res.strong.iter().filter(|s| s.available) {
+    for s in res.strong.iter() {
         if (s.slope - 1.0).abs() > 0.15 {
             notes.push(format!(
                 "strong order of {} ({}) is {:.2}",

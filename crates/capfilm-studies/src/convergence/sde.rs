@@ -13,13 +13,12 @@
 //!   stationary variance of each scheme at finite h/τ.
 
 use crate::report::loglog_fit;
-use capfilm::error::{Error, Result};
+use capfilm::error::Result;
 use capfilm::forces::brownian::K_B;
 use capfilm::scene::{Method, Resolved, Scene};
 use capfilm::simulation::Simulation;
 use capfilm::solvers::tableau::{Tableau, DOP853, DOPRI5, EULER, HEUN, RK4};
 use capfilm::verify::cases::case_scene;
-use capfilm::verify::two_particle::is_unavailable;
 
 /// Factor on room temperature of the strong-order problems: it raises the
 /// noise so that the noise–drift coupling error dominates the drift
@@ -68,7 +67,7 @@ fn positions_at(
     t: f64,
     seed: u64,
     noise: bool,
-) -> Result<Option<(Vec<f64>, u64)>> {
+) -> Result<(Vec<f64>, u64)> {
     let mut r = r.clone();
     r.scene.seed = seed;
     r.scene.solver.method = method;
@@ -84,13 +83,9 @@ fn positions_at(
     if !noise {
         sim.noise = None;
     }
-    match sim.advance_to(t) {
-        Ok(()) => {}
-        Err(e) if is_unavailable(&e) => return Ok(None),
-        Err(e) => return Err(e),
-    }
+    sim.advance_to(t)?;
     let n = r.n;
-    Ok(Some((sim.y[..2 * n].to_vec(), sim.stats().accepted)))
+    Ok((sim.y[..2 * n].to_vec(), sim.stats().accepted))
 }
 
 fn dist(a: &[f64], b: &[f64]) -> f64 {
@@ -106,7 +101,6 @@ fn dist(a: &[f64], b: &[f64]) -> f64 {
 pub struct Strong {
     pub model: &'static str,
     pub method: Method,
-    pub available: bool,
     pub h: Vec<f64>,
     /// Mean steps taken per run at each level (= T/h for fixed steps).
     pub steps: Vec<f64>,
@@ -143,7 +137,6 @@ pub fn strong_sweep(
     let mut out = Strong {
         model: if inertial { "inertial" } else { "overdamped" },
         method,
-        available: true,
         h: levels.iter().map(|&k| h_of(k)).collect(),
         steps: vec![0.0; levels.len()],
         mean: vec![0.0; levels.len()],
@@ -158,24 +151,18 @@ pub fn strong_sweep(
     let mut errs = vec![vec![0.0; levels.len()]; paths];
     for (p, row) in errs.iter_mut().enumerate() {
         let seed = 1000 + p as u64;
-        let Some((x_ref, _)) = positions_at(&r, method, out.h_ref, t, seed, true)? else {
-            out.available = false;
-            return Ok(out);
-        };
+        let (x_ref, _) = positions_at(&r, method, out.h_ref, t, seed, true)?;
         for (k, &h) in out.h.iter().enumerate() {
-            let (x, steps) = positions_at(&r, method, h, t, seed, true)?
-                .ok_or_else(|| Error::Solver("method became unavailable".into()))?;
+            let (x, steps) = positions_at(&r, method, h, t, seed, true)?;
             row[k] = dist(&x, &x_ref);
             out.steps[k] += steps as f64 / paths as f64;
         }
     }
     // deterministic error of the drift method alone
-    if let Some((x_ref, _)) = positions_at(&r, method, out.h_ref, t, 1000, false)? {
-        for (k, &h) in out.h.iter().enumerate() {
-            if let Some((x, _)) = positions_at(&r, method, h, t, 1000, false)? {
-                out.det[k] = dist(&x, &x_ref);
-            }
-        }
+    let (x_ref, _) = positions_at(&r, method, out.h_ref, t, 1000, false)?;
+    for (k, &h) in out.h.iter().enumerate() {
+        let (x, _) = positions_at(&r, method, h, t, 1000, false)?;
+        out.det[k] = dist(&x, &x_ref);
     }
     let np = paths as f64;
     for k in 0..levels.len() {
@@ -349,7 +336,6 @@ pub struct Equipartition {
     pub ratio: f64,
     pub ci: f64,
     pub predicted: f64,
-    pub available: bool,
     /// Mean accepted step over the sampling (adaptive methods), in τ.
     pub mean_h_over_tau: f64,
 }
@@ -392,18 +378,10 @@ pub fn equipartition(
         ratio: f64::NAN,
         ci: f64::NAN,
         predicted,
-        available: true,
         mean_h_over_tau: f64::NAN,
     };
     let mut sim = Simulation::new(&r)?;
-    match sim.advance_to(t_eq) {
-        Ok(()) => {}
-        Err(e) if is_unavailable(&e) => {
-            out.available = false;
-            return Ok(out);
-        }
-        Err(e) => return Err(e),
-    }
+    sim.advance_to(t_eq)?;
     let steps0 = sim.stats().accepted;
     let mut vals = Vec::with_capacity(2 * n * m);
     for k in 0..m {

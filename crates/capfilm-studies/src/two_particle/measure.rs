@@ -14,8 +14,7 @@ use capfilm::error::{Error, Result};
 use capfilm::scene::{Method, Resolved};
 use capfilm::verify::cases::{case_scene, reference_case, trajectory, EventFn};
 use capfilm::verify::two_particle::{
-    analytic_reference, dop853_cross_check, is_unavailable, load_scene, pair_distance,
-    stiff_reference,
+    analytic_reference, dop853_cross_check, load_scene, pair_distance, stiff_reference,
 };
 
 pub use crate::two_particle::overrides::{override_list, run_override, OverrideRow};
@@ -39,9 +38,6 @@ pub(super) fn with_method(r: &Resolved, m: Method, rtol: f64) -> Resolved {
 pub struct CaseRun {
     pub case: char,
     pub method: String,
-    /// `None` when the method is not available in this build.
-    pub available: bool,
-    pub note: String,
     pub t_contact: f64,
     pub t_contact_ref: f64,
     pub rel_error: f64,
@@ -96,7 +92,6 @@ pub fn run_case(case: char, method: Method, sets: &[String]) -> Result<CaseRun> 
     let mut run = CaseRun {
         case,
         method: method.name().to_string(),
-        available: true,
         l0,
         t_contact_ref: reference.number("t_contact")?,
         t_dmin: f64::NAN,
@@ -127,15 +122,7 @@ pub fn run_case(case: char, method: Method, sets: &[String]) -> Result<CaseRun> 
         run.overlap_balance = static_overlap(&r);
     }
     // 1. contact time (and case E's events) on the solver's free step sequence
-    let ev = match trajectory(&r, &[], &events, terminal, t_end) {
-        Ok(t) => t,
-        Err(e) if is_unavailable(&e) => {
-            run.available = false;
-            run.note = e.to_string();
-            return Ok(run);
-        }
-        Err(e) => return Err(e),
-    };
+    let ev = trajectory(&r, &[], &events, terminal, t_end)?;
     let tc = ev.events[ic].ok_or_else(|| {
         Error::Solver(format!(
             "case {case} with {}: no contact before {t_end:e} s",
@@ -177,8 +164,8 @@ pub struct K1Point {
     pub t_k1: f64,
     /// t_K1 / t_1/L − 1.
     pub gap: f64,
-    /// |t_numeric − t_K1| / t_K1 with the default stiff solver (NaN if
-    /// unavailable) and with dopri5, both at rtol 1e-10.
+    /// |t_numeric − t_K1| / t_K1 with the default stiff solver (NaN when
+    /// the sweep is not `numeric`) and with dopri5, both at rtol 1e-10.
     pub num_stiff: f64,
     pub num_dopri5: f64,
 }
@@ -226,17 +213,12 @@ pub fn k1_sweep(q_l0s: &[f64], l0: f64, numeric: bool, sets: &[String]) -> Resul
         if numeric {
             let rb = k1_scene(Some(q), true, l0, sets)?;
             for (m, slot) in [(Method::Rosenbrock, 0), (Method::Dopri5, 1)] {
-                match capfilm::verify::two_particle::numeric_contact(&with_method(&rb, m, RTOL)) {
-                    Ok(c) => {
-                        let e = (c.contact_time_s - tk).abs() / tk;
-                        if slot == 0 {
-                            p.num_stiff = e;
-                        } else {
-                            p.num_dopri5 = e;
-                        }
-                    }
-                    Err(e) if is_unavailable(&e) => {}
-                    Err(e) => return Err(e),
+                let c = capfilm::verify::two_particle::numeric_contact(&with_method(&rb, m, RTOL))?;
+                let e = (c.contact_time_s - tk).abs() / tk;
+                if slot == 0 {
+                    p.num_stiff = e;
+                } else {
+                    p.num_dopri5 = e;
                 }
             }
         }
@@ -288,23 +270,20 @@ pub struct InertialGap {
     pub series: [f64; 3],
 }
 
-/// The contact time of an inertial scene: rodas4 at rtol 1e-12 when it is
-/// available and our dop853 at rtol 1e-13 (the problem is not stiff:
+/// The contact time of an inertial scene: rodas4 at rtol 1e-12, checked
+/// against our dop853 at rtol 1e-13 (the problem is not stiff:
 /// |λ| = ζ/m ≈ 3.6e8 /s against a 0.4 µs approach), and their spread.
 pub fn inertial_reference(r: &Resolved) -> Result<(f64, String, f64)> {
     let mut explicit = r.clone();
     explicit.scene.solver.method = Method::Dop853;
     explicit.scene.solver.rtol = 1e-13;
     let e = capfilm::verify::two_particle::numeric_contact(&explicit)?.contact_time_s;
-    match stiff_reference(r) {
-        Ok(s) => Ok((
-            s.contact_time_s,
-            "rodas4 rtol 1e-12".into(),
-            (s.contact_time_s - e).abs() / e,
-        )),
-        Err(err) if is_unavailable(&err) => Ok((e, "dop853 rtol 1e-13".into(), f64::NAN)),
-        Err(err) => Err(err),
-    }
+    let s = stiff_reference(r)?;
+    Ok((
+        s.contact_time_s,
+        "rodas4 rtol 1e-12".into(),
+        (s.contact_time_s - e).abs() / e,
+    ))
 }
 
 /// Part (c) for a mono pair of radius `radius` at the default L0.

@@ -107,23 +107,12 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     )?;
 
     // headline figures
-    let worst_case = runs
-        .iter()
-        .filter(|r| r.available)
-        .map(|r| r.rel_error)
-        .fold(0.0, f64::max);
+    let worst_case = runs.iter().map(|r| r.rel_error).fold(0.0, f64::max);
     let worst_override = overrides
         .iter()
         .flat_map(|o| [o.stiff.0, o.dopri5.0])
         .filter(|x| !x.is_nan())
         .fold(0.0, f64::max);
-    let unavailable: Vec<String> = runs
-        .iter()
-        .filter(|r| !r.available)
-        .map(|r| r.method.clone())
-        .collect::<std::collections::BTreeSet<_>>()
-        .into_iter()
-        .collect();
     let g100 = gaps.iter().find(|g| (g.radius - 100e-9).abs() < 1e-12);
     let wall = start.elapsed().as_secs_f64();
     let headline = format!(
@@ -145,15 +134,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         if opts.quick { " --quick" } else { "" }
     ));
     rep.para(&format!(
-        "Two particles approach under the lateral capillary force and the contact time, the trajectory and (case E) the settled overlap are compared with references. Wall time {wall:.1} s on this machine: (a) {t_a:.1} s, (b) {t_b:.1} s, (c) {t_c:.1} s, (d) {t_d:.1} s. Default stiff solver = the two-particle scene's `solver.method = \"rosenbrock\"` (ROS34PW2). Every run: rtol = {RTOL:e}; contact located on the solver's own solution with relative time tolerance 1e-14.{}",
-        if unavailable.is_empty() {
-            String::new()
-        } else {
-            format!(
-                " **Not available in this build** (stub solver): {}; their rows read n/a.",
-                unavailable.join(", ")
-            )
-        }
+        "Two particles approach under the lateral capillary force and the contact time, the trajectory and (case E) the settled overlap are compared with references. Wall time {wall:.1} s on this machine: (a) {t_a:.1} s, (b) {t_b:.1} s, (c) {t_c:.1} s, (d) {t_d:.1} s. Default stiff solver = the two-particle scene's `solver.method = \"rosenbrock\"` (ROS34PW2). Every run: rtol = {RTOL:e}; contact located on the solver's own solution with relative time tolerance 1e-14."
     ));
     section_a(&mut rep, &runs);
     section_b(
@@ -172,7 +153,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         "headline": headline,
         "wall_s": wall,
         "cases": runs.iter().map(|r| json!({
-            "case": r.case.to_string(), "method": r.method, "available": r.available,
+            "case": r.case.to_string(), "method": r.method, "available": true,
             "contact_time_s": r.t_contact, "reference_s": r.t_contact_ref,
             "rel_error": r.rel_error, "f_evals": r.f_evals,
             "trajectory_max_abs_m": r.traj_max_abs,
@@ -186,7 +167,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         "inertial_gap_reference_100nm": gap_d_ref,
         "overrides": overrides.iter().map(|o| json!({"label": o.label, "rel_error_stiff": o.stiff.0, "rel_error_dopri5": o.dopri5.0})).collect::<Vec<_>>(),
         "worst_override_rel_error": worst_override,
-        "unavailable_methods": unavailable,
+        "unavailable_methods": Vec::<String>::new(),
     }))
 }
 
@@ -196,17 +177,6 @@ fn section_a(rep: &mut Report, runs: &[CaseRun]) {
     let rows: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {
-            if !r.available {
-                return vec![
-                    r.case.to_string(),
-                    r.method.clone(),
-                    "n/a".into(),
-                    sci(r.t_contact_ref, 16),
-                    "n/a".into(),
-                    "n/a".into(),
-                    "n/a".into(),
-                ];
-            }
             vec![
                 r.case.to_string(),
                 r.method.clone(),
@@ -232,7 +202,7 @@ fn section_a(rep: &mut Report, runs: &[CaseRun]) {
     );
     let e_rows: Vec<Vec<String>> = runs
         .iter()
-        .filter(|r| r.case == 'E' && r.available)
+        .filter(|r| r.case == 'E')
         .map(|r| {
             vec![
                 r.method.clone(),
@@ -275,18 +245,15 @@ fn section_a(rep: &mut Report, runs: &[CaseRun]) {
         "caseE.svg",
         "Case E: L(t) − 2R (surface gap) of both solvers and the reference, whole run and around contact",
     );
-    let worst = runs
-        .iter()
-        .filter(|r| r.available)
-        .fold((0.0, String::new()), |acc, r| {
-            if r.rel_error > acc.0 {
-                (r.rel_error, format!("case {} with {}", r.case, r.method))
-            } else {
-                acc
-            }
-        });
+    let worst = runs.iter().fold((0.0, String::new()), |acc, r| {
+        if r.rel_error > acc.0 {
+            (r.rel_error, format!("case {} with {}", r.case, r.method))
+        } else {
+            acc
+        }
+    });
     rep.para(&format!(
-        "What it shows: every available solver reproduces every reference contact time at rtol 1e-10 to {} relative or better (worst: {}); the global error is of the order of rtol, as expected of a tolerance-proportional integration. The stiff solver (ROS34PW2, order 3) needs 2500–5800 steps where dopri5 (order 5) needs 40–1200: on this smooth, non-stiff approach its step h ∝ rtol^(1/3) is the price of its order; it is the default for the many-particle systems, whose contact springs and lubrication are stiff. Case E's right-hand side jumps at d = 0 (dashpot and lubrication switch there) and has kinks at d = d_min; both solvers step through these by rejection, without event-driven restarts, and still reach the references' digits (contact time, gap = d_min time, settled overlap; the trajectory to ≤ 4e-16 m).",
+        "What it shows: every solver reproduces every reference contact time at rtol 1e-10 to {} relative or better (worst: {}); the global error is of the order of rtol, as expected of a tolerance-proportional integration. The stiff solver (ROS34PW2, order 3) needs 2500–5800 steps where dopri5 (order 5) needs 40–1200: on this smooth, non-stiff approach its step h ∝ rtol^(1/3) is the price of its order; it is the default for the many-particle systems, whose contact springs and lubrication are stiff. Case E's right-hand side jumps at d = 0 (dashpot and lubrication switch there) and has kinks at d = d_min; both solvers step through these by rejection, without event-driven restarts, and still reach the references' digits (contact time, gap = d_min time, settled overlap; the trajectory to ≤ 4e-16 m).",
         sci(worst.0, 2),
         worst.1
     ));
@@ -451,7 +418,7 @@ fn section_d(rep: &mut Report, rows_in: &[OverrideRow]) {
         .map(|o| o.label.as_str())
         .collect();
     rep.para(&if fails.is_empty() {
-        "Every available entry meets rel_error ≤ 1e-8.".to_string()
+        "Every entry meets rel_error ≤ 1e-8.".to_string()
     } else {
         format!("Entries above 1e-8: {}.", fails.join("; "))
     });

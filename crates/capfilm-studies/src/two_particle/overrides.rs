@@ -6,7 +6,7 @@
 use crate::two_particle::measure::{with_method, CASE_METHODS, RTOL};
 use capfilm::error::Result;
 use capfilm::scene::Method;
-use capfilm::verify::two_particle::{is_unavailable, load_scene, verify};
+use capfilm::verify::two_particle::{load_scene, verify};
 
 /// One override of part (d).
 #[derive(Clone, Debug)]
@@ -16,8 +16,7 @@ pub struct OverrideRow {
     pub l0: Option<f64>,
     pub reference: String,
     pub q_l0: f64,
-    /// (rel_error, f_evals) with the default stiff solver and with dopri5;
-    /// NaN when unavailable.
+    /// (rel_error, f_evals) with the default stiff solver and with dopri5.
     pub stiff: (f64, u64),
     pub dopri5: (f64, u64),
     pub cross_check: f64,
@@ -137,24 +136,15 @@ pub fn run_override(
         cross_check: f64::NAN,
     };
     for m in CASE_METHODS {
-        match verify(&with_method(&base, m, RTOL)) {
-            Ok(v) => {
-                row.reference = v.reference.clone();
-                row.q_l0 = v.q_l0;
-                row.cross_check = v.cross_check_rel.unwrap_or(f64::NAN);
-                let cell = (v.rel_error, v.f_evals);
-                if m == Method::Dopri5 {
-                    row.dopri5 = cell;
-                } else {
-                    row.stiff = cell;
-                }
-            }
-            Err(e) if is_unavailable(&e) => {
-                if row.reference.is_empty() {
-                    row.reference = "(a method it needs is not built yet)".into();
-                }
-            }
-            Err(e) => return Err(e),
+        let v = verify(&with_method(&base, m, RTOL))?;
+        row.reference = v.reference.clone();
+        row.q_l0 = v.q_l0;
+        row.cross_check = v.cross_check_rel.unwrap_or(f64::NAN);
+        let cell = (v.rel_error, v.f_evals);
+        if m == Method::Dopri5 {
+            row.dopri5 = cell;
+        } else {
+            row.stiff = cell;
         }
     }
     Ok(row)

@@ -416,12 +416,6 @@ pub fn load_scene(
 // Small helpers for the studies (the reference cases, case scenes and
 // trajectories are in `two_particle_cases.rs`).
 
-/// Whether an error is the "not built yet" stub of a solver that is still
-/// being written (such a method is left out of a study, and the report says so).
-pub fn is_unavailable(e: &Error) -> bool {
-    matches!(e, Error::Solver(m) if m.contains("not built yet"))
-}
-
 /// Centre distance of the two particles in state y.
 pub fn pair_distance(y: &[f64]) -> f64 {
     distance(y)
