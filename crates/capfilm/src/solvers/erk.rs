@@ -2,19 +2,18 @@
 //! step (Euler, Heun, RK4) or adaptive with a PI controller (DOPRI5 with
 //! FSAL and native dense output; DOP853 with its 5/3 error estimate).
 
-use super::controller::{error_norm, initial_step_finish, initial_step_h0, Controller, StepMemory};
+use super::adaptive::{self, Clip, Engine, StartBuffers, StepControl, Trial};
+use super::controller::{error_norm, Controller};
 use super::tableau::{ErrorEstimate, Tableau, DOP853_BHH, DOP853_E, DOPRI5_D};
 use super::{hermite, OdeSystem, Solver, SolverState, StepInfo, StepStats};
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// Explicit Runge–Kutta solver.
 pub struct Erk {
     tab: Tableau,
-    /// Fixed step size, or `None` for adaptive stepping.
-    fixed: Option<f64>,
     rtol: f64,
-    ctrl: Controller,
-    h_init: Option<f64>,
+    /// Controller, its memory, fixed-step mode (`adaptive.rs`).
+    sc: StepControl,
     k: Vec<Vec<f64>>,
     ytmp: Vec<f64>,
     ynew: Vec<f64>,
@@ -28,7 +27,6 @@ pub struct Erk {
     relative: Vec<f64>,
     /// `k[0]` holds f(t, y) for the current state.
     have_f: bool,
-    mem: StepMemory,
     last: (f64, f64),
     stats: StepStats,
 }
@@ -37,8 +35,7 @@ impl Erk {
     /// A fixed-step solver with step `dt`.
     pub fn fixed(tab: Tableau, dt: f64) -> Self {
         let mut s = Self::new(tab, 1.0, f64::INFINITY, 0.0, None);
-        s.fixed = Some(dt);
-        s.mem.h = dt;
+        s.sc.set_fixed(dt);
         s
     }
 
@@ -50,10 +47,12 @@ impl Erk {
     fn new(tab: Tableau, rtol: f64, h_max: f64, h_min: f64, h_init: Option<f64>) -> Self {
         Erk {
             tab,
-            fixed: None,
             rtol,
-            ctrl: Controller::new(tab.controller_order, h_max, h_min),
-            h_init,
+            sc: StepControl::new(
+                Controller::new(tab.controller_order, h_max, h_min),
+                h_init,
+                Clip::RemainingFraction(1e-12),
+            ),
             k: Vec::new(),
             ytmp: Vec::new(),
             ynew: Vec::new(),
@@ -66,7 +65,6 @@ impl Erk {
             scale: Vec::new(),
             relative: Vec::new(),
             have_f: false,
-            mem: StepMemory::default(),
             last: (0.0, 0.0),
             stats: StepStats::default(),
         }
@@ -207,103 +205,7 @@ impl Solver for Erk {
         y: &mut [f64],
         t_stop: f64,
     ) -> Result<StepInfo> {
-        self.ensure(sys);
-        if !self.have_f {
-            sys.rhs(*t, y, &mut self.k[0]);
-            self.stats.f_evals += 1;
-            self.have_f = true;
-        }
-        if self.mem.h <= 0.0 {
-            self.mem.h = match self.h_init {
-                Some(h) => h,
-                None => {
-                    let h0 = initial_step_h0(y, &self.k[0], self.rtol, &self.scale, &self.relative);
-                    for q in 0..y.len() {
-                        self.ytmp[q] = y[q] + h0 * self.k[0][q];
-                    }
-                    sys.rhs(*t + h0, &self.ytmp, &mut self.f1);
-                    self.stats.f_evals += 1;
-                    initial_step_finish(
-                        h0,
-                        y,
-                        &self.k[0],
-                        &self.f1,
-                        self.tab.controller_order - 1,
-                        self.rtol,
-                        &self.scale,
-                        &self.relative,
-                    )
-                }
-            }
-            .min(self.ctrl.h_max);
-        }
-        let remaining = t_stop - *t;
-        if remaining <= 0.0 {
-            return Err(Error::Solver(format!(
-                "{}: asked to step to t = {t_stop:e} s from t = {:e} s",
-                self.tab.name, *t
-            )));
-        }
-        loop {
-            let (h, clipped) = if self.mem.h >= remaining * (1.0 - 1e-12)
-                || (self.fixed.is_none() && self.mem.h * 1.01 >= remaining)
-            {
-                (remaining, true)
-            } else {
-                (self.mem.h, false)
-            };
-            self.attempt(sys, *t, y, h);
-            let err = self.error(y, h);
-            let finite = self.ynew.iter().all(|v| v.is_finite());
-            if self.fixed.is_none() && (!finite || err > 1.0 || !err.is_finite()) {
-                self.stats.rejected += 1;
-                let err = if finite { err } else { f64::INFINITY };
-                if self.ctrl.reject(&mut self.mem, h, err) {
-                    return Err(Error::Solver(format!(
-                        "{}: step size collapsed to {:e} s (below solver.h_min_s = {:e} s) at t = {:e} s; the problem is too stiff for an explicit method at this tolerance",
-                        self.tab.name, self.mem.h, self.ctrl.h_min, *t
-                    )));
-                }
-                continue;
-            }
-            if !finite {
-                return Err(Error::NonFinite {
-                    method: self.tab.name,
-                    t: *t,
-                    h,
-                    component: self.ynew.iter().position(|v| !v.is_finite()).unwrap_or(0),
-                });
-            }
-            // accept
-            self.stats.accepted += 1;
-            self.y0.copy_from_slice(y);
-            self.f0.copy_from_slice(&self.k[0]);
-            y.copy_from_slice(&self.ynew);
-            self.last = (*t, h);
-            *t = if clipped { t_stop } else { *t + h };
-            let s = self.tab.stages();
-            if self.tab.fsal {
-                self.k.swap(0, s - 1);
-                self.f1.copy_from_slice(&self.k[0]);
-                self.f1_valid = true;
-                self.have_f = true;
-            } else if matches!(self.tab.error, ErrorEstimate::Dop853) {
-                // Hairer's dop853 evaluates f at the new point for the next step
-                sys.rhs(*t, y, &mut self.k[0]);
-                self.stats.f_evals += 1;
-                self.f1.copy_from_slice(&self.k[0]);
-                self.f1_valid = true;
-                self.have_f = true;
-            } else {
-                self.have_f = false;
-                self.f1_valid = false;
-            }
-            if self.fixed.is_none() {
-                self.ctrl.accept(&mut self.mem, h, err, clipped);
-            }
-            self.mem.last_rejected = false;
-            return Ok(StepInfo { h, err });
-        }
+        adaptive::step(self, sys, t, y, t_stop)
     }
 
     fn invalidate(&mut self) {
@@ -354,20 +256,97 @@ impl Solver for Erk {
 
     fn save(&self) -> SolverState {
         SolverState {
-            h: self.mem.h,
-            err_prev: self.mem.err_prev,
+            h: self.sc.mem.h,
+            err_prev: self.sc.mem.err_prev,
             stats: self.stats,
-            last_rejected: self.mem.last_rejected,
+            last_rejected: self.sc.mem.last_rejected,
             aux: Vec::new(),
         }
     }
 
     fn restore(&mut self, s: &SolverState) {
-        self.mem.h = s.h;
-        self.mem.err_prev = s.err_prev;
+        self.sc.mem.h = s.h;
+        self.sc.mem.err_prev = s.err_prev;
         self.stats = s.stats;
-        self.mem.last_rejected = s.last_rejected;
+        self.sc.mem.last_rejected = s.last_rejected;
         self.have_f = false;
         self.f1_valid = false;
+    }
+}
+
+impl Engine for Erk {
+    fn method(&self) -> &'static str {
+        self.tab.name
+    }
+
+    fn control(&mut self) -> &mut StepControl {
+        &mut self.sc
+    }
+
+    fn counters(&mut self) -> &mut StepStats {
+        &mut self.stats
+    }
+
+    fn begin(&mut self, sys: &mut dyn OdeSystem, t: f64, y: &[f64]) {
+        self.ensure(sys);
+        if !self.have_f {
+            sys.rhs(t, y, &mut self.k[0]);
+            self.stats.f_evals += 1;
+            self.have_f = true;
+        }
+    }
+
+    fn start_buffers(&mut self) -> StartBuffers<'_> {
+        StartBuffers {
+            f0: &self.k[0],
+            ytmp: &mut self.ytmp,
+            f1: &mut self.f1,
+            rtol: self.rtol,
+            scale: &self.scale,
+            relative: &self.relative,
+        }
+    }
+
+    fn attempt_step(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        h: f64,
+    ) -> Result<Trial> {
+        self.attempt(sys, t, y, h);
+        let err = self.error(y, h);
+        Ok(Trial::Done {
+            err,
+            nonfinite: self.ynew.iter().position(|v| !v.is_finite()),
+        })
+    }
+
+    fn accept_step(&mut self, sys: &mut dyn OdeSystem, t0: f64, t1: f64, h: f64, y: &mut [f64]) {
+        self.y0.copy_from_slice(y);
+        self.f0.copy_from_slice(&self.k[0]);
+        y.copy_from_slice(&self.ynew);
+        self.last = (t0, h);
+        let s = self.tab.stages();
+        if self.tab.fsal {
+            self.k.swap(0, s - 1);
+            self.f1.copy_from_slice(&self.k[0]);
+            self.f1_valid = true;
+            self.have_f = true;
+        } else if matches!(self.tab.error, ErrorEstimate::Dop853) {
+            // Hairer's dop853 evaluates f at the new point for the next step
+            sys.rhs(t1, y, &mut self.k[0]);
+            self.stats.f_evals += 1;
+            self.f1.copy_from_slice(&self.k[0]);
+            self.f1_valid = true;
+            self.have_f = true;
+        } else {
+            self.have_f = false;
+            self.f1_valid = false;
+        }
+    }
+
+    fn collapse_hint(&self) -> &'static str {
+        "; the problem is too stiff for an explicit method at this tolerance"
     }
 }

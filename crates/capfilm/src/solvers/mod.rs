@@ -6,8 +6,11 @@
 //! calls `invalidate`. Problem ([`OdeSystem`]), state and method are separate
 //! types. Explicit Runge–Kutta methods are one engine driven by Butcher
 //! tableaux held as data (`tableau.rs`, `erk.rs`); the Rosenbrock schemes are
-//! one engine driven by coefficient sets (`rosenbrock.rs`).
+//! one engine driven by coefficient sets (`rosenbrock/`). Both adaptive
+//! engines run the one step driver of `adaptive.rs` (starting step, clipping
+//! to the stop time, attempt / reject / accept loop).
 
+pub mod adaptive;
 pub mod controller;
 pub mod erk;
 pub mod events;

@@ -61,7 +61,8 @@ mod stages;
 
 use self::coeffs::Coeffs;
 use self::linsolve::StageSolver;
-use super::controller::{error_norm, initial_step_finish, initial_step_h0, Controller, StepMemory};
+use super::adaptive::{self, Clip, Engine, StartBuffers, StepControl, Trial};
+use super::controller::{error_norm, Controller};
 use super::{hermite, Jacobian, JacobianKind, OdeSystem, Solver, SolverState, StepInfo, StepStats};
 use crate::error::{Error, Result};
 
@@ -137,9 +138,8 @@ pub struct Rosenbrock {
     /// Jacobian kind tried first in each step.
     first_kind: JacobianKind,
     rtol: f64,
-    ctrl: Controller,
-    h_init: Option<f64>,
-    fixed: Option<f64>,
+    /// Controller, its memory, fixed-step mode (`adaptive.rs`).
+    sc: StepControl,
     jac: Jacobian,
     jac_kind: JacobianKind,
     have_jac: bool,
@@ -147,7 +147,6 @@ pub struct Rosenbrock {
     w: Work,
     have_f: bool,
     f1_valid: bool,
-    mem: StepMemory,
     last: (f64, f64),
     t1: f64,
     stats: StepStats,
@@ -162,9 +161,11 @@ impl Rosenbrock {
             co,
             first_kind: scheme.jacobian_kind(),
             rtol,
-            ctrl: Controller::new(co.embedded_order + 1, h_max, h_min),
-            h_init,
-            fixed: None,
+            sc: StepControl::new(
+                Controller::new(co.embedded_order + 1, h_max, h_min),
+                h_init,
+                Clip::StepFraction(1e-6),
+            ),
             jac: Jacobian::default(),
             jac_kind: JacobianKind::Exact,
             have_jac: false,
@@ -172,7 +173,6 @@ impl Rosenbrock {
             w: Work::default(),
             have_f: false,
             f1_valid: false,
-            mem: StepMemory::default(),
             last: (0.0, 0.0),
             t1: 0.0,
             stats: StepStats::default(),
@@ -182,8 +182,7 @@ impl Rosenbrock {
     /// Constant steps of size `h` without error control (convergence
     /// studies); the last step is clipped to `t_stop`.
     pub fn with_fixed_step(mut self, h: f64) -> Self {
-        self.fixed = Some(h);
-        self.mem.h = h;
+        self.sc.set_fixed(h);
         self
     }
 
@@ -210,17 +209,6 @@ impl Rosenbrock {
             self.have_jac = false;
         }
     }
-
-    fn reject(&mut self, h: f64, err: f64, t: f64) -> Result<()> {
-        self.stats.rejected += 1;
-        if self.ctrl.reject(&mut self.mem, h, err) {
-            return Err(Error::Solver(format!(
-                "{}: step size collapsed to {:e} s (below solver.h_min_s = {:e} s) at t = {t:e} s",
-                self.co.name, self.mem.h, self.ctrl.h_min
-            )));
-        }
-        Ok(())
-    }
 }
 
 impl Solver for Rosenbrock {
@@ -239,126 +227,7 @@ impl Solver for Rosenbrock {
         y: &mut [f64],
         t_stop: f64,
     ) -> Result<StepInfo> {
-        let name = self.co.name;
-        self.ensure(sys);
-        let remaining = t_stop - *t;
-        if remaining <= 0.0 || remaining.is_nan() {
-            return Err(Error::Solver(format!(
-                "{name}: asked to step to t = {t_stop:e} s from t = {:e} s",
-                *t
-            )));
-        }
-        if !self.have_f {
-            if self.f1_valid {
-                self.w.fy.copy_from_slice(&self.w.f1);
-            } else {
-                sys.rhs(*t, y, &mut self.w.fy);
-                self.stats.f_evals += 1;
-            }
-            self.have_f = true;
-        }
-        if self.mem.h <= 0.0 {
-            self.mem.h = match self.h_init {
-                Some(h) => h,
-                None => {
-                    let h0 =
-                        initial_step_h0(y, &self.w.fy, self.rtol, &self.w.scale, &self.w.relative);
-                    for ((yt, yq), fq) in self.w.ytmp.iter_mut().zip(y.iter()).zip(&self.w.fy) {
-                        *yt = yq + h0 * fq;
-                    }
-                    sys.rhs(*t + h0, &self.w.ytmp, &mut self.w.fs);
-                    self.stats.f_evals += 1;
-                    initial_step_finish(
-                        h0,
-                        y,
-                        &self.w.fy,
-                        &self.w.fs,
-                        self.co.embedded_order,
-                        self.rtol,
-                        &self.w.scale,
-                        &self.w.relative,
-                    )
-                }
-            }
-            .min(self.ctrl.h_max);
-        }
-        if !self.have_jac {
-            self.eval_jacobian(sys, *t, y, self.first_kind)?;
-        }
-        loop {
-            let (h, clipped) = if remaining <= self.mem.h * (1.0 + 1e-6)
-                || (self.fixed.is_none() && self.mem.h * 1.01 >= remaining)
-            {
-                (remaining, true)
-            } else {
-                (self.mem.h, false)
-            };
-            if !clipped && *t + h == *t {
-                return Err(Error::Solver(format!(
-                    "{name}: the step size {h:e} s no longer changes t = {:e} s (set solver.h_min_s, or loosen the tolerance or the absolute error scales)",
-                    *t
-                )));
-            }
-            if !self.factorize(sys, *t, y, h)? {
-                if self.fixed.is_some() {
-                    return Err(Error::Solver(format!(
-                        "{name}: the stage matrix is singular for the fixed step {h:e} s at t = {:e} s",
-                        *t
-                    )));
-                }
-                self.reject(h, f64::INFINITY, *t)?;
-                continue;
-            }
-            self.attempt(sys, *t, y, h);
-            let finite = self.w.ynew.iter().all(|v| v.is_finite());
-            let err = if finite {
-                error_norm(
-                    &self.w.errv,
-                    y,
-                    &self.w.ynew,
-                    self.rtol,
-                    &self.w.scale,
-                    &self.w.relative,
-                )
-            } else {
-                f64::INFINITY
-            };
-            if err.is_nan() && self.fixed.is_none() {
-                return Err(Error::Solver(format!(
-                    "{name}: the error norm is undefined at t = {:e} s: an unknown that is exactly zero has a zero absolute error scale",
-                    *t
-                )));
-            }
-            if self.fixed.is_none() && err > 1.0 {
-                self.reject(h, err, *t)?;
-                continue;
-            }
-            if !finite {
-                return Err(Error::NonFinite {
-                    method: name,
-                    t: *t,
-                    h,
-                    component: self.w.ynew.iter().position(|v| !v.is_finite()).unwrap_or(0),
-                });
-            }
-            // accept
-            self.stats.accepted += 1;
-            self.w.y0.copy_from_slice(y);
-            std::mem::swap(&mut self.w.f0, &mut self.w.fy);
-            y.copy_from_slice(&self.w.ynew);
-            self.last = (*t, h);
-            *t = if clipped { t_stop } else { *t + h };
-            self.t1 = *t;
-            self.have_f = false;
-            self.f1_valid = false;
-            self.have_jac = false;
-            let err = if self.fixed.is_some() { 0.0 } else { err };
-            if self.fixed.is_none() {
-                self.ctrl.accept(&mut self.mem, h, err, clipped);
-            }
-            self.mem.last_rejected = false;
-            return Ok(StepInfo { h, err });
-        }
+        adaptive::step(self, sys, t, y, t_stop)
     }
 
     fn invalidate(&mut self) {
@@ -405,20 +274,115 @@ impl Solver for Rosenbrock {
 
     fn save(&self) -> SolverState {
         SolverState {
-            h: self.mem.h,
-            err_prev: self.mem.err_prev,
+            h: self.sc.mem.h,
+            err_prev: self.sc.mem.err_prev,
             stats: self.stats,
-            last_rejected: self.mem.last_rejected,
+            last_rejected: self.sc.mem.last_rejected,
             aux: Vec::new(),
         }
     }
 
     fn restore(&mut self, s: &SolverState) {
-        self.mem.h = s.h;
-        self.mem.err_prev = s.err_prev;
+        self.sc.mem.h = s.h;
+        self.sc.mem.err_prev = s.err_prev;
         self.stats = s.stats;
-        self.mem.last_rejected = s.last_rejected;
+        self.sc.mem.last_rejected = s.last_rejected;
         self.invalidate();
+    }
+}
+
+impl Engine for Rosenbrock {
+    fn method(&self) -> &'static str {
+        self.co.name
+    }
+
+    fn control(&mut self) -> &mut StepControl {
+        &mut self.sc
+    }
+
+    fn counters(&mut self) -> &mut StepStats {
+        &mut self.stats
+    }
+
+    fn begin(&mut self, sys: &mut dyn OdeSystem, t: f64, y: &[f64]) {
+        self.ensure(sys);
+        if !self.have_f {
+            if self.f1_valid {
+                self.w.fy.copy_from_slice(&self.w.f1);
+            } else {
+                sys.rhs(t, y, &mut self.w.fy);
+                self.stats.f_evals += 1;
+            }
+            self.have_f = true;
+        }
+    }
+
+    fn start_buffers(&mut self) -> StartBuffers<'_> {
+        StartBuffers {
+            f0: &self.w.fy,
+            ytmp: &mut self.w.ytmp,
+            f1: &mut self.w.fs,
+            rtol: self.rtol,
+            scale: &self.w.scale,
+            relative: &self.w.relative,
+        }
+    }
+
+    fn prepare(&mut self, sys: &mut dyn OdeSystem, t: f64, y: &[f64]) -> Result<()> {
+        if !self.have_jac {
+            self.eval_jacobian(sys, t, y, self.first_kind)?;
+        }
+        Ok(())
+    }
+
+    fn attempt_step(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        h: f64,
+    ) -> Result<Trial> {
+        if !self.factorize(sys, t, y, h)? {
+            return Ok(Trial::Singular);
+        }
+        self.attempt(sys, t, y, h);
+        let nonfinite = self.w.ynew.iter().position(|v| !v.is_finite());
+        if self.sc.fixed.is_some() {
+            return Ok(Trial::Done {
+                err: 0.0,
+                nonfinite,
+            });
+        }
+        let err = if nonfinite.is_none() {
+            error_norm(
+                &self.w.errv,
+                y,
+                &self.w.ynew,
+                self.rtol,
+                &self.w.scale,
+                &self.w.relative,
+            )
+        } else {
+            f64::INFINITY
+        };
+        if err.is_nan() {
+            return Err(Error::Solver(format!(
+                "{}: the error norm is undefined at t = {t:e} s: an unknown that is exactly zero has a zero absolute error scale",
+                self.co.name
+            )));
+        }
+        Ok(Trial::Done { err, nonfinite })
+    }
+
+    fn accept_step(&mut self, _sys: &mut dyn OdeSystem, t0: f64, t1: f64, h: f64, y: &mut [f64]) {
+        self.w.y0.copy_from_slice(y);
+        std::mem::swap(&mut self.w.f0, &mut self.w.fy);
+        y.copy_from_slice(&self.w.ynew);
+        self.last = (t0, h);
+        self.t1 = t1;
+        self.have_f = false;
+        self.f1_valid = false;
+        self.have_jac = false;
     }
 }
 

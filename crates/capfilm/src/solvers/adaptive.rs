@@ -1,0 +1,224 @@
+//! The step driver shared by the explicit Runge–Kutta engine (`erk.rs`) and
+//! the Rosenbrock engine (`rosenbrock/`): the starting step, clipping to the
+//! stop time, the attempt / reject / accept loop and its counters, written
+//! once. An engine supplies only what differs (the [`Engine`] trait): its
+//! per-step preparation (f(y0); the Rosenbrock Jacobian), one attempt of size
+//! h (an ERK stage pass with its embedded error; a Rosenbrock factorisation
+//! and stage solves) and its bookkeeping on acceptance (FSAL, dense-output
+//! data).
+//!
+//! Fixed-step mode (`StepControl::fixed`) runs the same loop without error
+//! control: no rejection, no controller update, the attempt is accepted
+//! unless it is non-finite (an error) or its stage matrix is singular (an
+//! error).
+
+use super::controller::{initial_step_finish, initial_step_h0, Controller, StepMemory};
+use super::{OdeSystem, StepInfo, StepStats};
+use crate::error::{Error, Result};
+
+/// How a step is fitted to the stop time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Clip {
+    /// Stretch to t_stop when h ≥ remaining · (1 − ε).
+    RemainingFraction(f64),
+    /// Stretch to t_stop when remaining ≤ h · (1 + ε).
+    StepFraction(f64),
+}
+
+/// Adaptive steps also stretch by up to this factor to reach t_stop, rather
+/// than leave a remainder below 1% of the step.
+const ADAPTIVE_STRETCH: f64 = 1.01;
+
+impl Clip {
+    /// The step to take from `h` with `remaining` before t_stop, and whether
+    /// it was clipped to reach t_stop exactly.
+    pub fn apply(self, h: f64, remaining: f64, adaptive: bool) -> (f64, bool) {
+        let reaches = match self {
+            Clip::RemainingFraction(eps) => h >= remaining * (1.0 - eps),
+            Clip::StepFraction(eps) => remaining <= h * (1.0 + eps),
+        };
+        if reaches || (adaptive && h * ADAPTIVE_STRETCH >= remaining) {
+            (remaining, true)
+        } else {
+            (h, false)
+        }
+    }
+}
+
+/// The step-size state of an engine: controller, its memory (saved in
+/// checkpoints), the optional user starting step and fixed-step mode.
+#[derive(Clone, Debug)]
+pub struct StepControl {
+    pub ctrl: Controller,
+    pub mem: StepMemory,
+    pub h_init: Option<f64>,
+    /// Constant steps of this size without error control.
+    pub fixed: Option<f64>,
+    pub clip: Clip,
+}
+
+impl StepControl {
+    pub fn new(ctrl: Controller, h_init: Option<f64>, clip: Clip) -> Self {
+        StepControl {
+            ctrl,
+            mem: StepMemory::default(),
+            h_init,
+            fixed: None,
+            clip,
+        }
+    }
+
+    /// Switch to constant steps of size `h`.
+    pub fn set_fixed(&mut self, h: f64) {
+        self.fixed = Some(h);
+        self.mem.h = h;
+    }
+}
+
+/// Outcome of one attempt.
+pub enum Trial {
+    /// The stage matrix could not be factorised at this h.
+    Singular,
+    /// A new solution with error norm `err` (any value in fixed-step mode);
+    /// `nonfinite` is the first non-finite component of it, if any.
+    Done { err: f64, nonfinite: Option<usize> },
+}
+
+/// Buffers for Hairer's starting step: f(t, y), a scratch state and a
+/// scratch derivative, and the error weights.
+pub struct StartBuffers<'a> {
+    pub f0: &'a [f64],
+    pub ytmp: &'a mut [f64],
+    pub f1: &'a mut [f64],
+    pub rtol: f64,
+    pub scale: &'a [f64],
+    pub relative: &'a [f64],
+}
+
+/// What an engine provides to [`step`].
+pub trait Engine {
+    /// Method name (error messages).
+    fn method(&self) -> &'static str;
+    fn control(&mut self) -> &mut StepControl;
+    fn counters(&mut self) -> &mut StepStats;
+    /// Size the buffers and make f(t, y) available (before the start step).
+    fn begin(&mut self, sys: &mut dyn OdeSystem, t: f64, y: &[f64]);
+    fn start_buffers(&mut self) -> StartBuffers<'_>;
+    /// Work shared by all attempts of this step (the Rosenbrock Jacobian).
+    fn prepare(&mut self, _sys: &mut dyn OdeSystem, _t: f64, _y: &[f64]) -> Result<()> {
+        Ok(())
+    }
+    /// One attempt of size `h` from (t, y).
+    fn attempt_step(&mut self, sys: &mut dyn OdeSystem, t: f64, y: &[f64], h: f64)
+        -> Result<Trial>;
+    /// The attempt of size `h` from `t0` was accepted: move its solution
+    /// into `y` (now at `t1`) and keep what dense output and the next step
+    /// need.
+    fn accept_step(&mut self, sys: &mut dyn OdeSystem, t0: f64, t1: f64, h: f64, y: &mut [f64]);
+    /// Appended to the step-collapse error.
+    fn collapse_hint(&self) -> &'static str {
+        ""
+    }
+}
+
+/// Hairer's starting step (Solving ODEs I, §II.4) for an estimator of the
+/// controller's order, from the buffers of the engine (one f evaluation).
+fn start_step<E: Engine + ?Sized>(e: &mut E, sys: &mut dyn OdeSystem, t: f64, y: &[f64]) -> f64 {
+    let order = e.control().ctrl.k as u32 - 1;
+    let b = e.start_buffers();
+    let h0 = initial_step_h0(y, b.f0, b.rtol, b.scale, b.relative);
+    for ((yt, yq), fq) in b.ytmp.iter_mut().zip(y).zip(b.f0) {
+        *yt = yq + h0 * fq;
+    }
+    sys.rhs(t + h0, b.ytmp, b.f1);
+    let h = initial_step_finish(h0, y, b.f0, b.f1, order, b.rtol, b.scale, b.relative);
+    e.counters().f_evals += 1;
+    h
+}
+
+/// Advance `(t, y)` by one accepted step of engine `e`, never past `t_stop`.
+pub fn step<E: Engine + ?Sized>(
+    e: &mut E,
+    sys: &mut dyn OdeSystem,
+    t: &mut f64,
+    y: &mut [f64],
+    t_stop: f64,
+) -> Result<StepInfo> {
+    let name = e.method();
+    let remaining = t_stop - *t;
+    if remaining <= 0.0 || remaining.is_nan() {
+        return Err(Error::Solver(format!(
+            "{name}: asked to step to t = {t_stop:e} s from t = {:e} s",
+            *t
+        )));
+    }
+    e.begin(sys, *t, y);
+    if e.control().mem.h <= 0.0 {
+        let h = match e.control().h_init {
+            Some(h) => h,
+            None => start_step(e, sys, *t, y),
+        };
+        let sc = e.control();
+        sc.mem.h = h.min(sc.ctrl.h_max);
+    }
+    e.prepare(sys, *t, y)?;
+    let fixed = e.control().fixed.is_some();
+    loop {
+        let sc = e.control();
+        let (h, clipped) = sc.clip.apply(sc.mem.h, remaining, !fixed);
+        if !clipped && *t + h == *t {
+            return Err(Error::Solver(format!(
+                "{name}: the step size {h:e} s no longer changes t = {:e} s (set solver.h_min_s, or loosen the tolerance or the absolute error scales)",
+                *t
+            )));
+        }
+        let (err, nonfinite) = match e.attempt_step(sys, *t, y, h)? {
+            Trial::Singular if fixed => {
+                return Err(Error::Solver(format!(
+                    "{name}: the stage matrix is singular for the fixed step {h:e} s at t = {:e} s",
+                    *t
+                )));
+            }
+            Trial::Singular => (f64::INFINITY, None),
+            Trial::Done { err, nonfinite } => (err, nonfinite),
+        };
+        // a NaN error rejects the step (`!(err <= 1)`)
+        if !fixed && (nonfinite.is_some() || !(err <= 1.0)) {
+            let err = if nonfinite.is_some() {
+                f64::INFINITY
+            } else {
+                err
+            };
+            e.counters().rejected += 1;
+            let sc = e.control();
+            if sc.ctrl.reject(&mut sc.mem, h, err) {
+                let (h_new, h_min) = (sc.mem.h, sc.ctrl.h_min);
+                return Err(Error::Solver(format!(
+                    "{name}: step size collapsed to {h_new:e} s (below solver.h_min_s = {h_min:e} s) at t = {:e} s{}",
+                    *t,
+                    e.collapse_hint()
+                )));
+            }
+            continue;
+        }
+        if let Some(component) = nonfinite {
+            return Err(Error::NonFinite {
+                method: name,
+                t: *t,
+                h,
+                component,
+            });
+        }
+        e.counters().accepted += 1;
+        let t0 = *t;
+        let t1 = if clipped { t_stop } else { t0 + h };
+        e.accept_step(sys, t0, t1, h, y);
+        *t = t1;
+        let sc = e.control();
+        if !fixed {
+            sc.ctrl.accept(&mut sc.mem, h, err, clipped);
+        }
+        sc.mem.last_rejected = false;
+        return Ok(StepInfo { h, err });
+    }
+}
