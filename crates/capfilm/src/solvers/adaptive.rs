@@ -16,32 +16,49 @@ use super::controller::{initial_step_finish, initial_step_h0, Controller, StepMe
 use super::{OdeSystem, StepInfo, StepStats};
 use crate::error::{Error, Result};
 
-/// How a step is fitted to the stop time.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Clip {
-    /// Stretch to t_stop when h ≥ remaining · (1 − ε).
-    RemainingFraction(f64),
-    /// Stretch to t_stop when remaining ≤ h · (1 + ε).
-    StepFraction(f64),
-}
+/// A fixed step that would leave less than this fraction of itself before
+/// t_stop is stretched to t_stop (see [`clip_to_stop`]).
+pub const FIXED_STRETCH: f64 = 1e-6;
 
-/// Adaptive steps also stretch by up to this factor to reach t_stop, rather
-/// than leave a remainder below 1% of the step.
-const ADAPTIVE_STRETCH: f64 = 1.01;
+/// An adaptive step that would leave less than this fraction of itself
+/// before t_stop is stretched to t_stop.
+pub const ADAPTIVE_STRETCH: f64 = 1e-2;
 
-impl Clip {
-    /// The step to take from `h` with `remaining` before t_stop, and whether
-    /// it was clipped to reach t_stop exactly.
-    pub fn apply(self, h: f64, remaining: f64, adaptive: bool) -> (f64, bool) {
-        let reaches = match self {
-            Clip::RemainingFraction(eps) => h >= remaining * (1.0 - eps),
-            Clip::StepFraction(eps) => remaining <= h * (1.0 + eps),
-        };
-        if reaches || (adaptive && h * ADAPTIVE_STRETCH >= remaining) {
-            (remaining, true)
-        } else {
-            (h, false)
-        }
+/// The step to take from the proposal `h` with `remaining` before t_stop,
+/// and whether it was clipped to land on t_stop exactly. One rule for both
+/// engines: a step that would leave less than ε·h before t_stop is
+/// stretched to t_stop (remaining ≤ (1 + ε)·h), with ε = [`FIXED_STRETCH`]
+/// for fixed steps and [`ADAPTIVE_STRETCH`] for adaptive ones; a longer
+/// proposal is shortened to `remaining`.
+///
+/// Why relative to h and not to the remaining time: the leftover after the
+/// step, remaining − h, is what becomes the next step, so it is the
+/// leftover measured in units of h that must be bounded below. The former
+/// ERK rule (stretch when h ≥ (1 − 10⁻¹²)·remaining) tolerated only a
+/// leftover of 10⁻¹² of the remaining time, i.e. ≈ 10⁻¹² h at the last step,
+/// while the round-off of t accumulated over n fixed steps is up to
+/// ≈ n·ε_mach·t = n²·ε_mach·h (2·10⁻¹⁰ h after 1000 steps): a run whose
+/// stop time is a whole number of steps then could end with a sliver step,
+/// a full stage pass for nothing. Measured before the change: the
+/// convergence and work-precision studies' fixed-step euler/heun/rk4 runs
+/// of T/2^k took 2^k + 1 steps (257 for 256, …, 4097 for 4096). With ε·h the last step is never shorter
+/// than ε·h (a sliver would need remaining − h < ε·h, which is stretched
+/// away), and no step is ever longer than (1 + ε)·h: 10⁻⁶ for fixed
+/// steps keeps Δt of a convergence study exact far below what an order
+/// fit resolves; adaptive steps accept 1% (the proposal's safety factor
+/// 0.9 is a larger margin). max(10⁻¹²·remaining, 10⁻⁶·h) would be the
+/// same rule: when the stretch can apply, remaining ≈ h, so the first term
+/// never decides.
+pub fn clip_to_stop(h: f64, remaining: f64, adaptive: bool) -> (f64, bool) {
+    let eps = if adaptive {
+        ADAPTIVE_STRETCH
+    } else {
+        FIXED_STRETCH
+    };
+    if remaining <= h * (1.0 + eps) {
+        (remaining, true)
+    } else {
+        (h, false)
     }
 }
 
@@ -54,17 +71,15 @@ pub struct StepControl {
     pub h_init: Option<f64>,
     /// Constant steps of this size without error control.
     pub fixed: Option<f64>,
-    pub clip: Clip,
 }
 
 impl StepControl {
-    pub fn new(ctrl: Controller, h_init: Option<f64>, clip: Clip) -> Self {
+    pub fn new(ctrl: Controller, h_init: Option<f64>) -> Self {
         StepControl {
             ctrl,
             mem: StepMemory::default(),
             h_init,
             fixed: None,
-            clip,
         }
     }
 
@@ -165,7 +180,7 @@ pub fn step<E: Engine + ?Sized>(
     let fixed = e.control().fixed.is_some();
     loop {
         let sc = e.control();
-        let (h, clipped) = sc.clip.apply(sc.mem.h, remaining, !fixed);
+        let (h, clipped) = clip_to_stop(sc.mem.h, remaining, !fixed);
         if !clipped && *t + h == *t {
             return Err(Error::Solver(format!(
                 "{name}: the step size {h:e} s no longer changes t = {:e} s (set solver.h_min_s, or loosen the tolerance or the absolute error scales)",

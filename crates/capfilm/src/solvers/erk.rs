@@ -2,7 +2,7 @@
 //! step (Euler, Heun, RK4) or adaptive with a PI controller (DOPRI5 with
 //! FSAL and native dense output; DOP853 with its 5/3 error estimate).
 
-use super::adaptive::{self, Clip, Engine, StartBuffers, StepControl, Trial};
+use super::adaptive::{self, Engine, StartBuffers, StepControl, Trial};
 use super::controller::{error_norm, Controller};
 use super::tableau::{ErrorEstimate, Tableau, DOP853_BHH, DOP853_E, DOPRI5_D};
 use super::{hermite, OdeSystem, Solver, SolverState, StepInfo, StepStats};
@@ -48,11 +48,7 @@ impl Erk {
         Erk {
             tab,
             rtol,
-            sc: StepControl::new(
-                Controller::new(tab.controller_order, h_max, h_min),
-                h_init,
-                Clip::RemainingFraction(1e-12),
-            ),
+            sc: StepControl::new(Controller::new(tab.controller_order, h_max, h_min), h_init),
             k: Vec::new(),
             ytmp: Vec::new(),
             ynew: Vec::new(),

@@ -61,7 +61,7 @@ mod stages;
 
 use self::coeffs::Coeffs;
 use self::linsolve::StageSolver;
-use super::adaptive::{self, Clip, Engine, StartBuffers, StepControl, Trial};
+use super::adaptive::{self, Engine, StartBuffers, StepControl, Trial};
 use super::controller::{error_norm, Controller};
 use super::{hermite, Jacobian, JacobianKind, OdeSystem, Solver, SolverState, StepInfo, StepStats};
 use crate::error::{Error, Result};
@@ -161,11 +161,7 @@ impl Rosenbrock {
             co,
             first_kind: scheme.jacobian_kind(),
             rtol,
-            sc: StepControl::new(
-                Controller::new(co.embedded_order + 1, h_max, h_min),
-                h_init,
-                Clip::StepFraction(1e-6),
-            ),
+            sc: StepControl::new(Controller::new(co.embedded_order + 1, h_max, h_min), h_init),
             jac: Jacobian::default(),
             jac_kind: JacobianKind::Exact,
             have_jac: false,
