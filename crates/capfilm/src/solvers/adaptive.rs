@@ -197,8 +197,8 @@ pub fn step<E: Engine + ?Sized>(
             Trial::Singular => (f64::INFINITY, None),
             Trial::Done { err, nonfinite } => (err, nonfinite),
         };
-        // a NaN error rejects the step (`!(err <= 1)`)
-        if !fixed && (nonfinite.is_some() || !(err <= 1.0)) {
+        // a NaN error rejects the step
+        if !fixed && (nonfinite.is_some() || err > 1.0 || err.is_nan()) {
             let err = if nonfinite.is_some() {
                 f64::INFINITY
             } else {
@@ -235,5 +235,76 @@ pub fn step<E: Engine + ?Sized>(
         }
         sc.mem.last_rejected = false;
         return Ok(StepInfo { h, err });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solvers::erk::Erk;
+    use crate::solvers::rosenbrock::{Rosenbrock, Scheme};
+    use crate::solvers::tableau::RK4;
+    use crate::solvers::{Jacobian, JacobianKind, Solver};
+
+    /// y' = −y.
+    struct Decay;
+    impl OdeSystem for Decay {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = -y[0];
+        }
+        fn jacobian(&mut self, _t: f64, _y: &[f64], _k: JacobianKind, jac: &mut Jacobian) -> bool {
+            *jac = Jacobian {
+                second_order: false,
+                m: 1,
+                idx: vec![(0, 0)],
+                mass: vec![1.0],
+                kx: vec![-1.0],
+                kv: vec![0.0],
+                pattern: 1,
+            };
+            true
+        }
+        fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
+            scale[0] = 1.0;
+            relative[0] = 1.0;
+        }
+    }
+
+    #[test]
+    fn the_rule() {
+        // within ε·h of t_stop: stretched; beyond: the proposal
+        assert_eq!(clip_to_stop(1.0, 1.0 + 0.9e-6, false), (1.0 + 0.9e-6, true));
+        assert_eq!(clip_to_stop(1.0, 1.0 + 1.1e-6, false), (1.0, false));
+        assert_eq!(clip_to_stop(1.0, 1.009, true), (1.009, true));
+        assert_eq!(clip_to_stop(1.0, 1.011, true), (1.0, false));
+        // a proposal past t_stop is shortened
+        assert_eq!(clip_to_stop(1.0, 0.3, false), (0.3, true));
+    }
+
+    /// Fixed steps of T/n reach T in exactly n steps, for both engines,
+    /// whatever the round-off of t (the former ERK rule took n + 1 steps,
+    /// the last a sliver, for e.g. T = 0.32e-6, n = 256).
+    #[test]
+    fn fixed_steps_leave_no_sliver() {
+        for (t_end, n) in [(0.32e-6, 256u64), (3.3e-7, 4096), (1.0, 1000), (0.1, 3)] {
+            let engines: Vec<Box<dyn Solver>> = vec![
+                Box::new(Erk::fixed(RK4, t_end / n as f64)),
+                Box::new(
+                    Rosenbrock::new(Scheme::Ros34pw2, 1.0, f64::INFINITY, 0.0, None)
+                        .with_fixed_step(t_end / n as f64),
+                ),
+            ];
+            for mut s in engines {
+                let (mut t, mut y) = (0.0, vec![1.0]);
+                while t < t_end {
+                    s.step(&mut Decay, &mut t, &mut y, t_end).unwrap();
+                }
+                let name = s.name();
+                assert_eq!((t, s.stats().accepted), (t_end, n), "{name}, T = {t_end:e}");
+            }
+        }
     }
 }
