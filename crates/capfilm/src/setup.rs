@@ -193,6 +193,7 @@ pub fn screening(r: &Resolved) -> Screening {
     match r.scene.capillary.screening {
         ScreeningSpec::None => Screening::None,
         ScreeningSpec::Gabriel => Screening::Gabriel,
+        ScreeningSpec::LineOfSight => Screening::LineOfSight,
     }
 }
 

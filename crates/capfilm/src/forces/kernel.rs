@@ -25,6 +25,7 @@
 //! computed once per neighbour build.
 
 use super::{capillary, drag, Contact, ForceField, Lubrication, PairConst, Vdw};
+use crate::neighbors::line_of_sight::{self, Occluders};
 use crate::neighbors::pairlist::{PairList, CAPILLARY, SHORT};
 use crate::system::{round_even, Particles, SimBox};
 use rayon::prelude::*;
@@ -63,8 +64,9 @@ impl Law {
     }
 
     /// The scalar pair force s (> 0 attracts), the formulas of each force's
-    /// `force` function, summed in the order capillary, contact, vdw,
-    /// lubrication. `vn` is `None` without velocities.
+    /// `force` function, summed in the order capillary (times the
+    /// line-of-sight weight `w`, exactly 1.0 for the other rules), contact,
+    /// vdw, lubrication. `vn` is `None` without velocities.
     #[inline(always)]
     fn s<const BES: bool>(
         &self,
@@ -73,10 +75,11 @@ impl Law {
         l: f64,
         inv_l: f64,
         vn: Option<f64>,
+        w: f64,
     ) -> f64 {
         let mut s = 0.0;
         if self.cap && flags & CAPILLARY != 0 {
-            s += if BES {
+            s += w * if BES {
                 capillary::force_bessel(c.capillary, self.q, l)
             } else {
                 capillary::force_asymptotic(c.capillary, inv_l)
@@ -125,6 +128,7 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
     j: usize,
     x: &[[f64; 2]],
     v: &[[f64; 2]],
+    w: f64,
 ) -> [f64; 2] {
     let r = delta::<PER>(side, inv, x[i], x[j]);
     let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
@@ -138,8 +142,32 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
     } else {
         None
     };
-    let s = law.s::<BES>(c, flags, l, inv_l, vn);
+    let s = law.s::<BES>(c, flags, l, inv_l, vn, w);
     [s * n[0], s * n[1]]
+}
+
+/// Line-of-sight screening in the force loop: the candidate occluders of
+/// each pair and the contact-line radii Q_k.
+type Los<'a> = Option<(&'a Occluders, &'a [f64])>;
+
+/// The line-of-sight weight of pair `k` = (i, j) (1.0 without it).
+#[inline(always)]
+fn los_weight<const PER: bool>(
+    los: Los,
+    side: f64,
+    inv: f64,
+    k: usize,
+    flags: u8,
+    i: usize,
+    j: usize,
+    x: &[[f64; 2]],
+) -> f64 {
+    match los {
+        Some((o, q)) if flags & CAPILLARY != 0 => {
+            line_of_sight::weight::<PER>(side, inv, i, j, o.of(k), x, q)
+        }
+        _ => 1.0,
+    }
 }
 
 /// The serial fused pass (see the module doc), monomorphised.
@@ -151,13 +179,14 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
     x: &[[f64; 2]],
     v: &[[f64; 2]],
     out: &mut [[f64; 2]],
+    los: Los,
 ) {
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
     out.iter_mut().for_each(|f| *f = [0.0; 2]);
     let n = out.len();
     let mut cur = usize::MAX;
     let mut acc = [0.0; 2];
-    for ((&[i, j], c), &flags) in pl.pairs.iter().zip(consts).zip(&pl.flags) {
+    for (k, ((&[i, j], c), &flags)) in pl.pairs.iter().zip(consts).zip(&pl.flags).enumerate() {
         let (i, j) = (i as usize, j as usize);
         if i != cur {
             if cur < n {
@@ -166,7 +195,8 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
             cur = i;
             acc = out[i];
         }
-        let f = pair_vector::<PER, BES, VEL>(law, side, inv, c, flags, i, j, x, v);
+        let w = los_weight::<PER>(los, side, inv, k, flags, i, j, x);
+        let f = pair_vector::<PER, BES, VEL>(law, side, inv, c, flags, i, j, x, v, w);
         acc[0] += f[0];
         acc[1] += f[1];
         out[j][0] -= f[0];
@@ -188,21 +218,14 @@ fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
     v: &[[f64; 2]],
     buf: &mut [[f64; 2]],
     parallel: bool,
+    los: Los,
 ) {
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
     let pair = |k: usize, slot: &mut [f64; 2]| {
         let [i, j] = pl.pairs[k];
-        *slot = pair_vector::<PER, BES, VEL>(
-            law,
-            side,
-            inv,
-            &consts[k],
-            pl.flags[k],
-            i as usize,
-            j as usize,
-            x,
-            v,
-        );
+        let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
+        let w = los_weight::<PER>(los, side, inv, k, flags, i, j, x);
+        *slot = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, w);
     };
     if parallel {
         buf.par_iter_mut()
@@ -231,6 +254,15 @@ macro_rules! dispatch {
 }
 
 impl ForceField {
+    /// The line-of-sight data of the force loop (`None` unless the pair
+    /// list carries occluders and the capillary force is on).
+    fn los<'a>(&'a self, pl: &'a PairList) -> Los<'a> {
+        match (&pl.occluders, &self.capillary) {
+            (Some(o), Some(c)) => Some((o, &c.charge)),
+            _ => None,
+        }
+    }
+
     /// Total force on every particle. `v` is `None` in the overdamped model
     /// and in the conservative part of the damping split (velocity-dependent
     /// pair terms and drag then vanish). `buf` is scratch for the parallel
@@ -279,7 +311,8 @@ impl ForceField {
             consts,
             x,
             vs,
-            out
+            out,
+            self.los(pl)
         );
         if let (true, Some(v)) = (self.drag, v) {
             for ((f, &z), vi) in out.iter_mut().zip(&p.zeta).zip(v) {
@@ -320,7 +353,8 @@ impl ForceField {
             x,
             vs,
             buf,
-            parallel
+            parallel,
+            self.los(pl)
         );
         let buf = &*buf;
         let gather = |i: usize, f: &mut [f64; 2]| {

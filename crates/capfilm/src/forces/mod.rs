@@ -228,7 +228,18 @@ impl ForceField {
                 }
                 None => (0.0, [0.0; 2]),
             };
-            let t = self.pair_term(p, pl.flags[k], i, j, l, v.map(|_| vn));
+            let mut t = self.pair_term(p, pl.flags[k], i, j, l, v.map(|_| vn));
+            // Line-of-sight: w (frozen) times the capillary term; ∂w/∂x is
+            // left out (a W-method Jacobian, neighbors/line_of_sight.rs).
+            if let (Some(o), Some(c), true) =
+                (&pl.occluders, &self.capillary, pl.flags[k] & CAPILLARY != 0)
+            {
+                let w =
+                    crate::neighbors::line_of_sight::weight_in(bbox, i, j, o.of(k), x, &c.charge);
+                let tc = c.term(i, j, l);
+                t.s -= (1.0 - w) * tc.s;
+                t.ds_dl -= (1.0 - w) * tc.ds_dl;
+            }
             let (a, b_, c, vt) = if psd {
                 (t.ds_dl.max(0.0), (t.s / l).max(0.0), 0.0, [0.0; 2])
             } else {

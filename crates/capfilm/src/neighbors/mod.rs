@@ -29,6 +29,7 @@
 mod cells;
 mod delaunay;
 mod flips;
+pub mod line_of_sight;
 pub mod pairlist;
 pub mod rebuild;
 mod screening;

@@ -20,6 +20,9 @@ pub struct PairList {
     inc: Vec<u32>,
     /// Indices of the pairs flagged SHORT, ascending.
     pub short: Vec<u32>,
+    /// Line-of-sight screening: the candidate occluders of each capillary
+    /// pair (`None` for the other rules).
+    pub occluders: Option<super::line_of_sight::Occluders>,
 }
 
 impl PairList {
@@ -82,6 +85,7 @@ impl PairList {
             inc_start,
             inc,
             short,
+            occluders: None,
         }
     }
 

@@ -26,7 +26,8 @@
 //! together. Policy `every-step` rebuilds both
 //! before each step.
 
-use super::pairlist::PairList;
+use super::line_of_sight::Occluders;
+use super::pairlist::{PairList, CAPILLARY};
 use super::{capillary_edges, delaunay_with_info, pairs_within, FlipMesh, Screening};
 use crate::error::Result;
 use crate::scene::RebuildPolicy;
@@ -60,6 +61,8 @@ pub struct Rebuilder {
     ref_tri: Vec<[f64; 2]>,
     ref_short: Vec<[f64; 2]>,
     cap: Vec<[u32; 2]>,
+    /// Line-of-sight: candidate occluders of each pair of `cap`.
+    cap_occ: Option<Occluders>,
     short: Vec<[u32; 2]>,
     /// Triangulations so far.
     pub builds: u64,
@@ -131,6 +134,7 @@ impl Rebuilder {
             ref_tri: Vec::new(),
             ref_short: Vec::new(),
             cap: Vec::new(),
+            cap_occ: None,
             short: Vec::new(),
             builds: 0,
             flip_builds: 0,
@@ -182,6 +186,12 @@ impl Rebuilder {
             } else {
                 Vec::new()
             };
+            // Line-of-sight: occluders within 2 R_max + 2 d of each segment
+            // (complete until the next triangulation, line_of_sight.rs).
+            self.cap_occ = (self.screening == Screening::LineOfSight).then(|| {
+                let reach = 2.0 * p.max_radius() + 2.0 * self.threshold;
+                Occluders::build(x, bbox, &self.cap, |_| true, reach)
+            });
             self.ref_tri.clear();
             self.ref_tri.extend_from_slice(x);
             self.builds += 1;
@@ -201,7 +211,11 @@ impl Rebuilder {
             self.ref_short.extend_from_slice(x);
             self.short_builds += 1;
         }
-        Ok(PairList::from_sets(n, &self.cap, &self.short))
+        let mut pl = PairList::from_sets(n, &self.cap, &self.short);
+        if let Some(o) = &self.cap_occ {
+            pl.occluders = Some(o.remap(&pl.flags, CAPILLARY));
+        }
+        Ok(pl)
     }
 
     /// Forget the reference positions and the flip mesh: the next build

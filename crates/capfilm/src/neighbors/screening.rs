@@ -15,6 +15,11 @@ pub enum Screening {
     /// in the closed disk with diameter ij (assumed rule, after Uzi,
     /// Ostrovski & Levy; see the module documentation).
     Gabriel,
+    /// Line-of-sight weight: every Delaunay edge is a candidate and carries
+    /// w_ij ∈ [0, 1], the unobstructed fraction of the band between the two
+    /// contact lines, evaluated from the current positions
+    /// (`line_of_sight.rs`).
+    LineOfSight,
 }
 
 /// The Delaunay edges of `tri` that interact under `screening`, as a sorted
@@ -48,7 +53,7 @@ pub fn capillary_edges(
     screening: Screening,
 ) -> Vec<[u32; 2]> {
     match screening {
-        Screening::None => tri.edges.clone(),
+        Screening::None | Screening::LineOfSight => tri.edges.clone(),
         Screening::Gabriel => {
             let mut screened = vec![false; tri.edges.len()];
             for t in &tri.triangles {

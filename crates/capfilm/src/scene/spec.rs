@@ -111,6 +111,9 @@ pub enum ScreeningSpec {
     /// A Delaunay edge is screened when a third particle lies inside the
     /// circle on the edge as diameter (Gabriel criterion).
     Gabriel,
+    /// Every Delaunay edge, weighted by the unobstructed fraction of the
+    /// band between the two contact lines (docs/DESIGN.md §14).
+    LineOfSight,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

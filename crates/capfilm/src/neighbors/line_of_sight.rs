@@ -1,0 +1,413 @@
+//! Line-of-sight screening of the capillary pairs (`capillary.screening =
+//! "line-of-sight"`, docs/DESIGN.md §14).
+//!
+//! The paper: "The lateral capillary force occurs only between particles
+//! that are within the line of sight of each other … these screening
+//! methods attempt to scale the capillary force by a ratio, which is
+//! dependent on the fraction of neighbouring particles that are within
+//! direct line of sight." Here each capillary pair (i, j) gets a weight
+//! w_ij ∈ [0, 1], the unobstructed fraction of the band of the interface
+//! that joins the two contact lines, and feels w_ij · F_ij.
+//!
+//! ## The weight
+//!
+//! With t = (x_j − x_i)/L (minimum image), the band is the strip of
+//! half-width h = min(Q_i, Q_j) about the segment, between the two contact
+//! lines: along-coordinate a ∈ [Q_i, L − Q_j]. An occluder k (any particle
+//! other than i, j) at a = (x_k − x_i)·t, perpendicular offset
+//! c = |(x_k − x_i) × t|, with radius ρ_k = Q_k, covers the fraction
+//!
+//! ```text
+//! f_k = | [−h, h] ∩ [c − ρ_k, c + ρ_k] | / (2h)                 (width)
+//! g_k = clamp01((a − Q_i + ρ_k)/(2ρ_k)) · clamp01((L − Q_j + ρ_k − a)/(2ρ_k))
+//! b_k = f_k g_k,        w_ij = Π_k (1 − b_k).
+//! ```
+//!
+//! f_k is the share of the band's width in the occluder's shadow; g_k ramps
+//! linearly from 0 to 1 as the occluder's disc enters the band across a
+//! contact line (over one diameter). So: no occluder → w = 1; a particle
+//! centred on the segment (c = 0) with ρ_k ≥ h and wholly between the
+//! contact lines (Q_i + ρ_k ≤ a ≤ L − Q_j − ρ_k) → f = g = 1 → w = 0.
+//!
+//! **Occluder radius ρ_k = Q_k = R_k sin φ_k** (not R_k): the capillary
+//! interaction is carried by the deformed interface, which particle k
+//! interrupts only inside its contact line (radius Q_k at the interface
+//! plane); the cap above and the part below the interface do not cut it.
+//!
+//! **Properties.** w is continuous and Lipschitz in every position (f and g
+//! are piecewise linear, each with slope ≤ 1/(2h) resp. 1/(2ρ_k) in c resp.
+//! a; no switch as a particle drifts across a line), but not C¹ at the band
+//! edges. It is symmetric, w_ij = w_ji: swapping i and j maps a → L − a,
+//! keeps c and h and swaps the two ramps of g. It is applied as w·s along n
+//! to i and −w·s to j, so Newton's third law holds pairwise; the force
+//! −∂(wU)/∂x_k on the occluders is NOT applied, so the weighted law is not
+//! conservative (the overdamped energy test applies to "gabriel" and
+//! "none" only). The Jacobian (`ForceField::pair_blocks`) uses w frozen at
+//! the current positions times ∂s/∂L and s/L: the derivative of w is left
+//! out, a W-method approximation the Rosenbrock methods tolerate (their
+//! order conditions do not need the exact Jacobian: ROS34PW2 and RODASP
+//! are W-methods here).
+//!
+//! ## Occluder candidates
+//!
+//! The weight is evaluated at every right-hand side from the current
+//! positions; only the candidate occluders of each pair are frozen between
+//! rebuilds, like the capillary pairs. They come from a grid of cells
+//! (side ≥ the reach) walked along the segment: every particle whose centre
+//! lies within reach = 2 R_max + 2 d of the segment at the build, where d
+//! is the displacement that triggers a re-triangulation. Until that
+//! trigger no particle has moved more than d, so the distance of any
+//! particle to any segment changes by at most 2d, and an occluder that can
+//! touch the band (centre within h + ρ_k ≤ 2 R_max of the segment) is in
+//! the list: the candidate set is complete between rebuilds.
+
+use crate::system::{round_even, SimBox};
+use std::collections::HashMap;
+
+/// Candidate occluders of each capillary pair of a pair list, CSR by pair
+/// index (pairs without the capillary flag have none).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Occluders {
+    start: Vec<u32>,
+    occ: Vec<u32>,
+}
+
+impl Occluders {
+    /// The candidate occluders of pair `k`.
+    #[inline]
+    pub fn of(&self, k: usize) -> &[u32] {
+        &self.occ[self.start[k] as usize..self.start[k + 1] as usize]
+    }
+
+    /// Total number of (pair, occluder) candidates.
+    pub fn total(&self) -> usize {
+        self.occ.len()
+    }
+
+    /// Candidates of `pairs` (those with `is_cap[k]`) at positions `x`:
+    /// every particle other than i, j whose centre lies within `reach` of
+    /// segment i–j (minimum image). Sorted per pair, deterministic.
+    pub fn build(
+        x: &[[f64; 2]],
+        bbox: &SimBox,
+        pairs: &[[u32; 2]],
+        is_cap: impl Fn(usize) -> bool,
+        reach: f64,
+    ) -> Self {
+        let mut start = Vec::with_capacity(pairs.len() + 1);
+        let mut occ = Vec::new();
+        start.push(0u32);
+        if x.is_empty() || reach <= 0.0 || !reach.is_finite() {
+            start.resize(pairs.len() + 1, 0);
+            return Occluders { start, occ };
+        }
+        let per = bbox.is_periodic();
+        // Cell side ≥ reach; periodic: an integer number of cells per side.
+        let (cell, ncell) = if per {
+            let n = ((bbox.side / reach).floor() as i64).max(1);
+            (bbox.side / n as f64, n)
+        } else {
+            (reach, 0)
+        };
+        let key = |p: [f64; 2]| -> (i64, i64) {
+            let p = if per { bbox.wrap(p) } else { p };
+            let (mut a, mut b) = ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64);
+            if per {
+                a = a.rem_euclid(ncell);
+                b = b.rem_euclid(ncell);
+            }
+            (a, b)
+        };
+        let mut grid: HashMap<(i64, i64), Vec<u32>> = HashMap::new();
+        for (k, &p) in x.iter().enumerate() {
+            grid.entry(key(p)).or_default().push(k as u32);
+        }
+        let mut cand: Vec<u32> = Vec::new();
+        for (k, &[i, j]) in pairs.iter().enumerate() {
+            if is_cap(k) {
+                let (iu, ju) = (i as usize, j as usize);
+                let pi = x[iu];
+                let d = bbox.delta(pi, x[ju]);
+                let l = d[0].hypot(d[1]);
+                let steps = (l / cell).ceil() as usize + 1;
+                cand.clear();
+                for s in 0..=steps {
+                    let f = (s as f64 / steps as f64).min(1.0);
+                    let (ca, cb) = key([pi[0] + f * d[0], pi[1] + f * d[1]]);
+                    for da in -2..=2 {
+                        for db in -2..=2 {
+                            let (mut a, mut b) = (ca + da, cb + db);
+                            if per {
+                                a = a.rem_euclid(ncell);
+                                b = b.rem_euclid(ncell);
+                            }
+                            if let Some(v) = grid.get(&(a, b)) {
+                                cand.extend_from_slice(v);
+                            }
+                        }
+                    }
+                }
+                cand.sort_unstable();
+                cand.dedup();
+                for &o in &cand {
+                    if o == i || o == j {
+                        continue;
+                    }
+                    let p = bbox.delta(pi, x[o as usize]);
+                    if segment_distance(p, d, l) <= reach {
+                        occ.push(o);
+                    }
+                }
+            }
+            start.push(occ.len() as u32);
+        }
+        Occluders { start, occ }
+    }
+}
+
+impl Occluders {
+    /// The candidates of `cap` (built for the capillary list alone, in its
+    /// order) re-indexed onto a merged pair list whose capillary pairs are
+    /// `cap` in the same order (`flags`: which pairs are capillary).
+    pub fn remap(&self, flags: &[u8], capillary: u8) -> Self {
+        let mut start = Vec::with_capacity(flags.len() + 1);
+        let mut occ = Vec::with_capacity(self.occ.len());
+        start.push(0u32);
+        let mut c = 0usize;
+        for &f in flags {
+            if f & capillary != 0 && c + 1 < self.start.len() {
+                occ.extend_from_slice(self.of(c));
+                c += 1;
+            }
+            start.push(occ.len() as u32);
+        }
+        Occluders { start, occ }
+    }
+}
+
+/// Distance of point `p` from the segment 0 → `d` (length `l`).
+fn segment_distance(p: [f64; 2], d: [f64; 2], l: f64) -> f64 {
+    if l == 0.0 {
+        return p[0].hypot(p[1]);
+    }
+    let t = ((p[0] * d[0] + p[1] * d[1]) / (l * l)).clamp(0.0, 1.0);
+    (p[0] - t * d[0]).hypot(p[1] - t * d[1])
+}
+
+#[inline(always)]
+fn clamp01(x: f64) -> f64 {
+    x.clamp(0.0, 1.0)
+}
+
+/// The blocked fraction b_k of one occluder (module doc): `a`, `c` its
+/// along and perpendicular coordinates, `rho` its radius, `h` the band's
+/// half-width, `qi`, `qj` the contact-line radii of the pair, `l` = L.
+#[inline]
+pub fn blocked(a: f64, c: f64, rho: f64, h: f64, qi: f64, qj: f64, l: f64) -> f64 {
+    if rho <= 0.0 || h <= 0.0 {
+        return 0.0;
+    }
+    let c = c.abs();
+    let width = ((c + rho).min(h) - (c - rho).max(-h)).max(0.0);
+    if width == 0.0 {
+        return 0.0;
+    }
+    let f = (width / (2.0 * h)).min(1.0);
+    let inv = 0.5 / rho;
+    let g = clamp01((a - qi + rho) * inv) * clamp01((l - qj + rho - a) * inv);
+    f * g
+}
+
+/// w_ij of the pair (i, j) with candidate occluders `occ` at positions `x`
+/// (module doc), `q` the contact-line radii Q_k. `PER`: periodic box of
+/// side `side` (`inv` = 1/side), minimum images as `SimBox::delta`.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn weight<const PER: bool>(
+    side: f64,
+    inv: f64,
+    i: usize,
+    j: usize,
+    occ: &[u32],
+    x: &[[f64; 2]],
+    q: &[f64],
+) -> f64 {
+    if occ.is_empty() {
+        return 1.0;
+    }
+    let d = delta::<PER>(side, inv, x[i], x[j]);
+    let l = d[0].hypot(d[1]);
+    if l == 0.0 {
+        return 1.0;
+    }
+    let t = [d[0] / l, d[1] / l];
+    let (qi, qj) = (q[i], q[j]);
+    let h = qi.min(qj);
+    let mut w = 1.0;
+    for &o in occ {
+        let o = o as usize;
+        let p = delta::<PER>(side, inv, x[i], x[o]);
+        let a = p[0] * t[0] + p[1] * t[1];
+        let c = p[0] * t[1] - p[1] * t[0];
+        w *= 1.0 - blocked(a, c, q[o], h, qi, qj, l);
+    }
+    w
+}
+
+/// Minimum-image vector from `a` to `b` (as `SimBox::delta`).
+#[inline(always)]
+fn delta<const PER: bool>(side: f64, inv: f64, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    let mut dx = b[0] - a[0];
+    let mut dy = b[1] - a[1];
+    if PER {
+        dx -= side * round_even(dx * inv);
+        dy -= side * round_even(dy * inv);
+    }
+    [dx, dy]
+}
+
+/// [`weight`] for any box (tests, Jacobian, diagnostics).
+pub fn weight_in(bbox: &SimBox, i: usize, j: usize, occ: &[u32], x: &[[f64; 2]], q: &[f64]) -> f64 {
+    let (s, inv) = (bbox.side, 1.0 / bbox.side);
+    if bbox.is_periodic() {
+        weight::<true>(s, inv, i, j, occ, x, q)
+    } else {
+        weight::<false>(s, inv, i, j, occ, x, q)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::system::Boundary;
+
+    fn open() -> SimBox {
+        SimBox::new(1.0e3, Boundary::Open)
+    }
+
+    /// All-particle weight of (i, j) (every other particle a candidate).
+    fn w_all(x: &[[f64; 2]], q: &[f64], i: usize, j: usize) -> f64 {
+        let occ: Vec<u32> = (0..x.len() as u32)
+            .filter(|&k| k as usize != i && k as usize != j)
+            .collect();
+        weight_in(&open(), i, j, &occ, x, q)
+    }
+
+    // Units: R = 1, φ = 30° → Q = R sin φ = 0.5.
+    const Q: f64 = 0.5;
+
+    #[test]
+    fn no_occluder_gives_one() {
+        let x = [[0.0, 0.0], [3.0, 0.0], [1.5, 5.0]];
+        let q = [Q; 3];
+        assert_eq!(weight_in(&open(), 0, 1, &[], &x, &q), 1.0);
+        // a far particle in the list: c = 5 > h + ρ = 1 → b = 0 exactly
+        assert_eq!(w_all(&x, &q, 0, 1), 1.0);
+    }
+
+    #[test]
+    fn centred_occluder_wider_than_band_gives_zero() {
+        // Straight touching chain A(0)–B(2)–C(4): band a ∈ [0.5, 3.5],
+        // half-width h = 0.5; B at a = 2, c = 0, ρ = 0.5 ≥ h: f = 1,
+        // g = clamp01((2 − 0.5 + 0.5)/1)·clamp01((4 − 0.5 + 0.5 − 2)/1) = 1.
+        let x = [[0.0, 0.0], [2.0, 0.0], [4.0, 0.0]];
+        assert_eq!(w_all(&x, &[Q; 3], 0, 2), 0.0);
+        // a wider occluder (ρ = 0.8 > h), off-centre by 0.2: still covers [−h, h]
+        let x = [[0.0, 0.0], [2.0, 0.2], [4.0, 0.0]];
+        assert_eq!(w_all(&x, &[Q, 0.8, Q], 0, 2), 0.0);
+    }
+
+    #[test]
+    fn bent_chain_hand_value() {
+        // A = (0,0), C = (3,0), B = (1.5, 0.75): L = 3, h = 0.5, band a ∈ [0.5, 2.5].
+        // B: a = 1.5, c = 0.75, ρ = 0.5: shadow [0.25, 1.25] ∩ [−0.5, 0.5]
+        // = [0.25, 0.5], width 0.25 → f = 0.25/1 = 0.25;
+        // g = clamp01((1.5 − 0.5 + 0.5)/1)·clamp01((3 − 0.5 + 0.5 − 1.5)/1) = 1
+        // → w = 1 − 0.25 = 0.75. (Angle ABC = 2·atan(1.5/0.75) = 126.9° > 90°:
+        // Gabriel screens A–C.)
+        let x = [[0.0, 0.0], [1.5, 0.75], [3.0, 0.0]];
+        let w = w_all(&x, &[Q; 3], 0, 2);
+        assert!((w - 0.75).abs() < 1e-15, "{w}");
+        // Bent touching chain, |AB| = |BC| = 2, |AC| = 3 (angle 97.2°):
+        // c = sqrt(4 − 2.25) = 1.3229 > h + ρ = 1 → w = 1 (A and C attract).
+        let x = [[0.0, 0.0], [1.5, 1.75f64.sqrt()], [3.0, 0.0]];
+        assert_eq!(w_all(&x, &[Q; 3], 0, 2), 1.0);
+        // Near the end: B at a = 0.25 (ramp) with c = 0 → f = 1,
+        // g = clamp01((0.25 − 0.5 + 0.5)/1) = 0.25 → w = 0.75.
+        let x = [[0.0, 0.0], [0.25, 0.0], [3.0, 0.0]];
+        assert!((w_all(&x, &[Q; 3], 0, 2) - 0.75).abs() < 1e-15);
+    }
+
+    #[test]
+    fn two_occluders_multiply() {
+        // two occluders each with f = 0.25, g = 1 → w = 0.75² = 0.5625
+        let x = [[0.0, 0.0], [1.0, 0.75], [2.0, -0.75], [3.0, 0.0]];
+        let w = w_all(&x, &[Q; 4], 0, 3);
+        assert!((w - 0.5625).abs() < 1e-15, "{w}");
+    }
+
+    #[test]
+    fn symmetric() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        for _ in 0..200 {
+            let x: Vec<[f64; 2]> = (0..5)
+                .map(|_| [3.0 * rng.random::<f64>(), 1.5 * rng.random::<f64>()])
+                .collect();
+            let q: Vec<f64> = (0..5).map(|_| 0.3 + 0.4 * rng.random::<f64>()).collect();
+            let (a, b) = (w_all(&x, &q, 0, 1), w_all(&x, &q, 1, 0));
+            assert!((a - b).abs() <= 1e-14, "{a} vs {b}");
+            assert!((0.0..=1.0).contains(&a));
+        }
+    }
+
+    #[test]
+    fn continuous_across_the_band_edge() {
+        // Occluder crossing the band's edge: the shadow's lower edge c − ρ
+        // passes h at c = 1 (f = 1 − |c| on [0, 1], kinks at 0 and 1); the
+        // step δ is 1e-6 of the band width 2h = 1. |∂b/∂c| ≤ 1/(2h) = 1
+        // (f piecewise linear, g ≤ 1), so |w(c0 + δ) − w(c0 − δ)| ≤ 2δ/(2h).
+        let q = [Q; 3];
+        let step = 1e-6 * 2.0 * Q;
+        for c0 in [1.0, 0.5, 0.0] {
+            let w = |c: f64| w_all(&[[0.0, 0.0], [1.5, c], [3.0, 0.0]], &q, 0, 2);
+            let jump = (w(c0 + step) - w(c0 - step)).abs();
+            assert!(jump <= 2.0 * step / (2.0 * Q) + 1e-15, "c0 {c0}: {jump}");
+        }
+        // and along the segment across a contact line (a − Q + ρ = 0 at a = 0):
+        let w = |a: f64| w_all(&[[0.0, 0.0], [a, 0.0], [3.0, 0.0]], &q, 0, 2);
+        let jump = (w(step) - w(-step)).abs();
+        assert!(jump <= 2.0 * step / (2.0 * Q) + 1e-15, "{jump}");
+    }
+
+    #[test]
+    fn candidates_match_brute_force() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        for boundary in [Boundary::Open, Boundary::Periodic] {
+            let bbox = SimBox::new(20.0, boundary);
+            let x: Vec<[f64; 2]> = (0..300)
+                .map(|_| [20.0 * rng.random::<f64>(), 20.0 * rng.random::<f64>()])
+                .collect();
+            let pairs: Vec<[u32; 2]> = (0..60).map(|k| [k, k + 100]).collect();
+            let reach = 1.3;
+            let occ = Occluders::build(&x, &bbox, &pairs, |k| k % 3 != 0, reach);
+            for (k, &[i, j]) in pairs.iter().enumerate() {
+                let d = bbox.delta(x[i as usize], x[j as usize]);
+                let l = d[0].hypot(d[1]);
+                let expect: Vec<u32> = if k % 3 == 0 {
+                    Vec::new()
+                } else {
+                    (0..300u32)
+                        .filter(|&o| o != i && o != j)
+                        .filter(|&o| {
+                            segment_distance(bbox.delta(x[i as usize], x[o as usize]), d, l)
+                                <= reach
+                        })
+                        .collect()
+                };
+                assert_eq!(occ.of(k), &expect[..], "{boundary:?} pair {k}");
+            }
+        }
+    }
+}
