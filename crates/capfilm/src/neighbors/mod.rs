@@ -33,6 +33,8 @@ pub mod line_of_sight;
 pub mod pairlist;
 pub mod rebuild;
 mod screening;
+#[cfg(test)]
+mod tests_line_of_sight;
 
 #[cfg(test)]
 mod tests_cells;
