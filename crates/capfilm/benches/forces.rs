@@ -136,7 +136,41 @@ fn locality(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group! {name = benches; config = common::config(); targets = forces, locality}
+/// Screening rules: the serial fused force evaluation (overdamped, no
+/// velocities) at N = 2000, clustered, under "gabriel" and under
+/// "line-of-sight" (the weight from the current positions at every call).
+fn screening(c: &mut Criterion) {
+    let mut g = c.benchmark_group("screening");
+    let n = 2000;
+    g.throughput(Throughput::Elements(n as u64));
+    for rule in ["gabriel", "line-of-sight"] {
+        let set = format!("capillary.screening=\"{rule}\"");
+        let sim = common::clustered_sim(n, &[set.as_str()]);
+        let sys = &sim.sys;
+        if let Some(o) = &sys.pairs.occluders {
+            eprintln!("line-of-sight N = {n}: {} occluder candidates", o.total());
+        }
+        let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
+        let x = capfilm::system::as_points(&sim.y[..2 * n]);
+        let mut f = vec![[0.0; 2]; n];
+        g.bench_with_input(BenchmarkId::new(format!("eval_{rule}"), n), &n, |b, _| {
+            b.iter(|| {
+                sys.forces.eval_fused(
+                    &sys.particles,
+                    &sys.bbox,
+                    &sys.pairs,
+                    &consts,
+                    x,
+                    None,
+                    &mut f,
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group! {name = benches; config = common::config(); targets = forces, locality, screening}
 criterion_main!(benches);
 
 /// N = 2000, 8000, 32000, or the list in `CAPFILM_BENCH_N` (comma-separated).

@@ -13,6 +13,18 @@
 //! The potential is U = −2πγ Q_i Q_j K0(qL) (Bessel) or 2πγ Q_i Q_j ln L
 //! (asymptote), so that F = −dU/dL along the line of centres.
 //!
+//! Screening `"line-of-sight"` (docs/DESIGN.md §14, `neighbors/line_of_sight.rs`)
+//! scales the force of each Delaunay pair by the unobstructed fraction of the
+//! band (half-width h = min(Q_i, Q_j)) between the two contact lines:
+//!
+//! F_ij = w_ij · F(L),  w_ij = Π_k (1 − f_k g_k),
+//! f_k = |[−h, h] ∩ [c_k − Q_k, c_k + Q_k]| / (2h),
+//! g_k = clamp01((a_k − Q_i + Q_k)/(2Q_k)) · clamp01((L − Q_j + Q_k − a_k)/(2Q_k)),
+//!
+//! with a_k, c_k the along and perpendicular coordinates of occluder k from
+//! x_i on the line i–j. Applied as ±w·s n to i and j (Newton's third law);
+//! no force on the occluders, so the weighted law is not conservative.
+//!
 //! K0 and K1 come from `puruspe` (`Kn(0, x)`, `Kn(1, x)`), measured against
 //! mpmath at 40 digits (`data/reference/k1_mpmath.csv`) to ≤ 3.0e-15
 //! relative on [1e-8, 60] (test `k1_matches_mpmath`).

@@ -152,6 +152,7 @@ type Los<'a> = Option<(&'a Occluders, &'a [f64])>;
 
 /// The line-of-sight weight of pair `k` = (i, j) (1.0 without it).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn los_weight<const PER: bool>(
     los: Los,
     side: f64,
@@ -171,6 +172,7 @@ fn los_weight<const PER: bool>(
 }
 
 /// The serial fused pass (see the module doc), monomorphised.
+#[allow(clippy::too_many_arguments)]
 fn fused<const PER: bool, const BES: bool, const VEL: bool>(
     law: &Law,
     bbox: &SimBox,
