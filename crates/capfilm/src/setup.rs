@@ -188,6 +188,16 @@ pub fn effective_method(m: Method, model: DynamicsModel) -> Method {
     }
 }
 
+/// Name of the scene's screening rule as the scene key spells it
+/// (`scene show`).
+pub fn screening_name(r: &Resolved) -> &'static str {
+    match r.scene.capillary.screening {
+        ScreeningSpec::None => "none",
+        ScreeningSpec::Gabriel => "gabriel",
+        ScreeningSpec::LineOfSight => "line-of-sight",
+    }
+}
+
 /// Screening rule of the scene.
 pub fn screening(r: &Resolved) -> Screening {
     match r.scene.capillary.screening {
