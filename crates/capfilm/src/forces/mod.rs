@@ -305,6 +305,16 @@ impl ForceField {
             if flags & CAPILLARY != 0 {
                 if let Some(c) = &self.capillary {
                     terms[0] = c.term(a, b, l).s;
+                    if let Some(o) = &pl.occluders {
+                        terms[0] *= crate::neighbors::line_of_sight::weight_in(
+                            bbox,
+                            a,
+                            b,
+                            o.of(k),
+                            x,
+                            &c.charge,
+                        );
+                    }
                 }
             }
             if flags & SHORT != 0 {
