@@ -13,7 +13,7 @@
 //! error).
 
 use super::controller::{initial_step_finish, initial_step_h0, Controller, StepMemory};
-use super::{OdeSystem, StepInfo, StepStats};
+use super::{OdeSystem, SolverState, StepInfo, StepStats};
 use crate::error::{Error, Result};
 
 /// A fixed step that would leave less than this fraction of itself before
@@ -87,6 +87,25 @@ impl StepControl {
     pub fn set_fixed(&mut self, h: f64) {
         self.fixed = Some(h);
         self.mem.h = h;
+    }
+
+    /// The checkpointed state of an engine: this step memory and `stats`.
+    pub fn save(&self, stats: StepStats) -> SolverState {
+        SolverState {
+            h: self.mem.h,
+            err_prev: self.mem.err_prev,
+            stats,
+            last_rejected: self.mem.last_rejected,
+            aux: Vec::new(),
+        }
+    }
+
+    /// Restore the step memory from `s`; returns the stats to restore.
+    pub fn restore(&mut self, s: &SolverState) -> StepStats {
+        self.mem.h = s.h;
+        self.mem.err_prev = s.err_prev;
+        self.mem.last_rejected = s.last_rejected;
+        s.stats
     }
 }
 

@@ -251,20 +251,11 @@ impl Solver for Erk {
     }
 
     fn save(&self) -> SolverState {
-        SolverState {
-            h: self.sc.mem.h,
-            err_prev: self.sc.mem.err_prev,
-            stats: self.stats,
-            last_rejected: self.sc.mem.last_rejected,
-            aux: Vec::new(),
-        }
+        self.sc.save(self.stats)
     }
 
     fn restore(&mut self, s: &SolverState) {
-        self.sc.mem.h = s.h;
-        self.sc.mem.err_prev = s.err_prev;
-        self.stats = s.stats;
-        self.sc.mem.last_rejected = s.last_rejected;
+        self.stats = self.sc.restore(s);
         self.have_f = false;
         self.f1_valid = false;
     }
