@@ -15,7 +15,7 @@ mod common;
 
 use common::assert_success;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -75,20 +75,6 @@ fn wait_for(what: &str, timeout: Duration, mut cond: impl FnMut() -> bool) {
     );
 }
 
-fn files(dir: &Path) -> Vec<PathBuf> {
-    let mut v = Vec::new();
-    for e in std::fs::read_dir(dir).unwrap().flatten() {
-        let p = e.path();
-        if p.is_dir() {
-            v.extend(files(&p));
-        } else {
-            v.push(p);
-        }
-    }
-    v.sort();
-    v
-}
-
 fn without_wall(p: &Path) -> Value {
     let mut v: Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
     for f in WALL_FIELDS {
@@ -104,7 +90,7 @@ fn without_wall(p: &Path) -> Value {
 /// files compared.
 fn assert_same_sweep(local: &Path, slurm: &Path) -> usize {
     let mut n = 0;
-    for a in files(local) {
+    for a in common::files_under(local) {
         let rel = a.strip_prefix(local).unwrap();
         let name = rel.file_name().unwrap().to_str().unwrap();
         if name.starts_with("checkpoint") || name.ends_with(".log") {
@@ -131,12 +117,6 @@ fn assert_same_sweep(local: &Path, slurm: &Path) -> usize {
     n
 }
 
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
 fn run_ids(dir: &Path) -> Vec<String> {
     status(dir)["runs"]
         .as_array()
@@ -151,7 +131,7 @@ fn run_ids(dir: &Path) -> Vec<String> {
 fn slurm_sweep_is_byte_identical_to_local_and_resubmits_missing_runs() {
     require_slurm();
     let d = common::tmp();
-    let spec = write(
+    let spec = common::write(
         d.path(),
         "sweep.toml",
         "scene = \"mono-100nm\"\nseeds = [1, 2]\n[set]\n\"particles.count\" = 200\n\"output.t_end_s\" = 5e-7\n[grid]\n\"capillary.filling_angle_deg\" = [20.0, 30.0]\n[slurm]\nthrottle = 2\n",
@@ -184,7 +164,7 @@ fn slurm_sweep_is_byte_identical_to_local_and_resubmits_missing_runs() {
     // a lost run (its folder emptied but for its scene): found and resubmitted alone
     let ids = run_ids(&slurm);
     let lost = slurm.join("runs").join(&ids[2]);
-    for f in files(&lost) {
+    for f in common::files_under(&lost) {
         if f.file_name().unwrap() != "scene.resolved.toml" {
             std::fs::remove_file(f).unwrap();
         }
@@ -239,7 +219,7 @@ fn slurm_cmd(args: &[&str]) {
 fn slurm_task_stopped_by_sigterm_and_requeued_is_byte_identical() {
     require_slurm();
     let d = common::tmp();
-    let spec = write(
+    let spec = common::write(
         d.path(),
         "sweep.toml",
         "scene = \"mono-100nm\"\nseeds = [1]\ncheckpoint_interval_s = 1e-6\n[set]\n\"particles.count\" = 2000\n\"output.t_end_s\" = 5e-6\n",
@@ -354,7 +334,7 @@ fn slurm_reproduce_gives_the_local_paper_outputs() {
     assert_eq!(st["counts"]["done"], 2, "{st}");
     json(&["sweep", "collect", slurm.to_str().unwrap()]);
     let mut n = 0;
-    for f in files(&local) {
+    for f in common::files_under(&local) {
         let rel = f.strip_prefix(&local).unwrap();
         let name = rel.file_name().unwrap().to_str().unwrap();
         if name.starts_with("checkpoint") {

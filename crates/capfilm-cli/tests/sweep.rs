@@ -8,19 +8,13 @@ mod common;
 use common::{
     assert_clean_failure, assert_same_files, assert_success, run, run_env, EXACT_OUTPUTS,
 };
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// A small, fast sweep (30 particles, 20 ns) with `grid` lines.
 fn sweep_text(seeds: &str, grid: &str) -> String {
     format!(
         "scene = \"mono-100nm\"\nseeds = {seeds}\n[set]\n\"particles.count\" = 30\n\"particles.coverage\" = 0.3\n\"output.t_end_s\" = 2e-8\n\"output.interval_s\" = 2e-9\n[grid]\n{grid}\n"
     )
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
 }
 
 fn manifest(dir: &Path) -> Vec<Vec<String>> {
@@ -44,7 +38,7 @@ fn sweep(spec: &Path, out: &Path) -> std::process::Output {
 #[test]
 fn local_sweep_ids_manifest_tables_and_task_equivalence() {
     let d = common::tmp();
-    let spec = write(
+    let spec = common::write(
         d.path(),
         "s.toml",
         &sweep_text("[1, 2]", "\"capillary.filling_angle_deg\" = [20.0, 30.0]"),
@@ -126,7 +120,7 @@ fn local_sweep_ids_manifest_tables_and_task_equivalence() {
     // adding a grid value and a seed keeps the existing ids and runs
     let before: Vec<String> = m[1..].iter().map(|r| r[0].clone()).collect();
     let ts_before = std::fs::read(out.join("runs").join(id).join("timeseries.csv")).unwrap();
-    let spec2 = write(
+    let spec2 = common::write(
         d.path(),
         "s2.toml",
         &sweep_text(
@@ -181,7 +175,7 @@ fn local_sweep_ids_manifest_tables_and_task_equivalence() {
 #[test]
 fn collect_lists_missing_and_failed_runs_with_their_stderr() {
     let d = common::tmp();
-    let spec = write(
+    let spec = common::write(
         d.path(),
         "s.toml",
         &sweep_text("[1, 2]", "\"solver.rtol\" = [1e-6]"),
@@ -288,7 +282,7 @@ fn sigterm_stops_a_run_which_resumes_bit_identically() {
 /// A refused sweep: one clean error line naming `needles`; `out` not created.
 fn refuse(text: &str, needles: &[&str]) {
     let d = common::tmp();
-    let spec = write(d.path(), "bad-sweep.toml", text);
+    let spec = common::write(d.path(), "bad-sweep.toml", text);
     let out = d.path().join("out");
     let o = sweep(&spec, &out);
     assert_clean_failure(text, &o, needles);
@@ -349,7 +343,7 @@ fn bad_sweep_files_are_refused_before_anything_is_written() {
 #[test]
 fn an_out_holding_a_different_sweep_or_no_sbatch_is_refused() {
     let d = common::tmp();
-    let spec = write(
+    let spec = common::write(
         d.path(),
         "s.toml",
         &sweep_text("[1]", "\"solver.rtol\" = [1e-6]"),
@@ -357,7 +351,7 @@ fn an_out_holding_a_different_sweep_or_no_sbatch_is_refused() {
     let out = d.path().join("out");
     assert_success("sweep", &sweep(&spec, &out));
     let listing = |p: &Path| {
-        let mut v: Vec<String> = walk(p)
+        let mut v: Vec<String> = common::files_under(p)
             .into_iter()
             .map(|x| x.display().to_string())
             .collect();
@@ -365,7 +359,7 @@ fn an_out_holding_a_different_sweep_or_no_sbatch_is_refused() {
         v
     };
     let before = listing(&out);
-    let other = write(
+    let other = common::write(
         d.path(),
         "other.toml",
         &sweep_text("[1]", "\"solver.rtol\" = [1e-6]").replace("0.3", "0.2"),
@@ -375,7 +369,7 @@ fn an_out_holding_a_different_sweep_or_no_sbatch_is_refused() {
         &sweep(&other, &out),
         &["holds a different sweep", "particles.coverage"],
     );
-    let other = write(
+    let other = common::write(
         d.path(),
         "other2.toml",
         &sweep_text("[1]", "\"solver.dt_s\" = [1e-10]"),
@@ -404,21 +398,6 @@ fn an_out_holding_a_different_sweep_or_no_sbatch_is_refused() {
         .unwrap();
     assert_clean_failure("no sbatch", &o, &["'sbatch' is not on the PATH"]);
     assert!(!out2.exists());
-}
-
-fn walk(p: &Path) -> Vec<PathBuf> {
-    let mut v = Vec::new();
-    if let Ok(rd) = std::fs::read_dir(p) {
-        for e in rd.flatten() {
-            let q = e.path();
-            if q.is_dir() {
-                v.extend(walk(&q));
-            } else {
-                v.push(q);
-            }
-        }
-    }
-    v
 }
 
 #[test]
@@ -457,7 +436,11 @@ fn engine_flags_are_refused_where_they_do_not_apply() {
         &o,
         &["'sbatch' is not on the PATH"],
     );
-    assert!(walk(&p).is_empty(), "files written: {:?}", walk(&p));
+    assert!(
+        common::files_under(&p).is_empty(),
+        "files written: {:?}",
+        common::files_under(&p)
+    );
     let o = run(&[
         "study",
         "stability",
@@ -471,7 +454,7 @@ fn engine_flags_are_refused_where_they_do_not_apply() {
     let o = run(&["reproduce", "--engine", "cloud"]);
     assert_clean_failure("unknown engine", &o, &["cloud", "local or slurm"]);
     // a local sweep directory has no job array to resubmit
-    let spec = write(
+    let spec = common::write(
         d.path(),
         "s.toml",
         &sweep_text("[1]", "\"solver.rtol\" = [1e-6]"),

@@ -256,8 +256,7 @@ impl Solver for Erk {
 
     fn restore(&mut self, s: &SolverState) {
         self.stats = self.sc.restore(s);
-        self.have_f = false;
-        self.f1_valid = false;
+        self.invalidate();
     }
 }
 
