@@ -10,19 +10,11 @@
 
 mod common;
 
+use capfilm_studies::timestep::limits::{
+    IOF_END_MIN, IOF_START_MAX, NBL_DROP_MIN, NBL_START_MIN, Z_AGREE, Z_RESOLVED,
+};
+use capfilm_studies::timestep::QUICK;
 use common::{assert_success, path, run, tmp};
-
-/// Seeds of the quick study.
-const K: f64 = 6.0;
-
-/// Two ensembles of K = 6 seeds agree when their means differ by less than
-/// this many standard errors of the difference (Welch's z). Under equal
-/// distributions z follows Student's t with ≈ 2(K−1) = 10 degrees of
-/// freedom; 10 comparisons are asserted below, and Bonferroni at a
-/// family-wise false-alarm rate of 1 % asks for the two-sided 1e-3 quantile
-/// of t(10), 4.59. A bias of 3 seed s.d. gives z ≈ 5.2 at K = 6, so this
-/// asserts agreement at the resolution six seeds allow, no more.
-const Z_AGREE: f64 = 4.59;
 
 #[test]
 fn quick_timestep_study_agrees_within_the_seed_spread() {
@@ -40,6 +32,7 @@ fn quick_timestep_study_agrees_within_the_seed_spread() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     for f in [
         "REPORT.md",
+        "timestep.json",
         "runs.csv",
         "summary.csv",
         "curves.csv",
@@ -49,9 +42,34 @@ fn quick_timestep_study_agrees_within_the_seed_spread() {
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
-    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
-    assert!(report.contains("verlet Δt = 1e-10 s") && report.contains("rosenbrock rtol = 1e-2"));
-    assert_eq!(v["seeds"], K as u64);
+    // seeds of the quick study
+    let k = QUICK.seeds as f64;
+    assert_eq!(v["seeds"], QUICK.seeds as u64);
+    // timestep.json: the whole result, its headline figures equal to --json's
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timestep.json")).unwrap())
+            .expect("timestep.json");
+    for key in ["seeds", "particles", "comparisons", "flagged", "settings"] {
+        assert_eq!(r[key], v[key], "{key}");
+    }
+    assert_eq!(r["limits"]["z_resolved"].as_f64(), Some(Z_RESOLVED));
+    // the flags are exactly the settings and observables with z > Z_RESOLVED
+    // against the global reference or the family's finest setting
+    let table = r["table"].as_array().unwrap();
+    let names: Vec<&str> = table.iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert!(names.contains(&"verlet-dt1e-10") && names.contains(&"rosenbrock-rtol1e-2"));
+    let mut flags = 0;
+    for s in &table[1..] {
+        for o in s["obs"].as_array().unwrap() {
+            let z = |c: &str| o[c]["z"].as_f64().unwrap_or(f64::INFINITY);
+            flags += usize::from(z("global") > Z_RESOLVED || z("family") > Z_RESOLVED);
+        }
+    }
+    assert_eq!(flags, v["flagged"].as_array().unwrap().len());
+    assert_eq!(flags, r["flags"].as_array().unwrap().len());
+    // the flags expected by chance: P(z > Z_RESOLVED) per comparison
+    let expected = r["comparisons"].as_f64().unwrap() * r["p_chance"].as_f64().unwrap();
+    assert!((v["expected_chance_flags"].as_f64().unwrap() - expected).abs() <= 1e-12 * expected);
     for (key, zs) in [
         (
             "verlet_0.5_vs_1",
@@ -85,21 +103,25 @@ fn quick_timestep_study_agrees_within_the_seed_spread() {
             .iter()
             .map(|x| x.as_f64().unwrap())
             .collect();
-        let se = ((s[0] * s[0] + s[1] * s[1]) / K).sqrt();
+        let se = ((s[0] * s[0] + s[1] * s[1]) / k).sqrt();
         assert!(
             (m[0] - m[1]).abs() <= Z_AGREE * se,
             "{key}: IOF {m:?}, s.d. {s:?}"
         );
     }
-    // every setting aggregates: IOF from 0 to ≥ 0.05, NBL from ~1 down by ≥ 0.15
+    // every setting aggregates: IOF from ≈ 0 up, NBL from ≈ 1 down
     for s in v["settings"].as_array().unwrap() {
         let i0 = s["iof_start"]["mean"].as_f64().unwrap();
         let i1 = s["iof_end"]["mean"].as_f64().unwrap();
         let n0 = s["nbl_start"]["mean"].as_f64().unwrap();
         let n1 = s["nbl_end"]["mean"].as_f64().unwrap();
-        assert!(i0 < 0.01 && i1 > 0.05, "{}: IOF {i0} → {i1}", s["name"]);
         assert!(
-            n0 > 0.98 && n1 < n0 - 0.15,
+            i0 < IOF_START_MAX && i1 > IOF_END_MIN,
+            "{}: IOF {i0} → {i1}",
+            s["name"]
+        );
+        assert!(
+            n0 > NBL_START_MIN && n1 < n0 - NBL_DROP_MIN,
             "{}: NBL {n0} → {n1}",
             s["name"]
         );

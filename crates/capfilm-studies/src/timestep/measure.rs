@@ -109,13 +109,15 @@ pub(super) fn stat(m: &Measured, k: usize) -> Stat {
 }
 
 /// Comparison of one observable between a variant and a reference.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Cmp {
-    pub(super) diff: f64,
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Cmp {
+    /// Difference of the ensemble means.
+    pub diff: f64,
     /// |diff| over the pooled seed-to-seed s.d.
-    pub(super) in_sd: f64,
-    pub(super) z: f64,
-    pub(super) z_paired: f64,
+    pub in_sd: f64,
+    /// Welch's z and the z of the differences paired by seed.
+    pub z: f64,
+    pub z_paired: f64,
 }
 
 pub(super) fn compare(a: &Measured, b: &Measured, k: usize) -> Cmp {

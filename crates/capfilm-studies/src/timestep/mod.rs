@@ -26,19 +26,27 @@
 //! placement).
 //!
 //! Per-run observables and the comparison of two settings are in
-//! [`crate::timestep::measure`]; the CSVs, figures and `REPORT.md` in
-//! [`crate::timestep::report`].
+//! [`crate::timestep::measure`]; the typed result in `result` (written as
+//! `timestep.json`), assembled by `report` and rendered into REPORT.md
+//! from `REPORT.md.j2` (docs/DESIGN.md §13); the CSVs in `tables`, the
+//! figures in `figures`; the thresholds in `limits`.
 
+pub mod figures;
+pub mod limits;
 pub mod measure;
 pub mod report;
+pub mod result;
+pub mod tables;
 
-use crate::timestep::measure::{compare, first_value, measure, stat};
-use crate::timestep::report::{write_figures, write_report, write_tables, Findings};
+pub use limits::Z_RESOLVED;
+pub use result::TimestepResult;
+
+use crate::timestep::measure::measure;
+use crate::timestep::report::RunCounts;
 use crate::StudyOptions;
 use capfilm::ensemble::{job_dir, run_jobs, EnsembleProgress, Job, SeedRun};
 use capfilm::error::Result;
 use capfilm::scene::{Resolved, Scene, DEFAULT_SCENE};
-use serde_json::json;
 use std::path::Path;
 use std::time::Instant;
 
@@ -187,11 +195,8 @@ pub fn scene(variant: &Variant, size: Size, seed: u64, user: &[String]) -> Resul
     Scene::from_toml_with_sets(DEFAULT_SCENE, "data/scenes/mono-100nm.toml", &sets)?.resolve()
 }
 
-/// z above which a difference counts as resolved beyond the seed spread.
-pub const Z_RESOLVED: f64 = 3.0;
-
 /// Run the study into `out`.
-pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
+pub fn run(out: &Path, opts: &StudyOptions) -> Result<TimestepResult> {
     let start = Instant::now();
     let size = if opts.quick { QUICK } else { FULL };
     let vars = variants(opts.quick);
@@ -222,63 +227,16 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
             .collect();
         measured.push(measure(var, runs, r, size.t_end_s)?);
     }
-    let findings = write_tables(out, &measured)?;
-    write_figures(out, size, &measured)?;
-    let wall = start.elapsed().as_secs_f64();
-    let df = 2.0 * (size.seeds as f64 - 1.0);
-    let p3 = capfilm::ensemble::student_t_two_sided_p(Z_RESOLVED, df);
-    write_report(
-        out,
-        opts,
-        size,
-        &measured,
-        (
-            results.len(),
-            results.iter().filter(|r| r.reused).count(),
-            results.iter().map(|r| r.wall_s()).sum::<f64>(),
-        ),
-        wall,
-        &findings,
-        (df, p3),
-    )?;
-    let Findings {
-        flagged,
-        comparisons,
-        ..
-    } = findings;
-    let verlet_pair = |a: &str, b: &str| -> Option<serde_json::Value> {
-        let ma = measured.iter().find(|m| m.variant.name == a)?;
-        let mb = measured.iter().find(|m| m.variant.name == b)?;
-        Some(json!({
-            "iof_end": [stat(ma, 2).mean, stat(mb, 2).mean],
-            "iof_end_sd": [stat(ma, 2).sd, stat(mb, 2).sd],
-            "z_iof_end": compare(ma, mb, 2).z,
-            "nbl_end": [stat(ma, 3).mean, stat(mb, 3).mean],
-            "z_nbl_end": compare(ma, mb, 3).z,
-            "z_iof_mid": compare(ma, mb, 0).z,
-            "z_nbl_mid": compare(ma, mb, 1).z,
-        }))
+    tables::write_runs(out, &measured)?;
+    figures::write_figures(out, size, &measured)?;
+    let counts = RunCounts {
+        runs: results.len(),
+        reused: results.iter().filter(|r| r.reused).count(),
+        wall_runs_sum_s: results.iter().map(|r| r.wall_s()).sum::<f64>(),
+        wall_s: start.elapsed().as_secs_f64(),
     };
-    Ok(json!({
-        "headline": format!("{} settings × {} seeds in {:.0} s; {} observable(s) changed beyond the seed spread (z > {Z_RESOLVED}; {:.1} expected by chance)", measured.len(), size.seeds, wall, flagged.len(), comparisons as f64 * p3),
-        "wall_time_s": wall,
-        "particles": size.particles,
-        "seeds": size.seeds,
-        "t_end_s": size.t_end_s,
-        "flagged": flagged,
-        "comparisons": comparisons,
-        "expected_chance_flags": comparisons as f64 * p3,
-        "verlet_0.5_vs_1": verlet_pair("verlet-dt0.5e-10", "verlet-dt1e-10"),
-        "rosenbrock_1e-2_vs_verlet_1": verlet_pair("rosenbrock-rtol1e-2", "verlet-dt1e-10"),
-        "overdamped_1e-2_vs_verlet_1": verlet_pair("overdamped-rosenbrock-rtol1e-2", "verlet-dt1e-10"),
-        "settings": measured.iter().map(|m| json!({
-            "name": m.variant.name,
-            "family": m.variant.family,
-            "wall_s": m.wall.mean,
-            "iof_end": stat(m, 2),
-            "nbl_end": stat(m, 3),
-            "iof_start": first_value(&m.runs, "iof"),
-            "nbl_start": first_value(&m.runs, "nbl"),
-        })).collect::<Vec<_>>(),
-    }))
+    let res = report::result(opts, size, &measured, &counts)?;
+    tables::write_summary(out, &res)?;
+    report::write(out, &res)?;
+    Ok(res)
 }
