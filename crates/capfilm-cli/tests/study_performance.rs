@@ -1,12 +1,18 @@
 //! `capfilm study performance --quick`: the files it writes and the
 //! non-timing facts it measures (no timing assertions: the machine is
-//! shared). Plus: the Verlet step loop does not allocate between neighbour
+//! shared), read from `summary.json` and `performance.json` and checked
+//! against the study's named limits. Plus: the Verlet step loop does not allocate between neighbour
 //! rebuilds (counting allocator).
 
 mod common;
 
 use capfilm::init::clustered::clustered_state;
 use capfilm::simulation::Simulation;
+use capfilm_studies::performance::limits::{
+    ADAPTIVE_TARGET, DT_REF, FLOOR_TARGET, GIVE_UP, LAMMPS_TARGET, MAIN_JOB_TARGET_S, MATCH_SDS,
+    SD_FLOOR, STABILITY_MARGIN,
+};
+use capfilm_studies::performance::REFERENCE_SEEDS;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -40,6 +46,10 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+fn f(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
 #[test]
 fn quick_study_writes_its_outputs_and_checks_the_lists() {
     let d = common::tmp();
@@ -56,6 +66,7 @@ fn quick_study_writes_its_outputs_and_checks_the_lists() {
     for f in [
         "REPORT.md",
         "summary.json",
+        "performance.json",
         "methods.csv",
         "scaling.csv",
         "delaunay_staleness.csv",
@@ -69,28 +80,96 @@ fn quick_study_writes_its_outputs_and_checks_the_lists() {
         assert!(len > 0, "{f} missing or empty");
     }
     assert!(!out.join(".runs").exists(), "scratch runs left behind");
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    let p = s["scaling_exponent"].as_f64().unwrap();
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join(f)).unwrap()).unwrap()
+    };
+    let s = read("summary.json");
+    let r = read("performance.json");
+    // the headline figures: --json prints summary.json, and performance.json
+    // holds them at its top level
+    let printed: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(printed, s);
+    for (k, v) in s.as_object().unwrap() {
+        assert_eq!(&r[k], v, "performance.json {k}");
+    }
+    let p = f(&s["scaling_exponent"]);
     assert!(p.is_finite(), "growth exponent {p}");
     // the short-range list is exact: no in-range pair missing at any step
     assert_eq!(s["short_list_missing_pairs"].as_u64(), Some(0));
     assert!(s["short_list_in_range_pairs"].as_u64().unwrap() > 0);
     assert_eq!(s["short_list_steps"].as_u64(), Some(200));
-    assert_eq!(s["reference"]["seeds"].as_u64(), Some(4));
+    assert_eq!(s["reference"]["seeds"].as_u64(), Some(REFERENCE_SEEDS));
+    assert_eq!(f(&s["reference"]["dt_s"]), DT_REF);
     assert!(s["fastest"]["label"].as_str().is_some());
-    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
-    for section in [
-        "## Headline",
-        "(a) Methods",
-        "(b) Scaling",
-        "(c) Time split",
-        "(d) Peak memory",
-        "(e) Neighbour lists",
-        "(f) What limits",
+    // the limits the report states are the named constants
+    let l = &r["limits"];
+    for (k, c) in [
+        ("lammps_target", LAMMPS_TARGET),
+        ("floor_target", FLOOR_TARGET),
+        ("adaptive_target", ADAPTIVE_TARGET),
+        ("main_job_target_s", MAIN_JOB_TARGET_S),
+        ("match_sds", MATCH_SDS),
+        ("sd_floor", SD_FLOOR),
+        ("give_up", GIVE_UP),
+        ("stability_margin", STABILITY_MARGIN),
     ] {
-        assert!(report.contains(section), "REPORT.md lacks {section}");
+        assert_eq!(f(&l[k]), c, "limits.{k}");
     }
+    // the targets are judged against them
+    let ref_wall = f(&s["reference"]["wall_s"]);
+    let lm = &s["lammps"];
+    assert_eq!(r["targets"]["main_job_met"], ref_wall < MAIN_JOB_TARGET_S);
+    assert_eq!(
+        r["targets"]["floor_met"],
+        f(&lm["floor"]["ratio"]) <= FLOOR_TARGET
+    );
+    assert_eq!(
+        lm["single_met"],
+        lm["capfilm_vs_lammps_1_1"]
+            .as_f64()
+            .is_some_and(|x| x >= LAMMPS_TARGET)
+    );
+    match r["adaptive"].as_object() {
+        Some(a) => assert_eq!(
+            r["targets"]["adaptive_met"],
+            f(&a["speedup"]) >= ADAPTIVE_TARGET
+        ),
+        None => assert_eq!(r["targets"]["adaptive_met"], false),
+    }
+    // a run matches exactly when its IOF and NBL lie within MATCH_SDS sd of
+    // the reference seeds; a fixed step is eligible within the margin
+    let (iof, nbl) = (
+        &s["reference"]["iof_mean_sd"],
+        &s["reference"]["nbl_mean_sd"],
+    );
+    let within =
+        |x: f64, m: &serde_json::Value| (x - f(&m[0])).abs() <= MATCH_SDS * f(&m[1]).max(SD_FLOOR);
+    let methods = r["methods"].as_array().unwrap();
+    assert!(
+        methods.len() >= REFERENCE_SEEDS as usize + 3,
+        "{} runs",
+        methods.len()
+    );
+    for m in methods {
+        if let Some(ok) = m["matches"].as_bool() {
+            assert_eq!(
+                ok,
+                within(f(&m["iof"]), iof) && within(f(&m["nbl"]), nbl),
+                "{m}"
+            );
+        }
+        if let Some(x) = m["stability"].as_f64() {
+            assert_eq!(m["eligible"], x <= STABILITY_MARGIN, "{m}");
+        }
+    }
+    // the time split of seed 1 adds up to at most its wall time
+    let pct: f64 = r["time_split"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| f(&t["pct"]))
+        .sum();
+    assert!(pct > 0.0 && pct <= 100.0 + 1e-9, "time split {pct} %");
     // every method row of the CSV has the full set of columns
     let csv = std::fs::read_to_string(out.join("methods.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();

@@ -58,7 +58,7 @@ pub fn run_study(name: &str, out: &Path, opts: &StudyOptions) -> Result<serde_js
         "work-precision" => work_precision::run(out, opts),
         "stability" => stability::run(out, opts).and_then(|r| r.summary_json()),
         "timestep" => timestep::run(out, opts).and_then(|r| r.summary_json()),
-        "performance" => performance::run(out, opts),
+        "performance" => performance::run(out, opts).and_then(|r| r.summary_json()),
         other => Err(Error::Input(format!(
             "unknown study '{other}' (allowed: {})",
             STUDIES.join(", ")

@@ -10,6 +10,7 @@
 //! `capfilm run` of the scene (`run::run`, outputs included), timed in this
 //! process, one after another.
 
+use crate::performance::limits::{MATCH_SDS, SD_FLOOR};
 use capfilm::ensemble::{mean_sd, median};
 use capfilm::error::{Error, Result};
 use capfilm::init::clustered::paper_scene;
@@ -72,9 +73,7 @@ pub fn stability_number(r: &Resolved, label: &str, h: f64) -> Option<f64> {
     }
 }
 
-/// A fixed step is eligible as a default only with a margin below the
-/// method's stability limit 2 on the stiffest pair law.
-pub const STABILITY_MARGIN: f64 = 1.5;
+pub use crate::performance::limits::STABILITY_MARGIN;
 
 /// The candidates of the study.
 pub fn candidates(quick: bool) -> Vec<Candidate> {
@@ -294,10 +293,10 @@ impl Reference {
         })
     }
 
-    /// Final IOF and NBL both within mean ± 2 sd of the reference seeds
-    /// (an sd of zero — identical seeds — is replaced by 1e-3).
+    /// Final IOF and NBL both within mean ± `MATCH_SDS` sd of the reference
+    /// seeds (an sd of zero — identical seeds — is replaced by `SD_FLOOR`).
     pub fn matches(&self, iof: f64, nbl: f64) -> bool {
-        let ok = |x: f64, (m, s): (f64, f64)| (x - m).abs() <= 2.0 * s.max(1e-3);
+        let ok = |x: f64, (m, s): (f64, f64)| (x - m).abs() <= MATCH_SDS * s.max(SD_FLOOR);
         ok(iof, self.iof) && ok(nbl, self.nbl)
     }
 }

@@ -11,43 +11,40 @@
 //! solvers. Wall times are measured in this process, one run after another;
 //! on a shared machine they carry the load of the moment (stated in the
 //! report with the load average). The CSVs and figures are written by
-//! `outputs`, `REPORT.md` by `report`.
+//! `outputs`; the typed result (`result`, written as `performance.json`,
+//! its headline figures as `summary.json`) is assembled by `report` and
+//! rendered into REPORT.md from `REPORT.md.j2` (docs/DESIGN.md §13); the
+//! targets and thresholds are in `limits`.
 
 pub mod floor;
 pub mod lammps;
+pub mod limits;
 pub mod methods;
 pub mod neighbors;
 pub mod outputs;
 pub mod report;
+pub mod result;
 pub mod scaling;
-pub mod targets;
 
+pub use result::PerformanceResult;
+
+use crate::performance::limits::{DT_REF, GIVE_UP, SD_FLOOR, SEED_AGREE_SES};
 use crate::performance::methods::{
     adaptive_diagnostics, candidates, scene_for, stiffest, timed_run, walk_ladder,
     AdaptiveDiagnostics, Reference, RunResult,
 };
 use crate::performance::neighbors::{delaunay_staleness, short_list_exactness, DelaunayStaleness};
 use crate::performance::outputs::write_outputs;
-use crate::performance::report::write_report;
+use crate::performance::report::{Inputs, Setup};
 use crate::performance::scaling::{scaling_point, vm_hwm_kb, ScalingPoint};
 use crate::report::{loglog_fit, sci};
 use crate::StudyOptions;
 use capfilm::ensemble::mean_sd;
 use capfilm::error::{Error, Result};
-use serde_json::json;
 use std::path::Path;
 
-/// LAMMPS's particle-steps/s on 1 rank, measured side by side in this run
-/// (`lammps_bench`, headline key "lammps"); None without LAMMPS.
-pub(super) fn lammps_ps(h: &serde_json::Value) -> Option<f64> {
-    h["lammps"]["configs"].as_array()?.iter().find_map(|c| {
-        (c["code"] == "LAMMPS" && c["ranks"] == 1 && c["threads"] == 1)
-            .then(|| c["particle_steps_per_s"].as_f64())
-            .flatten()
-    })
-}
-/// Reference step of the paper.
-const DT_REF: f64 = 1e-10;
+/// Seeds of the reference run (and of the fastest method's validation).
+pub const REFERENCE_SEEDS: u64 = 4;
 
 fn load_average() -> String {
     std::fs::read_to_string("/proc/loadavg")
@@ -63,8 +60,8 @@ fn progress(msg: &str) {
     eprintln!("study performance: {msg}");
 }
 
-/// Run the study into `out`; returns its headline figures.
-pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
+/// Run the study into `out`; returns its typed result.
+pub fn run(out: &Path, opts: &StudyOptions) -> Result<PerformanceResult> {
     let quick = opts.quick;
     let load_before = load_average();
     let threads = rayon::current_num_threads();
@@ -73,7 +70,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     } else {
         (2000usize, 1e-5, 1e-7)
     };
-    let seeds: u64 = 4;
+    let seeds = REFERENCE_SEEDS;
     let mut common: Vec<String> = vec![
         format!("output.t_end_s={t_end:e}"),
         format!("output.interval_s={interval:e}"),
@@ -124,8 +121,8 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
             capfilm::ensemble::median(&mut w)
         }
     };
-    // a rung 3× slower than the reference cannot win: tighter rungs are skipped
-    let give_up = 3.0 * ref_wall;
+    // a rung GIVE_UP× slower than the reference cannot win: tighter rungs are skipped
+    let give_up = GIVE_UP * ref_wall;
     let mut ladder_runs: Vec<RunResult> = Vec::new();
     for c in candidates(quick) {
         let mut log = |r: &RunResult| {
@@ -198,13 +195,14 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
             .map(|r| r.wall_s.unwrap_or(0.0))
             .collect::<Vec<_>>(),
     );
-    // seed means agree within 2 standard errors of their difference
+    // seed means agree within SEED_AGREE_SES standard errors of their difference
     let k = fs_ok.len().max(1) as f64;
     let se =
         |a: (f64, f64), b: (f64, f64)| (a.1 * a.1 / reference.seeds as f64 + b.1 * b.1 / k).sqrt();
     let seed_means_agree = (fs_iof.0 - reference.iof.0).abs()
-        <= 2.0 * se(reference.iof, fs_iof).max(1e-3)
-        && (fs_nbl.0 - reference.nbl.0).abs() <= 2.0 * se(reference.nbl, fs_nbl).max(1e-3);
+        <= SEED_AGREE_SES * se(reference.iof, fs_iof).max(SD_FLOOR)
+        && (fs_nbl.0 - reference.nbl.0).abs()
+            <= SEED_AGREE_SES * se(reference.nbl, fs_nbl).max(SD_FLOOR);
     let hwm_methods = vm_hwm_kb();
 
     // (f) what limits the adaptive solvers: diagnostics on the early phase,
@@ -314,9 +312,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
         &diags,
     )?;
     // LAMMPS side by side and the per-step floor, in this run (LAMMPS.md)
-    let side = crate::performance::lammps::side_by_side::run(out, opts)?;
-    let ref_ps = n as f64 * ref1.steps as f64 / ref_wall;
-    let ratio = ref_wall / fastest.wall_s.unwrap_or(ref_wall);
+    let side = crate::performance::lammps::side_by_side::measure(out, opts)?;
     let adaptive_best = ladder_runs
         .iter()
         .filter(|r| {
@@ -330,59 +326,37 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
                 .unwrap_or(f64::MAX)
                 .total_cmp(&b.wall_s.unwrap_or(f64::MAX))
         });
-    let headline = json!({
-        "n": n,
-        "t_end_s": t_end,
-        "threads": threads,
-        "load_average_before": load_before,
-        "load_average_after": load_average(),
-        "reference": {
-            "method": "verlet", "dynamics": "inertial", "dt_s": DT_REF,
-            "wall_s": ref_wall, "steps": ref1.steps,
-            "particle_steps_per_s": ref_ps,
-            "vs_lammps": side["lammps"]["capfilm_vs_lammps_1_1"],
-            "seeds": reference.seeds,
-            "iof_mean_sd": [reference.iof.0, reference.iof.1],
-            "nbl_mean_sd": [reference.nbl.0, reference.nbl.1],
-            "time_split_s": ref1.split,
+    let stiffest_k = stiffest(&scene_for(n, &common, &[], "dt_s", DT_REF, 1)?).0;
+    let res = report::result(
+        Setup {
+            n,
+            t_end_s: t_end,
+            coverage: if quick { 0.2 } else { 0.05 },
+            threads,
+            quick,
+            load_before,
+            load_after: load_average(),
         },
-        "fastest": {
-            "label": fastest.label, "knob": fastest.knob, "value": fastest.value,
-            "wall_s": fastest.wall_s, "ratio_vs_reference": ratio,
-            "seed_mean_iof": fs_iof.0, "seed_mean_nbl": fs_nbl.0,
-            "seed_means_agree": seed_means_agree,
+        Inputs {
+            reference: &reference,
+            reference_runs: &reference_runs,
+            ref_wall,
+            ladder: &ladder_runs,
+            fastest: &fastest,
+            fastest_seeds: &fastest_seeds,
+            fs: (fs_iof, fs_nbl, fs_wall, seed_means_agree),
+            best_adaptive: adaptive_best,
+            diags: &diags,
+            scaling: &scaling,
+            exponent,
+            stiffest: stiffest_k,
+            hwm_methods,
+            exact: &exact,
+            stale: &stale,
+            figures,
+            lammps: side,
         },
-        "best_adaptive": adaptive_best.map(|r| json!({
-            "label": r.label, "rtol": r.value, "wall_s": r.wall_s,
-            "ratio_vs_reference": ref_wall / r.wall_s.unwrap_or(f64::NAN),
-        })),
-        "scaling_exponent": exponent,
-        "stiffest_pair_law_n_m": stiffest(&scene_for(n, &common, &[], "dt_s", DT_REF, 1)?).0,
-        "scaling": scaling,
-        "peak_memory_kb_after_methods": hwm_methods,
-        "short_list_missing_pairs": exact.missing,
-        "short_list_in_range_pairs": exact.in_range_pairs,
-        "short_list_steps": exact.steps,
-        "delaunay_staleness": stale,
-        "figures": figures,
-        "lammps": side["lammps"],
-    });
-    capfilm::output::summary::write_json(&out.join("summary.json"), &headline)?;
-    write_report(
-        out,
-        &headline,
-        &reference,
-        &reference_runs,
-        &ladder_runs,
-        &fastest,
-        &fastest_seeds,
-        (fs_iof, fs_nbl, fs_wall, seed_means_agree),
-        &scaling,
-        exponent,
-        &exact,
-        &stale,
-        &diags,
-        quick,
     )?;
-    Ok(headline)
+    report::write(out, &res)?;
+    Ok(res)
 }

@@ -32,6 +32,7 @@
 //! evaluates it exactly as LAMMPS does, and the force check compares
 //! LAMMPS against that and against capfilm's laws with the stated bound.
 
+pub mod result;
 pub mod side_by_side;
 
 use capfilm::error::{Error, Result};

@@ -13,25 +13,34 @@
 //! capfilm's `run` code path (set-up, steps, the scene's 20 outputs with
 //! structure analysis, final files) in this process.
 //!
-//! Writes `LAMMPS.md`, `lammps.csv`, `lammps.json` and the generated LAMMPS
-//! input, data file and table (`lammps/in.capfilm`, `capfilm.data`,
-//! `capfilm.table`) into the study directory. Without LAMMPS the
-//! report says so and how to install it, and the capfilm and floor parts
-//! still run.
+//! Writes `LAMMPS.md` (rendered from `LAMMPS.md.j2` with the typed
+//! [`LammpsResult`], docs/DESIGN.md §13), `lammps.csv`, `lammps.json` (the
+//! result) and the generated LAMMPS input, data file and table
+//! (`lammps/in.capfilm`, `capfilm.data`, `capfilm.table`) into the study
+//! directory. Without LAMMPS the report says so and how to install it, and
+//! the capfilm and floor parts still run.
 
 use crate::performance::floor::{Floor, FloorTiming, FLOOR_N};
+use crate::performance::lammps::result::{Anchor, LammpsResult};
 use crate::performance::lammps::{AnchorScene, Lammps, CUTOFF_M, INSTALL_HINT, LAMMPS_WHEEL};
+use crate::performance::limits::{FLOOR_TARGET, LAMMPS_BEST_TARGET, LAMMPS_TARGET};
+use crate::performance::result::Limits;
 use crate::performance::scaling::scaling_point;
 use crate::StudyOptions;
 use capfilm::ensemble::median;
 use capfilm::error::{Error, Result};
 use capfilm::init::clustered::paper_scene;
+use capfilm::output::atomic::write_atomic;
 use capfilm::run;
 use serde::Serialize;
-use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
+
+/// LAMMPS.md's template (Markdown with MiniJinja tags).
+pub const TEMPLATE: &str = include_str!("LAMMPS.md.j2");
+/// The one-line headline (`capfilm study performance --lammps` prints it).
+pub const HEADLINE: &str = include_str!("headline.txt.j2");
 
 /// Rounds of the interleaved runs (full study).
 const REPEATS: usize = 3;
@@ -280,8 +289,14 @@ pub fn floor_compare(sets: &[String], quick: bool) -> Result<FloorCompare> {
     })
 }
 
-/// Run the side-by-side part into `out`; returns its headline figures.
+/// Run the side-by-side part into `out` (what `capfilm study performance
+/// --lammps` does); returns its headline and the whole result as JSON.
 pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
+    measure(out, opts)?.summary_json()
+}
+
+/// Run the side-by-side part into `out`; returns its typed result.
+pub fn measure(out: &Path, opts: &StudyOptions) -> Result<LammpsResult> {
     let quick = opts.quick;
     let load_before = load3();
     let (n, t_end, rounds) = if quick {
@@ -365,40 +380,67 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     let lammps_version = lammps.as_ref().map(|l| l.version.clone()).ok();
     let capfilm_version = format!("capfilm {}", env!("CARGO_PKG_VERSION"));
     let load_after = load3();
-    let h = json!({
-        "n": n,
-        "steps": steps,
-        "dt_s": r.scene.solver.dt_s,
-        "rounds": rounds,
-        "lammps": lammps_version,
-        "lammps_missing": lammps.as_ref().err(),
-        "lammps_wheel": LAMMPS_WHEEL,
-        "capfilm": capfilm_version,
-        "load_average_before": load_before,
-        "load_average_after": load_after,
-        "configs": configs,
-        "capfilm_vs_lammps_1_1": x_single,
-        "capfilm_vs_lammps_best": x_best,
-        "capfilm_1_2_threads_bit_identical": identical,
-        "table_points": anchor.table_points,
-        "cutoff_m": CUTOFF_M,
-        "floor": floor,
-    });
+    let cores = std::thread::available_parallelism().map_or(2, |c| c.get());
+    let max_load = runs.iter().map(|r| r.load1).fold(0.0, f64::max);
+    let mut res = LammpsResult {
+        n,
+        steps,
+        dt_s: r.scene.solver.dt_s,
+        rounds,
+        lammps: lammps_version,
+        lammps_missing: lammps.as_ref().err().cloned(),
+        lammps_wheel: LAMMPS_WHEEL.into(),
+        capfilm: capfilm_version,
+        load_average_before: load_before,
+        load_average_after: load_after,
+        capfilm_vs_lammps_1_1: x_single,
+        capfilm_vs_lammps_best: x_best,
+        capfilm_1_2_threads_bit_identical: identical,
+        table_points: anchor.table_points,
+        cutoff_m: CUTOFF_M,
+        headline: String::new(),
+        quick,
+        limits: Limits::new(),
+        install_hint: INSTALL_HINT.into(),
+        best_lammps_config: best(&configs, "LAMMPS").map(|c| c.config.clone()),
+        best_capfilm_config: best(&configs, "capfilm").map(|c| c.config.clone()),
+        lammps_single_particle_steps_per_s: single(&configs, "LAMMPS")
+            .and_then(|c| c.particle_steps_per_s),
+        capfilm_single_us_per_step: single(&configs, "capfilm").and_then(|c| c.us_per_step),
+        single_met: x_single.is_some_and(|x| x >= LAMMPS_TARGET),
+        best_met: x_best.is_some_and(|x| x > LAMMPS_BEST_TARGET),
+        floor_met: floor.ratio <= FLOOR_TARGET,
+        cores,
+        max_load1: max_load,
+        overloaded: max_load > cores as f64,
+        anchor: Anchor {
+            side_m: anchor.side,
+            seed: anchor.seed,
+            dt_s: anchor.dt,
+            t_end_s: anchor.dt * steps as f64,
+            zeta: anchor.zeta,
+            temperature_k: anchor.temperature_k,
+            c: anchor.c,
+            spring: anchor.spring,
+            radius_m: anchor.radius,
+            cutoff_um: CUTOFF_M * 1e6,
+            r_lo_over_r: anchor.r_lo / anchor.radius,
+            outputs: (anchor.dt * steps as f64 / 1e-7).round(),
+        },
+        configs,
+        floor,
+    };
+    res.headline = crate::template::render("headline.txt.j2", HEADLINE, &res)?
+        .trim_end()
+        .to_string();
+    // lammps.json through a JSON value: its keys sorted, as they always were
+    let h = serde_json::to_value(&res)
+        .map_err(|e| Error::Input(format!("LAMMPS side by side as JSON: {e}")))?;
     capfilm::output::summary::write_json(&out.join("lammps.json"), &h)?;
     write_csv(&out.join("lammps.csv"), &runs)?;
-    write_report(
-        &out.join("LAMMPS.md"),
-        &h,
-        &runs,
-        &configs,
-        &anchor,
-        &floor,
-        quick,
-    )?;
-    Ok(json!({
-        "headline": headline(&h),
-        "lammps": h,
-    }))
+    let md = crate::template::render("LAMMPS.md.j2", TEMPLATE, &res)?;
+    write_atomic(&out.join("LAMMPS.md"), md.as_bytes())?;
+    Ok(res)
 }
 
 fn log(t: &Timed) {
@@ -412,24 +454,6 @@ fn log(t: &Timed) {
             .as_deref()
             .map_or(String::new(), |e| format!(" ({e})"))
     ));
-}
-
-/// One line: the ratios of the side-by-side.
-pub fn headline(h: &serde_json::Value) -> String {
-    match (
-        h["capfilm_vs_lammps_1_1"].as_f64(),
-        h["capfilm_vs_lammps_best"].as_f64(),
-    ) {
-        (Some(a), Some(b)) => format!(
-            "capfilm / LAMMPS particle-steps/s: {a:.2}× at 1 thread / 1 rank, {b:.2}× at each one's best; paper step / floor {:.2}×",
-            h["floor"]["ratio"].as_f64().unwrap_or(f64::NAN)
-        ),
-        _ => format!(
-            "LAMMPS not measured ({}); paper step / floor {:.2}×",
-            h["lammps_missing"].as_str().unwrap_or("failed"),
-            h["floor"]["ratio"].as_f64().unwrap_or(f64::NAN)
-        ),
-    }
 }
 
 fn write_csv(path: &Path, runs: &[Timed]) -> Result<()> {
@@ -450,167 +474,5 @@ fn write_csv(path: &Path, runs: &[Timed]) -> Result<()> {
             r.error.as_deref().unwrap_or("").replace([',', '\n'], ";")
         );
     }
-    std::fs::write(path, t).map_err(|e| Error::io("write", path, e))
-}
-
-fn f2(x: Option<f64>) -> String {
-    x.map_or("-".into(), |v| format!("{v:.2}"))
-}
-
-fn sci(x: Option<f64>) -> String {
-    x.map_or("-".into(), |v| crate::report::sci(v, 2))
-}
-
-#[allow(clippy::too_many_arguments)]
-fn write_report(
-    path: &Path,
-    h: &serde_json::Value,
-    runs: &[Timed],
-    configs: &[Config],
-    a: &AnchorScene,
-    floor: &FloorCompare,
-    quick: bool,
-) -> Result<()> {
-    let mut t = String::new();
-    let n = h["n"].as_u64().unwrap_or(0);
-    let steps = h["steps"].as_u64().unwrap_or(0);
-    let _ = writeln!(
-        t,
-        "# Performance: LAMMPS side by side, and the per-step floor\n"
-    );
-    let _ = writeln!(
-        t,
-        "Measured in one run of `capfilm study performance --lammps`{} on this machine (2 cores, shared): load average before/after {} / {}. Versions: {} ({}), {}. Scene: the paper's mono 100 nm system, N = {n} at coverage 0.05 (box side {:.4e} m), capfilm's own random initial positions (seed {}), Δt = {:e} s, {steps} steps (t_end = {} s). Each configuration ran {} time(s), interleaved round by round; the tables give medians.\n",
-        if quick { " --quick" } else { "" },
-        h["load_average_before"].as_str().unwrap_or("?"),
-        h["load_average_after"].as_str().unwrap_or("?"),
-        h["lammps"].as_str().unwrap_or("LAMMPS not installed"),
-        LAMMPS_WHEEL,
-        h["capfilm"].as_str().unwrap_or("capfilm"),
-        a.side,
-        a.seed,
-        a.dt,
-        crate::report::sci(a.dt * steps as f64, 1),
-        h["rounds"].as_u64().unwrap_or(0),
-    );
-    let _ = writeln!(t, "## Side by side\n");
-    if let Some(e) = h["lammps_missing"].as_str() {
-        let _ = writeln!(
-            t,
-            "**LAMMPS is not installed here** ({e}), so this section has no LAMMPS numbers. To install it: {INSTALL_HINT}; then rerun `capfilm study performance --lammps`.\n"
-        );
-    }
-    let _ = writeln!(
-        t,
-        "| code | configuration | runs | wall (s), median | LAMMPS loop time (s) | µs/step | particle-steps/s |\n| --- | --- | --- | --- | --- | --- | --- |"
-    );
-    for c in configs {
-        let _ = writeln!(
-            t,
-            "| {} | {} | {} | {} | {} | {} | {} |",
-            c.code,
-            c.config,
-            c.runs,
-            f2(c.wall_s),
-            f2(c.loop_s),
-            c.us_per_step.map_or("-".into(), |v| format!("{v:.1}")),
-            sci(c.particle_steps_per_s)
-        );
-    }
-    let _ = writeln!(t);
-    let x1 = h["capfilm_vs_lammps_1_1"].as_f64();
-    let xb = h["capfilm_vs_lammps_best"].as_f64();
-    if let (Some(x1), Some(xb)) = (x1, xb) {
-        let bl = best(configs, "LAMMPS").map_or("?".into(), |c| c.config.clone());
-        let bc = best(configs, "capfilm").map_or("?".into(), |c| c.config.clone());
-        let _ = writeln!(
-            t,
-            "**capfilm / LAMMPS, particle-steps/s: {x1:.2}× at 1 thread / 1 rank each** (target ≥ 5×: {}); **{xb:.2}× at each one's best here** (capfilm {bc}, LAMMPS {bl}; target: ahead, {}).\n",
-            if x1 >= 5.0 { "met" } else { "**not met**" },
-            if xb > 1.0 { "met" } else { "**not met**" },
-        );
-    }
-    let cores = std::thread::available_parallelism().map_or(2, |c| c.get());
-    let max_load = runs.iter().map(|r| r.load1).fold(0.0, f64::max);
-    if max_load > cores as f64 {
-        let _ = writeln!(
-            t,
-            "**The 1-minute load reached {max_load:.1} on {cores} cores during these runs** (other work on the shared machine): the 2-rank and 2-thread configurations then compete for cores with other processes (MPI ranks and OpenMP threads wait for their slowest partner), so their times measure the machine's load more than the codes; the 1-rank / 1-thread ratio is the robust one.\n"
-        );
-    }
-    let _ = writeln!(
-        t,
-        "capfilm's final positions with 1 and 2 threads: {}.\n",
-        if h["capfilm_1_2_threads_bit_identical"].as_bool() == Some(true) {
-            "bit-identical in every round"
-        } else {
-            "**not bit-identical**"
-        }
-    );
-    let _ = writeln!(
-        t,
-        "Wall times are of the whole command: LAMMPS from process start to exit (reading the {}-point table and the data file included; its own loop time beside it), capfilm's `run` code path in this process (set-up, initial neighbour lists, the steps, the scene's {} outputs with structure analysis, the final files). capfilm's 2 threads are a rayon pool of 2; at N = {n} the force loop stays serial (its parallel path starts at 131072 pairs), so the two capfilm rows differ by noise only. LAMMPS's 2 OpenMP threads use the OPENMP package (`-sf omp`: `pair_style table/omp`; `fix brownian` has no OpenMP variant).\n",
-        a.table_points,
-        (a.dt * steps as f64 / 1e-7).round()
-    );
-    let _ = writeln!(t, "### What each code computes\n");
-    let _ = writeln!(
-        t,
-        "- **LAMMPS** (`lammps/in.capfilm`, generated from the scene by `performance::lammps`): 2D, `units si`, `fix brownian` (overdamped: dr = F/ζ dt + sqrt(2 k_B T/ζ) dW with Gaussian variates, ζ = 6πμR = {:.4e} kg/s, T = {} K), `pair_style table linear {}` holding F = −C/r (C = 2πγQ² = {:.4e} N·m, cut at {} µm) plus the spring k (2R − r) in overlap (k = {} N/m, R = {:e} m), 0.1 µm neighbour skin.",
-        a.zeta, a.temperature_k, a.table_points, a.c, CUTOFF_M * 1e6, a.spring, a.radius
-    );
-    let _ = writeln!(
-        t,
-        "- **capfilm** (the paper's scheme): inertial velocity Verlet at Δt = {:e} s with the pairwise damping split; 1/L capillary over the **Delaunay-screened** neighbours (not every pair within 2 µm), contact spring **and dashpot**, **lubrication**, **van der Waals**, Stokes drag, Brownian kicks; neighbour rebuilds by displacement.",
-        a.dt
-    );
-    let _ = writeln!(
-        t,
-        "- So `fix brownian` leaves out what capfilm computes beyond 1/L + spring: inertia, lubrication, the contact dashpot, vdW and the Delaunay screening. In return LAMMPS sums 1/L over every pair within 2 µm (≈ 20 neighbours per particle at coverage 0.05 against ≈ 3 screened edges): the comparison is of the cost of one step of each code's way to run this scene, not of identical arithmetic.\n"
-    );
-    let _ = writeln!(t, "### Forces: LAMMPS's table against capfilm's laws\n");
-    let _ = writeln!(
-        t,
-        "The table has N = {} nodes in r² from r_lo = {:.2} R to 2 µm (`RSQ` form, so LAMMPS uses the nodes as written), with the spring onset r = 2R on a node; r_lo lies well below R because LAMMPS's pairs do get closer than R (the unscreened 1/L sum over every pair within 2 µm squeezes clusters against the 1 N/m spring; with r_lo = R its runs stopped with \"Pair distance < table inner cutoff\" after ≈ 1650 steps). LAMMPS interpolates F/r linearly in r² between nodes; capfilm's `AnchorScene::table_force_interpolated` does the same arithmetic. The ignored test `tests/lammps.rs` (run by `.ci/run` after `scripts/lammps/install.sh`) places pairs at a few distances in LAMMPS and checks its forces against capfilm's 1/L + spring within the interpolation bound h²/8 · max|d²(F/r)/d(r²)²| · r of the bin (h the bin width in r²) plus 1e-12 relative rounding; at this N the bound is below 1e-4 of |1/L| + |spring| at every tested distance (120 nm to 1.9 µm; largest at 120 nm, 80 nm deep in overlap), and LAMMPS agrees with capfilm's arithmetic of the same interpolation to 1e-9.\n",
-        a.table_points,
-        a.r_lo / a.radius
-    );
-    let _ = writeln!(
-        t,
-        "## The per-step floor (named benchmark `benches/floor.rs`)\n"
-    );
-    let ft = &floor.floor;
-    let _ = writeln!(
-        t,
-        "Three plain loops over prepared arrays (`performance::floor`) on the paper scene's own pairs at N = {} (the clustered configuration of the scaling part: {} pairs, {} capillary edges, {} short-range, {} damped): the conservative force pass (1/L on the edges, spring and vdW on the short-range pairs), the pairwise damping split (geometry and the exponential of each damped pair, reused while consecutive pairs share a rate, the reverse and forward half sweeps, the drag factor), and 2N normal variates (the ziggurat on `Pcg64`, as the scheme draws them) with the kick–drift update. The paper step is the scaling part's N = {} point (300 Verlet steps on the same configuration, rebuilds included), measured interleaved with the floor.\n",
-        ft.n, ft.pairs, ft.capillary_pairs, ft.short_pairs, ft.damped_pairs, ft.n
-    );
-    let _ = writeln!(
-        t,
-        "| part | µs/step |\n| --- | --- |\n| floor: forces | {:.1} |\n| floor: damping split | {:.1} |\n| floor: noise + update | {:.1} |\n| **floor, total** (median of rounds) | **{:.1}** |\n| **paper step** (median of rounds) | **{:.1}** |\n| **paper step / floor** | **{:.2}×** (target ≤ 1.3×: {}) |\n",
-        ft.forces_us,
-        ft.damping_us,
-        ft.noise_us,
-        floor.floor_us_median,
-        floor.paper_us_median,
-        floor.ratio,
-        if floor.ratio <= 1.3 {
-            "met in this run's wall times, which vary up to 1.6× between repeats on this shared machine; the probe's instruction counts (`PROFILE.md`) decide"
-        } else {
-            "**not met**"
-        }
-    );
-    if let Some(c) = single(configs, "capfilm").and_then(|c| c.us_per_step) {
-        let _ = writeln!(
-            t,
-            "For scale: the side-by-side run costs {c:.1} µs per step with 1 thread, outputs included, but from the random start, where far fewer pairs are in contact or in lubrication range than in the clustered configuration of the floor (whose damping split covers {} damped pairs), so it is not a ratio to the floor.\n",
-            ft.damped_pairs
-        );
-    }
-    let _ = writeln!(
-        t,
-        "The floor draws 2N variates because the scheme does (one per velocity component; the issue's \"4N\" would be a scheme with separate position and velocity increments). It follows the scheme's own algorithms (exact pairwise split with the exponential reused while consecutive pairs share a rate, two half sweeps), so what it leaves out is the scheme's bookkeeping: the neighbour-rebuild check and the rebuilds, the state copies and update loops of the Verlet step, the damping cache, the noise buffer. A cheaper algorithm (fewer exponentials, skipping pairs whose rate is unchanged) could go below it.\n"
-    );
-    let _ = writeln!(t, "Every timed run is in `lammps.csv` (with the 1-minute load at its start); `lammps.json` has the medians.");
     std::fs::write(path, t).map_err(|e| Error::io("write", path, e))
 }
