@@ -10,6 +10,7 @@ mod common;
 use capfilm::init::clustered::paper_scene;
 use capfilm::init::initial_positions;
 use capfilm_studies::performance::lammps::{AnchorScene, Lammps, CUTOFF_M, INSTALL_HINT};
+use capfilm_studies::performance::limits::{FLOOR_TARGET, LAMMPS_TARGET};
 use std::path::Path;
 
 fn anchor() -> AnchorScene {
@@ -262,16 +263,6 @@ fn lammps_side_by_side_quick_writes_its_report() {
     ]);
     common::assert_success("study performance --lammps --quick", &o);
     let report = std::fs::read_to_string(out.join("LAMMPS.md")).unwrap();
-    for s in [
-        "## Side by side",
-        "### What each code computes",
-        "lubrication",
-        "Delaunay",
-        "## The per-step floor",
-        "paper step / floor",
-    ] {
-        assert!(report.contains(s), "LAMMPS.md lacks {s}");
-    }
     let h: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("lammps.json")).unwrap()).unwrap();
     assert_eq!(h["capfilm_1_2_threads_bit_identical"], true);
@@ -280,10 +271,21 @@ fn lammps_side_by_side_quick_writes_its_report() {
         let v = fl[k].as_f64().unwrap();
         assert!(v.is_finite() && v > 0.0, "floor {k} = {v}");
     }
+    // the targets as the named limits judge them, and LAMMPS.md shows the
+    // result's numbers as the template's filters format them
+    let ratio = fl["ratio"].as_f64().unwrap();
+    assert_eq!(h["floor_met"], ratio <= FLOOR_TARGET);
+    assert_eq!(h["limits"]["floor_target"].as_f64(), Some(FLOOR_TARGET));
+    assert!(report.contains(&format!("**{ratio:.2}×**")), "{report}");
+    assert!(report.contains(&format!("N = {}", h["n"])));
     if Lammps::find().is_ok() {
-        assert!(h["capfilm_vs_lammps_1_1"].as_f64().is_some_and(|x| x > 0.0));
+        let x1 = h["capfilm_vs_lammps_1_1"].as_f64().unwrap();
+        assert!(x1 > 0.0);
+        assert_eq!(h["single_met"], x1 >= LAMMPS_TARGET);
+        assert!(report.contains(&format!("{x1:.2}×")));
     } else {
-        assert!(report.contains("LAMMPS is not installed") && report.contains("install.sh"));
+        assert_eq!(h["single_met"], false);
+        assert!(report.contains(INSTALL_HINT));
     }
     assert!(
         !out.join(".lammps-runs").exists(),
@@ -329,10 +331,16 @@ fn without_lammps_the_report_says_how_to_install_it() {
     );
     common::assert_success("study performance --lammps --quick without LAMMPS", &o);
     let report = std::fs::read_to_string(out.join("LAMMPS.md")).unwrap();
-    assert!(report.contains("LAMMPS is not installed"), "{report}");
-    assert!(report.contains("scripts/lammps/install.sh"));
-    assert!(report.contains("paper step / floor"));
     let h: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("lammps.json")).unwrap()).unwrap();
     assert!(h["capfilm_vs_lammps_1_1"].is_null());
+    assert!(h["lammps"].is_null() && h["lammps_missing"].is_string());
+    // the report gives the reason and the install hint, and still the floor
+    assert!(
+        report.contains(h["lammps_missing"].as_str().unwrap()),
+        "{report}"
+    );
+    assert!(report.contains(INSTALL_HINT));
+    let ratio = h["floor"]["ratio"].as_f64().unwrap();
+    assert!(report.contains(&format!("**{ratio:.2}×**")), "{report}");
 }
