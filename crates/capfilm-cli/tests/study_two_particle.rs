@@ -2,10 +2,13 @@
 //! `data/reference/two_particle` (embedded in the library; mpmath, 30–40
 //! digits). Every run here takes milliseconds (two particles).
 
+mod common;
+
 use capfilm::scene::Method;
 use capfilm::verify::cases::{case_scene, reference_case, trajectory, EventFn};
+use capfilm_studies::two_particle::limits::{K1_L0, K1_LEVEL, RTOL, VERIFY_CRITERION};
 use capfilm_studies::two_particle::measure::{
-    inertial_gap, k1_gap, k1_sweep, k1_threshold, run_case, run_override, static_overlap, RTOL,
+    inertial_gap, k1_gap, k1_sweep, k1_threshold, run_case, run_override, static_overlap,
 };
 
 /// Case A and C contact times with the default stiff solver and dopri5 at
@@ -109,10 +112,10 @@ fn k1_sweep_is_monotone_and_one_percent_threshold_bracketed() {
             w[1].q_l0
         );
     }
-    let th = k1_threshold(&sweep, 0.01, 1e-6, &[]).unwrap();
+    let th = k1_threshold(&sweep, K1_LEVEL, K1_L0, &[]).unwrap();
     assert!(th > 0.1 && th < 0.2, "threshold {th}");
-    let (_, ta, tk) = k1_gap(Some(th / 1e-6), 1e-6, &[]).unwrap();
-    assert!(((tk / ta - 1.0) - 0.01).abs() < 1e-8);
+    let (_, ta, tk) = k1_gap(Some(th / K1_L0), K1_L0, &[]).unwrap();
+    assert!(((tk / ta - 1.0) - K1_LEVEL).abs() < 1e-8);
     // case C: the reference's ratio 4.2327 of K1 against 1/L
     let c = reference_case('C').unwrap();
     let (_, ta, tk) = k1_gap(Some(1.5e6), 2e-6, &[]).unwrap();
@@ -156,8 +159,8 @@ fn inertial_lag_matches_case_d_and_is_bracketed_by_the_series() {
     }
 }
 
-/// `verify` at rtol 1e-10 across overrides stays ≤ 1e-8 (both solvers
-/// where built).
+/// `verify` at rtol 1e-10 across overrides stays within `VERIFY_CRITERION`
+/// (1e-8; both solvers where built).
 #[test]
 fn verify_across_overrides_within_1e_8() {
     let v = |s: &[&str]| s.iter().map(|x| x.to_string()).collect::<Vec<_>>();
@@ -188,7 +191,7 @@ fn verify_across_overrides_within_1e_8() {
                 continue;
             }
             checked += 1;
-            assert!(e <= 1e-8, "{label} {name}: {e:e}");
+            assert!(e <= VERIFY_CRITERION, "{label} {name}: {e:e}");
         }
     }
     assert!(
@@ -239,4 +242,92 @@ fn trajectory_events_do_not_depend_on_output_rows() {
     let st = trajectory(&s, &[], &ev, Some(0), 1e-6).unwrap();
     let c = st.events[0].unwrap();
     assert!((c - exact).abs() < 1e-9 * exact, "{c:e} {exact:e}");
+}
+
+/// The quick study through the CLI: its `--json` figures, the typed result
+/// it writes (`two-particle.json`: the same figures and every table row)
+/// against the named limits, and the numbers its REPORT.md renders.
+#[test]
+fn quick_study_writes_its_result_and_report() {
+    let dir = common::tmp();
+    let out = dir.path().join("tp");
+    let o = common::run(&[
+        "--json",
+        "study",
+        "two-particle",
+        "--quick",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for f in [
+        "REPORT.md",
+        "two-particle.json",
+        "cases.csv",
+        "k1_gap.csv",
+        "inertial_gap.csv",
+        "verify_overrides.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let text = std::fs::read_to_string(out.join("two-particle.json")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for (k, x) in v.as_object().unwrap() {
+        assert_eq!(&r[k], x, "{k}");
+    }
+    assert_eq!(r["limits"]["rtol"].as_f64(), Some(RTOL));
+    assert_eq!(
+        r["limits"]["verify_criterion"].as_f64(),
+        Some(VERIFY_CRITERION)
+    );
+    // (a) quick: cases A, C, D with both solvers, each within 10 rtol
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 6);
+    let mut worst: f64 = 0.0;
+    for c in cases {
+        let e = c["rel_error"].as_f64().unwrap();
+        assert!(e <= 10.0 * RTOL, "{c}");
+        worst = worst.max(e);
+    }
+    assert_eq!(r["worst_case_rel_error"].as_f64(), Some(worst));
+    // (b) the threshold between the quick sweep's points 0.1 and 1
+    let th = v["k1_one_percent_q_l0"].as_f64().unwrap();
+    assert!(th > 0.1 && th < 0.2, "{th}");
+    let sweep = r["k1"]["sweep"].as_array().unwrap();
+    for p in sweep {
+        let gap = p["gap"].as_f64().unwrap();
+        let q_l0 = p["q_l0"].as_f64().unwrap();
+        assert_eq!(gap.abs() >= K1_LEVEL, q_l0 > th, "{p}");
+    }
+    let (gap, gap_ref) = (
+        v["k1_water_gap"].as_f64().unwrap(),
+        v["k1_water_gap_reference"].as_f64().unwrap(),
+    );
+    assert!(
+        (gap - gap_ref).abs() <= 1e-3 * gap_ref,
+        "{gap} vs {gap_ref}"
+    );
+    // (c) the lag at 100 nm against case D
+    let lag = r["inertial_100nm"]["gap_over_tau"].as_f64().unwrap();
+    let lag_ref = v["inertial_gap_reference_100nm"].as_f64().unwrap();
+    assert!((lag - lag_ref).abs() < 1e-9 * lag_ref, "{lag} vs {lag_ref}");
+    // (d) every override within the criterion, none listed as failing
+    let worst_override = v["worst_override_rel_error"].as_f64().unwrap();
+    assert!(worst_override <= VERIFY_CRITERION, "{worst_override}");
+    assert_eq!(r["verify_failures"].as_array().map(|a| a.len()), Some(0));
+    for o in r["verify"].as_array().unwrap() {
+        assert_eq!(o["stiff_pass"].as_bool(), Some(true), "{o}");
+        assert_eq!(o["dopri5_pass"].as_bool(), Some(true), "{o}");
+    }
+    // REPORT.md shows the result's numbers as the template formats them
+    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    for number in [
+        format!("{th:.4}"),
+        format!("{lag:.6}"),
+        format!("{worst:.1e}"),
+        format!("{VERIFY_CRITERION:e}"),
+    ] {
+        assert!(report.contains(&number), "{number} not in REPORT.md");
+    }
 }

@@ -53,7 +53,7 @@ pub fn default_out(name: &str) -> PathBuf {
 pub fn run_study(name: &str, out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     std::fs::create_dir_all(out).map_err(|e| Error::io("create the output directory", out, e))?;
     match name {
-        "two-particle" => two_particle::run(out, opts),
+        "two-particle" => two_particle::run(out, opts).and_then(|r| r.summary_json()),
         "convergence" => convergence::run(out, opts),
         "work-precision" => work_precision::run(out, opts),
         "stability" => stability::run(out, opts).and_then(|r| r.summary_json()),

@@ -17,14 +17,12 @@ use capfilm::verify::two_particle::{
     analytic_reference, dop853_cross_check, load_scene, pair_distance, stiff_reference,
 };
 
+use crate::two_particle::limits::RTOL;
 pub use crate::two_particle::overrides::{override_list, run_override, OverrideRow};
 
 /// The solvers every case is run with: the default stiff solver of the
 /// two-particle scene and the explicit Dormand–Prince 5(4).
 pub const CASE_METHODS: [Method; 2] = [Method::Rosenbrock, Method::Dopri5];
-
-/// Relative tolerance of parts (a) and (d).
-pub const RTOL: f64 = 1e-10;
 
 pub(super) fn with_method(r: &Resolved, m: Method, rtol: f64) -> Resolved {
     let mut r = r.clone();

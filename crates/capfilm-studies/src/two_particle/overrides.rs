@@ -3,7 +3,8 @@
 //! overrides (radii, filling angle, L0, capillary model, dynamics model,
 //! inverse capillary length).
 
-use crate::two_particle::measure::{with_method, CASE_METHODS, RTOL};
+use crate::two_particle::limits::RTOL;
+use crate::two_particle::measure::{with_method, CASE_METHODS};
 use capfilm::error::Result;
 use capfilm::scene::Method;
 use capfilm::verify::two_particle::{load_scene, verify};
