@@ -5,11 +5,16 @@
 //! bounds derived below. Reference data: `data/reference/two_particle`
 //! (embedded in the library).
 
+mod common;
+
 use capfilm::scene::Method;
 use capfilm::solvers::tableau::{DOPRI5, EULER, RK4};
 use capfilm_studies::convergence::deterministic::{
     adaptive_sweep, fit_asymptotic, fixed_levels, fixed_sweep, inertial_problem, k1_problem,
     overdamped_problem, rtol_grid,
+};
+use capfilm_studies::convergence::limits::{
+    N_FIT_ADAPTIVE, N_FIT_FIXED, ORDER_BAND, STAT_SE_BOUND, STRONG_ORDER, WORK_MARGIN, Z95,
 };
 use capfilm_studies::convergence::sde::{
     equipartition, msd_free, predicted_ratio, stability_function, strong_sweep,
@@ -21,9 +26,9 @@ fn fixed_order(
     inertial: bool,
     theory: f64,
 ) {
-    let s = fixed_sweep(p, m, theory, &fixed_levels(m, inertial, true), 4).unwrap();
+    let s = fixed_sweep(p, m, theory, &fixed_levels(m, inertial, true), N_FIT_FIXED).unwrap();
     assert!(
-        (s.fit.slope - theory).abs() <= 0.15,
+        (s.fit.slope - theory).abs() <= ORDER_BAND,
         "{} on {}: slope {:.3}, local {:?}",
         m.name(),
         p.name,
@@ -64,12 +69,12 @@ fn fixed_step_orders_rosenbrock() {
         Method::Rodas4,
         4.0,
         &fixed_levels(Method::Rodas4, false, false),
-        4,
+        N_FIT_FIXED,
     )
     .unwrap();
     let last = s.fit.local[s.fit.last - 1];
     assert!(
-        (last - 4.0).abs() <= 0.15,
+        (last - 4.0).abs() <= ORDER_BAND,
         "rodas4 finest local slope {last:.3}, {:?}",
         s.fit.local
     );
@@ -127,7 +132,7 @@ fn adaptive_tolerance_proportionality_and_work_exponents() {
             if inertial && m == Method::Ros3p {
                 continue;
             }
-            let s = adaptive_sweep(p, m, order, &rtol_grid(true), 4).unwrap();
+            let s = adaptive_sweep(p, m, order, &rtol_grid(true), N_FIT_ADAPTIVE).unwrap();
             checked += 1;
             if !(inertial && m == Method::Dop853) {
                 assert!(
@@ -140,7 +145,7 @@ fn adaptive_tolerance_proportionality_and_work_exponents() {
             }
             let w = -s.fit_work.slope;
             let lo = if m == Method::Dop853 {
-                order - 1.0
+                order - WORK_MARGIN
             } else {
                 order - 0.5
             };
@@ -155,7 +160,7 @@ fn adaptive_tolerance_proportionality_and_work_exponents() {
     assert_eq!(checked, 14);
 }
 
-/// Strong order 1 (additive noise). Bound ±0.15: the jackknife standard
+/// Strong order 1 (additive noise). Bound ±`ORDER_BAND` (0.15): the jackknife standard
 /// error of the slope over 20 paths is ≈ 0.05 (measured), so ±0.15 is 3 SE,
 /// and at these levels the pre-asymptotic O(h/τ) / O(h f') correction adds
 /// ≤ 0.1 (measured local slopes 1.0–1.1). The noise-free error of the same
@@ -165,7 +170,7 @@ fn adaptive_tolerance_proportionality_and_work_exponents() {
 fn strong_order_one_overdamped_heun() {
     let s = strong_sweep(false, Method::Heun, &[5, 6, 7, 8], 12, 20, 4, &[]).unwrap();
     assert!(
-        (s.slope - 1.0).abs() <= 0.15,
+        (s.slope - STRONG_ORDER).abs() <= ORDER_BAND,
         "slope {:.3} ± {:.3}, {:?}",
         s.slope,
         s.slope_se,
@@ -186,7 +191,7 @@ fn strong_order_one_overdamped_heun() {
 fn strong_order_one_inertial_verlet() {
     let s = strong_sweep(true, Method::Verlet, &[10, 11, 12], 16, 20, 3, &[]).unwrap();
     assert!(
-        (s.slope - 1.0).abs() <= 0.15,
+        (s.slope - STRONG_ORDER).abs() <= ORDER_BAND,
         "slope {:.3} ± {:.3}, {:?}",
         s.slope,
         s.slope_se,
@@ -203,8 +208,9 @@ fn strong_order_one_inertial_verlet() {
 }
 
 /// Free diffusion: |Δr|²/(4Dt_w) is χ²₂/2 (mean 1, variance 1), so the mean
-/// of n independent samples has standard error 1/sqrt(n); assert within 4
-/// standard errors (false-alarm rate 6e-5 per case) at D far from 1.
+/// of n independent samples has standard error 1/sqrt(n); assert within
+/// `STAT_SE_BOUND` = 4 standard errors (false-alarm rate 6e-5 per case) at
+/// D far from 1.
 #[test]
 fn free_diffusion_msd_is_4dt() {
     for (k, (t, mu, r)) in [
@@ -218,7 +224,7 @@ fn free_diffusion_msd_is_4dt() {
         let m = msd_free(1000, t, mu, r, 1e-9, 10, 20, 11 + k as u64, &[]).unwrap();
         let se = 1.0 / (m.samples as f64).sqrt();
         assert!(
-            (m.ratio - 1.0).abs() <= 4.0 * se,
+            (m.ratio - 1.0).abs() <= STAT_SE_BOUND * se,
             "D = {:e}: ratio {} (se {se})",
             m.d,
             m.ratio
@@ -234,8 +240,8 @@ fn free_diffusion_msd_is_4dt() {
 /// Equipartition: measured ⟨v²⟩/(k_BT/m) against the scheme's stationary
 /// variance 2x/(1 − R²) (or 1 + 3x/2 for verlet-explicit). v²/s is χ²₁
 /// (relative sd sqrt 2), so the standard error of the mean of n samples is
-/// s·sqrt(2/n); assert within 4 of them, and that the bias is resolved
-/// (the prediction is more than 4 SE away from 1).
+/// s·sqrt(2/n); assert within `STAT_SE_BOUND` (4) of them, and that the
+/// bias is resolved (the prediction is more than that away from 1).
 #[test]
 fn equipartition_matches_the_predicted_bias() {
     for (m, x) in [
@@ -247,14 +253,14 @@ fn equipartition_matches_the_predicted_bias() {
         let e = equipartition(m, x, 1000, 20, 5, &[]).unwrap();
         let se = e.predicted * (2.0 / e.samples as f64).sqrt();
         assert!(
-            (e.ratio - e.predicted).abs() <= 4.0 * se,
+            (e.ratio - e.predicted).abs() <= STAT_SE_BOUND * se,
             "{} x = {x}: {} vs {} (se {se})",
             m.name(),
             e.ratio,
             e.predicted
         );
         assert!(
-            (e.predicted - 1.0).abs() > 4.0 * se,
+            (e.predicted - 1.0).abs() > STAT_SE_BOUND * se,
             "{}: bias not resolved",
             m.name()
         );
@@ -300,4 +306,93 @@ fn fit_uses_finest_points_above_the_floor() {
     let f = fit_asymptotic(&pts, 1.2e-5, 3);
     assert!((f.slope - 2.0).abs() < 1e-12, "{f:?}");
     assert_eq!((f.first, f.last), (1, 3));
+}
+
+/// The quick study through the CLI: its `--json` figures, the typed result
+/// it writes (`convergence.json`: the same figures and every table row) and
+/// its verdicts against the named limits, and the numbers REPORT.md renders.
+#[test]
+fn quick_study_writes_its_result_and_report() {
+    let dir = common::tmp();
+    let out = dir.path().join("conv");
+    let o = common::run(&[
+        "--json",
+        "study",
+        "convergence",
+        "--quick",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for f in [
+        "REPORT.md",
+        "convergence.json",
+        "fixed_step.csv",
+        "adaptive.csv",
+        "strong.csv",
+        "msd.csv",
+        "equipartition.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let text = std::fs::read_to_string(out.join("convergence.json")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for (k, x) in v.as_object().unwrap() {
+        assert_eq!(&r[k], x, "{k}");
+    }
+    assert_eq!(v["n_fit_fixed"].as_u64(), Some(N_FIT_FIXED as u64));
+    assert_eq!(r["limits"]["order_band"].as_f64(), Some(ORDER_BAND));
+    assert_eq!(r["limits"]["z95"].as_f64(), Some(Z95));
+    // every fixed-step verdict is the band test on the fitted slope, and
+    // every departure listed is a fit outside its band
+    let num = |x: &serde_json::Value, k: &str| x[k].as_f64().unwrap_or(f64::NAN);
+    let fixed = v["fixed"].as_array().unwrap();
+    assert!(!fixed.is_empty());
+    for s in fixed {
+        let (obs, th) = (num(s, "observed"), num(s, "theory"));
+        let want = if obs.is_nan() {
+            "n/a"
+        } else if (obs - th).abs() <= ORDER_BAND {
+            "pass"
+        } else if obs > th {
+            "above"
+        } else {
+            "below"
+        };
+        assert_eq!(s["verdict"].as_str(), Some(want), "{s}");
+    }
+    for d in r["departures"].as_array().unwrap() {
+        let (obs, th) = (num(d, "observed"), num(d, "theory"));
+        if d["kind"] == "adaptive" {
+            assert!(obs < th - WORK_MARGIN, "{d}");
+        } else {
+            assert!((obs - th).abs() > ORDER_BAND, "{d}");
+        }
+    }
+    // strong order 1 and the free-diffusion MSD within the statistical bound
+    for s in v["strong"].as_array().unwrap() {
+        assert!(
+            (num(s, "observed") - STRONG_ORDER).abs() <= ORDER_BAND,
+            "{s}"
+        );
+    }
+    for m in v["msd"].as_array().unwrap() {
+        assert!(num(m, "deviation_over_se").abs() <= STAT_SE_BOUND, "{m}");
+    }
+    let eq = v["equipartition"].as_array().unwrap();
+    let zmax = eq.iter().map(|e| num(e, "z").abs()).fold(0.0, f64::max);
+    assert!(zmax <= STAT_SE_BOUND, "{zmax}");
+    assert_eq!(r["equipartition_max_abs_z"].as_f64(), Some(zmax));
+    let inside = eq.iter().filter(|e| num(e, "z").abs() <= Z95).count();
+    assert_eq!(r["equipartition_inside"].as_u64(), Some(inside as u64));
+    // REPORT.md shows the result's numbers as the template formats them
+    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    for number in [
+        format!("{zmax:.2} standard errors, {inside} of {}", eq.len()),
+        format!("{:.3}", num(&fixed[0], "observed")),
+        format!("±{ORDER_BAND}"),
+    ] {
+        assert!(report.contains(&number), "{number} not in REPORT.md");
+    }
 }

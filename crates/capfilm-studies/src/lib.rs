@@ -54,7 +54,7 @@ pub fn run_study(name: &str, out: &Path, opts: &StudyOptions) -> Result<serde_js
     std::fs::create_dir_all(out).map_err(|e| Error::io("create the output directory", out, e))?;
     match name {
         "two-particle" => two_particle::run(out, opts).and_then(|r| r.summary_json()),
-        "convergence" => convergence::run(out, opts),
+        "convergence" => convergence::run(out, opts).and_then(|r| r.summary_json()),
         "work-precision" => work_precision::run(out, opts),
         "stability" => stability::run(out, opts).and_then(|r| r.summary_json()),
         "timestep" => timestep::run(out, opts),

@@ -12,6 +12,7 @@
 //! | `x \| percent(d)` | `1.25` for 0.0125 (100 x, d decimals) | `format!("{:.d$}", 100.0 * x)` |
 //! | `x \| pct` | `+1.25 %` (signed, 2 decimals) | `format!("{:+.2} %", 100.0 * x)` |
 //! | `x \| exp(d)` | `1.23e-10` (d decimals; 0 as `0.00e0`) | `format!("{:.d$e}", x)` |
+//! | `x \| signed(d)` | `+1.25`, `-0.50` (sign always, d decimals) | `format!("{:+.d$}", x)` |
 //! | `x \| num` | `0.4`, `1`, `1e-10` (shortest round-trip) | `format!("{x}")` / `{x:e}` for sci=true |
 //!
 //! Blocks (`{% ... %}`) on a line of their own leave no blank line
@@ -41,6 +42,7 @@ pub fn environment() -> Result<Environment<'static>> {
         format!("{:.*}", digits, 100.0 * x)
     });
     env.add_filter("exp", |x: f64, digits: usize| format!("{x:.digits$e}"));
+    env.add_filter("signed", |x: f64, digits: usize| format!("{x:+.digits$}"));
     env.add_filter("pct", |x: f64| format!("{:+.2} %", 100.0 * x));
     env.add_filter("num", |x: f64, exp: Option<bool>| {
         if exp.unwrap_or(false) {
@@ -72,12 +74,12 @@ mod tests {
         let ctx = serde_json::json!({ "x": x, "r": 0.012345, "k": 0.3, "z": 0.0, "one": 1.0 });
         let out = render(
             "t",
-            "{{ x|sci(3) }} {{ r|fixed(2) }} {{ r|percent(1) }} {{ r|pct }} {{ k|num }} {{ z|sci(3) }} {{ one|num }} {{ x|num(true) }} {{ x|exp(4) }} {{ z|exp(2) }}",
+            "{{ x|sci(3) }} {{ r|fixed(2) }} {{ r|percent(1) }} {{ r|pct }} {{ k|num }} {{ z|sci(3) }} {{ one|num }} {{ x|num(true) }} {{ x|exp(4) }} {{ z|exp(2) }} {{ k|signed(2) }}",
             &ctx,
         )
         .unwrap();
         let want = format!(
-            "{} {:.2} {:.1} {:+.2} % {} 0 {} {:e} {:.4e} {:.2e}",
+            "{} {:.2} {:.1} {:+.2} % {} 0 {} {:e} {:.4e} {:.2e} {:+.2}",
             crate::report::sci(x, 3),
             0.012345,
             100.0 * 0.012345,
@@ -86,7 +88,8 @@ mod tests {
             1.0,
             x,
             x,
-            0.0
+            0.0,
+            0.3
         );
         assert_eq!(out, want);
         assert_eq!(out.split(' ').next(), Some("4.38e-11"));

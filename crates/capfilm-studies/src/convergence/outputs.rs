@@ -1,78 +1,13 @@
-//! Tables, figures and `REPORT.md` of `capfilm study convergence`.
+//! CSV tables and SVG figures of `capfilm study convergence` (the report
+//! is `report.rs` and `REPORT.md.j2`).
 
 use crate::convergence::deterministic::Sweep;
-use crate::convergence::{Results, N_FIT_ADAPTIVE, N_FIT_FIXED};
-use crate::report::sci;
+use crate::convergence::limits::STAT_SE_BOUND;
+use crate::convergence::measure::Results;
 use capfilm::error::Result;
 use capfilm::output::plots::{line_chart, panels, Axis, Panel, Series};
 use capfilm::verify::cases::{cell, write_text_table};
-use serde_json::json;
 use std::path::Path;
-
-/// Verdict on an observed order against theory (±0.15 for the fits).
-fn verdict(observed: f64, theory: f64, tol: f64) -> &'static str {
-    if observed.is_nan() {
-        "n/a"
-    } else if (observed - theory).abs() <= tol {
-        "✓"
-    } else if observed > theory {
-        "above"
-    } else {
-        "✗ below"
-    }
-}
-
-fn fixed_rows(sweeps: &[Sweep]) -> Vec<Vec<String>> {
-    sweeps
-        .iter()
-        .map(|s| {
-            let f = &s.fit;
-            vec![
-                s.problem.into(),
-                s.method.name().into(),
-                format!("{}", s.theory),
-                format!("{:.3}", f.slope),
-                format!(
-                    "Δt = {} … {} ({} points)",
-                    sci(s.points[f.first].x, 3),
-                    sci(s.points[f.last].x, 3),
-                    f.last + 1 - f.first
-                ),
-                f.local
-                    .iter()
-                    .map(|x| format!("{x:.2}"))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                verdict(f.slope, s.theory, 0.15).into(),
-            ]
-        })
-        .collect()
-}
-
-fn adaptive_rows(sweeps: &[Sweep]) -> Vec<Vec<String>> {
-    sweeps
-        .iter()
-        .map(|s| {
-            let (f, w) = (&s.fit, &s.fit_work);
-            vec![
-                s.problem.into(),
-                s.method.name().into(),
-                format!("{}", s.theory),
-                format!("{:.3}", f.slope),
-                format!("{:.3}", -w.slope),
-                format!(
-                    "rtol = {} … {}",
-                    sci(s.points[f.first].x, 1),
-                    sci(s.points[f.last].x, 1)
-                ),
-                format!(
-                    "{} … {}",
-                    s.points[w.first].f_evals, s.points[w.last].f_evals
-                ),
-            ]
-        })
-        .collect()
-}
 
 fn sweep_series(sweeps: &[Sweep], problem: &str, work: bool) -> Vec<Series> {
     let mut v = Vec::new();
@@ -104,8 +39,8 @@ fn sweep_series(sweeps: &[Sweep], problem: &str, work: bool) -> Vec<Series> {
     v
 }
 
-/// Write the CSVs, SVGs and REPORT.md; returns the headline JSON.
-pub fn write(out: &Path, res: &Results, wall: f64) -> Result<serde_json::Value> {
+/// Write the CSVs and SVGs.
+pub fn write(out: &Path, res: &Results) -> Result<()> {
     // ---- CSV
     let mut rows = Vec::new();
     for s in &res.fixed {
@@ -335,7 +270,10 @@ pub fn write(out: &Path, res: &Results, wall: f64) -> Result<serde_json::Value> 
     for m in &res.msd {
         msd_series.push(Series::new(
             "",
-            vec![(m.d, m.ratio - 4.0 * m.se), (m.d, m.ratio + 4.0 * m.se)],
+            vec![
+                (m.d, m.ratio - STAT_SE_BOUND * m.se),
+                (m.d, m.ratio + STAT_SE_BOUND * m.se),
+            ],
         ));
     }
     line_chart(
@@ -394,42 +332,5 @@ pub fn write(out: &Path, res: &Results, wall: f64) -> Result<serde_json::Value> 
         panels(&out.join("equipartition.svg"), "Equipartition bias of free inertial particles: measured against the schemes' stationary variance", &ps, 3)?;
     }
 
-    // ---- report
-    crate::convergence::report::report(
-        out,
-        res,
-        wall,
-        &fixed_rows(&res.fixed),
-        &adaptive_rows(&res.adaptive),
-    )
-}
-
-/// Headline JSON of the study.
-pub fn headline(res: &Results, wall: f64) -> serde_json::Value {
-    let fixed: Vec<_> = res
-        .fixed
-        .iter()
-        .map(|s| json!({"problem": s.problem, "method": s.method.name(), "theory": s.theory, "observed": s.fit.slope}))
-        .collect();
-    let adaptive: Vec<_> = res
-        .adaptive
-        .iter()
-        .map(|s| json!({"problem": s.problem, "method": s.method.name(), "order": s.theory, "slope_rtol": s.fit.slope, "order_from_work": -s.fit_work.slope}))
-        .collect();
-    let strong: Vec<_> = res
-        .strong
-        .iter()
-        .map(|s| json!({"model": s.model, "method": s.method.name(), "observed": s.slope, "se": s.slope_se}))
-        .collect();
-    json!({
-        "wall_s": wall,
-        "fixed": fixed,
-        "adaptive": adaptive,
-        "strong": strong,
-        "msd": res.msd.iter().map(|m| json!({"D": m.d, "ratio": m.ratio, "se": m.se})).collect::<Vec<_>>(),
-        "equipartition": res.equipartition.iter().map(|e| json!({"method": e.method.name(), "x": e.x, "ratio": e.ratio, "ci": e.ci, "predicted": e.predicted})).collect::<Vec<_>>(),
-        "unavailable_methods": Vec::<&str>::new(),
-        "n_fit_fixed": N_FIT_FIXED,
-        "n_fit_adaptive": N_FIT_ADAPTIVE,
-    })
+    Ok(())
 }

@@ -12,6 +12,7 @@
 //!   ⟨v²⟩ = k_BT/m per component (inertial) against the closed-form
 //!   stationary variance of each scheme at finite h/τ.
 
+use crate::convergence::limits::Z95;
 use crate::report::loglog_fit;
 use capfilm::error::Result;
 use capfilm::forces::brownian::K_B;
@@ -169,7 +170,7 @@ pub fn strong_sweep(
         let m = errs.iter().map(|e| e[k]).sum::<f64>() / np;
         let var = errs.iter().map(|e| (e[k] - m).powi(2)).sum::<f64>() / (np - 1.0).max(1.0);
         out.mean[k] = m;
-        out.ci[k] = 1.96 * (var / np).sqrt();
+        out.ci[k] = Z95 * (var / np).sqrt();
     }
     let first = levels.len().saturating_sub(n_fit.max(2));
     out.fit_first = first;
@@ -397,6 +398,6 @@ pub fn equipartition(
     let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (cnt - 1.0);
     out.samples = vals.len();
     out.ratio = mean;
-    out.ci = 1.96 * (var / cnt).sqrt();
+    out.ci = Z95 * (var / cnt).sqrt();
     Ok(out)
 }
