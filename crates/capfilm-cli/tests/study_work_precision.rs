@@ -5,6 +5,7 @@
 mod common;
 
 use capfilm::scene::Method;
+use capfilm_studies::work_precision::limits::{ROUND_OFF, TARGETS, TIMING_NOISE};
 use capfilm_studies::work_precision::problems;
 use capfilm_studies::work_precision::runner::{measure, Algo, Point, Timing};
 use capfilm_studies::work_precision::summary::local_slope;
@@ -174,9 +175,13 @@ fn dense_output_quality() {
     assert!(d8.error_dense > 10.0 * d8.error, "{d8:?}");
 }
 
-/// The quick study through the CLI: files and JSON figures.
+/// The quick study through the CLI: files, its `--json` figures, the typed
+/// result it writes (`work-precision.json`: the same figures, every ranking
+/// and method row) against the CSV and the named limits, and the numbers its
+/// REPORT.md renders. Which method wins is timing: only its consistency is
+/// checked.
 #[test]
-fn quick_study_writes_its_report() {
+fn quick_study_writes_its_result_and_report() {
     let dir = common::tmp();
     let out = dir.path().join("wp");
     let o = common::run(&[
@@ -192,6 +197,7 @@ fn quick_study_writes_its_report() {
     assert!(v["points"].as_u64().unwrap() > 100, "{v}");
     for f in [
         "REPORT.md",
+        "work-precision.json",
         "work_precision.csv",
         "work_precision_time.svg",
         "work_precision_fevals.svg",
@@ -201,5 +207,79 @@ fn quick_study_writes_its_report() {
     let csv = std::fs::read_to_string(out.join("work_precision.csv")).unwrap();
     for m in ["rosenbrock", "rodas4", "ode_solvers-dop853", "verlet"] {
         assert!(csv.contains(&format!(",{m},")), "{m} rows missing");
+    }
+    let text = std::fs::read_to_string(out.join("work-precision.json")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for (k, x) in v.as_object().unwrap() {
+        assert_eq!(&r[k], x, "{k}");
+    }
+    let targets: Vec<f64> = r["limits"]["targets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_f64().unwrap())
+        .collect();
+    assert_eq!(targets, TARGETS);
+    assert_eq!(r["limits"]["round_off"].as_f64(), Some(ROUND_OFF));
+    // the CSV's usable rows: (problem, method) → errors
+    let mut rd = csv::Reader::from_reader(csv.as_bytes());
+    let head = rd.headers().unwrap().clone();
+    let col = |n: &str| head.iter().position(|h| h == n).unwrap();
+    let (cp, cm, ce, cs) = (col("problem"), col("method"), col("error"), col("status"));
+    let rows: Vec<csv::StringRecord> = rd.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len() as u64, v["points"].as_u64().unwrap());
+    let sections = r["sections"].as_array().unwrap();
+    assert_eq!(sections.len(), v["problems"].as_array().unwrap().len());
+    for sec in sections {
+        let key = sec["key"].as_str().unwrap();
+        // smallest error of each method row = the CSV's over its usable rows
+        for m in sec["methods"].as_array().unwrap() {
+            let name = m["method"].as_str().unwrap();
+            let errs: Vec<f64> = rows
+                .iter()
+                .filter(|x| &x[cp] == key && &x[cm] == name && &x[cs] == "ok")
+                .map(|x| x[ce].parse::<f64>().unwrap())
+                .filter(|e| e.is_finite())
+                .collect();
+            assert_eq!(m["runs_ok"].as_u64(), Some(errs.len() as u64), "{m}");
+            let best = errs.iter().cloned().fold(f64::INFINITY, f64::min);
+            assert_eq!(
+                m["smallest_error"].as_f64(),
+                best.is_finite().then_some(best)
+            );
+            assert_eq!(m["to_targets"].as_array().unwrap().len(), TARGETS.len());
+        }
+        // each ranking: cheapest first, a tie exactly when within TIMING_NOISE
+        let rankings = sec["rankings"].as_array().unwrap();
+        assert_eq!(rankings.len(), TARGETS.len());
+        for rk in rankings {
+            if rk["winner"].is_null() {
+                continue;
+            }
+            let next = rk["next"].as_array().unwrap();
+            let ratios: Vec<f64> = next.iter().map(|e| e["ratio"].as_f64().unwrap()).collect();
+            assert!(ratios.windows(2).all(|w| w[0] <= w[1]), "{rk}");
+            assert!(ratios.iter().all(|&x| x >= 1.0), "{rk}");
+            let tie = ratios.first().is_some_and(|&x| x < TIMING_NOISE);
+            assert_eq!(!rk["tie"].is_null(), tie, "{rk}");
+        }
+    }
+    // REPORT.md shows the result's numbers as the template formats them
+    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    let stiff = &r["conclusions"]["contact_stiff"]["dopri5_f_evals"];
+    let lo_hi = format!("{}–{} f-evaluations", stiff[0], stiff[1]);
+    assert!(report.contains(&lo_hi), "{lo_hi} not in REPORT.md");
+    for sec in sections {
+        for m in sec["methods"].as_array().unwrap() {
+            if let Some(e) = m["smallest_error"].as_f64() {
+                let cell = format!(
+                    "| `{}` | {}/{} | {e:.1e} |",
+                    m["method"].as_str().unwrap(),
+                    m["runs_ok"],
+                    m["runs"]
+                );
+                assert!(report.contains(&cell), "{cell} not in REPORT.md");
+            }
+        }
     }
 }

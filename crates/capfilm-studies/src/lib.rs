@@ -55,7 +55,7 @@ pub fn run_study(name: &str, out: &Path, opts: &StudyOptions) -> Result<serde_js
     match name {
         "two-particle" => two_particle::run(out, opts).and_then(|r| r.summary_json()),
         "convergence" => convergence::run(out, opts).and_then(|r| r.summary_json()),
-        "work-precision" => work_precision::run(out, opts),
+        "work-precision" => work_precision::run(out, opts).and_then(|r| r.summary_json()),
         "stability" => stability::run(out, opts).and_then(|r| r.summary_json()),
         "timestep" => timestep::run(out, opts),
         "performance" => performance::run(out, opts),

@@ -13,6 +13,7 @@
 //! | `x \| pct` | `+1.25 %` (signed, 2 decimals) | `format!("{:+.2} %", 100.0 * x)` |
 //! | `x \| exp(d)` | `1.23e-10` (d decimals; 0 as `0.00e0`) | `format!("{:.d$e}", x)` |
 //! | `x \| signed(d)` | `+1.25`, `-0.50` (sign always, d decimals) | `format!("{:+.d$}", x)` |
+//! | `x \| duration` | `12 µs`, `3.4 ms`, `1.25 s` (a wall time, unit by size) | [`duration`] |
 //! | `x \| num` | `0.4`, `1`, `1e-10` (shortest round-trip) | `format!("{x}")` / `{x:e}` for sci=true |
 //!
 //! Blocks (`{% ... %}`) on a line of their own leave no blank line
@@ -43,6 +44,7 @@ pub fn environment() -> Result<Environment<'static>> {
     });
     env.add_filter("exp", |x: f64, digits: usize| format!("{x:.digits$e}"));
     env.add_filter("signed", |x: f64, digits: usize| format!("{x:+.digits$}"));
+    env.add_filter("duration", duration);
     env.add_filter("pct", |x: f64| format!("{:+.2} %", 100.0 * x));
     env.add_filter("num", |x: f64, exp: Option<bool>| {
         if exp.unwrap_or(false) {
@@ -52,6 +54,17 @@ pub fn environment() -> Result<Environment<'static>> {
         }
     });
     Ok(env)
+}
+
+/// A wall time in µs, ms or s (`12 µs`, `3.4 ms`, `1.25 s`).
+pub fn duration(t: f64) -> String {
+    if t < 1e-3 {
+        format!("{:.0} µs", t * 1e6)
+    } else if t < 1.0 {
+        format!("{:.1} ms", t * 1e3)
+    } else {
+        format!("{t:.2} s")
+    }
 }
 
 /// Render the template `source` (named `name` in error messages) with `ctx`.
@@ -93,5 +106,12 @@ mod tests {
         );
         assert_eq!(out, want);
         assert_eq!(out.split(' ').next(), Some("4.38e-11"));
+        let t = render(
+            "t",
+            "{{ a|duration }}, {{ b|duration }}, {{ c|duration }}",
+            &serde_json::json!({ "a": 1.2e-5, "b": 3.4e-3, "c": 1.25 }),
+        )
+        .unwrap();
+        assert_eq!(t, "12 µs, 3.4 ms, 1.25 s");
     }
 }

@@ -6,8 +6,8 @@
 //! restart from the enclosing step's start) and from ode_solvers' dense
 //! output; time from runs that store step ends only.
 
+use crate::work_precision::point::{max_rel, Algo, Point, Timing};
 use crate::work_precision::problems::{distance, Measure, Problem};
-use crate::work_precision::runner::{max_rel, Algo, Point, Timing};
 use capfilm::error::{Error, Result};
 use capfilm::solvers::OdeSystem;
 use std::cell::RefCell;

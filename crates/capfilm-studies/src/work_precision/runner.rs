@@ -4,86 +4,26 @@
 //! wall time as the minimum over several timed runs (after that first run,
 //! which also serves as the warm-up) that only integrate to t_end (same step
 //! sequence, no sampling), and the work counters. The `ode_solvers` rows
-//! are in `ode`.
+//! are in `ode`; the point and algorithm types in `point`.
 
+pub use crate::work_precision::point::{Algo, Point, Timing};
+
+use crate::work_precision::point::max_rel;
 use crate::work_precision::problems::{rms_diff, sample_separation, Measure, Problem};
 use capfilm::error::{Error, Result};
 use capfilm::scene::{Method, Resolved};
 use capfilm::simulation::Simulation;
 use capfilm::solvers::StepStats;
-use serde::Serialize;
 use std::time::Instant;
 
-/// An algorithm row: a capfilm method or an ode_solvers reference code.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Algo {
-    Native(Method),
-    OdeDopri5,
-    OdeDop853,
-}
-
-impl Algo {
-    pub fn name(self) -> String {
-        match self {
-            Algo::Native(m) => m.name().to_string(),
-            Algo::OdeDopri5 => "ode_solvers-dopri5".into(),
-            Algo::OdeDop853 => "ode_solvers-dop853".into(),
-        }
+/// The algorithms run on a problem, in table order.
+pub fn algorithms(p: &Problem) -> Vec<Algo> {
+    let mut v: Vec<Algo> = p.fixed.iter().map(|&m| Algo::Native(m)).collect();
+    v.extend(p.adaptive.iter().map(|&m| Algo::Native(m)));
+    if p.ode_solvers {
+        v.extend([Algo::OdeDopri5, Algo::OdeDop853]);
     }
-
-    /// Adaptive (varied over tolerances) or fixed step (varied over Δt).
-    pub fn is_adaptive(self) -> bool {
-        match self {
-            Algo::Native(m) => m.is_adaptive(),
-            _ => true,
-        }
-    }
-}
-
-/// One measured point.
-#[derive(Clone, Debug, Serialize)]
-pub struct Point {
-    pub problem: String,
-    pub method: String,
-    /// "rtol" or "dt_s".
-    pub param_kind: &'static str,
-    pub param: f64,
-    /// Error of the solution at the grid times as stops (NaN when the run
-    /// failed); see `Sampled`.
-    pub error: f64,
-    /// Error of the dense output on the grid.
-    pub error_dense: f64,
-    /// Minimum wall time of the timed runs, s (NaN when failed).
-    pub time_s: f64,
-    pub timed_runs: usize,
-    pub f_evals: u64,
-    pub jac_evals: u64,
-    pub factorizations: u64,
-    pub accepted: u64,
-    pub rejected: u64,
-    /// "ok" or the failure in one sentence.
-    pub status: String,
-}
-
-/// How many timed repetitions follow the first run.
-#[derive(Clone, Copy, Debug)]
-pub struct Timing {
-    pub max_reps: usize,
-}
-
-impl Timing {
-    pub(crate) fn reps(&self, first_s: f64) -> usize {
-        let by_cost = if first_s < 0.05 {
-            5
-        } else if first_s < 0.5 {
-            3
-        } else if first_s < 3.0 {
-            2
-        } else {
-            1
-        };
-        by_cost.min(self.max_reps).max(1)
-    }
+    v
 }
 
 fn configured(p: &Problem, m: Method, param: f64) -> Resolved {
@@ -123,22 +63,6 @@ fn error_of(p: &Problem, r: &Resolved) -> Result<(f64, f64)> {
     };
     let l = sample_separation(r, &p.y0, p.rebuild_threshold, p.t_end, grid)?;
     Ok((max_rel(&l.tstop, l_ref, *l0), max_rel(&l.dense, l_ref, *l0)))
-}
-
-pub(crate) fn max_rel(l: &[f64], l_ref: &[f64], l0: f64) -> f64 {
-    if l.len() != l_ref.len() {
-        return f64::NAN;
-    }
-    l.iter()
-        .zip(l_ref)
-        .map(|(a, b)| (a - b).abs() / l0)
-        .fold(0.0, |m, e| {
-            if e.is_nan() || m.is_nan() {
-                f64::NAN
-            } else {
-                m.max(e)
-            }
-        })
 }
 
 fn failed(p: &Problem, algo: Algo, param: f64, e: &Error) -> Point {
