@@ -247,10 +247,13 @@ fn quick_study_writes_its_result_and_report() {
                 m["smallest_error"].as_f64(),
                 best.is_finite().then_some(best)
             );
-            assert_eq!(m["to_targets"].as_array().unwrap().len(), TARGETS.len());
+            assert_eq!(
+                m["fastest_to_targets"].as_array().unwrap().len(),
+                TARGETS.len()
+            );
         }
         // each ranking: cheapest first, a tie exactly when within TIMING_NOISE
-        let rankings = sec["rankings"].as_array().unwrap();
+        let rankings = sec["fastest"].as_array().unwrap();
         assert_eq!(rankings.len(), TARGETS.len());
         for rk in rankings {
             if rk["winner"].is_null() {

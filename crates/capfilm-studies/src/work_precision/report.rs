@@ -99,7 +99,7 @@ fn method_rows(p: &Problem, pts: &[Point]) -> Vec<MethodRow> {
             runs_ok: good.len(),
             runs: mine.len(),
             smallest_error: best_err.is_finite().then_some(best_err),
-            to_targets: TARGETS
+            fastest_to_targets: TARGETS
                 .iter()
                 .map(|&t| {
                     cheapest(pts, p.key, &name, t).map(|q| Cost {
@@ -161,13 +161,13 @@ fn conclusions(probs: &[Problem], pts: &[Point]) -> Conclusions {
                 f.iter().copied().min().unwrap_or(0),
                 f.iter().copied().max().unwrap_or(0),
             ),
-            rodas4: r.map(cost),
-            dopri5: dp.map(cost),
-            speedup: match (r, dp) {
+            fastest_rodas4: r.map(cost),
+            fastest_dopri5: dp.map(cost),
+            fastest_speedup: match (r, dp) {
                 (Some(r), Some(dp)) => Some(dp.0 / r.0),
                 _ => None,
             },
-            loose: cheapest_at(p, pts, LOOSE_TARGET),
+            fastest_loose: cheapest_at(p, pts, LOOSE_TARGET),
         }
     });
     let contact = find("contact").and_then(|p| {
@@ -227,14 +227,14 @@ fn conclusions(probs: &[Problem], pts: &[Point]) -> Conclusions {
         };
         Many {
             title: p.title.clone(),
-            loose: cheapest_at(p, pts, LOOSE_TARGET),
-            main: cheapest_at(p, pts, MAIN_TARGET),
+            fastest_loose: cheapest_at(p, pts, LOOSE_TARGET),
+            fastest_main: cheapest_at(p, pts, MAIN_TARGET),
             dopri5_rejected: rows(pts, k, "dopri5")
                 .find(|q| (q.param / MANY_REJECTION_RTOL - 1.0).abs() < 1e-6)
                 .map(|q| (q.rejected, q.accepted + q.rejected)),
-            per_step_rosenbrock_s: per_step("rosenbrock"),
-            per_step_rodas4_s: per_step("rodas4"),
-            per_step_dopri5_s: per_step("dopri5"),
+            wall_per_step_rosenbrock_s: per_step("rosenbrock"),
+            wall_per_step_rodas4_s: per_step("rodas4"),
+            wall_per_step_dopri5_s: per_step("dopri5"),
         }
     });
     // 6. dense output
@@ -245,11 +245,11 @@ fn conclusions(probs: &[Problem], pts: &[Point]) -> Conclusions {
             error_dense: q.error_dense,
         });
     Conclusions {
-        smooth,
+        fastest_smooth: smooth,
         contact_stiff,
-        contact,
+        fastest_contact: contact,
         ros3p,
-        ode_solvers,
+        fastest_ode_solvers: ode_solvers,
         many,
         dense,
     }
@@ -270,7 +270,7 @@ pub fn result(
             key: p.key.to_string(),
             title: p.title.clone(),
             reference: p.reference.clone(),
-            rankings: TARGETS.iter().map(|&t| ranking_at(p, pts, t)).collect(),
+            fastest: TARGETS.iter().map(|&t| ranking_at(p, pts, t)).collect(),
             methods: method_rows(p, pts),
         })
         .collect();
@@ -279,7 +279,7 @@ pub fn result(
         .map(|s| ProblemWinners {
             problem: s.key.clone(),
             winners: s
-                .rankings
+                .fastest
                 .iter()
                 .filter_map(|r| {
                     r.winner.as_ref().map(|w| Winner {

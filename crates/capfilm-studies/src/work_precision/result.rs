@@ -3,8 +3,11 @@
 //! REPORT.md by the template `REPORT.md.j2` (docs/DESIGN.md §13).
 //!
 //! Which method is cheapest is decided by wall time: the winners, rankings
-//! and ratios below change from run to run on a loaded machine (the error
-//! and f-evaluation columns of `work_precision.csv` do not).
+//! and ratios change from run to run on a loaded machine (the error and
+//! f-evaluation columns of `work_precision.csv` do not). Every field chosen
+//! or computed from wall times is named `fastest*` or `wall_*`, the names
+//! `scripts/check-outputs.sh` exempts (the contract keys of `Summary` keep
+//! their names).
 
 use crate::work_precision::limits as lim;
 use serde::Serialize;
@@ -114,7 +117,8 @@ pub struct Section {
     pub key: String,
     pub title: String,
     pub reference: String,
-    pub rankings: Vec<Ranking>,
+    /// The ranking at each of `TARGETS`.
+    pub fastest: Vec<Ranking>,
     pub methods: Vec<MethodRow>,
 }
 
@@ -154,7 +158,7 @@ pub struct MethodRow {
     /// Smallest error of the usable runs (None: none usable).
     pub smallest_error: Option<f64>,
     /// Cheapest point at each of `TARGETS` (None: not reached).
-    pub to_targets: Vec<Option<Cost>>,
+    pub fastest_to_targets: Vec<Option<Cost>>,
     /// Median local slope (error against rtol, or the order in Δt).
     pub local_slope: Option<f64>,
     /// The first `FAILURES_SHOWN` failed runs.
@@ -180,11 +184,11 @@ pub struct Failure {
 /// its rows are).
 #[derive(Clone, Debug, Serialize)]
 pub struct Conclusions {
-    pub smooth: Vec<Smooth>,
+    pub fastest_smooth: Vec<Smooth>,
     pub contact_stiff: Option<ContactStiff>,
-    pub contact: Option<Contact>,
+    pub fastest_contact: Option<Contact>,
     pub ros3p: Vec<Ros3p>,
-    pub ode_solvers: Vec<OdeSolvers>,
+    pub fastest_ode_solvers: Vec<OdeSolvers>,
     pub many: Option<Many>,
     pub dense: Option<Dense>,
 }
@@ -215,12 +219,12 @@ pub struct Cheapest {
 pub struct ContactStiff {
     /// Fewest and most f-evaluations of dopri5 over its usable rows.
     pub dopri5_f_evals: (u64, u64),
-    /// rodas4 and dopri5 at `MAIN_TARGET` (both present or None).
-    pub rodas4: Option<Cost>,
-    pub dopri5: Option<Cost>,
-    /// dopri5's time over rodas4's.
-    pub speedup: Option<f64>,
-    pub loose: Option<Cheapest>,
+    /// rodas4 and dopri5 at `MAIN_TARGET`.
+    pub fastest_rodas4: Option<Cost>,
+    pub fastest_dopri5: Option<Cost>,
+    /// dopri5's time over rodas4's (when both reached it).
+    pub fastest_speedup: Option<f64>,
+    pub fastest_loose: Option<Cheapest>,
 }
 
 /// The mild contact at `MAIN_TARGET`.
@@ -256,14 +260,14 @@ pub struct OdeSolvers {
 #[derive(Clone, Debug, Serialize)]
 pub struct Many {
     pub title: String,
-    pub loose: Option<Cheapest>,
-    pub main: Option<Cheapest>,
+    pub fastest_loose: Option<Cheapest>,
+    pub fastest_main: Option<Cheapest>,
     /// dopri5 at `MANY_REJECTION_RTOL`: rejected and attempted steps.
     pub dopri5_rejected: Option<(u64, u64)>,
     /// Cheapest time per step attempt (s).
-    pub per_step_rosenbrock_s: Option<f64>,
-    pub per_step_rodas4_s: Option<f64>,
-    pub per_step_dopri5_s: Option<f64>,
+    pub wall_per_step_rosenbrock_s: Option<f64>,
+    pub wall_per_step_rodas4_s: Option<f64>,
+    pub wall_per_step_dopri5_s: Option<f64>,
 }
 
 /// dop853 on `1/L` at `DENSE_EXAMPLE_RTOL`: error at the stops and of the dense output.
