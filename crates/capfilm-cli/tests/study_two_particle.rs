@@ -8,8 +8,9 @@ use capfilm::scene::Method;
 use capfilm::verify::cases::{case_scene, reference_case, trajectory, EventFn};
 use capfilm_studies::two_particle::limits::{K1_L0, K1_LEVEL, RTOL, VERIFY_CRITERION};
 use capfilm_studies::two_particle::measure::{
-    inertial_gap, k1_gap, k1_sweep, k1_threshold, run_case, run_override, static_overlap,
+    inertial_gap, k1_gap, k1_sweep, k1_threshold, run_case, static_overlap,
 };
+use capfilm_studies::two_particle::overrides::run_override;
 
 /// Case A and C contact times with the default stiff solver and dopri5 at
 /// rtol 1e-10 to ≤ 10·rtol relative (a tolerance-proportional method over a

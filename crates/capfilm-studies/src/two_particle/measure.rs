@@ -7,8 +7,9 @@
 //!   against Gauss–Kronrod quadrature, both inside the code);
 //! - (c) the inertial − overdamped contact-time gap in units of m/ζ against
 //!   an asymptotic series in ε = (m/ζ) C / L_c²;
-//! - (d) `verify two-particle` across scene overrides
-//!   ([`crate::two_particle::overrides`], re-exported here).
+//! - (d) `verify two-particle` across scene overrides: in
+//!   [`crate::two_particle::overrides`], which uses this file's
+//!   [`with_method`] and [`CASE_METHODS`].
 
 use capfilm::error::{Error, Result};
 use capfilm::scene::{Method, Resolved};
@@ -18,7 +19,6 @@ use capfilm::verify::two_particle::{
 };
 
 use crate::two_particle::limits::RTOL;
-pub use crate::two_particle::overrides::{override_list, run_override, OverrideRow};
 
 /// The solvers every case is run with: the default stiff solver of the
 /// two-particle scene and the explicit Dormand–Prince 5(4).

@@ -25,10 +25,10 @@ pub use result::TwoParticleResult;
 
 use crate::two_particle::limits::{K1_L0, K1_LEVEL};
 use crate::two_particle::measure::{
-    inertial_gap, k1_gap, k1_sweep, k1_threshold, override_list, run_case, run_override,
-    CASE_METHODS,
+    inertial_gap, k1_gap, k1_sweep, k1_threshold, run_case, CASE_METHODS,
 };
 use crate::two_particle::outputs::{write_figures, write_tables};
+use crate::two_particle::overrides::{override_list, run_override};
 use crate::two_particle::report::Inputs;
 use crate::StudyOptions;
 use capfilm::error::Result;

@@ -1,6 +1,7 @@
 //! CSV tables and SVG figures of `capfilm study two-particle`.
 
-use crate::two_particle::measure::{CaseRun, InertialGap, K1Point, OverrideRow};
+use crate::two_particle::measure::{CaseRun, InertialGap, K1Point};
+use crate::two_particle::overrides::OverrideRow;
 use capfilm::error::Result;
 use capfilm::output::plots::{line_chart, panels, Axis, Series};
 use capfilm::verify::cases::{cell, write_text_table};

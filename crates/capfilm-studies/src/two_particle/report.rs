@@ -3,7 +3,8 @@
 //! REPORT.md from the template `REPORT.md.j2` (the prose lives there).
 
 use crate::two_particle::limits::{CASE_D_RADIUS, K1_L0, VERIFY_CRITERION};
-use crate::two_particle::measure::{CaseRun, InertialGap, K1Point, OverrideRow};
+use crate::two_particle::measure::{CaseRun, InertialGap, K1Point};
+use crate::two_particle::overrides::OverrideRow;
 use crate::two_particle::result as res;
 use crate::two_particle::result::{Limits, Summary, TwoParticleResult};
 use crate::StudyOptions;

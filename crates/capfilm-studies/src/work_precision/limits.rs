@@ -22,6 +22,10 @@ pub const FULL_REPS: usize = 5;
 /// How many runners-up a ranking line names, and failures a table cell lists.
 pub const RUNNERS_UP: usize = 3;
 pub const FAILURES_SHOWN: usize = 2;
+/// Rebuild threshold of the many-particle problem: 1 µm (skin 2 µm), so no
+/// particle moves far enough to trigger a rebuild before t_end (checked):
+/// the pair graph of t = 0 stays frozen.
+pub const MANY_THRESHOLD: f64 = 1e-6;
 /// The tolerance of the `many` row whose rejections the conclusions quote,
 /// and of the dop853 row on `1/L` whose dense-output error they quote.
 pub const MANY_REJECTION_RTOL: f64 = 1e-6;

@@ -10,6 +10,7 @@
 //! | `contact-stiff` | case E with lubrication through contact and d_min = 0.4 nm (c/m_ij ≈ 4.5e10 /s) | tight in-code run (rodas4 rtol 1e-12, else dop853 rtol 1e-13), on the case E grid | same |
 //! | `many` | 200 particles, periodic, Brownian off, every force on | tight in-code run | RMS over particles of the position difference at t_end / mean radius |
 
+use crate::work_precision::limits::MANY_THRESHOLD;
 pub use crate::work_precision::sampling::{
     contacts, distance, final_positions, rms_diff, sample_separation, Sampled,
 };
@@ -388,10 +389,6 @@ pub fn many_sets(n: usize, t_end: f64) -> Vec<String> {
         H_MIN_SET.into(),
     ]
 }
-
-/// Rebuild threshold of the many-particle problem: 1 µm (skin 2 µm), so no
-/// particle moves far enough to trigger a rebuild before t_end (checked).
-pub const MANY_THRESHOLD: f64 = 1e-6;
 
 /// The many-particle problem: `n` particles of the default scene.
 pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {

@@ -2,7 +2,7 @@
 //! reference grid (as stops and from the dense output), final positions,
 //! and the distances between solutions.
 
-use crate::work_precision::problems::MANY_THRESHOLD;
+use crate::work_precision::limits::MANY_THRESHOLD;
 use capfilm::error::Result;
 use capfilm::scene::Resolved;
 use capfilm::simulation::Simulation;
