@@ -6,7 +6,9 @@ mod common;
 
 use capfilm::scene::Method;
 use capfilm::verify::cases::{case_scene, reference_case, trajectory, EventFn};
-use capfilm_studies::two_particle::limits::{K1_L0, K1_LEVEL, RTOL, VERIFY_CRITERION};
+use capfilm_studies::two_particle::limits::{
+    CASE_D_RADIUS, K1_L0, K1_LEVEL, RTOL, VERIFY_CRITERION,
+};
 use capfilm_studies::two_particle::measure::{
     inertial_gap, k1_gap, k1_sweep, k1_threshold, run_case, static_overlap,
 };
@@ -137,7 +139,7 @@ fn inertial_lag_matches_case_d_and_is_bracketed_by_the_series() {
     let lag_ref = d
         .number("inertial_minus_overdamped_in_units_of_m_over_zeta")
         .unwrap();
-    for r in [80e-9, 100e-9, 120e-9] {
+    for r in [80e-9, CASE_D_RADIUS, 120e-9] {
         let g = inertial_gap(r, &[]).unwrap();
         assert!(
             g.series[1] < g.gap_over_tau && g.gap_over_tau < g.series[2],
@@ -148,7 +150,7 @@ fn inertial_lag_matches_case_d_and_is_bracketed_by_the_series() {
             "ode_solvers cross-check {:e}",
             g.cross_check
         );
-        if (r - 100e-9).abs() < 1e-15 {
+        if (r - CASE_D_RADIUS).abs() < 1e-15 {
             // the lag is a difference of two times 60× larger than itself:
             // 1e-13 relative in t gives ~1e-11 in the lag
             assert!(

@@ -23,7 +23,7 @@ pub mod result;
 
 pub use result::TwoParticleResult;
 
-use crate::two_particle::limits::{K1_L0, K1_LEVEL};
+use crate::two_particle::limits::{CASE_D_RADIUS, K1_L0, K1_LEVEL};
 use crate::two_particle::measure::{
     inertial_gap, k1_gap, k1_sweep, k1_threshold, run_case, CASE_METHODS,
 };
@@ -72,7 +72,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<TwoParticleResult> {
     let gap_w = tk_w / ta_w - 1.0;
     let t_b = start.elapsed().as_secs_f64() - t_a;
     // (c)
-    let radii: Vec<f64> = vec![80e-9, 100e-9, 120e-9];
+    let radii: Vec<f64> = vec![80e-9, CASE_D_RADIUS, 120e-9];
     let gaps = radii
         .iter()
         .map(|&r| inertial_gap(r, sets))
