@@ -11,7 +11,9 @@
 //! | `x \| fixed(d)` | `12.35` (d decimals) | `format!("{:.d$}", x)` |
 //! | `x \| percent(d)` | `1.25` for 0.0125 (100 x, d decimals) | `format!("{:.d$}", 100.0 * x)` |
 //! | `x \| pct` | `+1.25 %` (signed, 2 decimals) | `format!("{:+.2} %", 100.0 * x)` |
-//! | `x \| signed(d)` | `+0.0125` (sign always, d decimals) | `format!("{:+.d$}", x)` |
+//! | `x \| exp(d)` | `1.23e-10` (d decimals; 0 as `0.00e0`) | `format!("{:.d$e}", x)` |
+//! | `x \| signed(d)` | `+1.25`, `-0.50` (sign always, d decimals) | `format!("{:+.d$}", x)` |
+//! | `x \| duration` | `12 µs`, `3.4 ms`, `1.25 s` (a wall time, unit by size) | [`duration`] |
 //! | `x \| num` | `0.4`, `1`, `1e-10` (shortest round-trip) | `format!("{x}")` / `{x:e}` for sci=true |
 //!
 //! Blocks (`{% ... %}`) on a line of their own leave no blank line
@@ -40,8 +42,10 @@ pub fn environment() -> Result<Environment<'static>> {
     env.add_filter("percent", |x: f64, digits: usize| {
         format!("{:.*}", digits, 100.0 * x)
     });
-    env.add_filter("pct", |x: f64| format!("{:+.2} %", 100.0 * x));
+    env.add_filter("exp", |x: f64, digits: usize| format!("{x:.digits$e}"));
     env.add_filter("signed", |x: f64, digits: usize| format!("{x:+.digits$}"));
+    env.add_filter("duration", duration);
+    env.add_filter("pct", |x: f64| format!("{:+.2} %", 100.0 * x));
     env.add_filter("num", |x: f64, exp: Option<bool>| {
         if exp.unwrap_or(false) {
             format!("{x:e}")
@@ -50,6 +54,17 @@ pub fn environment() -> Result<Environment<'static>> {
         }
     });
     Ok(env)
+}
+
+/// A wall time in µs, ms or s (`12 µs`, `3.4 ms`, `1.25 s`).
+pub fn duration(t: f64) -> String {
+    if t < 1e-3 {
+        format!("{:.0} µs", t * 1e6)
+    } else if t < 1.0 {
+        format!("{:.1} ms", t * 1e3)
+    } else {
+        format!("{t:.2} s")
+    }
 }
 
 /// Render the template `source` (named `name` in error messages) with `ctx`.
@@ -72,12 +87,12 @@ mod tests {
         let ctx = serde_json::json!({ "x": x, "r": 0.012345, "k": 0.3, "z": 0.0, "one": 1.0 });
         let out = render(
             "t",
-            "{{ x|sci(3) }} {{ r|fixed(2) }} {{ r|percent(1) }} {{ r|pct }} {{ k|num }} {{ z|sci(3) }} {{ one|num }} {{ x|num(true) }} {{ r|signed(3) }}",
+            "{{ x|sci(3) }} {{ r|fixed(2) }} {{ r|percent(1) }} {{ r|pct }} {{ k|num }} {{ z|sci(3) }} {{ one|num }} {{ x|num(true) }} {{ x|exp(4) }} {{ z|exp(2) }} {{ k|signed(2) }}",
             &ctx,
         )
         .unwrap();
         let want = format!(
-            "{} {:.2} {:.1} {:+.2} % {} 0 {} {:e} {:+.3}",
+            "{} {:.2} {:.1} {:+.2} % {} 0 {} {:e} {:.4e} {:.2e} {:+.2}",
             crate::report::sci(x, 3),
             0.012345,
             100.0 * 0.012345,
@@ -85,9 +100,18 @@ mod tests {
             0.3,
             1.0,
             x,
-            0.012345
+            x,
+            0.0,
+            0.3
         );
         assert_eq!(out, want);
         assert_eq!(out.split(' ').next(), Some("4.38e-11"));
+        let t = render(
+            "t",
+            "{{ a|duration }}, {{ b|duration }}, {{ c|duration }}",
+            &serde_json::json!({ "a": 1.2e-5, "b": 3.4e-3, "c": 1.25 }),
+        )
+        .unwrap();
+        assert_eq!(t, "12 µs, 3.4 ms, 1.25 s");
     }
 }
