@@ -41,7 +41,9 @@ exempt_sub = ("wall", "per_step_us", "particle_steps_per_s", "time_split", "load
               "fastest", "best_adaptive", "vs_lammps", "scaling_exponent", "peak_memory",
               "lammps", "floor", "loop_s", "_us")
 exempt_exact = {"setup_s", "us_per_step", "ns_per_particle_step", "forces_s", "rebuild_s",
-                "noise_s", "time_s", "timed_runs"}
+                "noise_s", "time_s", "timed_runs",
+                # work-precision.json: its --json keys chosen or measured by wall time
+                "headline", "winners", "seconds"}
 def is_exempt(k):
     k = k.lower()
     return k in exempt_exact or any(e in k for e in exempt_sub)
