@@ -299,12 +299,6 @@ fn dispatch(cli: Cli) -> Result<()> {
                         choices.capillary,
                         choices.method
                     );
-                    if r.scene.capillary.enabled {
-                        out!(
-                            "# capillary pairs: Delaunay edges, screening = {}",
-                            capfilm::setup::screening_name(&r)
-                        );
-                    }
                     for n in &choices.notes {
                         out!("# {n}");
                     }

@@ -5,13 +5,18 @@
 
 use crate::dynamics::ParticleSystem;
 use crate::error::{Error, Result};
+use crate::forces::capillary::taper::{
+    HALF_BOX_TAPER_FRACTION, JACOBIAN_REACH_DIAMETERS, NEAR_REACH_DIAMETERS, NEAR_TAPER_FRACTION,
+    TAPER_FRACTION,
+};
+use crate::forces::capillary::{FarField, Taper};
 use crate::forces::{
     capillary, contact, vertical, Capillary, CapillaryForm, Contact, ForceField, Lubrication, Vdw,
 };
 use crate::init::initial_positions;
 use crate::neighbors::Screening;
 use crate::scene::{
-    CapillaryModel, DynamicsModel, JacobianChoice, Method, Resolved, ScreeningSpec,
+    CandidatesSpec, CapillaryModel, DynamicsModel, JacobianChoice, Method, Resolved, ScreeningSpec,
 };
 use crate::solvers::erk::Erk;
 use crate::solvers::rosenbrock::{Rosenbrock, Scheme};
@@ -92,11 +97,15 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             return Err(Error::Scene("capillary.model = \"bessel\" needs q > 0 (liquid.gravity_m_s2 > 0 or capillary.inverse_capillary_length_per_m)".into()));
         }
         let sin_phi = s.capillary.filling_angle_deg.to_radians().sin();
+        let (taper, far) = capillary_pairs(r, &bbox, particles.max_radius())?;
+        notes.push(candidates_description(r));
         ff.capillary = Some(Capillary {
             two_pi_gamma: 2.0 * std::f64::consts::PI * gamma,
             q,
             charge: r.radii.iter().map(|&rad| rad * sin_phi).collect(),
             form,
+            taper,
+            far,
         });
         cap_name = match form {
             CapillaryForm::Bessel => "bessel",
@@ -195,6 +204,86 @@ pub fn screening_name(r: &Resolved) -> &'static str {
         ScreeningSpec::None => "none",
         ScreeningSpec::Gabriel => "gabriel",
         ScreeningSpec::LineOfSight => "line-of-sight",
+    }
+}
+
+/// The taper and far field of the scene's capillary candidate set
+/// (`capillary.neighbors`, docs/DESIGN.md §15), with the checks that need
+/// the box and the radii.
+fn capillary_pairs(
+    r: &Resolved,
+    bbox: &SimBox,
+    r_max: f64,
+) -> Result<(Option<Taper>, Option<FarField>)> {
+    let c = &r.scene.capillary;
+    let half_box = 0.5 * r.side;
+    Ok(match c.neighbors {
+        CandidatesSpec::Delaunay => (None, None),
+        CandidatesSpec::Cutoff => {
+            let t = Taper::at(c.cutoff_m, TAPER_FRACTION);
+            let least = 2.0 * r_max / (1.0 - TAPER_FRACTION);
+            if t.r_in < 2.0 * r_max {
+                return Err(Error::Scene(format!(
+                    "capillary.cutoff_m = {:e} is out of range: must be ≥ 2 R_max / (1 − {TAPER_FRACTION}) = {least:.4e} m, so that touching pairs feel the untapered force",
+                    c.cutoff_m
+                )));
+            }
+            if bbox.is_periodic() && c.cutoff_m > half_box {
+                return Err(Error::Scene(format!(
+                    "capillary.cutoff_m = {:e} is out of range: must be ≤ half the periodic box side, {half_box:.4e} m (minimum image)",
+                    c.cutoff_m
+                )));
+            }
+            (Some(t), None)
+        }
+        CandidatesSpec::All => {
+            let near = Taper::at(NEAR_REACH_DIAMETERS * 2.0 * r_max, NEAR_TAPER_FRACTION);
+            let half = bbox
+                .is_periodic()
+                .then(|| Taper::at(half_box, HALF_BOX_TAPER_FRACTION));
+            if let Some(h) = half {
+                if h.r_in < near.r_out {
+                    return Err(Error::Scene(format!(
+                        "box.side_m = {:e} is too small for capillary.neighbors = \"all\": (1 − {HALF_BOX_TAPER_FRACTION}) × half the side must be ≥ the near reach {NEAR_REACH_DIAMETERS} × 2 R_max = {:.4e} m",
+                        r.side, near.r_out
+                    )));
+                }
+            }
+            (
+                Some(near),
+                Some(FarField {
+                    theta: c.tree_theta,
+                    near,
+                    half,
+                }),
+            )
+        }
+    })
+}
+
+/// One line naming the capillary candidate set and screening rule
+/// (`scene show`, `summary.json` notes).
+pub fn candidates_description(r: &Resolved) -> String {
+    let c = &r.scene.capillary;
+    let rule = screening_name(r);
+    match c.neighbors {
+        CandidatesSpec::Delaunay => {
+            format!("capillary pairs: Delaunay edges (capillary.neighbors = \"delaunay\"), screening = {rule}")
+        }
+        CandidatesSpec::Cutoff => format!(
+            "capillary pairs: every pair closer than capillary.cutoff_m = {:e} m (cell list), the force tapered (C¹) from {:e} m, screening = {rule}; pairs beyond {JACOBIAN_REACH_DIAMETERS} × 2 R_max at a build are left out of the Jacobian",
+            c.cutoff_m,
+            (1.0 - TAPER_FRACTION) * c.cutoff_m
+        ),
+        CandidatesSpec::All => format!(
+            "capillary pairs: all pairs (pairwise superposition, screening = {rule}); within {NEAR_REACH_DIAMETERS} × 2 R_max summed directly, beyond by a Barnes–Hut tree (θ = {}){}",
+            c.tree_theta,
+            if r.scene.bbox.boundary == crate::system::Boundary::Periodic {
+                format!("; periodic images: the force tapered (C¹) over the last {} of half the box side", HALF_BOX_TAPER_FRACTION)
+            } else {
+                String::new()
+            }
+        ),
     }
 }
 

@@ -5,6 +5,7 @@
 //! blocks of the force field.
 
 use super::ParticleSystem;
+use crate::neighbors::pairlist::JACOBIAN_SKIP;
 use crate::scene::DynamicsModel;
 use crate::solvers::{Jacobian, JacobianKind};
 use crate::system::as_points;
@@ -17,7 +18,21 @@ impl ParticleSystem {
         let Some(keep) = self.jac_pending.take() else {
             return false;
         };
-        let pairs = &self.pairs.pairs;
+        // `neighbors = "cutoff" | "all"`: the pairs flagged JACOBIAN_SKIP
+        // are left out of the pattern (docs/DESIGN.md §15)
+        self.jac_kept = self.pairs.has_jacobian_skips().then(|| {
+            (0..self.pairs.len() as u32)
+                .filter(|&k| self.pairs.flags[k as usize] & JACOBIAN_SKIP == 0)
+                .collect()
+        });
+        let kept_pairs: Vec<[u32; 2]>;
+        let pairs = match &self.jac_kept {
+            None => &self.pairs.pairs,
+            Some(kept) => {
+                kept_pairs = kept.iter().map(|&k| self.pairs.pairs[k as usize]).collect();
+                &kept_pairs
+            }
+        };
         let kept = keep
             && !self.jac_pairs.is_empty()
             && map_into(
@@ -122,10 +137,13 @@ impl ParticleSystem {
             jac.kx[off..off + 8].copy_from_slice(&[0.0; 8]);
             jac.kv[off..off + 8].copy_from_slice(&[0.0; 8]);
         }
-        for (k, &[i, j]) in self.pairs.pairs.iter().enumerate() {
+        let count = self.jac_kept.as_ref().map_or(self.pairs.len(), Vec::len);
+        for m in 0..count {
+            let k = self.jac_kept.as_ref().map_or(m, |kept| kept[m] as usize);
+            let [i, j] = self.pairs.pairs[k];
             let b = &self.blocks[k];
             let (i, j) = (i as usize, j as usize);
-            let off = 4 * n + 8 * self.jac_slot[k] as usize;
+            let off = 4 * n + 8 * self.jac_slot[m] as usize;
             for e in 0..4 {
                 // ∂F_i/∂x_j = K, ∂F_j/∂x_i = K, ∂F_i/∂x_i = ∂F_j/∂x_j = −K
                 jac.kx[off + e] = b.k[e];

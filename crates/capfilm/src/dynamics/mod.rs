@@ -64,6 +64,9 @@ pub struct ParticleSystem {
     jac_absent: Vec<u32>,
     /// `Some(keep)` when the pairs changed since the pattern was settled.
     jac_pending: Option<bool>,
+    /// Indices of the pairs in the Jacobian when some are flagged
+    /// `JACOBIAN_SKIP` (`None`: every pair).
+    jac_kept: Option<Vec<u32>>,
     /// The damping-split constants lag behind `pairs`.
     damp_stale: bool,
     pub timing: SysTiming,
@@ -104,6 +107,7 @@ impl ParticleSystem {
             jac_slot: Vec::new(),
             jac_absent: Vec::new(),
             jac_pending: None,
+            jac_kept: None,
             damp_stale: false,
             timing: SysTiming::default(),
             consts: Vec::new(),

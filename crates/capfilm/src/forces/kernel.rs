@@ -45,6 +45,8 @@ struct Law {
     cap: bool,
     bessel: bool,
     q: f64,
+    /// `neighbors = "cutoff" | "all"`: the C¹ taper of the capillary force.
+    taper: Option<capillary::Taper>,
     contact: Option<Contact>,
     vdw: Option<Vdw>,
     lub: Option<Lubrication>,
@@ -57,6 +59,7 @@ impl Law {
             cap: cap.is_some(),
             bessel: cap.is_some_and(|c| c.form == super::CapillaryForm::Bessel),
             q: cap.map_or(0.0, |c| c.q),
+            taper: cap.and_then(|c| c.taper),
             contact: ff.contact,
             vdw: ff.vdw,
             lub: ff.lubrication,
@@ -79,11 +82,15 @@ impl Law {
     ) -> f64 {
         let mut s = 0.0;
         if self.cap && flags & CAPILLARY != 0 {
-            s += w * if BES {
+            let mut f = if BES {
                 capillary::force_bessel(c.capillary, self.q, l)
             } else {
                 capillary::force_asymptotic(c.capillary, inv_l)
             };
+            if let Some(t) = &self.taper {
+                f *= t.value(l);
+            }
+            s += w * f;
         }
         if flags & SHORT != 0 {
             let gap = l - c.rsum;
@@ -285,6 +292,17 @@ impl ForceField {
             self.eval_two_pass(p, bbox, pl, consts, x, v, out, buf, true);
         } else {
             self.eval_fused(p, bbox, pl, consts, x, v, out);
+        }
+        self.add_far_field(bbox, x, out);
+    }
+
+    /// `neighbors = "all"`: add the Barnes–Hut far field of the capillary
+    /// force (`capillary/far_field.rs`); nothing otherwise.
+    pub fn add_far_field(&self, bbox: &SimBox, x: &[[f64; 2]], out: &mut [[f64; 2]]) {
+        if let Some(c) = &self.capillary {
+            if let Some(far) = &c.far {
+                far.add(x, &c.charge, c.two_pi_gamma, c.form, c.q, bbox, out);
+            }
         }
     }
 

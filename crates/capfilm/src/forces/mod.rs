@@ -26,8 +26,9 @@ pub mod vertical;
 #[cfg(test)]
 mod tests_kernel;
 
+use crate::neighbors::pairlist::JACOBIAN_SKIP;
 use crate::neighbors::pairlist::{PairList, CAPILLARY, SHORT};
-use crate::neighbors::rebuild::PairRanges;
+use crate::neighbors::rebuild::{Candidates, PairRanges};
 use crate::system::{Particles, SimBox};
 use rayon::prelude::*;
 
@@ -110,10 +111,20 @@ impl ForceField {
 
     /// What the neighbour rebuilder needs of the field, for particles `p`.
     pub fn pair_ranges(&self, p: &Particles) -> PairRanges {
+        // a tapered capillary force has cut-off candidates (its r_out);
+        // Delaunay candidates otherwise
+        let candidates = match self.capillary.as_ref().and_then(|c| c.taper) {
+            Some(t) => Candidates::Cutoff {
+                reach: t.r_out,
+                jacobian_reach: capillary::taper::JACOBIAN_REACH_DIAMETERS * 2.0 * p.max_radius(),
+            },
+            None => Candidates::Delaunay,
+        };
         PairRanges {
             capillary: self.capillary.is_some(),
             short_range: self.has_short_range(),
             short_gap: self.short_range_gap(0.5 * p.max_radius()),
+            candidates,
         }
     }
 
@@ -212,6 +223,10 @@ impl ForceField {
     ) {
         out.resize(pl.pairs.len(), PairBlocks::default());
         let block = |k: usize, b: &mut PairBlocks| {
+            if pl.flags[k] & JACOBIAN_SKIP != 0 {
+                *b = PairBlocks::default();
+                return;
+            }
             let [i, j] = pl.pairs[k];
             let (i, j) = (i as usize, j as usize);
             let r = bbox.delta(x[i], x[j]);

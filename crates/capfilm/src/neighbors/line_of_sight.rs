@@ -62,7 +62,6 @@
 //! the list: the candidate set is complete between rebuilds.
 
 use crate::system::{round_even, SimBox};
-use std::collections::HashMap;
 
 /// Candidate occluders of each capillary pair of a pair list, CSR by pair
 /// index (pairs without the capillary flag have none).
@@ -102,53 +101,99 @@ impl Occluders {
             return Occluders { start, occ };
         }
         let per = bbox.is_periodic();
-        // Cell side ≥ reach; periodic: an integer number of cells per side.
-        let (cell, ncell) = if per {
-            let n = ((bbox.side / reach).floor() as i64).max(1);
-            (bbox.side / n as f64, n)
+        // A flat grid of cells of side ≥ reach (periodic: an integer number
+        // per side; open: over the bounding box of the points), counting
+        // sorted; each pair visits the cells of its segment's bounding box
+        // grown by `reach`, then keeps the centres within `reach`.
+        let finite = |p: &[f64; 2]| p[0].is_finite() && p[1].is_finite();
+        let (cell, origin, dims) = if per {
+            let n = ((bbox.side / reach).floor() as i64).clamp(1, 1 << 12);
+            (bbox.side / n as f64, [0.0, 0.0], [n, n])
         } else {
-            (reach, 0)
-        };
-        let key = |p: [f64; 2]| -> (i64, i64) {
-            let p = if per { bbox.wrap(p) } else { p };
-            let (mut a, mut b) = ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64);
-            if per {
-                a = a.rem_euclid(ncell);
-                b = b.rem_euclid(ncell);
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for p in x.iter().filter(|p| finite(p)) {
+                for a in 0..2 {
+                    lo[a] = lo[a].min(p[a]);
+                    hi[a] = hi[a].max(p[a]);
+                }
             }
-            (a, b)
+            if lo[0] > hi[0] {
+                lo = [0.0; 2];
+                hi = [0.0; 2];
+            }
+            // at most ~4N cells
+            let cap = (2.0 * (x.len() as f64).sqrt()).ceil().max(1.0);
+            let cell = reach.max((hi[0] - lo[0]) / cap).max((hi[1] - lo[1]) / cap);
+            let nx = ((hi[0] - lo[0]) / cell).floor() as i64 + 1;
+            let ny = ((hi[1] - lo[1]) / cell).floor() as i64 + 1;
+            (cell, lo, [nx, ny])
         };
-        let mut grid: HashMap<(i64, i64), Vec<u32>> = HashMap::new();
-        for (k, &p) in x.iter().enumerate() {
-            grid.entry(key(p)).or_default().push(k as u32);
+        let coord = |v: f64, a: usize| -> i64 { ((v - origin[a]) / cell).floor() as i64 };
+        let slot = |p: [f64; 2]| -> Option<usize> {
+            if !finite(&p) {
+                return None;
+            }
+            let p = if per { bbox.wrap(p) } else { p };
+            let a = coord(p[0], 0).clamp(0, dims[0] - 1);
+            let b = coord(p[1], 1).clamp(0, dims[1] - 1);
+            Some((b * dims[0] + a) as usize)
+        };
+        let ncells = (dims[0] * dims[1]) as usize;
+        let mut cstart = vec![0u32; ncells + 1];
+        let slots: Vec<Option<usize>> = x.iter().map(|&p| slot(p)).collect();
+        for c in slots.iter().flatten() {
+            cstart[c + 1] += 1;
+        }
+        for c in 0..ncells {
+            cstart[c + 1] += cstart[c];
+        }
+        let mut fill = cstart.clone();
+        let mut ids = vec![0u32; cstart[ncells] as usize];
+        for (k, c) in slots.iter().enumerate() {
+            if let Some(c) = c {
+                ids[fill[*c] as usize] = k as u32;
+                fill[*c] += 1;
+            }
         }
         let mut cand: Vec<u32> = Vec::new();
         for (k, &[i, j]) in pairs.iter().enumerate() {
             if is_cap(k) {
                 let (iu, ju) = (i as usize, j as usize);
-                let pi = x[iu];
+                let pi = if per { bbox.wrap(x[iu]) } else { x[iu] };
                 let d = bbox.delta(pi, x[ju]);
                 let l = d[0].hypot(d[1]);
-                let steps = (l / cell).ceil() as usize + 1;
                 cand.clear();
-                for s in 0..=steps {
-                    let f = (s as f64 / steps as f64).min(1.0);
-                    let (ca, cb) = key([pi[0] + f * d[0], pi[1] + f * d[1]]);
-                    for da in -2..=2 {
-                        for db in -2..=2 {
-                            let (mut a, mut b) = (ca + da, cb + db);
-                            if per {
-                                a = a.rem_euclid(ncell);
-                                b = b.rem_euclid(ncell);
-                            }
-                            if let Some(v) = grid.get(&(a, b)) {
-                                cand.extend_from_slice(v);
-                            }
+                if finite(&pi) && l.is_finite() {
+                    let range = |a: usize| {
+                        let (u, v) = (pi[a], pi[a] + d[a]);
+                        (coord(u.min(v) - reach, a), coord(u.max(v) + reach, a))
+                    };
+                    let ((a0, a1), (b0, b1)) = (range(0), range(1));
+                    for b in b0..=b1 {
+                        let bb = if per {
+                            b.rem_euclid(dims[1])
+                        } else if b < 0 || b >= dims[1] {
+                            continue;
+                        } else {
+                            b
+                        };
+                        for a in a0..=a1 {
+                            let aa = if per {
+                                a.rem_euclid(dims[0])
+                            } else if a < 0 || a >= dims[0] {
+                                continue;
+                            } else {
+                                a
+                            };
+                            let c = (bb * dims[0] + aa) as usize;
+                            cand.extend_from_slice(
+                                &ids[cstart[c] as usize..cstart[c + 1] as usize],
+                            );
                         }
                     }
+                    cand.sort_unstable();
+                    cand.dedup();
                 }
-                cand.sort_unstable();
-                cand.dedup();
                 for &o in &cand {
                     if o == i || o == j {
                         continue;
@@ -250,6 +295,11 @@ pub fn weight<const PER: bool>(
         let a = p[0] * t[0] + p[1] * t[1];
         let c = p[0] * t[1] - p[1] * t[0];
         w *= 1.0 - blocked(a, c, q[o], h, qi, qj, l);
+        // fully blocked: the product stays exactly 0 (the factors are
+        // finite and in [0, 1]), so stop
+        if w == 0.0 {
+            break;
+        }
     }
     w
 }

@@ -8,6 +8,10 @@
 pub const CAPILLARY: u8 = 1;
 /// The pair feels the short-range forces (contact, vdW, lubrication).
 pub const SHORT: u8 = 2;
+/// A capillary-only candidate pair of `neighbors = "cutoff" | "all"` that
+/// was farther apart than the Jacobian reach at the build: left out of the
+/// Jacobian (docs/DESIGN.md §15). Never set for Delaunay candidates.
+pub const JACOBIAN_SKIP: u8 = 4;
 
 /// Pairs (i < j, sorted), their flags and the incidence index.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -87,6 +91,25 @@ impl PairList {
             short,
             occluders: None,
         }
+    }
+
+    /// Flag the capillary-only pairs of `far` (sorted, a subset of the
+    /// capillary set) with [`JACOBIAN_SKIP`].
+    pub fn skip_in_jacobian(&mut self, far: &[[u32; 2]]) {
+        let mut k = 0;
+        for q in far {
+            while k < self.pairs.len() && self.pairs[k] < *q {
+                k += 1;
+            }
+            if k < self.pairs.len() && self.pairs[k] == *q && self.flags[k] == CAPILLARY {
+                self.flags[k] |= JACOBIAN_SKIP;
+            }
+        }
+    }
+
+    /// Whether any pair is left out of the Jacobian.
+    pub fn has_jacobian_skips(&self) -> bool {
+        self.flags.iter().any(|&f| f & JACOBIAN_SKIP != 0)
     }
 
     /// Number of particles the list was built for.

@@ -28,7 +28,7 @@
 
 use super::line_of_sight::Occluders;
 use super::pairlist::{PairList, CAPILLARY};
-use super::{capillary_edges, delaunay_with_info, pairs_within, FlipMesh, Screening};
+use super::{capillary_edges, delaunay_with_info, pairs_within, CellList, FlipMesh, Screening};
 use crate::error::Result;
 use crate::scene::RebuildPolicy;
 use crate::system::{Particles, SimBox};
@@ -45,6 +45,20 @@ pub struct PairRanges {
     /// Reach of the short-range forces in surface gap, for the largest
     /// reduced radius of the scene, m (`ForceField::short_range_gap`).
     pub short_gap: f64,
+    /// The capillary candidate pairs.
+    pub candidates: Candidates,
+}
+
+/// The capillary candidate pairs (`capillary.neighbors`, docs/DESIGN.md §15).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Candidates {
+    /// The Delaunay edges (screened by the rule).
+    #[default]
+    Delaunay,
+    /// Every pair with centre distance below `reach` (m) by a cell list;
+    /// pairs farther than `jacobian_reach` at the build (and not
+    /// short-range) are flagged [`JACOBIAN_SKIP`](super::pairlist::JACOBIAN_SKIP).
+    Cutoff { reach: f64, jacobian_reach: f64 },
 }
 
 /// Rebuild policy and bookkeeping.
@@ -61,6 +75,8 @@ pub struct Rebuilder {
     ref_tri: Vec<[f64; 2]>,
     ref_short: Vec<[f64; 2]>,
     cap: Vec<[u32; 2]>,
+    /// Cut-off candidates beyond the Jacobian reach at the build.
+    cap_far: Vec<[u32; 2]>,
     /// Line-of-sight: candidate occluders of each pair of `cap`.
     cap_occ: Option<Occluders>,
     short: Vec<[u32; 2]>,
@@ -105,6 +121,29 @@ fn two_largest_exceed(x: &[[f64; 2]], reference: &[[f64; 2]], skin: f64) -> bool
     m1.sqrt() + m2.sqrt() > skin
 }
 
+/// Every pair i < j with centre distance < `reach` (cell list, minimum
+/// image), sorted; and, sorted, those of them farther than `far`.
+fn pairs_closer_than(
+    x: &[[f64; 2]],
+    bbox: &SimBox,
+    reach: f64,
+    far: f64,
+) -> (Vec<[u32; 2]>, Vec<[u32; 2]>) {
+    let cl = CellList::new(x, bbox, reach);
+    let mut keys: Vec<(u64, bool)> = Vec::new();
+    let far2 = far * far;
+    cl.for_each_pair(|i, j, _, r2| keys.push(((u64::from(i) << 32) | u64::from(j), r2 > far2)));
+    keys.sort_unstable();
+    let pair = |k: u64| [(k >> 32) as u32, k as u32];
+    let all = keys.iter().map(|&(k, _)| pair(k)).collect();
+    let beyond = keys
+        .iter()
+        .filter(|&&(_, f)| f)
+        .map(|&(k, _)| pair(k))
+        .collect();
+    (all, beyond)
+}
+
 fn moved_more_than(x: &[[f64; 2]], reference: &[[f64; 2]], d: f64) -> bool {
     if reference.len() != x.len() {
         return true;
@@ -134,6 +173,7 @@ impl Rebuilder {
             ref_tri: Vec::new(),
             ref_short: Vec::new(),
             cap: Vec::new(),
+            cap_far: Vec::new(),
             cap_occ: None,
             short: Vec::new(),
             builds: 0,
@@ -162,7 +202,21 @@ impl Rebuilder {
         let ranges = self.ranges;
         let n = x.len();
         if self.tri_stale(x) {
-            self.cap = if ranges.capillary {
+            self.cap_far.clear();
+            self.cap = if !ranges.capillary {
+                Vec::new()
+            } else if let Candidates::Cutoff {
+                reach,
+                jacobian_reach,
+            } = ranges.candidates
+            {
+                // every pair that can come within `reach` before the next
+                // build: each particle moves less than the threshold d
+                let (cap, far) =
+                    pairs_closer_than(x, bbox, reach + 2.0 * self.threshold, jacobian_reach);
+                self.cap_far = far;
+                cap
+            } else {
                 let repaired = self
                     .mesh
                     .as_mut()
@@ -183,8 +237,6 @@ impl Rebuilder {
                     }
                 };
                 capillary_edges(&tri, x, bbox, self.screening)
-            } else {
-                Vec::new()
             };
             // Line-of-sight: occluders within 2 R_max + 2 d of each segment
             // (complete until the next triangulation, line_of_sight.rs).
@@ -212,6 +264,7 @@ impl Rebuilder {
             self.short_builds += 1;
         }
         let mut pl = PairList::from_sets(n, &self.cap, &self.short);
+        pl.skip_in_jacobian(&self.cap_far);
         if let Some(o) = &self.cap_occ {
             pl.occluders = Some(o.remap(&pl.flags, CAPILLARY));
         }

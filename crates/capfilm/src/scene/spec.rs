@@ -116,6 +116,33 @@ pub enum ScreeningSpec {
     LineOfSight,
 }
 
+/// Candidate pairs of the capillary force (docs/DESIGN.md §15).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum CandidatesSpec {
+    /// The Delaunay edges of the centres (the paper's candidate set).
+    #[default]
+    Delaunay,
+    /// Every pair closer than `capillary.cutoff_m` (cell list), the force
+    /// tapered to zero over the last part of the cut-off (C¹).
+    Cutoff,
+    /// Every pair: pairwise superposition (screening "none"); periodic
+    /// images by a C¹ taper below half the box; far pairs by a Barnes–Hut
+    /// tree with opening angle `capillary.tree_theta`.
+    All,
+}
+
+impl CandidatesSpec {
+    /// The key's spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            CandidatesSpec::Delaunay => "delaunay",
+            CandidatesSpec::Cutoff => "cutoff",
+            CandidatesSpec::All => "all",
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct CapillarySpec {
@@ -130,6 +157,12 @@ pub struct CapillarySpec {
     /// largest centre distance a pair can have.
     pub auto_tolerance: f64,
     pub screening: ScreeningSpec,
+    /// Candidate pairs: "delaunay" | "cutoff" | "all".
+    pub neighbors: CandidatesSpec,
+    /// Cut-off centre distance of `neighbors = "cutoff"`, m.
+    pub cutoff_m: f64,
+    /// Barnes–Hut opening angle of `neighbors = "all"` (0: direct sum).
+    pub tree_theta: f64,
 }
 
 impl Default for CapillarySpec {
@@ -142,6 +175,9 @@ impl Default for CapillarySpec {
             inverse_capillary_length_per_m: None,
             auto_tolerance: 1e-3,
             screening: ScreeningSpec::Gabriel,
+            neighbors: CandidatesSpec::Delaunay,
+            cutoff_m: 2.0e-6,
+            tree_theta: 0.3,
         }
     }
 }

@@ -106,6 +106,26 @@ impl Scene {
             0.5,
             "1e-16 ≤ tolerance ≤ 0.5",
         )?;
+        positive("capillary.cutoff_m", c.cutoff_m, "m")?;
+        in_range(
+            "capillary.tree_theta",
+            c.tree_theta,
+            0.0,
+            1.0,
+            "0 ≤ θ ≤ 1 (0: direct sum)",
+        )?;
+        use crate::scene::{CandidatesSpec, ScreeningSpec};
+        if c.screening == ScreeningSpec::Gabriel && c.neighbors != CandidatesSpec::Delaunay {
+            return Err(Error::Scene(format!(
+                "capillary.screening = \"gabriel\" needs capillary.neighbors = \"delaunay\" (the Gabriel test is defined on Delaunay edges), not \"{}\"; use \"line-of-sight\" or \"none\"",
+                c.neighbors.name()
+            )));
+        }
+        if c.neighbors == CandidatesSpec::All && c.screening != ScreeningSpec::None {
+            return Err(Error::Scene(
+                "capillary.neighbors = \"all\" is pairwise superposition and needs capillary.screening = \"none\"; line-of-sight applies to \"delaunay\" and \"cutoff\"".into(),
+            ));
+        }
         let ct = &self.contact;
         positive("contact.spring_N_m", ct.spring_n_m, "N/m")?;
         in_range(

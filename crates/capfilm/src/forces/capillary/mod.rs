@@ -31,6 +31,12 @@
 
 use super::PairTerm;
 
+pub mod far_field;
+pub mod taper;
+
+pub use far_field::FarField;
+pub use taper::Taper;
+
 /// Which form of the force is evaluated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CapillaryForm {
@@ -48,6 +54,11 @@ pub struct Capillary {
     /// Capillary charge Q_k = R_k sin φ of each particle, m.
     pub charge: Vec<f64>,
     pub form: CapillaryForm,
+    /// `neighbors = "cutoff" | "all"`: the C¹ taper of every pair-list pair's
+    /// force (`None` for Delaunay candidates).
+    pub taper: Option<Taper>,
+    /// `neighbors = "all"`: the Barnes–Hut far field beyond the pair list.
+    pub far: Option<FarField>,
 }
 
 /// K1(x) (puruspe).
@@ -131,10 +142,22 @@ impl Capillary {
         }
     }
 
-    /// Pair term between particles `i` and `j` at distance `l`.
+    /// Pair term between particles `i` and `j` at distance `l`, times the
+    /// taper S(L) when there is one (d(sS)/dL = s'S + sS').
     #[inline]
     pub fn term(&self, i: usize, j: usize, l: f64) -> PairTerm {
-        self.term_qq(self.charge[i] * self.charge[j], l)
+        let t = self.term_qq(self.charge[i] * self.charge[j], l);
+        match &self.taper {
+            None => t,
+            Some(tp) => {
+                let (w, dw) = tp.value_and_slope(l);
+                PairTerm {
+                    s: t.s * w,
+                    ds_dl: t.ds_dl * w + t.s * dw,
+                    ds_dvn: 0.0,
+                }
+            }
+        }
     }
 
     /// Pair potential U(L) (J), with F = −dU/dL.
@@ -157,12 +180,14 @@ mod tests {
             q,
             charge: vec![5e-8, 5e-8],
             form,
+            taper: None,
+            far: None,
         }
     }
 
     #[test]
     fn k1_matches_mpmath() {
-        let text = include_str!("../../data/reference/k1_mpmath.csv");
+        let text = include_str!("../../../data/reference/k1_mpmath.csv");
         let mut worst = 0.0f64;
         let mut worst0 = 0.0f64;
         for line in text.lines().skip(1) {

@@ -1,0 +1,464 @@
+//! `capillary.neighbors = "all"`: the far field of the pairwise-superposed
+//! capillary force by a Barnes–Hut quadtree (docs/DESIGN.md §15).
+//!
+//! Every pair (i, j) attracts with s(L) = 2πγ Q_i Q_j g(L), g = 1/L or
+//! q K1(qL); in a periodic box weighted by S_half(L), a C¹ taper on
+//! [1/2, 1] × half the box side (`HALF_BOX_TAPER_FRACTION`; wide, so that
+//! cells of the tree's size can stand for their members inside it) (so that the minimum image is the only image
+//! and no pair switches when it crosses half the box). The sum is split
+//! exactly as S_half s = S_near S_half s + (1 − S_near) S_half s with a C¹
+//! taper S_near at the near reach: the near part is summed pair by pair over
+//! the pair list (the `cutoff` candidates at the near reach, where S_half =
+//! 1); this module adds the far part
+//!
+//! F_i^far = Σ_j (1 − S_near(L_ij)) S_half(L_ij) s(L_ij) n_ij
+//!
+//! by a quadtree over the wrapped positions: a cell whose every member is
+//! beyond the near reach (weight 1 − S_near = 1), that is seen under an
+//! angle size / distance < θ and, where it reaches into the half-box taper,
+//! is also smaller than θ × the taper's width, acts as one charge Σ Q_m at
+//! its charge centroid, times S_half there (the dipole term vanishes at the
+//! centroid; the error is second order in the cell size over the kernel's
+//! length scale, the distance or the taper width: O(θ²) per cell);
+//! otherwise it is opened, and a leaf is summed pair by pair with the exact
+//! weights. θ = 0 opens every cell: the direct sum of the same weighted law.
+//!
+//! Cost: O(N log N) at fixed θ (the tree is rebuilt at every evaluation,
+//! O(N log N); each target visits O(log N / θ²) cells). Each target's sum
+//! runs in a fixed order, so the result does not depend on the thread
+//! count. Newton's third law holds only to the tree's accuracy; the far
+//! field is not in the Jacobian (it is smooth and soft: a W-method
+//! approximation).
+
+use super::taper::Taper;
+use super::{k1, CapillaryForm};
+use crate::system::SimBox;
+use rayon::prelude::*;
+
+/// Members of a leaf cell.
+const LEAF_SIZE: usize = 8;
+/// Depth bound (coincident points).
+const MAX_DEPTH: u32 = 48;
+/// No child.
+const NONE: u32 = u32::MAX;
+
+/// The far-field evaluator of `neighbors = "all"`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FarField {
+    /// Opening angle θ (cell size over distance to its centroid).
+    pub theta: f64,
+    /// The hand-over from the direct near sum: W_near = 1 − S_near.
+    pub near: Taper,
+    /// Periodic box: the taper below half the box side (`None`: open box).
+    pub half: Option<Taper>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    center: [f64; 2],
+    half: f64,
+    charge: f64,
+    centroid: [f64; 2],
+    start: u32,
+    end: u32,
+    children: [u32; 4],
+}
+
+/// A quadtree of the wrapped positions and charges.
+struct Tree {
+    nodes: Vec<Node>,
+    /// Particle id of each slot (slots of a node are contiguous).
+    ids: Vec<u32>,
+    pos: Vec<[f64; 2]>,
+    q: Vec<f64>,
+}
+
+impl Tree {
+    fn build(x: &[[f64; 2]], charge: &[f64], bbox: &SimBox) -> Tree {
+        let n = x.len();
+        let wrapped: Vec<[f64; 2]> = x.iter().map(|&p| bbox.wrap(p)).collect();
+        let (lo, side) = if bbox.is_periodic() {
+            ([0.0, 0.0], bbox.side)
+        } else {
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for p in wrapped
+                .iter()
+                .filter(|p| p[0].is_finite() && p[1].is_finite())
+            {
+                for a in 0..2 {
+                    lo[a] = lo[a].min(p[a]);
+                    hi[a] = hi[a].max(p[a]);
+                }
+            }
+            if lo[0] > hi[0] {
+                lo = [0.0; 2];
+                hi = [0.0; 2];
+            }
+            let s = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
+            (lo, s * (1.0 + 1e-12))
+        };
+        let mut ids: Vec<u32> = (0..n as u32)
+            .filter(|&i| wrapped[i as usize][0].is_finite() && wrapped[i as usize][1].is_finite())
+            .collect();
+        let mut nodes = Vec::with_capacity(2 * n / LEAF_SIZE + 1);
+        let h = 0.5 * side;
+        nodes.push(Node {
+            center: [lo[0] + h, lo[1] + h],
+            half: h,
+            charge: 0.0,
+            centroid: [0.0; 2],
+            start: 0,
+            end: ids.len() as u32,
+            children: [NONE; 4],
+        });
+        // breadth-first split, each node's slots partitioned by quadrant
+        // (stable: ascending id within a quadrant), so the tree is a pure
+        // function of the positions
+        let mut k = 0;
+        let mut depth = vec![0u32];
+        let mut scratch: Vec<u32> = Vec::new();
+        while k < nodes.len() {
+            let nd = nodes[k];
+            let (s, e) = (nd.start as usize, nd.end as usize);
+            if e - s > LEAF_SIZE && depth[k] < MAX_DEPTH {
+                let quad = |id: u32| -> usize {
+                    let p = wrapped[id as usize];
+                    usize::from(p[0] >= nd.center[0]) | (usize::from(p[1] >= nd.center[1]) << 1)
+                };
+                let mut counts = [0usize; 4];
+                for &id in &ids[s..e] {
+                    counts[quad(id)] += 1;
+                }
+                scratch.clear();
+                for qd in 0..4 {
+                    scratch.extend(ids[s..e].iter().copied().filter(|&id| quad(id) == qd));
+                }
+                ids[s..e].copy_from_slice(&scratch);
+                let mut at = s;
+                let ch = 0.5 * nd.half;
+                for (qd, &c) in counts.iter().enumerate() {
+                    if c == 0 {
+                        continue;
+                    }
+                    let dx = if qd & 1 == 1 { ch } else { -ch };
+                    let dy = if qd & 2 == 2 { ch } else { -ch };
+                    nodes[k].children[qd] = nodes.len() as u32;
+                    nodes.push(Node {
+                        center: [nd.center[0] + dx, nd.center[1] + dy],
+                        half: ch,
+                        charge: 0.0,
+                        centroid: [0.0; 2],
+                        start: at as u32,
+                        end: (at + c) as u32,
+                        children: [NONE; 4],
+                    });
+                    depth.push(depth[k] + 1);
+                    at += c;
+                }
+            }
+            k += 1;
+        }
+        let pos: Vec<[f64; 2]> = ids.iter().map(|&i| wrapped[i as usize]).collect();
+        let q: Vec<f64> = ids.iter().map(|&i| charge[i as usize]).collect();
+        // charges and centroids, children before parents (reverse BFS order)
+        for k in (0..nodes.len()).rev() {
+            let nd = nodes[k];
+            let (mut qs, mut cx, mut cy) = (0.0, 0.0, 0.0);
+            if nd.children == [NONE; 4] {
+                for m in nd.start as usize..nd.end as usize {
+                    qs += q[m];
+                    cx += q[m] * pos[m][0];
+                    cy += q[m] * pos[m][1];
+                }
+            } else {
+                for &c in nd.children.iter().filter(|&&c| c != NONE) {
+                    let cn = &nodes[c as usize];
+                    qs += cn.charge;
+                    cx += cn.charge * cn.centroid[0];
+                    cy += cn.charge * cn.centroid[1];
+                }
+            }
+            let centroid = if qs > 0.0 {
+                [cx / qs, cy / qs]
+            } else {
+                nd.center
+            };
+            nodes[k].charge = qs;
+            nodes[k].centroid = centroid;
+        }
+        Tree { nodes, ids, pos, q }
+    }
+}
+
+impl FarField {
+    /// Add F^far (see the module doc) to `out`, for positions `x`
+    /// (unwrapped state positions), charges Q, prefactor 2πγ and the form.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add(
+        &self,
+        x: &[[f64; 2]],
+        charge: &[f64],
+        two_pi_gamma: f64,
+        form: CapillaryForm,
+        q: f64,
+        bbox: &SimBox,
+        out: &mut [[f64; 2]],
+    ) {
+        let tree = Tree::build(x, charge, bbox);
+        if tree.nodes[0].start == tree.nodes[0].end {
+            return;
+        }
+        let per = bbox.is_periodic();
+        let half_side = 0.5 * bbox.side;
+        let delta = |a: [f64; 2], b: [f64; 2]| -> [f64; 2] {
+            if per {
+                bbox.delta(a, b)
+            } else {
+                [b[0] - a[0], b[1] - a[1]]
+            }
+        };
+        // g(L)/L: the force vector of unit prefactor along d is d · g(L)/L
+        let g_over_l = |l2: f64| -> f64 {
+            match form {
+                CapillaryForm::Asymptotic => 1.0 / l2,
+                CapillaryForm::Bessel => {
+                    let l = l2.sqrt();
+                    q * k1(q * l) / l
+                }
+            }
+        };
+        let r_full = self.half.map_or(f64::INFINITY, |t| t.r_in);
+        let r_zero = self.half.map_or(f64::INFINITY, |t| t.r_out);
+        let half_width = self.half.map_or(f64::INFINITY, |t| t.r_out - t.r_in);
+        let far_of = |i: usize| -> [f64; 2] {
+            let p = bbox.wrap(x[i]);
+            if !(p[0].is_finite() && p[1].is_finite()) {
+                return [0.0; 2];
+            }
+            let mut acc = [0.0f64; 2];
+            let mut stack: Vec<u32> = Vec::with_capacity(64);
+            stack.push(0);
+            while let Some(k) = stack.pop() {
+                let nd = &tree.nodes[k as usize];
+                let h = nd.half;
+                let dc = delta(p, nd.center);
+                let (ax, ay) = (dc[0].abs(), dc[1].abs());
+                let consistent = !per || (ax + h <= half_side && ay + h <= half_side);
+                if consistent {
+                    let (ex, ey) = ((ax - h).max(0.0), (ay - h).max(0.0));
+                    let rmin = (ex * ex + ey * ey).sqrt();
+                    if rmin >= r_zero {
+                        continue;
+                    }
+                    let (fx, fy) = (ax + h, ay + h);
+                    let rmax = (fx * fx + fy * fy).sqrt();
+                    // a cell that touches the half-box taper must also be
+                    // smaller than θ × the taper width (the kernel's
+                    // curvature scale there)
+                    let tapered = rmax > r_full;
+                    if rmin >= self.near.r_out && (!tapered || 2.0 * h <= self.theta * half_width) {
+                        let d = [
+                            dc[0] + nd.centroid[0] - nd.center[0],
+                            dc[1] + nd.centroid[1] - nd.center[1],
+                        ];
+                        let l2 = d[0] * d[0] + d[1] * d[1];
+                        if 4.0 * h * h < self.theta * self.theta * l2 {
+                            let mut s = nd.charge * g_over_l(l2);
+                            if tapered {
+                                s *= self.half.map_or(1.0, |t| t.value(l2.sqrt()));
+                            }
+                            acc[0] += s * d[0];
+                            acc[1] += s * d[1];
+                            continue;
+                        }
+                    }
+                }
+                if nd.children == [NONE; 4] {
+                    for m in nd.start as usize..nd.end as usize {
+                        if tree.ids[m] as usize == i {
+                            continue;
+                        }
+                        let d = delta(p, tree.pos[m]);
+                        let l2 = d[0] * d[0] + d[1] * d[1];
+                        if l2 == 0.0 || !l2.is_finite() {
+                            continue;
+                        }
+                        let l = l2.sqrt();
+                        let mut w = 1.0 - self.near.value(l);
+                        if let Some(t) = &self.half {
+                            w *= t.value(l);
+                        }
+                        if w > 0.0 {
+                            let s = w * tree.q[m] * g_over_l(l2);
+                            acc[0] += s * d[0];
+                            acc[1] += s * d[1];
+                        }
+                    }
+                } else {
+                    for &c in nd.children.iter().rev() {
+                        if c != NONE {
+                            stack.push(c);
+                        }
+                    }
+                }
+            }
+            let c = two_pi_gamma * charge[i];
+            [c * acc[0], c * acc[1]]
+        };
+        let far: Vec<[f64; 2]> = (0..x.len())
+            .into_par_iter()
+            .with_min_len(64)
+            .map(far_of)
+            .collect();
+        for (o, f) in out.iter_mut().zip(&far) {
+            o[0] += f[0];
+            o[1] += f[1];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::taper::HALF_BOX_TAPER_FRACTION;
+    use super::*;
+    use crate::system::Boundary;
+    use rand::{RngExt, SeedableRng};
+
+    fn field(theta: f64, side: f64, per: bool) -> FarField {
+        FarField {
+            theta,
+            near: Taper::at(6.0e-7, 0.5),
+            half: per.then(|| Taper::at(0.5 * side, HALF_BOX_TAPER_FRACTION)),
+        }
+    }
+
+    fn points(n: usize, side: f64, seed: u64) -> Vec<[f64; 2]> {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        (0..n)
+            .map(|_| [side * rng.random::<f64>(), side * rng.random::<f64>()])
+            .collect()
+    }
+
+    /// The direct sum of the weighted law, written out pair by pair: the
+    /// far part (1 − S_near) S_half s, or with `near` the near part
+    /// S_near S_half s.
+    fn direct(
+        ff: &FarField,
+        x: &[[f64; 2]],
+        q: &[f64],
+        bbox: &SimBox,
+        near: bool,
+    ) -> Vec<[f64; 2]> {
+        let mut out = vec![[0.0; 2]; x.len()];
+        for i in 0..x.len() {
+            for j in 0..x.len() {
+                if i == j {
+                    continue;
+                }
+                let d = if bbox.is_periodic() {
+                    bbox.delta(x[i], x[j])
+                } else {
+                    [x[j][0] - x[i][0], x[j][1] - x[i][1]]
+                };
+                let l = d[0].hypot(d[1]);
+                let sn = ff.near.value(l);
+                let w = if near { sn } else { 1.0 - sn } * ff.half.map_or(1.0, |t| t.value(l));
+                let s = 2.0 * std::f64::consts::PI * 0.072 * q[i] * q[j] / l * w;
+                out[i][0] += s * d[0] / l;
+                out[i][1] += s * d[1] / l;
+            }
+        }
+        out
+    }
+
+    /// rms |a − b| over rms |total|.
+    fn rel_rms(a: &[[f64; 2]], b: &[[f64; 2]], total: &[[f64; 2]]) -> f64 {
+        let (mut e, mut r) = (0.0, 0.0);
+        for ((u, v), t) in a.iter().zip(b).zip(total) {
+            e += (u[0] - v[0]).powi(2) + (u[1] - v[1]).powi(2);
+            r += t[0] * t[0] + t[1] * t[1];
+        }
+        (e / r).sqrt()
+    }
+
+    #[test]
+    fn tree_matches_the_direct_sum() {
+        // N = 1500 at coverage ≈ 0.05 for R = 100 nm (side 30 µm), charges
+        // Q = R sin 30°, random; θ = 0 is the direct sum up to summation
+        // order. The tree's error is measured against the total capillary
+        // force on each particle (near + far), the force the dynamics sees,
+        // and falls like θ² (monopole cells)
+        let side = 3.0e-5;
+        let n = 1500;
+        let q = vec![5.0e-8; n];
+        let tpg = 2.0 * std::f64::consts::PI * 0.072;
+        for per in [true, false] {
+            let bbox = SimBox::new(
+                side,
+                if per {
+                    Boundary::Periodic
+                } else {
+                    Boundary::Open
+                },
+            );
+            let x = points(n, side, 3);
+            let ff = field(0.0, side, per);
+            let exact = direct(&ff, &x, &q, &bbox, false);
+            let near = direct(&ff, &x, &q, &bbox, true);
+            let total: Vec<[f64; 2]> = exact
+                .iter()
+                .zip(&near)
+                .map(|(a, b)| [a[0] + b[0], a[1] + b[1]])
+                .collect();
+            let mut errs = Vec::new();
+            for theta in [0.0, 0.25, 0.5] {
+                let mut out = vec![[0.0; 2]; n];
+                field(theta, side, per).add(
+                    &x,
+                    &q,
+                    tpg,
+                    CapillaryForm::Asymptotic,
+                    0.0,
+                    &bbox,
+                    &mut out,
+                );
+                errs.push(rel_rms(&out, &exact, &total));
+            }
+            eprintln!("periodic {per}: rms error / rms total capillary force at θ = 0, 0.25, 0.5: {errs:?}");
+            assert!(errs[0] < 1e-12, "θ = 0 is the direct sum: {}", errs[0]);
+            // bound 0.2 θ²: the measured constant is 0.08–0.11 periodic
+            // (0.0051 at 0.25, 0.029 at 0.5), margin 2
+            assert!(errs[1] < 0.2 * 0.25f64.powi(2), "{errs:?}");
+            assert!(errs[2] < 0.2 * 0.5f64.powi(2), "{errs:?}");
+            assert!(errs[2] > errs[1], "error grows with θ: {errs:?}");
+        }
+    }
+
+    #[test]
+    fn thread_count_does_not_change_the_far_field() {
+        let side = 2.0e-5;
+        let bbox = SimBox::new(side, Boundary::Periodic);
+        let x = points(700, side, 5);
+        let q = vec![5.0e-8; x.len()];
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut out = vec![[0.0; 2]; x.len()];
+                field(0.5, side, true).add(
+                    &x,
+                    &q,
+                    1.0,
+                    CapillaryForm::Asymptotic,
+                    0.0,
+                    &bbox,
+                    &mut out,
+                );
+                out
+            })
+        };
+        assert_eq!(run(1), run(2));
+    }
+}
