@@ -518,3 +518,48 @@ fn resume_without_a_valid_checkpoint() {
     let names: Vec<_> = std::fs::read_dir(d.path()).unwrap().collect();
     assert_eq!(names.len(), 1, "a refused resume must not create files");
 }
+
+#[test]
+fn capillary_candidate_sets() {
+    // the rule and the candidate set must fit together
+    refuse_sets(
+        &["capillary.neighbors=cutoff", "capillary.screening=gabriel"],
+        &["capillary.screening", "gabriel", "delaunay"],
+    );
+    refuse_sets(
+        &[
+            "capillary.neighbors=all",
+            "capillary.screening=line-of-sight",
+        ],
+        &["capillary.neighbors", "all", "none"],
+    );
+    refuse_sets(
+        &[
+            "capillary.neighbors=cutoff",
+            "capillary.screening=none",
+            "capillary.cutoff_m=2e-7",
+        ],
+        &["capillary.cutoff_m", "2 R_max"],
+    );
+    // the 20-particle scene's box is 1.45 µm wide
+    refuse_sets(
+        &[
+            "capillary.neighbors=cutoff",
+            "capillary.screening=none",
+            "capillary.cutoff_m=2e-6",
+        ],
+        &["capillary.cutoff_m", "half the periodic box side"],
+    );
+    refuse_sets(
+        &["capillary.neighbors=all", "capillary.screening=none"],
+        &["box.side_m", "too small", "near reach"],
+    );
+    for v in ["-0.1", "1.5", "nan"] {
+        refuse_sets(
+            &[&format!("capillary.tree_theta={v}")],
+            &["capillary.tree_theta", "0 ≤ θ ≤ 1"],
+        );
+    }
+    refuse_sets(&["capillary.cutoff_m=0"], &["capillary.cutoff_m", "> 0"]);
+    refuse_sets(&["capillary.neighbors=ring"], &["capillary.neighbors"]);
+}

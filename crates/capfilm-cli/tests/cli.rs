@@ -242,6 +242,27 @@ fn scene_show_and_check() {
     assert_eq!(t["contact"]["spring_N_m"].as_float(), Some(1.0));
     let side = t["box"]["side_m"].as_float().unwrap();
     assert!((2000.0 * std::f64::consts::PI * 1e-14 / (side * side) - 0.05).abs() < 1e-12);
+    // the rule and the candidate set are logged (issue 12)
+    let rule = t["capillary"]["screening"].as_str().unwrap().to_string();
+    assert_eq!(t["capillary"]["neighbors"].as_str(), Some("delaunay"));
+    assert!(
+        text.contains(&format!("# capillary pairs: Delaunay edges (capillary.neighbors = \"delaunay\"), screening = {rule}")),
+        "{text}"
+    );
+    for (sets, line) in [
+        (
+            ["capillary.neighbors=cutoff", "capillary.screening=line-of-sight"],
+            "# capillary pairs: every pair closer than capillary.cutoff_m = 2e-6 m (cell list), the force tapered (C¹) from 1.6e-6 m, screening = line-of-sight",
+        ),
+        (
+            ["capillary.neighbors=all", "capillary.screening=none"],
+            "# capillary pairs: all pairs (pairwise superposition, screening = none); within 3 × 2 R_max summed directly, beyond by a Barnes–Hut tree (θ = 0.3)",
+        ),
+    ] {
+        let o = run(&["scene", "show", "--set", sets[0], "--set", sets[1]]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).contains(line), "{sets:?}");
+    }
     // the scene files live in the core crate (`data/` at the top level links there)
     let file = concat!(
         env!("CARGO_MANIFEST_DIR"),

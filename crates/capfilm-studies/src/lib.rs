@@ -13,6 +13,7 @@ pub mod convergence;
 pub mod performance;
 pub mod report;
 pub mod reproduce;
+pub mod screening;
 pub mod stability;
 pub mod template;
 pub mod timestep;
@@ -35,18 +36,23 @@ pub struct StudyOptions {
 }
 
 /// Names of the studies `capfilm study` knows.
-pub const STUDIES: [&str; 6] = [
+pub const STUDIES: [&str; 7] = [
     "two-particle",
     "convergence",
     "work-precision",
     "stability",
     "timestep",
     "performance",
+    "screening",
 ];
 
-/// Default output directory of a study: `validation/<name>`.
+/// Default output directory of a study: `validation/<name>`; the
+/// screening study belongs to the reproduction: `paper/screening`.
 pub fn default_out(name: &str) -> PathBuf {
-    Path::new("validation").join(name)
+    match name {
+        "screening" => Path::new("paper").join(name),
+        _ => Path::new("validation").join(name),
+    }
 }
 
 /// Run the study `name` into `out`; returns its headline figures as JSON.
@@ -59,6 +65,7 @@ pub fn run_study(name: &str, out: &Path, opts: &StudyOptions) -> Result<serde_js
         "stability" => stability::run(out, opts).and_then(|r| r.summary_json()),
         "timestep" => timestep::run(out, opts).and_then(|r| r.summary_json()),
         "performance" => performance::run(out, opts).and_then(|r| r.summary_json()),
+        "screening" => screening::run(out, opts).and_then(|r| r.summary_json()),
         other => Err(Error::Input(format!(
             "unknown study '{other}' (allowed: {})",
             STUDIES.join(", ")
