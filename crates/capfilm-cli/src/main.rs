@@ -74,6 +74,9 @@ enum Cmd {
         /// Ensemble studies (timestep): read back finished runs of identical scenes in DIR/runs instead of running them again.
         #[arg(long)]
         reuse: bool,
+        /// Run only this variant of the study (screening: a rule name, e.g. line-of-sight); the others are read back where finished. Repeatable
+        #[arg(long = "variant", value_name = "NAME")]
+        variants: Vec<String>,
         /// Ensemble studies (timestep): run on this machine, or hand the runs to SLURM as a job array (then 'capfilm sweep collect DIR').
         #[arg(long, default_value = "local", value_parser = sweep_args::parse_engine)]
         engine: capfilm::sweep::commands::Engine,
@@ -354,6 +357,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             out,
             quick,
             reuse,
+            variants,
             engine,
             slurm,
             lammps,
@@ -367,6 +371,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                 quick,
                 sets: cli.sets.clone(),
                 reuse,
+                variants,
             };
             if lammps {
                 if name != "performance" {

@@ -18,6 +18,7 @@ fn opts() -> StudyOptions {
         quick: true,
         sets: Vec::new(),
         reuse: false,
+        variants: Vec::new(),
     }
 }
 

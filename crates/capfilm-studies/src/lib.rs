@@ -33,6 +33,9 @@ pub struct StudyOptions {
     /// Ensemble studies (`timestep`): read back finished runs of identical
     /// resolved scenes in `DIR/runs` instead of running them again.
     pub reuse: bool,
+    /// Run only these variants of the study (screening: rule names); the
+    /// others are read back where finished (`--variant`). Empty: all.
+    pub variants: Vec<String>,
 }
 
 /// Names of the studies `capfilm study` knows.

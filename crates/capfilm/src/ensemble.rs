@@ -77,6 +77,12 @@ pub struct EnsembleProgress {
     pub wall_s: f64,
 }
 
+/// A finished run of the job's scene read back, if there is one (`None`:
+/// not run, or run with another scene).
+pub fn read_back(job: &Job) -> Option<Result<SeedRun>> {
+    reusable(job).then(|| load(job, true))
+}
+
 fn reusable(job: &Job) -> bool {
     let Ok(toml) = std::fs::read_to_string(job.dir.join("scene.resolved.toml")) else {
         return false;

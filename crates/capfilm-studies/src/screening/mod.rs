@@ -99,12 +99,24 @@ const SYSTEM: &str = "mono-100nm";
 /// Marker of a seed that stopped early (its error message).
 const FAILED: &str = "failed.txt";
 
-/// Run (or read back) every rule and write the outputs into `out`.
+/// Run (or read back) every rule and write the outputs into `out`; with
+/// `opts.variants`, run only the rules named there and read the others
+/// back where their seeds finished (the rest show as not run).
 pub fn run(out: &Path, opts: &StudyOptions) -> Result<ScreeningResult> {
+    if let Some(v) = opts
+        .variants
+        .iter()
+        .find(|v| !RULES.iter().any(|r| r.name == v.as_str()))
+    {
+        return Err(Error::Input(format!(
+            "--variant '{v}' is not a rule of the screening study (allowed: {})",
+            RULES.map(|r| r.name).join(", ")
+        )));
+    }
     run_rules(out, opts, &RULES)
 }
 
-/// [`run`] for a subset of the rules.
+/// [`run`] for the rules `rules`.
 pub fn run_rules(out: &Path, opts: &StudyOptions, rules: &[Rule]) -> Result<ScreeningResult> {
     let start = Instant::now();
     let (particles, seeds, t_end) = if opts.quick {
@@ -143,9 +155,18 @@ pub fn run_rules(out: &Path, opts: &StudyOptions, rules: &[Rule]) -> Result<Scre
             .collect::<Result<_>>()?;
         n = jobs[0].resolved.n;
         eprintln!("study screening: {} ({} seeds)", rule.name, jobs.len());
-        let runs: Vec<std::result::Result<SeedRun, String>> =
-            jobs.par_iter().map(|j| run_seed(j, opts.reuse)).collect();
+        let not_run =
+            |r: &std::result::Result<SeedRun, String>| matches!(r, Err(e) if e == NOT_RUN);
+        let selected = opts.variants.is_empty() || opts.variants.iter().any(|v| v == rule.name);
+        let runs: Vec<std::result::Result<SeedRun, String>> = if selected {
+            jobs.par_iter().map(|j| run_seed(j, opts.reuse)).collect()
+        } else {
+            jobs.iter().map(read_seed).collect()
+        };
         let completed = runs.iter().all(|r| r.is_ok());
+        if runs.iter().all(not_run) {
+            eprintln!("study screening: {} not run (no finished seeds)", rule.name);
+        }
         if completed {
             // the reproduction's figures from the finished runs (read back)
             let figs = ReproduceOptions {
@@ -179,6 +200,22 @@ pub fn run_rules(out: &Path, opts: &StudyOptions, rules: &[Rule]) -> Result<Scre
     };
     write(out, &result)?;
     Ok(result)
+}
+
+/// What a seed that was neither run nor found says.
+const NOT_RUN: &str = "not run";
+
+/// A seed read back without running it: finished, stopped (its
+/// [`FAILED`] message) or not run.
+fn read_seed(job: &Job) -> std::result::Result<SeedRun, String> {
+    if let Ok(msg) = std::fs::read_to_string(job.dir.join(FAILED)) {
+        return Err(msg);
+    }
+    match capfilm::ensemble::read_back(job) {
+        Some(Ok(r)) => Ok(r),
+        Some(Err(e)) => Err(e.to_string()),
+        None => Err(NOT_RUN.to_string()),
+    }
 }
 
 /// Run one seed (or read it back), recording a stop in [`FAILED`].
@@ -300,6 +337,7 @@ fn rule_result(
         seeds.push(SeedResult {
             seed: r.scene.seed,
             completed: run.is_ok(),
+            not_run: matches!(run, Err(e) if e == NOT_RUN),
             error: run.as_ref().err().cloned(),
             t_reached_s: t.last().copied().unwrap_or(0.0),
             iof: last("iof"),
@@ -355,6 +393,7 @@ fn rule_result(
         sets: rule.sets.iter().map(|s| s.to_string()).collect(),
         words_rank: rule.words_rank,
         completed,
+        not_run: runs.iter().all(|r| matches!(r, Err(e) if e == NOT_RUN)),
         iof_se: iof.sd / (iof.n.max(1) as f64).sqrt(),
         iof,
         nbl: stat(&|s| Some(s.nbl)),

@@ -11,6 +11,8 @@ pub struct SeedResult {
     pub seed: u64,
     /// Reached the end time.
     pub completed: bool,
+    /// Neither run nor found (a `--variant` selection left it out).
+    pub not_run: bool,
     /// The run's error when it stopped early.
     pub error: Option<String>,
     /// Last output time reached, s.
@@ -41,6 +43,8 @@ pub struct RuleResult {
     pub seeds: Vec<SeedResult>,
     /// Every seed reached the end time.
     pub completed: bool,
+    /// No seed was run (or found).
+    pub not_run: bool,
     /// Ensemble statistics at the last output (completed rules).
     pub iof: Stat,
     pub nbl: Stat,

@@ -201,6 +201,7 @@ mod tests {
             quick: true,
             sets: vec!["seed=1".into()],
             reuse: false,
+            variants: Vec::new(),
         };
         let mut res = TimestepResult {
             summary: Summary {
