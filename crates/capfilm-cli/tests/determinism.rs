@@ -43,7 +43,7 @@ fn the_scene_uses_the_parallel_force_path() {
     let r = common::resolved("", &BIG);
     let mut sim = Simulation::new(&r).unwrap();
     sim.rebuild().unwrap();
-    let pairs = sim.sys.pairs.pairs.len();
+    let pairs = sim.system().pairs.pairs.len();
     assert!(
         pairs >= PARALLEL_PAIRS,
         "{pairs} pairs: the determinism scene must exceed {PARALLEL_PAIRS}"

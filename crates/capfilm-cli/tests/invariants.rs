@@ -13,11 +13,11 @@ const U: f64 = f64::EPSILON / 2.0;
 /// Total momentum Σ m_i v_i.
 fn momentum(sim: &Simulation) -> [f64; 2] {
     let n = sim.n();
-    let m = &sim.sys.particles.mass;
+    let m = &sim.system().particles.mass;
     let mut p = [0.0; 2];
     for (i, mi) in m.iter().enumerate() {
-        p[0] += mi * sim.y[2 * n + 2 * i];
-        p[1] += mi * sim.y[2 * n + 2 * i + 1];
+        p[0] += mi * sim.y()[2 * n + 2 * i];
+        p[1] += mi * sim.y()[2 * n + 2 * i + 1];
     }
     p
 }
@@ -26,12 +26,12 @@ fn momentum(sim: &Simulation) -> [f64; 2] {
 /// largest number of pairs at one particle.
 fn scales(sim: &Simulation) -> (f64, f64, usize) {
     let n = sim.n();
-    let p = &sim.sys.particles;
-    let y = &sim.y;
+    let p = &sim.system().particles;
+    let y = sim.y();
     let mv: f64 = (0..n)
         .map(|i| p.mass[i] * (y[2 * n + 2 * i].abs() + y[2 * n + 2 * i + 1].abs()))
         .sum();
-    let pl = &sim.sys.pairs;
+    let pl = &sim.system().pairs;
     let mut fsum = 0.0;
     let mut degree = vec![0usize; n];
     for (k, &[i, j]) in pl.pairs.iter().enumerate() {
@@ -39,7 +39,7 @@ fn scales(sim: &Simulation) -> (f64, f64, usize) {
         degree[i] += 1;
         degree[j] += 1;
         let r = sim
-            .sys
+            .system()
             .bbox
             .delta([y[2 * i], y[2 * i + 1]], [y[2 * j], y[2 * j + 1]]);
         let l = r[0].hypot(r[1]);
@@ -47,7 +47,7 @@ fn scales(sim: &Simulation) -> (f64, f64, usize) {
         let vn = (y[2 * n + 2 * j] - y[2 * n + 2 * i]) * nrm[0]
             + (y[2 * n + 2 * j + 1] - y[2 * n + 2 * i + 1]) * nrm[1];
         fsum += sim
-            .sys
+            .system()
             .forces
             .pair_term(p, pl.flags[k], i, j, l, Some(vn))
             .s
@@ -76,7 +76,7 @@ fn moving(method: &str) -> Simulation {
     let n = r.n;
     for q in 0..2 * n {
         // deterministic pseudo-random velocities up to ±0.5 m/s, net drift
-        sim.y[2 * n + q] = 0.5 * (((q * 7919 + 13) % 101) as f64 / 50.0 - 1.0);
+        sim.y_mut()[2 * n + q] = 0.5 * (((q * 7919 + 13) % 101) as f64 / 50.0 - 1.0);
     }
     sim.rebuild().unwrap();
     sim
@@ -114,14 +114,14 @@ fn drift(sim: &mut Simulation, steps: usize) -> (f64, f64, f64) {
 fn momentum_is_conserved_without_drag_and_noise() {
     for method in ["verlet", "verlet-explicit", "rk4", "dopri5"] {
         let mut sim = moving(method);
-        sim.sys.forces.drag = false;
+        sim.system_mut().forces.drag = false;
         let p0 = momentum(&sim);
         let (mv0, _, _) = scales(&sim);
         let (worst, bound, fmax) = drift(&mut sim, 1500);
-        let short = sim.sys.pairs.short.len();
+        let short = sim.system().pairs.short.len();
         eprintln!(
             "{method}: |ΔP| = {worst:.3e}, bound {bound:.3e}, Σm|v| = {mv0:.3e}, P0 = {p0:?}, Σ|s| max {fmax:.2e} N, {short} short pairs, t = {:.2e}",
-            sim.t
+            sim.t()
         );
         assert!(
             worst <= bound,
@@ -173,16 +173,16 @@ fn no_tunnelling_at_the_paper_parameters() {
     let mut sim = Simulation::new(&r).unwrap();
     sim.rebuild().unwrap();
     let n = r.n;
-    let radius = sim.sys.particles.radius.clone();
+    let radius = sim.system().particles.radius.clone();
     let (mut max_overlap, mut min_ratio) = (0.0f64, f64::INFINITY);
     let mut contacts_seen = 0usize;
-    while sim.t < 4e-7 {
+    while sim.t() < 4e-7 {
         sim.step(4e-7).unwrap();
         let x = sim.positions();
         let mut contacts = 0;
         for i in 0..n {
             for j in i + 1..n {
-                let dd = sim.sys.bbox.delta(x[i], x[j]);
+                let dd = sim.system().bbox.delta(x[i], x[j]);
                 let l = dd[0].hypot(dd[1]);
                 let rs = radius[i] + radius[j];
                 max_overlap = max_overlap.max(rs - l);

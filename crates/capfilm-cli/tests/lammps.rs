@@ -225,9 +225,9 @@ fn floor_forces_are_the_schemes_conservative_forces() {
     let mut f = capfilm_studies::performance::floor::Floor::from_sim(&sim).unwrap();
     f.forces();
     let n = sim.n();
-    let x = sim.y[..2 * n].to_vec();
+    let x = sim.y()[..2 * n].to_vec();
     let mut a = vec![0.0; 2 * n];
-    assert!(sim.sys.conservative_accel(&x, &mut a));
+    assert!(sim.system_mut().conservative_accel(&x, &mut a));
     let fa = f.accelerations();
     let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for i in 0..n {

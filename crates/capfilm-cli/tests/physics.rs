@@ -21,11 +21,11 @@ fn crowded(sets: &[&str]) -> Simulation {
     // push particles together so that contacts exist: shrink the box image
     let n = r.n;
     for q in 0..2 * n {
-        sim.y[q] *= 0.93;
+        sim.y_mut()[q] *= 0.93;
     }
-    if sim.sys.second_order().is_some() {
+    if sim.system().second_order().is_some() {
         for q in 2 * n..4 * n {
-            sim.y[q] = 0.3 * (((q * 7919) % 13) as f64 - 6.0) / 6.0;
+            sim.y_mut()[q] = 0.3 * (((q * 7919) % 13) as f64 - 6.0) / 6.0;
         }
     }
     sim.rebuild().unwrap();
@@ -36,9 +36,9 @@ fn crowded(sets: &[&str]) -> Simulation {
 fn pair_forces_sum_to_zero() {
     for model in ["inertial", "overdamped"] {
         let mut sim = crowded(&[&format!("dynamics.model={model}")]);
-        sim.sys.forces.drag = false;
-        let y = sim.y.clone();
-        let f = sim.sys.total_force(&y).to_vec();
+        sim.system_mut().forces.drag = false;
+        let y = sim.y().to_vec();
+        let f = sim.system_mut().total_force(&y).to_vec();
         let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0f64);
         for v in &f {
             sx += v[0];
@@ -52,7 +52,10 @@ fn pair_forces_sum_to_zero() {
             "{model}: Σ F = ({sx:e}, {sy:e}), bound {bound:e}"
         );
         assert!(scale > 0.0);
-        let short = sim.sys.pairs.count(capfilm::neighbors::pairlist::SHORT);
+        let short = sim
+            .system()
+            .pairs
+            .count(capfilm::neighbors::pairlist::SHORT);
         assert!(
             short > 0,
             "the configuration must exercise the short-range forces"
@@ -69,10 +72,12 @@ fn analytic_jacobian_matches_finite_differences() {
             "capillary.model=bessel",
             "capillary.inverse_capillary_length_per_m=2e6",
         ]);
-        let y = sim.y.clone();
+        let y = sim.y().to_vec();
         let dim = y.len();
         let mut jac = Jacobian::default();
-        assert!(sim.sys.jacobian(0.0, &y, JacobianKind::Exact, &mut jac));
+        assert!(sim
+            .system_mut()
+            .jacobian(0.0, &y, JacobianKind::Exact, &mut jac));
         // dense J from the reduced form
         let m = jac.m;
         let mut kx = vec![0.0; m * m];
@@ -95,8 +100,8 @@ fn analytic_jacobian_matches_finite_differences() {
             let mut ym = y.clone();
             yp[col] += h;
             ym[col] -= h;
-            sim.sys.rhs(0.0, &yp, &mut f_plus);
-            sim.sys.rhs(0.0, &ym, &mut f_minus);
+            sim.system_mut().rhs(0.0, &yp, &mut f_plus);
+            sim.system_mut().rhs(0.0, &ym, &mut f_minus);
             for row in 0..dim {
                 let fd = (f_plus[row] - f_minus[row]) / (2.0 * h);
                 // analytic entry of the full Jacobian
@@ -164,15 +169,15 @@ fn overdamped_potential_never_increases() {
     ]);
     let mut steps = 0;
     let mut total_drop = 0.0;
-    while sim.t < 2e-8 && steps < 20000 {
+    while sim.t() < 2e-8 && steps < 20000 {
         // compare U before and after a step on the same frozen pair list
-        let x = capfilm::system::as_points(&sim.y[..2 * sim.n()]).to_vec();
-        if sim.rebuilder.needs_rebuild(&x) {
+        let x = capfilm::system::as_points(&sim.y()[..2 * sim.n()]).to_vec();
+        if sim.rebuilder().needs_rebuild(&x) {
             sim.rebuild().unwrap();
         }
-        let u0 = sim.sys.potential(&sim.y);
+        let u0 = sim.system().potential(sim.y());
         sim.step(2e-8).unwrap();
-        let u1 = sim.sys.potential(&sim.y);
+        let u1 = sim.system().potential(sim.y());
         assert!(
             u1 <= u0 + 1e-12 * u0.abs(),
             "step {steps}: U rose from {u0:e} to {u1:e}"

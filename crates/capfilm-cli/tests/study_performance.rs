@@ -187,11 +187,11 @@ fn verlet_steps_do_not_allocate_between_rebuilds() {
     }
     let (mut quiet_steps, mut allocs_in_quiet) = (0, 0);
     for _ in 0..300 {
-        let b = (sim.rebuilder.builds, sim.rebuilder.short_builds);
+        let b = (sim.rebuilder().builds, sim.rebuilder().short_builds);
         let a0 = allocs();
         sim.step(f64::INFINITY).unwrap();
         let a1 = allocs();
-        if (sim.rebuilder.builds, sim.rebuilder.short_builds) == b {
+        if (sim.rebuilder().builds, sim.rebuilder().short_builds) == b {
             quiet_steps += 1;
             allocs_in_quiet += a1 - a0;
         }
@@ -221,11 +221,11 @@ fn adaptive_steps_do_not_allocate_between_rebuilds() {
         }
         let (mut quiet_steps, mut allocs_in_quiet) = (0, 0);
         for _ in 0..200 {
-            let b = (sim.rebuilder.builds, sim.rebuilder.short_builds);
+            let b = (sim.rebuilder().builds, sim.rebuilder().short_builds);
             let a0 = allocs();
             sim.step(f64::INFINITY).unwrap();
             let a1 = allocs();
-            if (sim.rebuilder.builds, sim.rebuilder.short_builds) == b {
+            if (sim.rebuilder().builds, sim.rebuilder().short_builds) == b {
                 quiet_steps += 1;
                 allocs_in_quiet += a1 - a0;
             }

@@ -41,45 +41,46 @@ fn main() {
         let st = sim.stats();
         eprintln!(
             "ros {model} N = {n}: {iters} steps to t = {:.3e} s in {:.2} s: {} rejected, {} factorizations, {} rebuild events ({} triangulations), {} Jacobian patterns",
-            sim.t,
+            sim.t(),
             start.elapsed().as_secs_f64(),
             st.rejected,
             st.factorizations,
-            sim.rebuilder.builds + sim.rebuilder.short_builds,
-            sim.rebuilder.builds,
-            sim.sys.jac_pattern
+            sim.rebuilder().builds + sim.rebuilder().short_builds,
+            sim.rebuilder().builds,
+            sim.system().jac_pattern
         );
         return;
     }
     let mut sim =
         capfilm::init::clustered::clustered_simulation(n, 1, &[]).expect("clustered state");
-    let y = sim.y.clone();
+    let y = sim.y().to_vec();
     let p = 2 * n;
     let mut dy = vec![0.0; y.len()];
     let mut a = vec![0.0; p];
     let mut v = y[p..].to_vec();
     let mut x = y[..p].to_vec();
     let mut jac = Jacobian::default();
-    let mut rb = sim.rebuilder.clone();
+    let mut rb = sim.rebuilder().clone();
     rb.policy = capfilm::scene::RebuildPolicy::EveryStep;
     let xp: Vec<[f64; 2]> = capfilm::system::as_points(&y[..p]).to_vec();
     let mut xm = xp.clone();
-    rb.build(&xm, &sim.sys.particles, &sim.sys.bbox).unwrap();
+    rb.build(&xm, &sim.system().particles, &sim.system().bbox)
+        .unwrap();
     let mut floor = capfilm_studies::performance::floor::Floor::from_sim(&sim).unwrap();
     let start = std::time::Instant::now();
     for k in 0..iters {
         match what.as_str() {
-            "forces" => sim.sys.rhs(0.0, &y, &mut dy),
+            "forces" => sim.system_mut().rhs(0.0, &y, &mut dy),
             "accel" => {
-                sim.sys.conservative_accel(&y[..p], &mut a);
+                sim.system_mut().conservative_accel(&y[..p], &mut a);
             }
             "damp" => {
-                sim.sys.damp(&y[..p], &mut v, 0.5e-10, k % 2 == 1);
+                sim.system_mut().damp(&y[..p], &mut v, 0.5e-10, k % 2 == 1);
             }
             "damp_build" => {
                 // new positions every call: the cache is rebuilt each time
                 x[0] += if k % 2 == 0 { 1e-15 } else { -1e-15 };
-                sim.sys.damp(&x, &mut v, 0.5e-10, false);
+                sim.system_mut().damp(&x, &mut v, 0.5e-10, false);
             }
             "verlet" => {
                 sim.step(f64::INFINITY).unwrap();
@@ -91,23 +92,27 @@ fn main() {
                     let s = 1e-9 * (((q * 7 + k * 13) % 11) as f64 / 5.0 - 1.0);
                     *a = [b[0] + s, b[1] - s];
                 }
-                black_box(rb.build(&xm, &sim.sys.particles, &sim.sys.bbox).unwrap());
+                black_box(
+                    rb.build(&xm, &sim.system().particles, &sim.system().bbox)
+                        .unwrap(),
+                );
             }
             "cells" => {
                 let gap = sim
-                    .sys
+                    .system()
                     .forces
-                    .short_range_gap(0.5 * sim.sys.particles.max_radius())
-                    + sim.rebuilder.skin;
+                    .short_range_gap(0.5 * sim.system().particles.max_radius())
+                    + sim.rebuilder().skin;
                 black_box(capfilm::neighbors::pairs_within(
                     &xp,
-                    &sim.sys.particles.radius,
-                    &sim.sys.bbox,
+                    &sim.system().particles.radius,
+                    &sim.system().bbox,
                     gap,
                 ));
             }
             "jacobian" => {
-                sim.sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac);
+                sim.system_mut()
+                    .jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac);
             }
             // the named floor's loops (studies::floor, benches/floor.rs)
             "floor" => floor.step(),

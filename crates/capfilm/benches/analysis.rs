@@ -14,9 +14,9 @@ fn analysis(c: &mut Criterion) {
     let mut g = c.benchmark_group("analysis");
     for n in [2000usize, 32000] {
         let sim = common::clustered_sim(n, &[]);
-        let x = as_points(&sim.y[..2 * n]).to_vec();
-        let bbox = sim.sys.bbox;
-        let p = &sim.sys.particles;
+        let x = as_points(&sim.y()[..2 * n]).to_vec();
+        let bbox = sim.system().bbox;
+        let p = &sim.system().particles;
         let tri = delaunay(&x, &bbox).unwrap();
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::new("iof_nbl_measure", n), &n, |b, _| {

@@ -12,23 +12,23 @@ fn forces(c: &mut Criterion) {
     let mut g = c.benchmark_group("forces");
     for n in bench_sizes() {
         let mut sim = common::clustered_sim(n, &[]);
-        let y = sim.y.clone();
+        let y = sim.y().to_vec();
         let mut dy = vec![0.0; y.len()];
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::new("rhs_inertial", n), &n, |b, _| {
-            b.iter(|| sim.sys.rhs(0.0, &y, &mut dy))
+            b.iter(|| sim.system_mut().rhs(0.0, &y, &mut dy))
         });
         let p = 2 * n;
         let mut a = vec![0.0; p];
         g.bench_with_input(BenchmarkId::new("conservative_accel", n), &n, |b, _| {
-            b.iter(|| sim.sys.conservative_accel(&y[..p], &mut a))
+            b.iter(|| sim.system_mut().conservative_accel(&y[..p], &mut a))
         });
         let mut v = y[p..].to_vec();
         g.bench_with_input(BenchmarkId::new("damp_half_step", n), &n, |b, _| {
-            b.iter(|| sim.sys.damp(&y[..p], &mut v, 0.5e-10, false))
+            b.iter(|| sim.system_mut().damp(&y[..p], &mut v, 0.5e-10, false))
         });
         // the two evaluation paths (bit-identical results), velocities on
-        let sys = &sim.sys;
+        let sys = sim.system();
         let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
         let x = capfilm::system::as_points(&y[..p]);
         let vel = capfilm::system::as_points(&y[p..]);
@@ -64,7 +64,10 @@ fn forces(c: &mut Criterion) {
         });
         let mut jac = Jacobian::default();
         g.bench_with_input(BenchmarkId::new("jacobian_spd", n), &n, |b, _| {
-            b.iter(|| sim.sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac))
+            b.iter(|| {
+                sim.system_mut()
+                    .jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac)
+            })
         });
     }
     g.finish();
@@ -110,7 +113,7 @@ fn locality(c: &mut Criterion) {
             }
             let mut sim = Simulation::with_state(&r, 0.0, yp.clone()).unwrap();
             sim.rebuild().unwrap();
-            let sys = &sim.sys;
+            let sys = sim.system();
             let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
             let x = capfilm::system::as_points(&yp[..2 * n]);
             let mut f = vec![[0.0; 2]; n];
@@ -146,12 +149,12 @@ fn screening(c: &mut Criterion) {
     for rule in ["gabriel", "line-of-sight"] {
         let set = format!("capillary.screening=\"{rule}\"");
         let sim = common::clustered_sim(n, &[set.as_str()]);
-        let sys = &sim.sys;
+        let sys = sim.system();
         if let Some(o) = &sys.pairs.occluders {
             eprintln!("line-of-sight N = {n}: {} occluder candidates", o.total());
         }
         let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
-        let x = capfilm::system::as_points(&sim.y[..2 * n]);
+        let x = capfilm::system::as_points(&sim.y()[..2 * n]);
         let mut f = vec![[0.0; 2]; n];
         g.bench_with_input(BenchmarkId::new(format!("eval_{rule}"), n), &n, |b, _| {
             b.iter(|| {

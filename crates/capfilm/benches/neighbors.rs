@@ -14,9 +14,9 @@ fn neighbors(c: &mut Criterion) {
     let mut g = c.benchmark_group("neighbors");
     for n in [2000usize, 32000] {
         let sim = common::clustered_sim(n, &[]);
-        let x = as_points(&sim.y[..2 * n]).to_vec();
-        let bbox = sim.sys.bbox;
-        let p = &sim.sys.particles;
+        let x = as_points(&sim.y()[..2 * n]).to_vec();
+        let bbox = sim.system().bbox;
+        let p = &sim.system().particles;
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::new("delaunay_periodic", n), &n, |b, _| {
             b.iter(|| delaunay(&x, &bbox).unwrap())
@@ -25,11 +25,11 @@ fn neighbors(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("gabriel_screening", n), &n, |b, _| {
             b.iter(|| capillary_edges(&tri, &x, &bbox, Screening::Gabriel))
         });
-        let gap = sim.sys.forces.short_range_gap(0.5 * p.max_radius()) + sim.rebuilder.skin;
+        let gap = sim.system().forces.short_range_gap(0.5 * p.max_radius()) + sim.rebuilder().skin;
         g.bench_with_input(BenchmarkId::new("cell_list_pairs", n), &n, |b, _| {
             b.iter(|| pairs_within(&x, &p.radius, &bbox, gap))
         });
-        let mut rb: Rebuilder = sim.rebuilder.clone();
+        let mut rb: Rebuilder = sim.rebuilder().clone();
         g.bench_with_input(BenchmarkId::new("full_rebuild", n), &n, |b, _| {
             b.iter(|| {
                 rb.reset();

@@ -24,14 +24,20 @@ fn steps(c: &mut Criterion) {
     for model in ["inertial", "overdamped"] {
         let set = format!("dynamics.model={model}");
         let mut sim = common::clustered_sim(n, &[&set]);
-        let y = sim.y.clone();
+        let y = sim.y().to_vec();
         let mut jac = Jacobian::default();
         g.bench_with_input(
             BenchmarkId::new(format!("ros_jacobian_{model}"), n),
             &n,
-            |b, _| b.iter(|| sim.sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac)),
+            |b, _| {
+                b.iter(|| {
+                    sim.system_mut()
+                        .jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac)
+                })
+            },
         );
-        sim.sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac);
+        sim.system_mut()
+            .jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac);
         let h = if model == "inertial" { 2e-9 } else { 5e-9 };
         let hg = h * 0.435866521508459;
         let mut lin = StageSolver::default();
@@ -81,7 +87,7 @@ fn steps(c: &mut Criterion) {
             |b, _| {
                 b.iter(|| {
                     ros.invalidate();
-                    ros.step(&mut sim.sys, &mut t, &mut yy, f64::INFINITY)
+                    ros.step(sim.system_mut(), &mut t, &mut yy, f64::INFINITY)
                         .unwrap()
                 })
             },

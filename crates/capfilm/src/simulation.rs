@@ -9,7 +9,7 @@ use crate::dynamics::ParticleSystem;
 use crate::error::{Error, Result};
 use crate::forces::brownian::{Brownian, K_B};
 use crate::neighbors::rebuild::Rebuilder;
-use crate::output::checkpoint::StepSizeStats;
+use crate::output::checkpoint::{CheckpointMeta, StepSizeStats};
 use crate::scene::{DynamicsModel, Resolved};
 use crate::setup::{build_solver, build_system, initial_state, screening, ModelChoices};
 use crate::solvers::noise::NoiseSource;
@@ -34,18 +34,25 @@ pub struct Noise {
 }
 
 /// A running simulation: state, system, solver, neighbours and noise.
+///
+/// The fields are private: read them through the accessors ([`t`](Self::t),
+/// [`y`](Self::y), [`system`](Self::system), [`rebuilder`](Self::rebuilder),
+/// ...); the few mutators ([`y_mut`](Self::y_mut),
+/// [`system_mut`](Self::system_mut), [`rebuilder_mut`](Self::rebuilder_mut),
+/// [`disable_noise`](Self::disable_noise), [`set_solver`](Self::set_solver),
+/// ...) are for tests and studies that set up a state or a variant by hand.
 pub struct Simulation {
-    pub resolved: Resolved,
-    pub sys: ParticleSystem,
-    pub choices: ModelChoices,
-    pub solver: Box<dyn Solver>,
-    pub rebuilder: Rebuilder,
-    pub noise: Option<Noise>,
-    pub t: f64,
-    pub y: Vec<f64>,
-    pub steps: u64,
-    pub step_sizes: StepSizeStats,
-    pub timers: Timers,
+    resolved: Resolved,
+    sys: ParticleSystem,
+    choices: ModelChoices,
+    solver: Box<dyn Solver>,
+    rebuilder: Rebuilder,
+    noise: Option<Noise>,
+    t: f64,
+    y: Vec<f64>,
+    steps: u64,
+    step_sizes: StepSizeStats,
+    timers: Timers,
     /// State before the current step (restored when a step fails).
     y_prev: Vec<f64>,
 }
@@ -115,6 +122,115 @@ impl Simulation {
 
     pub fn n(&self) -> usize {
         self.resolved.n
+    }
+
+    /// The resolved scene the simulation was set up from.
+    pub fn resolved(&self) -> &Resolved {
+        &self.resolved
+    }
+
+    /// The model choices `setup` made for the scene.
+    pub fn choices(&self) -> &ModelChoices {
+        &self.choices
+    }
+
+    /// The particle system (particles, box, force field, pair lists).
+    pub fn system(&self) -> &ParticleSystem {
+        &self.sys
+    }
+
+    /// The particle system, to evaluate forces and Jacobians (which update
+    /// its buffers and timings) or to switch a force off in a test.
+    pub fn system_mut(&mut self) -> &mut ParticleSystem {
+        &mut self.sys
+    }
+
+    /// The solver (name, statistics, last step, saved state).
+    pub fn solver(&self) -> &dyn Solver {
+        self.solver.as_ref()
+    }
+
+    /// The solver, e.g. to invalidate its caches after changing the state.
+    pub fn solver_mut(&mut self) -> &mut dyn Solver {
+        self.solver.as_mut()
+    }
+
+    /// The solver and the system together, for solver calls that take the
+    /// system (dense output, event location).
+    pub fn solver_and_system_mut(&mut self) -> (&mut dyn Solver, &mut ParticleSystem) {
+        (self.solver.as_mut(), &mut self.sys)
+    }
+
+    /// Replace the solver `setup` built (a variant the scene cannot name).
+    pub fn set_solver(&mut self, solver: Box<dyn Solver>) {
+        self.solver = solver;
+    }
+
+    /// The neighbour-list rebuild policy and its counters.
+    pub fn rebuilder(&self) -> &Rebuilder {
+        &self.rebuilder
+    }
+
+    /// The rebuild policy, to change its thresholds.
+    pub fn rebuilder_mut(&mut self) -> &mut Rebuilder {
+        &mut self.rebuilder
+    }
+
+    /// The Brownian forcing, if the scene has it.
+    pub fn noise(&self) -> Option<&Noise> {
+        self.noise.as_ref()
+    }
+
+    /// Run without the Brownian forcing (deterministic studies and tests).
+    pub fn disable_noise(&mut self) {
+        self.noise = None;
+    }
+
+    /// Current time (s).
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+
+    /// Current state vector (positions, then velocities in the inertial
+    /// model).
+    pub fn y(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// The state vector, to set up a state by hand (the caller invalidates
+    /// the solver's caches if a step was taken already).
+    pub fn y_mut(&mut self) -> &mut [f64] {
+        &mut self.y
+    }
+
+    /// Accepted steps so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Statistics of the accepted step sizes.
+    pub fn step_sizes(&self) -> &StepSizeStats {
+        &self.step_sizes
+    }
+
+    /// Wall time spent in each part of the loop so far.
+    pub fn timers(&self) -> Timers {
+        self.timers
+    }
+
+    /// Continue from a checkpoint: counters, noise state, fresh neighbour
+    /// lists, then the solver state (in that order, so that the resumed run
+    /// continues exactly as the uninterrupted one).
+    pub(crate) fn restore(&mut self, meta: &CheckpointMeta) -> Result<()> {
+        self.steps = meta.steps;
+        self.step_sizes = meta.step_sizes.clone();
+        if let (Some(noise), Some(state)) = (&mut self.noise, &meta.noise) {
+            noise.source = NoiseSource::from_state(state);
+        }
+        self.rebuild()?;
+        self.solver.restore(&meta.solver);
+        self.rebuilder.builds = meta.rebuilds;
+        Ok(())
     }
 
     /// Current positions.

@@ -107,12 +107,12 @@ fn stiff_contact_needs_the_stiff_solver() {
     }
     let r = case_e(&[sets[0], sets[1], sets[2], "solver.method=dopri5"]);
     let mut sim = capfilm::simulation::Simulation::new(&r).unwrap();
-    sim.noise = None;
+    sim.disable_noise();
     sim.advance_to(2e-6).unwrap();
     let dopri = sim.stats().f_evals;
     let r = case_e(&[sets[0], sets[1], sets[2], "solver.method=rosenbrock"]);
     let mut sim = capfilm::simulation::Simulation::new(&r).unwrap();
-    sim.noise = None;
+    sim.disable_noise();
     sim.advance_to(2e-6).unwrap();
     let ros = sim.stats().f_evals;
     // the damping rate at the floor: c/m_ij with c = 6πμ R_ij²/d_min

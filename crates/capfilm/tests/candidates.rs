@@ -67,8 +67,8 @@ fn cutoff_forces_are_the_tapered_direct_sum_and_conserve_momentum() {
         &format!("screening = \"none\"\nneighbors = \"cutoff\"\ncutoff_m = {rc:e}"),
         false,
     );
-    let y = s.y.clone();
-    let f = s.sys.total_force(&y).to_vec();
+    let y = s.y().to_vec();
+    let f = s.system_mut().total_force(&y).to_vec();
     let t = Taper::at(rc, TAPER_FRACTION);
     let mut worst = 0.0f64;
     let scale = f.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max);
@@ -117,8 +117,8 @@ fn all_pairs_split_near_and_far_exactly() {
             "screening = \"none\"\nneighbors = \"all\"",
             false,
         );
-        let y = s.y.clone();
-        let f = s.sys.total_force(&y).to_vec();
+        let y = s.y().to_vec();
+        let f = s.system_mut().total_force(&y).to_vec();
         let want = c2() / l;
         assert!(
             (f[0][0] - want).abs() <= 1e-12 * want,
@@ -145,8 +145,8 @@ fn all_pairs_in_a_periodic_box_follow_the_half_box_taper() {
             "screening = \"none\"\nneighbors = \"all\"",
             false,
         );
-        let y = s.y.clone();
-        let f = s.sys.total_force(&y).to_vec();
+        let y = s.y().to_vec();
+        let f = s.system_mut().total_force(&y).to_vec();
         let want = w * c2() / l;
         assert!(
             (f[0][0] - want).abs() <= 1e-12 * c2() / l,
@@ -166,16 +166,17 @@ fn rosenbrock_converges_with_far_pairs_left_out_of_the_jacobian() {
     let side = 4e-6;
     let p = random(60, side, 5);
     let run = |rtol: f64| {
-        let mut s = sim(
+        let s = sim(
             &p,
             side,
             "periodic",
             "screening = \"line-of-sight\"\nneighbors = \"cutoff\"\ncutoff_m = 1.9e-6",
             true,
         );
-        assert!(s.sys.pairs.has_jacobian_skips(), "no pair left out");
-        s.resolved.scene.solver.rtol = rtol;
-        let mut s = Simulation::new(&s.resolved).unwrap();
+        assert!(s.system().pairs.has_jacobian_skips(), "no pair left out");
+        let mut r = s.resolved().clone();
+        r.scene.solver.rtol = rtol;
+        let mut s = Simulation::new(&r).unwrap();
         s.advance_to(2e-7).unwrap();
         s.positions().to_vec()
     };

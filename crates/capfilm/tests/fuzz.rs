@@ -180,7 +180,7 @@ fn exercise(text: &str, sets: &[String]) {
     if let Ok(mut sim) = Simulation::new(&r) {
         if sim.rebuild().is_ok() {
             for _ in 0..3 {
-                if sim.step(r.scene.output.t_end_s).is_err() || sim.t >= r.scene.output.t_end_s {
+                if sim.step(r.scene.output.t_end_s).is_err() || sim.t() >= r.scene.output.t_end_s {
                     break;
                 }
             }

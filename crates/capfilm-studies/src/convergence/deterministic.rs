@@ -128,21 +128,21 @@ pub fn run_point_mode(p: &Problem, method: Method, x: f64, fixed: bool) -> Resul
     r.scene.solver.h_init_s = None;
     r.scene.output.t_end_s = p.t;
     let mut sim = Simulation::new(&r)?;
-    sim.noise = None;
+    sim.disable_noise();
     if fixed && method.is_adaptive() {
         let scheme = rosenbrock_scheme(method)
             .ok_or_else(|| Error::Input(format!("{} has no fixed-step mode", method.name())))?;
-        sim.solver = Box::new(
+        sim.set_solver(Box::new(
             Rosenbrock::new(scheme, 1.0, f64::INFINITY, 0.0, None)
                 .with_exact_jacobian()
                 .with_fixed_step(x),
-        );
+        ));
     }
     sim.advance_to(p.t)?;
     let st = sim.stats();
     Ok(RunPoint {
         x,
-        err: (pair_distance(&sim.y) - p.l_ref).abs(),
+        err: (pair_distance(sim.y()) - p.l_ref).abs(),
         f_evals: st.f_evals,
         steps: st.accepted,
         rejected: st.rejected,

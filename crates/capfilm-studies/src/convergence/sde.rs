@@ -82,11 +82,11 @@ fn positions_at(
     }
     let mut sim = Simulation::new(&r)?;
     if !noise {
-        sim.noise = None;
+        sim.disable_noise();
     }
     sim.advance_to(t)?;
     let n = r.n;
-    Ok((sim.y[..2 * n].to_vec(), sim.stats().accepted))
+    Ok((sim.y()[..2 * n].to_vec(), sim.stats().accepted))
 }
 
 fn dist(a: &[f64], b: &[f64]) -> f64 {
@@ -260,17 +260,17 @@ pub fn msd_free(
     let window = dt * steps_per_window as f64;
     r.scene.output.t_end_s = window * windows as f64;
     let mut sim = Simulation::new(&r)?;
-    let zeta = sim.sys.particles.zeta[0];
+    let zeta = sim.system().particles.zeta[0];
     let d = K_B * temperature / zeta;
     let mut samples = Vec::with_capacity(n * windows);
     for w in 0..windows {
-        let x0 = sim.y[..2 * n].to_vec();
+        let x0 = sim.y()[..2 * n].to_vec();
         let t1 = window * (w + 1) as f64;
         sim.advance_to(t1)?;
         let tw = t1 - window * w as f64;
         for i in 0..n {
-            let dx = sim.y[2 * i] - x0[2 * i];
-            let dy = sim.y[2 * i + 1] - x0[2 * i + 1];
+            let dx = sim.y()[2 * i] - x0[2 * i];
+            let dy = sim.y()[2 * i + 1] - x0[2 * i + 1];
             samples.push((dx * dx + dy * dy) / (4.0 * d * tw));
         }
     }
@@ -388,7 +388,7 @@ pub fn equipartition(
     for k in 0..m {
         sim.advance_to(t_eq + spacing * (k + 1) as f64)?;
         for q in 2 * n..4 * n {
-            vals.push(sim.y[q] * sim.y[q] / kt_m);
+            vals.push(sim.y()[q] * sim.y()[q] / kt_m);
         }
     }
     let steps = (sim.stats().accepted - steps0).max(1);

@@ -140,20 +140,20 @@ impl Floor {
     /// The floor arrays of a simulation's current state and pair list
     /// (inertial model).
     pub fn from_sim(sim: &Simulation) -> Result<Self> {
-        let sys = &sim.sys;
+        let sys = sim.system();
         let n = sim.n();
-        if sim.y.len() != 4 * n {
+        if sim.y().len() != 4 * n {
             return Err(Error::Input(
                 "the floor needs the inertial model (dynamics.model = \"inertial\")".into(),
             ));
         }
         let p = &sys.particles;
         let ff = &sys.forces;
-        let dt = sim.resolved.scene.solver.dt_s;
+        let dt = sim.resolved().scene.solver.dt_s;
         let tau = 0.5 * dt;
-        let x: Vec<[f64; 2]> = capfilm::system::as_points(&sim.y[..2 * n]).to_vec();
-        let v: Vec<[f64; 2]> = capfilm::system::as_points(&sim.y[2 * n..]).to_vec();
-        let kt = K_B * sim.resolved.scene.liquid.temperature_k;
+        let x: Vec<[f64; 2]> = capfilm::system::as_points(&sim.y()[..2 * n]).to_vec();
+        let v: Vec<[f64; 2]> = capfilm::system::as_points(&sim.y()[2 * n..]).to_vec();
+        let kt = K_B * sim.resolved().scene.liquid.temperature_k;
         let amp = Brownian::inertial(kt, &p.zeta, &p.mass).amplitude;
         let sqrt_dt = dt.sqrt();
         let pl = &sys.pairs;
@@ -225,7 +225,7 @@ impl Floor {
             lub_min: ff.lubrication.map_or(0.0, |l| l.min_gap),
             lub_on: ff.lubrication.is_some(),
             lub_through: ff.lubrication.is_some_and(|l| l.through_contact),
-            rng: Pcg64::seed_from_u64(sim.resolved.scene.seed),
+            rng: Pcg64::seed_from_u64(sim.resolved().scene.seed),
             x0: (x.clone(), v.clone()),
             x,
             v,

@@ -368,16 +368,16 @@ pub struct AdaptiveDiagnostics {
 /// range.
 fn regimes(sim: &Simulation, x: &[[f64; 2]], out: &mut Vec<u8>) {
     out.clear();
-    let p = &sim.sys.particles;
-    let ff = &sim.sys.forces;
+    let p = &sim.system().particles;
+    let ff = &sim.system().forces;
     let d_min = ff.vdw.map_or(0.0, |v| v.min_gap);
     let lub = ff.lubrication.map(|l| l.range_factor);
-    for (k, &[i, j]) in sim.sys.pairs.pairs.iter().enumerate() {
-        if sim.sys.pairs.flags[k] & SHORT == 0 {
+    for (k, &[i, j]) in sim.system().pairs.pairs.iter().enumerate() {
+        if sim.system().pairs.flags[k] & SHORT == 0 {
             continue;
         }
         let (i, j) = (i as usize, j as usize);
-        let d = sim.sys.bbox.delta(x[i], x[j]);
+        let d = sim.system().bbox.delta(x[i], x[j]);
         let rsum = p.radius[i] + p.radius[j];
         let gap = d[0].hypot(d[1]) - rsum;
         let r_red = p.radius[i] * p.radius[j] / rsum;
@@ -407,15 +407,15 @@ pub fn adaptive_diagnostics(r: &Resolved, label: &str, t_end: f64) -> Result<Ada
     let (mut hk, mut hs) = (Vec::new(), Vec::new());
     let mut hist = std::collections::BTreeMap::<i64, u64>::new();
     let (ev0, pat0) = (
-        sim.rebuilder.builds + sim.rebuilder.short_builds,
-        sim.sys.jac_pattern,
+        sim.rebuilder().builds + sim.rebuilder().short_builds,
+        sim.system().jac_pattern,
     );
     let mut changes = 0u64;
-    while sim.t < t_end {
-        let builds = sim.rebuilder.builds + sim.rebuilder.short_builds;
+    while sim.t() < t_end {
+        let builds = sim.rebuilder().builds + sim.rebuilder().short_builds;
         sim.rebuild_if_stale()?;
-        let rebuilt = sim.rebuilder.builds + sim.rebuilder.short_builds != builds;
-        let x0 = as_points(&sim.y[..2 * n]).to_vec();
+        let rebuilt = sim.rebuilder().builds + sim.rebuilder().short_builds != builds;
+        let x0 = as_points(&sim.y()[..2 * n]).to_vec();
         regimes(&sim, &x0, &mut before);
         let rej0 = sim.stats().rejected;
         let info = sim.step(t_end)?;
@@ -424,7 +424,7 @@ pub fn adaptive_diagnostics(r: &Resolved, label: &str, t_end: f64) -> Result<Ada
         // noise increment, which the overdamped model adds to positions, the
         // inertial one to velocities) are not kept; the positions after the
         // step differ from them only by the noise of one step
-        let x1 = as_points(&sim.y[..2 * n]).to_vec();
+        let x1 = as_points(&sim.y()[..2 * n]).to_vec();
         regimes(&sim, &x1, &mut after);
         let kink = before != after;
         changes += before.iter().zip(&after).filter(|(a, b)| a != b).count() as u64;
@@ -454,7 +454,7 @@ pub fn adaptive_diagnostics(r: &Resolved, label: &str, t_end: f64) -> Result<Ada
     d.h_median_kink_s = median(&mut hk);
     d.h_median_smooth_s = median(&mut hs);
     d.regime_changes_per_step = changes as f64 / d.accepted.max(1) as f64;
-    d.rebuild_events = sim.rebuilder.builds + sim.rebuilder.short_builds - ev0;
-    d.pattern_changes = sim.sys.jac_pattern - pat0;
+    d.rebuild_events = sim.rebuilder().builds + sim.rebuilder().short_builds - ev0;
+    d.pattern_changes = sim.system().jac_pattern - pat0;
     Ok(d)
 }

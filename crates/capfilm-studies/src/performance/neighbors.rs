@@ -48,21 +48,21 @@ pub fn short_list_exactness(r: &Resolved, steps: u64) -> Result<ShortExactness> 
         ..Default::default()
     };
     let (mut list_total, mut exact_total) = (0u64, 0u64);
-    let builds0 = sim.rebuilder.short_builds;
+    let builds0 = sim.rebuilder().short_builds;
     let t_end = r.scene.output.t_end_s;
     for _ in 0..steps {
-        if sim.t >= t_end {
+        if sim.t() >= t_end {
             break;
         }
         // the step rebuilds first when the policy asks: check what it uses
-        let x = as_points(&sim.y[..2 * n]).to_vec();
-        if sim.rebuilder.needs_rebuild(&x) {
+        let x = as_points(&sim.y()[..2 * n]).to_vec();
+        if sim.rebuilder().needs_rebuild(&x) {
             sim.rebuild_if_stale()?;
         }
-        let p = &sim.sys.particles;
-        let gap = sim.sys.forces.short_range_gap(0.5 * p.max_radius());
-        let fresh = pairs_within(&x, &p.radius, &sim.sys.bbox, gap);
-        let pl = &sim.sys.pairs;
+        let p = &sim.system().particles;
+        let gap = sim.system().forces.short_range_gap(0.5 * p.max_radius());
+        let fresh = pairs_within(&x, &p.radius, &sim.system().bbox, gap);
+        let pl = &sim.system().pairs;
         let have: HashSet<[u32; 2]> = pl
             .pairs
             .iter()
@@ -77,7 +77,7 @@ pub fn short_list_exactness(r: &Resolved, steps: u64) -> Result<ShortExactness> 
         sim.step(t_end)?;
         out.steps += 1;
     }
-    out.short_builds = sim.rebuilder.short_builds - builds0;
+    out.short_builds = sim.rebuilder().short_builds - builds0;
     out.list_over_exact = if exact_total > 0 {
         list_total as f64 / exact_total as f64
     } else {
@@ -124,22 +124,22 @@ pub fn delaunay_staleness(
         displacement_fraction: f,
         ..Default::default()
     };
-    let (b0, f0) = (sim.rebuilder.builds, sim.rebuilder.flip_builds);
+    let (b0, f0) = (sim.rebuilder().builds, sim.rebuilder().flip_builds);
     let (mut sum_frac, mut sum_err) = (0.0, 0.0);
-    let cap = sim.sys.forces.capillary.clone();
+    let cap = sim.system().forces.capillary.clone();
     for k in 0..steps {
-        if sim.t >= t_end {
+        if sim.t() >= t_end {
             break;
         }
-        let x = as_points(&sim.y[..2 * n]).to_vec();
-        if sim.rebuilder.needs_rebuild(&x) {
+        let x = as_points(&sim.y()[..2 * n]).to_vec();
+        if sim.rebuilder().needs_rebuild(&x) {
             sim.rebuild_if_stale()?;
         }
         if k % every == 0 {
-            let bbox = sim.sys.bbox;
+            let bbox = sim.system().bbox;
             let tri = delaunay(&x, &bbox)?;
             let fresh = capillary_edges(&tri, &x, &bbox, scr);
-            let pl = &sim.sys.pairs;
+            let pl = &sim.system().pairs;
             let frozen: Vec<[u32; 2]> = pl
                 .pairs
                 .iter()
@@ -184,8 +184,8 @@ pub fn delaunay_staleness(
         sim.step(t_end)?;
         out.steps += 1;
     }
-    out.triangulations = sim.rebuilder.builds - b0;
-    out.flip_repairs = sim.rebuilder.flip_builds - f0;
+    out.triangulations = sim.rebuilder().builds - b0;
+    out.flip_repairs = sim.rebuilder().flip_builds - f0;
     let s = out.samples.max(1) as f64;
     out.mean_differing_fraction = sum_frac / s;
     out.mean_force_rel_error = sum_err / s;

@@ -57,11 +57,11 @@ pub fn scaling_point(n: usize, steps: u64, sets: &[String]) -> Result<ScalingPoi
     sim.step(f64::INFINITY)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let (b0, f0, s0) = (
-        sim.rebuilder.builds,
-        sim.rebuilder.flip_builds,
-        sim.rebuilder.short_builds,
+        sim.rebuilder().builds,
+        sim.rebuilder().flip_builds,
+        sim.rebuilder().short_builds,
     );
-    let (tm0, ts0) = (sim.timers, sim.sys.timing);
+    let (tm0, ts0) = (sim.timers(), sim.system().timing);
     let start = Instant::now();
     for _ in 0..steps {
         sim.step(f64::INFINITY)?;
@@ -71,18 +71,18 @@ pub fn scaling_point(n: usize, steps: u64, sets: &[String]) -> Result<ScalingPoi
     Ok(ScalingPoint {
         n,
         steps,
-        pairs: sim.sys.pairs.len(),
+        pairs: sim.system().pairs.len(),
         setup_s,
         wall_s: wall,
         us_per_step: 1e6 * wall / steps as f64,
         ns_per_particle_step: 1e9 * wall / ps,
         particle_steps_per_s: ps / wall,
-        triangulations: sim.rebuilder.builds - b0,
-        flip_repairs: sim.rebuilder.flip_builds - f0,
-        short_builds: sim.rebuilder.short_builds - s0,
-        forces_s: (sim.sys.timing.rhs - ts0.rhs).as_secs_f64(),
-        rebuild_s: (sim.timers.rebuild - tm0.rebuild).as_secs_f64(),
-        noise_s: (sim.timers.noise - tm0.noise).as_secs_f64(),
+        triangulations: sim.rebuilder().builds - b0,
+        flip_repairs: sim.rebuilder().flip_builds - f0,
+        short_builds: sim.rebuilder().short_builds - s0,
+        forces_s: (sim.system().timing.rhs - ts0.rhs).as_secs_f64(),
+        rebuild_s: (sim.timers().rebuild - tm0.rebuild).as_secs_f64(),
+        noise_s: (sim.timers().noise - tm0.noise).as_secs_f64(),
         vm_hwm_kb: vm_hwm_kb(),
     })
 }

@@ -64,17 +64,17 @@ pub fn resting_sets(k_p: f64, d_min: f64, through_contact: bool) -> Vec<String> 
 /// The pair term of the two particles at distance `l`, normal velocity `vn`.
 pub fn pair_term(sim: &Simulation, l: f64, vn: f64) -> Result<PairTerm> {
     let k = sim
-        .sys
+        .system()
         .pairs
         .pairs
         .iter()
         .position(|p| *p == [0, 1])
         .ok_or_else(|| Error::Input("the two particles are not a pair".into()))?;
-    let f = sim.sys.pairs.flags[k];
+    let f = sim.system().pairs.flags[k];
     Ok(sim
-        .sys
+        .system()
         .forces
-        .pair_term(&sim.sys.particles, f, 0, 1, l, Some(vn)))
+        .pair_term(&sim.system().particles, f, 0, 1, l, Some(vn)))
 }
 
 /// Set up the resting pair for spring `k_p` (N/m) and gap floor `d_min` (m).
@@ -101,9 +101,9 @@ pub fn resting_pair_with(
     }
     // place them in overlap so that the short-range pair exists
     let mut sim = Simulation::new(&r)?;
-    let c = [sim.y[0], sim.y[1]];
-    sim.y[2] = c[0] + rsum;
-    sim.y[3] = c[1];
+    let c = [sim.y()[0], sim.y()[1]];
+    sim.y_mut()[2] = c[0] + rsum;
+    sim.y_mut()[3] = c[1];
     sim.rebuild()?;
     // static balance s(L) = 0: the first sign change of s from δ = 0 up
     // (at large overlap the 1/L attraction wins again: that second root is
@@ -149,9 +149,9 @@ pub fn resting_pair_with(
     let overlap = 0.5 * (lo + hi);
     let l_eq = rsum - overlap;
     let t = pair_term(&sim, l_eq, 0.0)?;
-    let p = &sim.sys.particles;
+    let p = &sim.system().particles;
     let m_red = p.mass[0] * p.mass[1] / (p.mass[0] + p.mass[1]);
-    let drag_rate = if sim.sys.forces.drag {
+    let drag_rate = if sim.system().forces.drag {
         p.zeta[0] / p.mass[0]
     } else {
         0.0
@@ -185,7 +185,7 @@ impl RestingPair {
     /// The perturbed initial state: u0 = 1e-3 δ_eq, relative velocity −b u0
     /// (exciting the fast mode too), centre-of-mass velocity 0.1 b u0 along y.
     fn initial_state(&self, sim: &Simulation) -> Vec<f64> {
-        let mut y = sim.y.clone();
+        let mut y = sim.y().to_vec();
         let u0 = PERTURBATION * self.overlap;
         let w0 = -self.b * u0;
         let c = [0.5 * (y[0] + y[2]), y[1]];
@@ -224,15 +224,16 @@ impl RestingPair {
         r.scene.solver.method = m;
         r.scene.solver.dt_s = dt;
         let probe = Simulation::new(&r)?;
-        let mut sim = Simulation::with_state(&r, 0.0, probe.y.clone())?;
-        sim.noise = None;
-        sim.y = self.initial_state(&probe);
+        let mut sim = Simulation::with_state(&r, 0.0, probe.y().to_vec())?;
+        sim.disable_noise();
+        let y0 = self.initial_state(&probe);
+        sim.y_mut().copy_from_slice(&y0);
         // no rebuild is needed while resting: the pair list covers the pair
-        sim.rebuilder.threshold = 1e-3;
-        sim.rebuilder.skin = 2e-3;
+        sim.rebuilder_mut().threshold = 1e-3;
+        sim.rebuilder_mut().skin = 2e-3;
         sim.rebuild()?;
-        sim.solver.invalidate();
-        let (u0, w0, e0) = self.perturbation(&sim.y);
+        sim.solver_mut().invalidate();
+        let (u0, w0, e0) = self.perturbation(sim.y());
         // linear regime: the overlap stays within δ_eq (1 ± 0.1), the
         // velocity within 100× its initial scale
         let u_max = LINEAR_REGIME * u0.abs();
@@ -244,11 +245,11 @@ impl RestingPair {
         );
         let (mut e_mid, mut e_last) = (0.0f64, 0.0f64);
         for k in 0..steps {
-            let t_stop = sim.t + 2.0 * dt;
+            let t_stop = sim.t() + 2.0 * dt;
             if sim.step(t_stop).is_err() {
                 return Ok(false);
             }
-            let (u, w, e) = self.perturbation(&sim.y);
+            let (u, w, e) = self.perturbation(sim.y());
             if !e.is_finite() || u.abs() > u_max || w.abs() > w_max {
                 return Ok(false);
             }
@@ -353,16 +354,16 @@ pub fn step_trace(r: &Resolved, method: Method, rtol: f64, t_end: f64) -> Result
     r.scene.solver.rtol = rtol;
     r.scene.solver.h_init_s = None;
     let mut sim = Simulation::new(&r)?;
-    sim.noise = None;
-    sim.rebuilder.threshold = 1e-3;
-    sim.rebuilder.skin = 2e-3;
+    sim.disable_noise();
+    sim.rebuilder_mut().threshold = 1e-3;
+    sim.rebuilder_mut().skin = 2e-3;
     sim.rebuild()?;
     let tab =
         lin::tableau_of(Method::Dopri5).ok_or_else(|| Error::Input("no DOPRI5 tableau".into()))?;
     let x_real = lin::real_limit(tab);
-    let p = &sim.sys.particles;
+    let p = &sim.system().particles;
     let m_red = p.mass[0] * p.mass[1] / (p.mass[0] + p.mass[1]);
-    let drag = if sim.sys.forces.drag {
+    let drag = if sim.system().forces.drag {
         p.zeta[0] / p.mass[0]
     } else {
         0.0
@@ -371,8 +372,8 @@ pub fn step_trace(r: &Resolved, method: Method, rtol: f64, t_end: f64) -> Result
         method: method.name().into(),
         ..StepTrace::default()
     };
-    while sim.t < t_end {
-        let y = &sim.y;
+    while sim.t() < t_end {
+        let y = sim.y();
         let d = [y[2] - y[0], y[3] - y[1]];
         let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
         let vn = ((y[6] - y[4]) * d[0] + (y[7] - y[5]) * d[1]) / l;
@@ -380,7 +381,7 @@ pub fn step_trace(r: &Resolved, method: Method, rtol: f64, t_end: f64) -> Result
         let eig = lin::eigenvalues(t.ds_dl / m_red, t.ds_dvn / m_red + drag);
         let limit = lin::erk_limit(tab, x_real, &eig);
         let info = sim.step(t_end)?;
-        tr.steps.push((sim.t, info.h, limit));
+        tr.steps.push((sim.t(), info.h, limit));
     }
     let s = sim.stats();
     tr.f_evals = s.f_evals;

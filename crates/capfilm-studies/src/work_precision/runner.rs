@@ -41,10 +41,10 @@ fn configured(p: &Problem, m: Method, param: f64) -> Resolved {
 /// Integrate to t_end without observation; returns wall time and stats.
 fn timed_native(p: &Problem, r: &Resolved) -> Result<(f64, StepStats, Vec<[f64; 2]>)> {
     let mut sim = Simulation::with_state(r, 0.0, p.y0.clone())?;
-    sim.noise = None;
-    sim.rebuilder.threshold = p.rebuild_threshold;
+    sim.disable_noise();
+    sim.rebuilder_mut().threshold = p.rebuild_threshold;
     if let Some(s) = p.skin {
-        sim.rebuilder.skin = s;
+        sim.rebuilder_mut().skin = s;
     }
     sim.rebuild()?;
     let start = Instant::now();

@@ -31,37 +31,38 @@ pub fn sample_separation(
     grid: &[f64],
 ) -> Result<Sampled> {
     let mut sim = Simulation::with_state(r, 0.0, y0.to_vec())?;
-    sim.noise = None;
-    sim.rebuilder.threshold = threshold;
-    sim.rebuilder.skin = 2.0 * threshold;
+    sim.disable_noise();
+    sim.rebuilder_mut().threshold = threshold;
+    sim.rebuilder_mut().skin = 2.0 * threshold;
     sim.rebuild()?;
     let mut out = Sampled {
         tstop: Vec::with_capacity(grid.len()),
         dense: Vec::with_capacity(grid.len()),
     };
-    let mut buf = vec![0.0; sim.y.len()];
+    let mut buf = vec![0.0; sim.y().len()];
     let mut k = 0;
-    while k < grid.len() && grid[k] <= sim.t {
-        out.tstop.push(distance(&sim.y));
-        out.dense.push(distance(&sim.y));
+    while k < grid.len() && grid[k] <= sim.t() {
+        out.tstop.push(distance(sim.y()));
+        out.dense.push(distance(sim.y()));
         k += 1;
     }
     let adaptive = r.scene.solver.method.is_adaptive();
-    while sim.t < t_end {
-        let (t_start, y_start) = (sim.t, sim.y.clone());
+    while sim.t() < t_end {
+        let (t_start, y_start) = (sim.t(), sim.y().to_vec());
         sim.step(t_end)?;
-        let (t0, h) = sim.solver.last_step();
-        while k < grid.len() && grid[k] <= sim.t {
+        let (t0, h) = sim.solver().last_step();
+        while k < grid.len() && grid[k] <= sim.t() {
             let tk = grid[k];
             let theta = if h > 0.0 {
                 ((tk - t0) / h).clamp(0.0, 1.0)
             } else {
                 1.0
             };
-            sim.solver.dense(&mut sim.sys, theta, &mut buf);
+            let (solver, sys) = sim.solver_and_system_mut();
+            solver.dense(sys, theta, &mut buf);
             out.dense.push(distance(&buf));
-            if tk >= sim.t {
-                out.tstop.push(distance(&sim.y));
+            if tk >= sim.t() {
+                out.tstop.push(distance(sim.y()));
             } else {
                 let mut rk = r.clone();
                 if adaptive {
@@ -72,7 +73,7 @@ pub fn sample_separation(
                 let mut solver = capfilm::setup::build_solver(&rk)?;
                 let (mut t, mut y) = (t_start, y_start.clone());
                 while t < tk {
-                    solver.step(&mut sim.sys, &mut t, &mut y, tk)?;
+                    solver.step(sim.system_mut(), &mut t, &mut y, tk)?;
                 }
                 out.tstop.push(distance(&y));
             }
@@ -92,11 +93,11 @@ pub fn distance(y: &[f64]) -> f64 {
 /// Final positions of a many-particle run.
 pub fn final_positions(r: &Resolved, y0: &[f64], t_end: f64) -> Result<(Vec<[f64; 2]>, u64)> {
     let mut sim = Simulation::with_state(r, 0.0, y0.to_vec())?;
-    sim.noise = None;
-    sim.rebuilder.threshold = MANY_THRESHOLD;
+    sim.disable_noise();
+    sim.rebuilder_mut().threshold = MANY_THRESHOLD;
     sim.rebuild()?;
     sim.advance_to(t_end)?;
-    Ok((sim.positions().to_vec(), sim.rebuilder.builds))
+    Ok((sim.positions().to_vec(), sim.rebuilder().builds))
 }
 
 /// Number of overlapping pairs (minimum image).

@@ -12,7 +12,7 @@ use std::time::Duration;
 pub fn clustered_sim(n: usize, sets: &[&str]) -> Simulation {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let sim = clustered_simulation(n, 1, &sets).expect("clustered state");
-    let pl = &sim.sys.pairs;
+    let pl = &sim.system().pairs;
     eprintln!(
         "clustered N = {n}: {} pairs ({} capillary, {} short-range)",
         pl.len(),

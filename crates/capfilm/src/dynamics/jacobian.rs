@@ -244,7 +244,7 @@ mod tests {
         }
         let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y.clone()).unwrap();
         sim.rebuild().unwrap();
-        let sys = &mut sim.sys;
+        let sys = sim.system_mut();
         let full = sys.pairs.clone();
         // a sub-list: every third pair dropped
         let keep: Vec<usize> = (0..full.len()).filter(|k| k % 3 != 0).collect();

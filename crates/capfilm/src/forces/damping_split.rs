@@ -207,7 +207,7 @@ mod tests {
         let (r, y) = clustered_state(1000, 4, &[]).unwrap();
         let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y).unwrap();
         sim.rebuild().unwrap();
-        let sys = &sim.sys;
+        let sys = sim.system();
         let dc = sys.forces.damping_consts(&sys.particles, &sys.pairs);
         assert_eq!(dc.len(), sys.pairs.short.len());
         // split into maximal runs without a repeated particle: their number

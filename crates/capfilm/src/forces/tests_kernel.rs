@@ -12,12 +12,12 @@ fn serial_and_parallel_paths_are_bit_identical() {
     sim.rebuild().unwrap();
     let n = r.n;
     // some velocity so that drag, dashpot and lubrication act
-    for (q, v) in sim.y[2 * n..].iter_mut().enumerate() {
+    for (q, v) in sim.y_mut()[2 * n..].iter_mut().enumerate() {
         *v = 0.01 * ((q * 7919 % 101) as f64 / 50.0 - 1.0);
     }
-    let sys = &sim.sys;
-    let x = crate::system::as_points(&sim.y[..2 * n]);
-    let v = crate::system::as_points(&sim.y[2 * n..]);
+    let sys = sim.system();
+    let x = crate::system::as_points(&sim.y()[..2 * n]);
+    let v = crate::system::as_points(&sim.y()[2 * n..]);
     let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
     for vel in [None, Some(v)] {
         let mut a = vec![[0.0; 2]; n];

@@ -118,8 +118,8 @@ fn line_of_sight_conserves_momentum_and_weights_the_force() {
     let p = bent(150.0);
     let mut sim = chain("line-of-sight", p, "rosenbrock");
     sim.rebuild().unwrap();
-    let y = sim.y.clone();
-    let f = sim.sys.total_force(&y).to_vec();
+    let y = sim.y().to_vec();
+    let f = sim.system_mut().total_force(&y).to_vec();
     let (sx, sy) = f.iter().fold((0.0, 0.0), |a, v| (a.0 + v[0], a.1 + v[1]));
     let scale = f.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max);
     assert!(scale > 0.0);
@@ -133,14 +133,14 @@ fn line_of_sight_conserves_momentum_and_weights_the_force() {
     // (1 − w_AC) F_AC along AC.
     let mut none = chain("none", p, "rosenbrock");
     none.rebuild().unwrap();
-    let fn_ = none.sys.total_force(&y).to_vec();
+    let fn_ = none.system_mut().total_force(&y).to_vec();
     let l = (p[2][0] - p[0][0]).hypot(p[2][1] - p[0][1]);
     let q = 0.5 * R; // R sin 30°
     let f_ac = 2.0 * std::f64::consts::PI * 0.072 * q * q / l;
     let c = 2.0 * R * 1.001 * 75f64.to_radians().cos();
     let w = 1.0 - (0.5 * R - (c - 0.5 * R)) / R;
     let diff = (fn_[0][0] - f[0][0]).hypot(fn_[0][1] - f[0][1]);
-    let surf = sim.resolved.scene.liquid.surface_tension_n_m;
+    let surf = sim.resolved().scene.liquid.surface_tension_n_m;
     let f_ac = f_ac * surf / 0.072;
     assert!(
         (diff - (1.0 - w) * f_ac).abs() < 1e-9 * f_ac,
@@ -154,13 +154,13 @@ fn rosenbrock_converges_under_line_of_sight() {
     // Two tolerances of the W-method Jacobian (∂w left out) agree to the
     // looser one's position tolerance (rtol·R = 1e-4 R at 1e-4, 10× margin).
     let p = bent(130.0);
-    let mut a = chain("line-of-sight", p, "rosenbrock");
-    a.resolved.scene.solver.rtol = 1e-4;
-    let mut a = Simulation::new(&a.resolved).unwrap();
+    let mut ra = chain("line-of-sight", p, "rosenbrock").resolved().clone();
+    ra.scene.solver.rtol = 1e-4;
+    let mut a = Simulation::new(&ra).unwrap();
     a.advance_to(1e-6).unwrap();
-    let mut b = chain("line-of-sight", p, "rosenbrock");
-    b.resolved.scene.solver.rtol = 1e-9;
-    let mut b = Simulation::new(&b.resolved).unwrap();
+    let mut rb = chain("line-of-sight", p, "rosenbrock").resolved().clone();
+    rb.scene.solver.rtol = 1e-9;
+    let mut b = Simulation::new(&rb).unwrap();
     b.advance_to(1e-6).unwrap();
     let err = a
         .positions()

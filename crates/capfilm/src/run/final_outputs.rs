@@ -25,12 +25,12 @@ pub(super) fn finish(
     out_time: Duration,
 ) -> Result<RunReport> {
     let t_fin = Instant::now();
-    let p = sim.sys.particles.clone();
-    let bbox = sim.sys.bbox;
+    let p = sim.system().particles.clone();
+    let bbox = sim.system().bbox;
     let x = sim.positions().to_vec();
     write_positions(&out.join("final.csv"), &x, &p.radius, &bbox)?;
     let structure = observe(sim)?;
-    let a = &sim.resolved.scene.analysis;
+    let a = &sim.resolved().scene.analysis;
     let d_mean = 2.0 * p.mean_radius();
     let mut r_max = a.rdf_max_over_d * d_mean;
     if bbox.is_periodic() {
@@ -51,7 +51,7 @@ pub(super) fn finish(
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     write_table(&out.join("rdf.csv"), &hdr, &rows)?;
     // figures
-    let name = &sim.resolved.scene.name;
+    let name = &sim.resolved().scene.name;
     let tpts =
         |col: usize| -> Vec<(f64, f64)> { w.rows.iter().map(|r| (r[0] * 1e6, r[col])).collect() };
     line_chart(
@@ -87,7 +87,7 @@ pub(super) fn finish(
     }
     line_chart(
         &out.join("rdf.svg"),
-        &format!("{name}: g(r) at t = {:.3e} s", sim.t),
+        &format!("{name}: g(r) at t = {:.3e} s", sim.t()),
         &Axis::linear("r / mean diameter"),
         &Axis::linear("g(r)"),
         &series,
@@ -98,16 +98,16 @@ pub(super) fn finish(
         &p.radius,
         &p.species,
         &bbox,
-        &format!("{name} at t = {:.3e} s", sim.t),
+        &format!("{name} at t = {:.3e} s", sim.t()),
     )?;
     let out_time = out_time + t_fin.elapsed();
     let st = sim.stats();
-    let tm = sim.timers;
-    let sys_t = sim.sys.timing;
+    let tm = sim.timers();
+    let sys_t = sim.system().timing;
     let step_s = tm.step.as_secs_f64();
     let forces_s = sys_t.rhs.as_secs_f64();
     let jac_s = sys_t.jacobian.as_secs_f64();
-    let s = &sim.resolved.scene;
+    let s = &sim.resolved().scene;
     let summary = json!({
         "capfilm_version": env!("CARGO_PKG_VERSION"),
         "scene": s.name,
@@ -115,9 +115,9 @@ pub(super) fn finish(
         "n": sim.n(),
         "box_side_m": bbox.side,
         "boundary": format!("{:?}", bbox.boundary).to_lowercase(),
-        "model": sim.choices,
+        "model": sim.choices(),
         "solver": {
-            "method": sim.solver.name(),
+            "method": sim.solver().name(),
             "dt_s": s.solver.dt_s,
             "rtol": s.solver.rtol,
             "h_max_s": s.solver.h_max_s,
@@ -127,13 +127,13 @@ pub(super) fn finish(
             "solves": st.solves,
             "accepted_steps": st.accepted,
             "rejected_steps": st.rejected,
-            "h_min_s": sim.step_sizes.min,
-            "h_median_s": sim.step_sizes.median(),
-            "h_max_used_s": sim.step_sizes.max,
+            "h_min_s": sim.step_sizes().min,
+            "h_median_s": sim.step_sizes().median(),
+            "h_max_used_s": sim.step_sizes().max,
         },
-        "steps": sim.steps,
-        "rebuilds": sim.rebuilder.builds,
-        "t_end_s": sim.t,
+        "steps": sim.steps(),
+        "rebuilds": sim.rebuilder().builds,
+        "t_end_s": sim.t(),
         "final": structure,
         "wall_time_s": wall.as_secs_f64() + t_fin.elapsed().as_secs_f64(),
         "time_split_s": {
@@ -144,8 +144,8 @@ pub(super) fn finish(
             "noise": tm.noise.as_secs_f64(),
             "output_and_analysis": out_time.as_secs_f64(),
         },
-        "per_step_us": if sim.steps > 0 { 1e6 * wall.as_secs_f64() / sim.steps as f64 } else { 0.0 },
-        "particle_steps_per_s": if wall.as_secs_f64() > 0.0 { sim.n() as f64 * sim.steps as f64 / wall.as_secs_f64() } else { 0.0 },
+        "per_step_us": if sim.steps() > 0 { 1e6 * wall.as_secs_f64() / sim.steps() as f64 } else { 0.0 },
+        "particle_steps_per_s": if wall.as_secs_f64() > 0.0 { sim.n() as f64 * sim.steps() as f64 / wall.as_secs_f64() } else { 0.0 },
     });
     write_json(&out.join("summary.json"), &summary)?;
     Ok(RunReport {

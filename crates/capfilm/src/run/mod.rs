@@ -138,15 +138,15 @@ fn checkpoint_time(o: &OutputSpec, k: u64) -> f64 {
 /// Structure measures of the current configuration.
 pub fn observe(sim: &Simulation) -> Result<Structure> {
     let x = sim.positions();
-    let tri = delaunay(x, &sim.sys.bbox)?;
-    let p = &sim.sys.particles;
+    let tri = delaunay(x, &sim.system().bbox)?;
+    let p = &sim.system().particles;
     analysis::measure(
         x,
         &p.radius,
         &p.species,
-        &sim.sys.bbox,
+        &sim.system().bbox,
         &tri,
-        sim.resolved.scene.analysis.bond_tolerance,
+        sim.resolved().scene.analysis.bond_tolerance,
     )
 }
 
@@ -159,7 +159,7 @@ struct Writers {
 fn row(sim: &Simulation, s: &Structure) -> Vec<f64> {
     let st = sim.stats();
     vec![
-        sim.t,
+        sim.t(),
         s.iof,
         s.nbl,
         s.mean_coordination,
@@ -168,12 +168,12 @@ fn row(sim: &Simulation, s: &Structure) -> Vec<f64> {
         s.psi6,
         st.accepted as f64,
         st.rejected as f64,
-        sim.solver.save().h,
+        sim.solver().save().h,
         st.f_evals as f64,
         st.jac_evals as f64,
         st.factorizations as f64,
-        sim.rebuilder.builds as f64,
-        sim.sys.potential(&sim.y),
+        sim.rebuilder().builds as f64,
+        sim.system().potential(sim.y()),
     ]
 }
 
@@ -189,8 +189,14 @@ fn record(
     w.rows.push(r);
     if let (Some(xyz), Some(k)) = (&mut w.xyz, stride) {
         if index.is_multiple_of(k) {
-            let p = &sim.sys.particles;
-            xyz.write_frame(sim.t, sim.positions(), &p.radius, &p.species, &sim.sys.bbox)?;
+            let p = &sim.system().particles;
+            xyz.write_frame(
+                sim.t(),
+                sim.positions(),
+                &p.radius,
+                &p.species,
+                &sim.system().bbox,
+            )?;
         }
     }
     Ok(s)
@@ -259,14 +265,7 @@ pub fn resume(dir: &Path, progress: &mut dyn FnMut(Progress)) -> Result<RunRepor
     let r = scene.resolve()?;
     let mut sim = Simulation::with_state(&r, meta.t, y)
         .map_err(|e| Error::Input(format!("checkpoint '{}': {e}", path.display())))?;
-    sim.steps = meta.steps;
-    sim.step_sizes = meta.step_sizes.clone();
-    if let (Some(noise), Some(state)) = (&mut sim.noise, &meta.noise) {
-        noise.source = crate::solvers::noise::NoiseSource::from_state(state);
-    }
-    sim.rebuild()?;
-    sim.solver.restore(&meta.solver);
-    sim.rebuilder.builds = meta.rebuilds;
+    sim.restore(&meta)?;
     let stride = frame_stride(&r.scene.output);
     let ts_path = dir.join("timeseries.csv");
     let ts = AppendCsv::open_truncated(&ts_path, &TIMESERIES_HEADER, meta.rows_written)?;
@@ -303,7 +302,7 @@ fn drive(
     let stop_after = stop_after_checkpoints()?;
     let mut checkpoints_written = 0u64;
     let start = Instant::now();
-    let o = sim.resolved.scene.output.clone();
+    let o = sim.resolved().scene.output.clone();
     let times = output_times(&o);
     let stride = frame_stride(&o);
     let mut out_time = Duration::ZERO;
@@ -312,7 +311,7 @@ fn drive(
         let t_out = times[next_out as usize];
         let t_ck = checkpoint_time(&o, next_ckpt);
         let t_stop = t_out.min(t_ck);
-        while sim.t < t_stop {
+        while sim.t() < t_stop {
             if stop::requested() {
                 return Err(stopped(&sim, out, next_ckpt));
             }
@@ -330,19 +329,19 @@ fn drive(
             if last_progress.elapsed().as_secs_f64() > 0.2 {
                 last_progress = Instant::now();
                 progress(Progress {
-                    t: sim.t,
+                    t: sim.t(),
                     t_end: o.t_end_s,
-                    steps: sim.steps,
+                    steps: sim.steps(),
                     wall_s: (wall_before + start.elapsed()).as_secs_f64(),
                 });
             }
         }
         let t0 = Instant::now();
-        if sim.t >= t_out {
+        if sim.t() >= t_out {
             record(&mut sim, &mut w, next_out, stride)?;
             next_out += 1;
         }
-        if sim.t >= t_ck {
+        if sim.t() >= t_ck {
             sim.rebuild()?;
             next_ckpt += 1;
             write_checkpoint(
@@ -378,20 +377,20 @@ fn write_checkpoint(
     }
     let meta = CheckpointMeta {
         version: checkpoint::VERSION,
-        scene_toml: sim.resolved.scene.to_toml(),
-        t: sim.t,
-        steps: sim.steps,
-        solver: sim.solver.save(),
-        noise: sim.noise.as_ref().map(|n| n.source.state()),
-        rebuilds: sim.rebuilder.builds,
+        scene_toml: sim.resolved().scene.to_toml(),
+        t: sim.t(),
+        steps: sim.steps(),
+        solver: sim.solver().save(),
+        noise: sim.noise().map(|n| n.source.state()),
+        rebuilds: sim.rebuilder().builds,
         rows_written: w.ts.rows(),
         frames_written: w.xyz.as_ref().map_or(0, |x| x.frames()),
         next_output: next_out,
         next_checkpoint: next_ckpt,
-        step_sizes: sim.step_sizes.clone(),
+        step_sizes: sim.step_sizes().clone(),
         wall_s: wall.as_secs_f64(),
     };
-    checkpoint::write(path, &meta, &sim.y)
+    checkpoint::write(path, &meta, sim.y())
 }
 
 /// Turn a step failure into one sentence naming time, particle and force,
@@ -416,7 +415,7 @@ fn fail(
     let where_saved = match saved {
         Ok(()) => format!(
             "the last good state (t = {:e} s) is in '{}'",
-            sim.t,
+            sim.t(),
             out.join(CHECKPOINT_LAST_GOOD).display()
         ),
         Err(s) => format!("the last good state could not be saved ({s})"),
@@ -428,16 +427,16 @@ fn fail(
         )),
         Error::Diverged { particle, .. } => {
             let forces = sim.describe_component(2 * particle);
-            Error::Solver(format!("the run stopped at t = {:e} s: {e}; {forces}; {where_saved}", sim.t))
+            Error::Solver(format!("the run stopped at t = {:e} s: {e}; {forces}; {where_saved}", sim.t()))
         }
-        other => Error::Solver(format!("the run stopped at t = {:e} s: {other}; {where_saved}", sim.t)),
+        other => Error::Solver(format!("the run stopped at t = {:e} s: {other}; {where_saved}", sim.t())),
     }
 }
 
 /// The error of a run stopped by SIGTERM ([`stop`]): nothing is written; the
 /// last scheduled checkpoint (if any) is where `run --resume` continues.
 fn stopped(sim: &Simulation, out: &Path, next_ckpt: u64) -> Error {
-    let o = &sim.resolved.scene.output;
+    let o = &sim.resolved().scene.output;
     let resume = if next_ckpt > 0 && out.join(CHECKPOINT).exists() {
         format!(
             "continue from the last scheduled checkpoint (t = {:e} s) with 'capfilm run --resume {}'",
@@ -450,6 +449,6 @@ fn stopped(sim: &Simulation, out: &Path, next_ckpt: u64) -> Error {
     Error::Solver(format!(
         "the run in '{}' stopped on SIGTERM at t = {:e} s; {resume}",
         out.display(),
-        sim.t
+        sim.t()
     ))
 }

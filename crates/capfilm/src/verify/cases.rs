@@ -214,23 +214,23 @@ pub fn trajectory(
 ) -> Result<Trajectory> {
     let start = std::time::Instant::now();
     let mut sim = Simulation::new(r)?;
-    sim.noise = None;
+    sim.disable_noise();
     sim.rebuild()?;
     let mut found: Vec<Option<f64>> = vec![None; events.len()];
     let mut l = vec![f64::NAN; times.len()];
     let mut next = 0usize;
-    while next < times.len() && times[next] <= sim.t {
-        l[next] = pair_distance(&sim.y);
+    while next < times.len() && times[next] <= sim.t() {
+        l[next] = pair_distance(sim.y());
         next += 1;
     }
     let mut guard = 0u64;
-    'outer: while sim.t < t_end {
+    'outer: while sim.t() < t_end {
         let stop = if next < times.len() {
             times[next].min(t_end)
         } else {
             t_end
         };
-        let (t0, y0) = (sim.t, sim.y.clone());
+        let (t0, y0) = (sim.t(), sim.y().to_vec());
         sim.step(stop)?;
         guard += 1;
         if guard > 50_000_000 {
@@ -239,34 +239,26 @@ pub fn trajectory(
             ));
         }
         for (k, g) in events.iter().enumerate() {
-            if found[k].is_none() && g(&y0) > 0.0 && g(&sim.y) <= 0.0 {
-                let (t1, y1) = (sim.t, sim.y.clone());
-                let (tc, _) = locate(
-                    sim.solver.as_mut(),
-                    &mut sim.sys,
-                    *g,
-                    t0,
-                    &y0,
-                    t1,
-                    &y1,
-                    1e-14,
-                )?;
+            if found[k].is_none() && g(&y0) > 0.0 && g(sim.y()) <= 0.0 {
+                let (t1, y1) = (sim.t(), sim.y().to_vec());
+                let (solver, sys) = sim.solver_and_system_mut();
+                let (tc, _) = locate(solver, sys, *g, t0, &y0, t1, &y1, 1e-14)?;
                 found[k] = Some(tc);
                 if terminal == Some(k) {
                     break 'outer;
                 }
             }
         }
-        while next < times.len() && times[next] <= sim.t {
-            l[next] = pair_distance(&sim.y);
+        while next < times.len() && times[next] <= sim.t() {
+            l[next] = pair_distance(sim.y());
             next += 1;
         }
     }
     Ok(Trajectory {
         l,
         events: found,
-        t_end: sim.t,
-        y_end: sim.y.clone(),
+        t_end: sim.t(),
+        y_end: sim.y().to_vec(),
         stats: sim.stats(),
         wall_s: start.elapsed().as_secs_f64(),
     })

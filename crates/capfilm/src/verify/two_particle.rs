@@ -110,44 +110,36 @@ pub fn contact_then(r: &Resolved, t_end: Option<f64>) -> Result<(NumericContact,
     before.scene.contact.enabled = false;
     before.scene.lubrication.through_contact = true;
     let mut sim = Simulation::new(&before)?;
-    sim.noise = None;
+    sim.disable_noise();
     let lc = r.radii[0] + r.radii[1];
     let g = move |y: &[f64]| distance(y) - lc;
     let t_max = r.scene.output.t_end_s;
     sim.rebuild()?;
-    if g(&sim.y) <= 0.0 {
+    if g(sim.y()) <= 0.0 {
         return Err(Error::Scene(
             "verify two-particle: the particles start in contact".into(),
         ));
     }
     loop {
-        let (t0, y0) = (sim.t, sim.y.clone());
+        let (t0, y0) = (sim.t(), sim.y().to_vec());
         sim.step(t_max)?;
-        if g(&sim.y) <= 0.0 {
-            let (t1, y1) = (sim.t, sim.y.clone());
-            let (tc, yc) = locate(
-                sim.solver.as_mut(),
-                &mut sim.sys,
-                &g,
-                t0,
-                &y0,
-                t1,
-                &y1,
-                1e-14,
-            )?;
+        if g(sim.y()) <= 0.0 {
+            let (t1, y1) = (sim.t(), sim.y().to_vec());
+            let (solver, sys) = sim.solver_and_system_mut();
+            let (tc, yc) = locate(solver, sys, &g, t0, &y0, t1, &y1, 1e-14)?;
             let mut st = sim.stats();
             let overlap = match t_end {
                 Some(te) => {
                     // the post-contact law from the event state
                     let mut after = Simulation::with_state(r, tc, yc)?;
-                    after.noise = None;
+                    after.disable_noise();
                     after.rebuild()?;
                     after.advance_to(te)?;
                     let s2 = after.stats();
                     st.f_evals += s2.f_evals;
                     st.accepted += s2.accepted;
                     st.rejected += s2.rejected;
-                    Some(lc - distance(&after.y))
+                    Some(lc - distance(after.y()))
                 }
                 None => None,
             };
@@ -156,14 +148,14 @@ pub fn contact_then(r: &Resolved, t_end: Option<f64>) -> Result<(NumericContact,
                 f_evals: st.f_evals,
                 accepted_steps: st.accepted,
                 rejected_steps: st.rejected,
-                method: sim.solver.name().to_string(),
+                method: sim.solver().name().to_string(),
             };
             return Ok((contact, overlap));
         }
-        if sim.t >= t_max {
+        if sim.t() >= t_max {
             return Err(Error::Scene(format!(
                 "verify two-particle: no contact before output.t_end_s = {t_max:e} s (L = {:e} m); raise output.t_end_s",
-                distance(&sim.y)
+                distance(sim.y())
             )));
         }
     }
