@@ -85,9 +85,13 @@ pub const RULES: [Rule; 6] = [
     Rule {
         name: "all",
         label: "all pairs (superposition)",
+        // the film collapses (particles pile into each other) and the step
+        // shrinks without bound: stop once it falls below 1e-12 s, 30× below
+        // the smallest step of the screened rules (3e-11 s)
         sets: &[
             "capillary.screening=\"none\"",
             "capillary.neighbors=\"all\"",
+            "solver.h_min_s=1e-12",
         ],
         words_rank: 5,
     },

@@ -10,21 +10,20 @@
 //!   after [`Screening`].
 //! - [`pairs_within`] / [`CellList`]: all pairs closer than a cut-off, O(N).
 //!
-//! ## Screening rule (docs/DESIGN.md §3, after Uzi, Ostrovski & Levy)
+//! ## Screening rule (docs/DESIGN.md §3, §14, §15)
 //!
-//! Uzi, Ostrovski & Levy screen the lateral capillary interaction of two
-//! Delaunay neighbours when a third particle stands between them; their
-//! exact criterion cannot be recovered from the paper we reproduce, so the
-//! rule used here is stated as an assumption. [`Screening::Gabriel`] keeps a
-//! Delaunay edge (i, j) only if it is an edge of the *Gabriel graph*: no
-//! third particle k lies in the closed disk whose diameter is the segment
-//! ij. Rationale: a particle lying between two others, on or near the
-//! segment joining them, sits in the meniscus region through which their
-//! interaction is transmitted and deforms the interface there, so it shields
-//! the pair; the diametral disk is the natural "between" region (every point
-//! of it sees ij under an angle ≥ 90°), and the rule has no free parameter.
-//! [`Screening::None`] keeps every Delaunay edge (the un-screened variant
-//! docs/DESIGN.md §3 asks to keep as an option).
+//! The paper screens the lateral capillary interaction of two neighbours
+//! "by a ratio, which is dependent on the fraction of neighbouring particles
+//! that are within direct line of sight" (after Uzi, Ostrovski & Levy, whose
+//! exact criterion cannot be recovered). [`Screening::LineOfSight`] (the
+//! default, chosen by `capfilm study screening`) weights every candidate
+//! pair by the unobstructed fraction of the band between the two contact
+//! lines ([`line_of_sight`]). [`Screening::Gabriel`] (the earlier stand-in)
+//! keeps a Delaunay edge (i, j) only if no third particle lies in the closed
+//! disk whose diameter is the segment ij (the Gabriel graph).
+//! [`Screening::None`] keeps every candidate pair. The candidate pairs are
+//! the Delaunay edges, or with `capillary.neighbors = "cutoff" | "all"`
+//! every pair within a cut-off ([`rebuild::Candidates`]).
 
 mod cells;
 mod delaunay;

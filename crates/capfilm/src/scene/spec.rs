@@ -174,7 +174,7 @@ impl Default for CapillarySpec {
             contact_angle_deg: 30.0,
             inverse_capillary_length_per_m: None,
             auto_tolerance: 1e-3,
-            screening: ScreeningSpec::Gabriel,
+            screening: ScreeningSpec::LineOfSight,
             neighbors: CandidatesSpec::Delaunay,
             cutoff_m: 2.0e-6,
             tree_theta: 0.3,
