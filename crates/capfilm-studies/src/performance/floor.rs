@@ -31,6 +31,7 @@
 
 use capfilm::error::{Error, Result};
 use capfilm::forces::brownian::{Brownian, K_B};
+use capfilm::forces::{Pair, PairLaw};
 use capfilm::init::clustered::clustered_state;
 use capfilm::neighbors::pairlist::{CAPILLARY, SHORT};
 use capfilm::simulation::Simulation;
@@ -176,7 +177,7 @@ impl Floor {
                     } else {
                         f64::NEG_INFINITY
                     },
-                    vdw: ff.vdw.map_or(0.0, |w| w.prefactor(ri * rj / (ri + rj))),
+                    vdw: ff.vdw.map_or(0.0, |w| w.consts(&Pair::of(p, iu, ju))),
                 }
             })
             .collect();
@@ -188,9 +189,9 @@ impl Floor {
                 j: d.j,
                 rsum: d.rsum,
                 reach2: d.reach2,
-                dash: d.dash_rate,
-                lub: d.lub_rate,
-                range: d.range,
+                dash: d.dash,
+                lub: d.lub.prefactor,
+                range: d.lub.range,
                 ai: d.ai,
                 aj: d.aj,
             })

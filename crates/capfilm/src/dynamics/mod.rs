@@ -320,7 +320,7 @@ impl OdeSystem for ParticleSystem {
                 &self.bbox,
                 as_points(x),
                 tau,
-                self.forces.lubrication,
+                &self.forces,
                 &mut c.pairs,
             );
         }

@@ -6,6 +6,7 @@
 //! reduced mass, v_n = (v_j − v_i)·n the relative normal velocity (negative on
 //! approach). The dashpot acts in overlap only (docs/DESIGN.md §2). Potential ½ k_p δ².
 
+use super::law::{At, Pair, PairLaw};
 use super::PairTerm;
 
 /// Linear spring–dashpot contact.
@@ -24,48 +25,75 @@ pub fn beta_from_restitution(e: f64) -> f64 {
 }
 
 impl Contact {
-    /// Whether the contact acts at surface gap `gap` (overlap only).
+    /// Whether the surfaces overlap at gap `gap` (where the contact acts).
     #[inline(always)]
-    pub fn acts(gap: f64) -> bool {
+    pub fn overlap(gap: f64) -> bool {
         gap < 0.0
     }
 
     /// Dashpot coefficient c = 2β sqrt(m_ij k_p) in kg/s.
     #[inline]
-    pub fn damping(&self, m_red: f64) -> f64 {
+    pub fn dashpot(&self, m_red: f64) -> f64 {
         2.0 * self.beta * (m_red * self.spring).sqrt()
     }
 
-    /// Pair term (s > 0 attracts) at surface gap `gap` = L − R_i − R_j.
-    #[inline]
-    pub fn term(&self, gap: f64, vn: f64, m_red: f64) -> PairTerm {
-        if !Self::acts(gap) {
-            return PairTerm::default();
-        }
-        let delta = -gap;
-        let c = self.damping(m_red);
-        PairTerm {
-            s: -(self.spring * delta) + c * vn,
-            ds_dl: self.spring,
-            ds_dvn: c,
+    /// ½ k_p δ² in overlap.
+    pub fn potential(&self, gap: f64) -> f64 {
+        if Self::overlap(gap) {
+            0.5 * self.spring * gap * gap
+        } else {
+            0.0
         }
     }
+}
 
-    /// The force alone (s > 0 attracts) given the pair's dashpot
-    /// coefficient `c` (0 without damping): the hot path of the force loop.
+/// Constant: the pair's dashpot coefficient c (0 without damping).
+impl PairLaw for Contact {
+    type Const = f64;
+
     #[inline]
-    pub fn force(&self, gap: f64, vn: f64, c: f64) -> f64 {
-        if Self::acts(gap) {
-            self.spring * gap + c * vn
+    fn consts(&self, pair: &Pair) -> f64 {
+        self.dashpot(pair.m_red())
+    }
+
+    #[inline]
+    fn per_mass(&self, c: f64, m_red: f64) -> f64 {
+        c / m_red
+    }
+
+    #[inline(always)]
+    fn acts(&self, _c: &f64, gap: f64) -> bool {
+        Self::overlap(gap)
+    }
+
+    #[inline]
+    fn reach(&self, _c: &f64) -> f64 {
+        0.0
+    }
+
+    /// s = k_p (L − R_i − R_j) + c v_n = −k_p δ + c v_n in overlap.
+    #[inline]
+    fn force(&self, c: &f64, at: &At) -> f64 {
+        if Self::overlap(at.gap) {
+            self.spring * at.gap + c * at.vn
         } else {
             0.0
         }
     }
 
-    /// ½ k_p δ² in overlap.
-    pub fn potential(&self, gap: f64) -> f64 {
-        if Self::acts(gap) {
-            0.5 * self.spring * gap * gap
+    #[inline]
+    fn term(&self, c: &f64, _pair: &Pair, at: &At) -> PairTerm {
+        PairTerm {
+            s: self.force(c, at),
+            ds_dl: self.spring,
+            ds_dvn: *c,
+        }
+    }
+
+    #[inline]
+    fn damping(&self, c: &f64, gap: f64) -> f64 {
+        if Self::overlap(gap) {
+            *c
         } else {
             0.0
         }
@@ -90,12 +118,22 @@ mod tests {
             beta: beta_from_restitution(0.5),
         };
         let m = 2.6179938779914946e-18;
-        let t = c.term(-5e-9, 0.0, m);
+        let d = c.dashpot(m);
+        let pair = Pair {
+            i: 0,
+            j: 1,
+            ri: 0.0,
+            rj: 0.0,
+            mi: 0.0,
+            mj: 0.0,
+        };
+        let term = |gap: f64, vn: f64| c.term(&d, &pair, &At::new(1.0, gap, vn));
+        let t = term(-5e-9, 0.0);
         assert!((t.s + 5e-9).abs() < 1e-24, "k δ = 5e-9 N repulsive");
-        let moving = c.term(-5e-9, -0.1, m);
+        let moving = term(-5e-9, -0.1);
         // c = 2β sqrt(m k) = 6.972176786521206e-10 (reference case E)
-        assert!((c.damping(m) - 6.972176786521206e-10).abs() < 1e-24);
+        assert!((c.dashpot(m) - 6.972176786521206e-10).abs() < 1e-24);
         assert!((moving.s - (-5e-9 - 0.1 * 6.972176786521206e-10)).abs() < 1e-22);
-        assert_eq!(c.term(1e-9, -0.1, m).s, 0.0);
+        assert_eq!(c.force(&d, &At::new(1.0, 1e-9, -0.1)), 0.0);
     }
 }

@@ -15,7 +15,8 @@
 //! are computed once per neighbour build.
 
 use super::kernel::delta;
-use super::{Contact, ForceField, Lubrication};
+use super::law::{consts_of, damping_of, Pair, PairLaw};
+use super::{Contact, ForceField, LubConst, Lubrication};
 use crate::neighbors::pairlist::PairList;
 use crate::system::{Particles, SimBox};
 
@@ -24,8 +25,8 @@ impl ForceField {
     /// the damping split, in colour order (see the module doc). Empty when
     /// no velocity-dependent pair force is on.
     pub fn damping_consts(&self, p: &Particles, pl: &PairList) -> Vec<DampConst> {
-        let dashpot = self.contact.filter(|c| c.beta != 0.0);
-        if dashpot.is_none() && self.lubrication.is_none() {
+        let (dashpot, lub) = self.damping_laws();
+        if dashpot.is_none() && lub.is_none() {
             return Vec::new();
         }
         let n = pl.n();
@@ -41,26 +42,24 @@ impl ForceField {
                 used[iu] |= 1 << color;
                 used[ju] |= 1 << color;
             }
-            let (ri, rj) = (p.radius[iu], p.radius[ju]);
-            let rsum = ri + rj;
-            let r_red = ri * rj / rsum;
-            let (mi, mj) = (p.mass[iu], p.mass[ju]);
-            let m_red = mi * mj / (mi + mj);
-            let (lub, range) = self.lubrication.map_or((0.0, 0.0), |l| l.prefactor(r_red));
+            let pair = Pair::of(p, iu, ju);
+            let m_red = pair.m_red();
+            let dash = rates(&dashpot, &pair, m_red);
+            let lubc = rates(&lub, &pair, m_red);
+            let reach_gap = reach(&dashpot, &dash).max(reach(&lub, &lubc));
             // a hair wider, so that every skipped pair has gap ≥ range exactly
-            let reach = (rsum + range.max(0.0)) * (1.0 + 1e-12);
+            let reach = (pair.rsum() + reach_gap) * (1.0 + 1e-12);
             colored.push((
                 color,
                 DampConst {
                     i,
                     j,
-                    rsum,
+                    rsum: pair.rsum(),
                     reach2: reach * reach,
-                    dash_rate: dashpot.map_or(0.0, |c| c.damping(m_red) / m_red),
-                    lub_rate: lub / m_red,
-                    range,
-                    ai: m_red / mi,
-                    aj: m_red / mj,
+                    dash,
+                    lub: lubc,
+                    ai: m_red / pair.mi,
+                    aj: m_red / pair.mj,
                 },
             ));
         }
@@ -79,6 +78,25 @@ impl ForceField {
         }
         out
     }
+
+    /// The velocity-dependent laws of the damping split: the contact when
+    /// its dashpot is on, and lubrication.
+    pub fn damping_laws(&self) -> (Option<Contact>, Option<Lubrication>) {
+        (self.contact.filter(|c| c.beta != 0.0), self.lubrication)
+    }
+}
+
+/// A law's constants of `pair` over the reduced mass (its damping rates).
+fn rates<L: PairLaw>(law: &Option<L>, pair: &Pair, m_red: f64) -> L::Const {
+    match law {
+        Some(l) => l.per_mass(l.consts(pair), m_red),
+        None => consts_of(law, pair),
+    }
+}
+
+/// The largest gap at which an optional law can damp (0 when it is off).
+fn reach<L: PairLaw>(law: &Option<L>, c: &L::Const) -> f64 {
+    law.as_ref().map_or(0.0, |l| l.reach(c))
 }
 
 /// Position-independent constants of one short-range pair for the damping
@@ -90,12 +108,12 @@ pub struct DampConst {
     pub rsum: f64,
     /// (R_i + R_j + lubrication range)²: beyond it the pair is undamped.
     pub reach2: f64,
-    /// Contact dashpot 2β sqrt(m_ij k_p) / m_ij (in overlap), 1/s.
-    pub dash_rate: f64,
-    /// Lubrication 6πμ R_ij² / m_ij (divide by the floored gap), m/s.
-    pub lub_rate: f64,
-    /// Lubrication range, m.
-    pub range: f64,
+    /// The contact's constant over m_ij: 2β sqrt(m_ij k_p) / m_ij (in
+    /// overlap), 1/s.
+    pub dash: f64,
+    /// Lubrication's constants, the prefactor over m_ij: 6πμ R_ij² / m_ij
+    /// (divided by the floored gap), m/s, and the range, m.
+    pub lub: LubConst,
     /// m_ij / m_i and m_ij / m_j.
     pub ai: f64,
     pub aj: f64,
@@ -116,34 +134,40 @@ pub struct DampedPair {
 }
 
 /// The damped pairs at positions `x` over `tau` (in the order of `consts`),
-/// with damping coefficient c = dashpot (overlap) + lubrication (where it
-/// acts), the coefficients of `Contact::damping` and
-/// `Lubrication::coefficient` over m_ij; pairs with c = 0
-/// are left out. `through` keeps lubrication on in overlap.
+/// with damping coefficient c = dashpot + lubrication, the laws'
+/// [`PairLaw::damping`] of their constants over m_ij (each where it acts);
+/// pairs with c = 0 are left out. `forces` gives the laws
+/// ([`ForceField::damping_laws`]).
 pub fn damped_pairs(
     consts: &[DampConst],
     bbox: &SimBox,
     x: &[[f64; 2]],
     tau: f64,
-    lub: Option<Lubrication>,
+    forces: &ForceField,
     out: &mut Vec<DampedPair>,
 ) {
     out.clear();
+    let (dash, lub) = forces.damping_laws();
     if bbox.is_periodic() {
-        damped_pairs_in::<true>(consts, bbox, x, tau, lub, out);
+        damped_pairs_in::<true, _, _>(consts, bbox, x, tau, (dash, lub), out);
     } else {
-        damped_pairs_in::<false>(consts, bbox, x, tau, lub, out);
+        damped_pairs_in::<false, _, _>(consts, bbox, x, tau, (dash, lub), out);
     }
 }
 
-fn damped_pairs_in<const PER: bool>(
+/// [`damped_pairs`] for two laws `A` (the contact) and `B` (lubrication),
+/// whose constants the [`DampConst`]s hold.
+fn damped_pairs_in<const PER: bool, A, B>(
     consts: &[DampConst],
     bbox: &SimBox,
     x: &[[f64; 2]],
     tau: f64,
-    lub: Option<Lubrication>,
+    (a, b): (Option<A>, Option<B>),
     out: &mut Vec<DampedPair>,
-) {
+) where
+    A: PairLaw<Const = f64>,
+    B: PairLaw<Const = LubConst>,
+{
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
     // the same rate gives the same factor: mono-disperse contacts share one
     let mut memo = (f64::NAN, 0.0);
@@ -155,12 +179,7 @@ fn damped_pairs_in<const PER: bool>(
         }
         let l = l2.sqrt();
         let gap = l - d.rsum;
-        let mut rate = if Contact::acts(gap) { d.dash_rate } else { 0.0 };
-        if let Some(lu) = &lub {
-            if lu.acts(gap, d.range) {
-                rate += d.lub_rate / lu.floored(gap);
-            }
-        }
+        let rate = damping_of(&a, &d.dash, gap) + damping_of(&b, &d.lub, gap);
         if rate == 0.0 {
             continue;
         }

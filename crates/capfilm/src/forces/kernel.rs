@@ -19,12 +19,16 @@
 //! then the pairs (i, j) (added) — starting from 0.0, with drag added last.
 //! (Test `serial_and_parallel_paths_are_bit_identical`.)
 //!
-//! The force law's switches (which forces are on, Bessel or 1/L, lubrication
-//! through contact) are flattened into a [`Law`] of loop-invariant values,
-//! and every position-independent quantity of a pair is a [`PairConst`]
-//! computed once per neighbour build.
+//! The force law's switches (which forces are on, Bessel or 1/L) are
+//! flattened into a [`Law`] of loop-invariant [`PairLaw`]s (the form a
+//! const generic), each pair's force is the sum of their
+//! [`PairLaw::force`]s, and every position-independent quantity of a pair is
+//! a [`PairConst`] (the laws' [`PairLaw::Const`]s) computed once per
+//! neighbour build.
 
-use super::{capillary, drag, Contact, ForceField, Lubrication, PairConst, Vdw};
+use super::capillary::CapillaryLaw;
+use super::law::{add_force, At, PairLaw};
+use super::{drag, Contact, ForceField, Lubrication, PairConst, Vdw};
 use crate::neighbors::line_of_sight::{self, Occluders};
 use crate::neighbors::pairlist::{PairList, CAPILLARY, SHORT};
 use crate::system::{round_even, Particles, SimBox};
@@ -38,71 +42,41 @@ use rayon::prelude::*;
 /// the parallel path only starts beyond N ≈ 55000.
 pub const PAR_MIN_PAIRS: usize = 131_072;
 
-/// The force law's loop-invariant switches and the short-range laws
-/// (small `Copy` values, so the loop holds them in registers).
+/// The force law's loop-invariant switches and laws (small `Copy` values,
+/// so the loop holds them in registers): the capillary law of form `BES`
+/// and the short-range laws, each a [`PairLaw`].
 #[derive(Clone, Copy, Debug)]
-struct Law {
-    cap: bool,
-    bessel: bool,
-    q: f64,
-    /// `neighbors = "cutoff" | "all"`: the C¹ taper of the capillary force.
-    taper: Option<capillary::Taper>,
+struct Law<'a, const BES: bool> {
+    cap: Option<CapillaryLaw<'a, BES>>,
     contact: Option<Contact>,
     vdw: Option<Vdw>,
     lub: Option<Lubrication>,
 }
 
-impl Law {
-    fn of(ff: &ForceField) -> Self {
-        let cap = ff.capillary.as_ref();
+impl<'a, const BES: bool> Law<'a, BES> {
+    fn of(ff: &'a ForceField) -> Self {
         Law {
-            cap: cap.is_some(),
-            bessel: cap.is_some_and(|c| c.form == super::CapillaryForm::Bessel),
-            q: cap.map_or(0.0, |c| c.q),
-            taper: cap.and_then(|c| c.taper),
+            cap: ff.capillary.as_ref().map(|c| c.law::<BES>()),
             contact: ff.contact,
             vdw: ff.vdw,
             lub: ff.lubrication,
         }
     }
 
-    /// The scalar pair force s (> 0 attracts), the formulas of each force's
-    /// `force` function, summed in the order capillary (times the
+    /// The scalar pair force s (> 0 attracts), each law's
+    /// [`PairLaw::force`], summed in the order capillary (times the
     /// line-of-sight weight `w`, exactly 1.0 for the other rules), contact,
-    /// vdw, lubrication. `vn` is `None` without velocities.
+    /// vdw, lubrication (the viscous lubrication only with velocities, `VEL`).
     #[inline(always)]
-    fn s<const BES: bool>(
-        &self,
-        c: &PairConst,
-        flags: u8,
-        l: f64,
-        inv_l: f64,
-        vn: Option<f64>,
-        w: f64,
-    ) -> f64 {
+    fn s<const VEL: bool>(&self, c: &PairConst, flags: u8, at: &At, w: f64) -> f64 {
         let mut s = 0.0;
-        if self.cap && flags & CAPILLARY != 0 {
-            let mut f = if BES {
-                capillary::force_bessel(c.capillary, self.q, l)
-            } else {
-                capillary::force_asymptotic(c.capillary, inv_l)
-            };
-            if let Some(t) = &self.taper {
-                f *= t.value(l);
-            }
-            s += w * f;
+        if let (Some(cap), true) = (&self.cap, flags & CAPILLARY != 0) {
+            s += w * cap.force(&c.capillary, at);
         }
         if flags & SHORT != 0 {
-            let gap = l - c.rsum;
-            if let Some(ct) = &self.contact {
-                s += ct.force(gap, vn.unwrap_or(0.0), c.dashpot);
-            }
-            if let Some(w) = &self.vdw {
-                s += w.force(gap, c.vdw);
-            }
-            if let (Some(lu), Some(vn)) = (&self.lub, vn) {
-                s += lu.force(gap, vn, c.lubrication, c.lubrication_range);
-            }
+            s = add_force(s, &self.contact, &c.dashpot, at, VEL);
+            s = add_force(s, &self.vdw, &c.vdw, at, VEL);
+            s = add_force(s, &self.lub, &c.lubrication, at, VEL);
         }
         s
     }
@@ -126,7 +100,7 @@ pub(super) fn delta<const PER: bool>(side: f64, inv: f64, a: [f64; 2], b: [f64; 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
-    law: &Law,
+    law: &Law<BES>,
     side: f64,
     inv: f64,
     c: &PairConst,
@@ -145,11 +119,17 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
     let inv_l = 1.0 / l;
     let n = [r[0] * inv_l, r[1] * inv_l];
     let vn = if VEL {
-        Some((v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1])
+        (v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1]
     } else {
-        None
+        0.0
     };
-    let s = law.s::<BES>(c, flags, l, inv_l, vn, w);
+    let at = At {
+        l,
+        inv_l,
+        gap: l - c.rsum,
+        vn,
+    };
+    let s = law.s::<VEL>(c, flags, &at, w);
     [s * n[0], s * n[1]]
 }
 
@@ -181,7 +161,7 @@ fn los_weight<const PER: bool>(
 /// The serial fused pass (see the module doc), monomorphised.
 #[allow(clippy::too_many_arguments)]
 fn fused<const PER: bool, const BES: bool, const VEL: bool>(
-    law: &Law,
+    ff: &ForceField,
     bbox: &SimBox,
     pl: &PairList,
     consts: &[PairConst],
@@ -190,6 +170,7 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
     out: &mut [[f64; 2]],
     los: Los,
 ) {
+    let law = &Law::<BES>::of(ff);
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
     out.iter_mut().for_each(|f| *f = [0.0; 2]);
     let n = out.len();
@@ -219,7 +200,7 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
 /// The pair pass of the two-pass evaluation into `buf`, monomorphised.
 #[allow(clippy::too_many_arguments)]
 fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
-    law: &Law,
+    ff: &ForceField,
     bbox: &SimBox,
     pl: &PairList,
     consts: &[PairConst],
@@ -229,6 +210,7 @@ fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
     parallel: bool,
     los: Los,
 ) {
+    let law = &Law::<BES>::of(ff);
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
     let pair = |k: usize, slot: &mut [f64; 2]| {
         let [i, j] = pl.pairs[k];
@@ -263,6 +245,11 @@ macro_rules! dispatch {
 }
 
 impl ForceField {
+    /// Whether the capillary force is on in its Bessel form.
+    fn bessel(&self) -> bool {
+        self.capillary.as_ref().is_some_and(|c| c.bessel())
+    }
+
     /// The line-of-sight data of the force loop (`None` unless the pair
     /// list carries occluders and the capillary force is on).
     fn los<'a>(&'a self, pl: &'a PairList) -> Los<'a> {
@@ -318,14 +305,13 @@ impl ForceField {
         v: Option<&[[f64; 2]]>,
         out: &mut [[f64; 2]],
     ) {
-        let law = Law::of(self);
         let vs = v.unwrap_or(&[]);
         dispatch!(
             fused,
             bbox.is_periodic(),
-            law.bessel,
+            self.bessel(),
             v.is_some(),
-            &law,
+            self,
             bbox,
             pl,
             consts,
@@ -358,15 +344,14 @@ impl ForceField {
         buf: &mut Vec<[f64; 2]>,
         parallel: bool,
     ) {
-        let law = Law::of(self);
         buf.resize(pl.pairs.len(), [0.0; 2]);
         let vs = v.unwrap_or(&[]);
         dispatch!(
             pair_pass,
             bbox.is_periodic(),
-            law.bessel,
+            self.bessel(),
             v.is_some(),
-            &law,
+            self,
             bbox,
             pl,
             consts,

@@ -6,6 +6,7 @@
 //! the gap d floored at d_min; in overlap the contact dashpot takes over,
 //! unless `through_contact` keeps it acting with d = d_min (docs/DESIGN.md §2).
 
+use super::law::{At, Pair, PairLaw};
 use super::PairTerm;
 
 /// Normal lubrication with a gap floor and a range.
@@ -22,58 +23,90 @@ pub struct Lubrication {
 }
 
 impl Lubrication {
-    /// Whether the force acts at surface gap `gap` for a pair of range
-    /// d_lub = `range`: inside the range, and in overlap only with
-    /// `through_contact`. The one statement of the cut-off.
-    #[inline(always)]
-    pub fn acts(&self, gap: f64, range: f64) -> bool {
-        !(gap >= range || (gap <= 0.0 && !self.through_contact))
-    }
-
     /// The gap the force sees: max(d, d_min).
     #[inline(always)]
     pub fn floored(&self, gap: f64) -> f64 {
         gap.max(self.min_gap)
     }
+}
 
-    /// Damping coefficient c = 6πμ R_ij² / max(d, d_min) (kg/s) where the
-    /// force acts, else 0.
+/// Constants of one pair: 6πμ R_ij² and the range d_lub.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LubConst {
+    /// 6πμ R_ij² (over m_ij in the damping split), kg m/s (m/s).
+    pub prefactor: f64,
+    /// d_lub = range_factor R_ij, m.
+    pub range: f64,
+}
+
+impl PairLaw for Lubrication {
+    type Const = LubConst;
+
+    const VISCOUS: bool = true;
+
     #[inline]
-    pub fn coefficient(&self, gap: f64, r_red: f64) -> f64 {
-        if !self.acts(gap, self.range_factor * r_red) {
+    fn consts(&self, pair: &Pair) -> LubConst {
+        let r_red = pair.r_red();
+        LubConst {
+            prefactor: self.six_pi_mu * r_red * r_red,
+            range: self.range_factor * r_red,
+        }
+    }
+
+    #[inline]
+    fn per_mass(&self, c: LubConst, m_red: f64) -> LubConst {
+        LubConst {
+            prefactor: c.prefactor / m_red,
+            range: c.range,
+        }
+    }
+
+    /// Inside the range, and in overlap only with `through_contact`.
+    #[inline(always)]
+    fn acts(&self, c: &LubConst, gap: f64) -> bool {
+        !(gap >= c.range || (gap <= 0.0 && !self.through_contact))
+    }
+
+    #[inline]
+    fn reach(&self, c: &LubConst) -> f64 {
+        c.range
+    }
+
+    /// s = 6πμ R_ij² v_n / max(d, d_min) where it acts.
+    #[inline]
+    fn force(&self, c: &LubConst, at: &At) -> f64 {
+        if !self.acts(c, at.gap) {
             return 0.0;
         }
-        self.six_pi_mu * r_red * r_red / self.floored(gap)
+        c.prefactor * at.vn / self.floored(at.gap)
     }
 
-    /// 6πμ R_ij², the pair's prefactor, and its range d_lub.
+    /// s = c v_n with c the damping coefficient, ds/dL = −s/d above the floor.
     #[inline]
-    pub fn prefactor(&self, r_red: f64) -> (f64, f64) {
-        (self.six_pi_mu * r_red * r_red, self.range_factor * r_red)
-    }
-
-    /// The force alone from the prefactor and range: the hot path.
-    #[inline]
-    pub fn force(&self, gap: f64, vn: f64, prefactor: f64, range: f64) -> f64 {
-        if !self.acts(gap, range) {
-            return 0.0;
-        }
-        prefactor * vn / self.floored(gap)
-    }
-
-    /// Pair term (s > 0 attracts) at gap `gap`, normal velocity `vn`.
-    #[inline]
-    pub fn term(&self, gap: f64, vn: f64, r_red: f64) -> PairTerm {
-        let c = self.coefficient(gap, r_red);
-        if c == 0.0 {
+    fn term(&self, c: &LubConst, _pair: &Pair, at: &At) -> PairTerm {
+        let k = self.damping(c, at.gap);
+        if k == 0.0 {
             return PairTerm::default();
         }
-        let s = c * vn;
+        let s = k * at.vn;
         PairTerm {
             s,
-            ds_dl: if gap > self.min_gap { -s / gap } else { 0.0 },
-            ds_dvn: c,
+            ds_dl: if at.gap > self.min_gap {
+                -s / at.gap
+            } else {
+                0.0
+            },
+            ds_dvn: k,
         }
+    }
+
+    /// c = 6πμ R_ij² / max(d, d_min) (kg/s) where it acts, else 0.
+    #[inline]
+    fn damping(&self, c: &LubConst, gap: f64) -> f64 {
+        if !self.acts(c, gap) {
+            return 0.0;
+        }
+        c.prefactor / self.floored(gap)
     }
 }
 
@@ -90,17 +123,23 @@ mod tests {
             through_contact: false,
         };
         let r = 5e-8;
+        let lc = LubConst {
+            prefactor: l.six_pi_mu * r * r,
+            range: l.range_factor * r,
+        };
         // 6π·1e-3·(5e-8)²/1e-9 = 4.712388980384688e-8 (reference case E)
-        assert!((l.coefficient(5e-10, r) - 4.712388980384688e-8).abs() < 1e-22);
-        assert!((l.coefficient(2e-9, r) - 4.712388980384688e-8 / 2.0).abs() < 1e-22);
-        assert_eq!(l.coefficient(5e-8, r), 0.0, "out of range at d = R_ij");
-        assert_eq!(l.coefficient(-1e-9, r), 0.0, "off in overlap");
-        let t = l.term(2e-9, -1.0, r);
-        assert!(t.s < 0.0, "repulsive on approach");
+        assert!((l.damping(&lc, 5e-10) - 4.712388980384688e-8).abs() < 1e-22);
+        assert!((l.damping(&lc, 2e-9) - 4.712388980384688e-8 / 2.0).abs() < 1e-22);
+        assert_eq!(l.damping(&lc, 5e-8), 0.0, "out of range at d = R_ij");
+        assert_eq!(l.damping(&lc, -1e-9), 0.0, "off in overlap");
+        assert!(
+            l.force(&lc, &At::new(1.0, 2e-9, -1.0)) < 0.0,
+            "repulsive on approach"
+        );
         let through = Lubrication {
             through_contact: true,
             ..l
         };
-        assert_eq!(through.coefficient(-1e-9, r), l.coefficient(1e-9, r));
+        assert_eq!(through.damping(&lc, -1e-9), l.damping(&lc, 1e-9));
     }
 }

@@ -19,6 +19,7 @@ pub mod contact;
 mod damping_split;
 pub mod drag;
 mod kernel;
+pub mod law;
 pub mod lubrication;
 pub mod vdw;
 pub mod vertical;
@@ -37,7 +38,8 @@ pub use capillary::{Capillary, CapillaryForm};
 pub use contact::Contact;
 pub use damping_split::{damped_pairs, sweep, DampConst, DampedPair};
 pub use kernel::PAR_MIN_PAIRS;
-pub use lubrication::Lubrication;
+pub use law::{At, Pair, PairLaw};
+pub use lubrication::{LubConst, Lubrication};
 pub use vdw::Vdw;
 
 /// Scalar pair force along n (s > 0 attracts i towards j) and its
@@ -70,7 +72,8 @@ pub struct ForceField {
 }
 
 /// Constants of one pair, computed once per neighbour build so the force
-/// loop does no division that does not depend on the positions.
+/// loop does no division that does not depend on the positions: each law's
+/// [`PairLaw::Const`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PairConst {
     /// 2πγ Q_i Q_j (capillary).
@@ -81,10 +84,8 @@ pub struct PairConst {
     pub dashpot: f64,
     /// A R_ij / 6 (vdW).
     pub vdw: f64,
-    /// 6πμ R_ij² (lubrication).
-    pub lubrication: f64,
-    /// Lubrication range d_lub.
-    pub lubrication_range: f64,
+    /// 6πμ R_ij² and the range d_lub (lubrication).
+    pub lubrication: LubConst,
 }
 
 /// 2×2 blocks of one pair: K = ∂F_i/∂r (r = x_j − x_i) and D = ∂F_i/∂(v_j − v_i),
@@ -136,7 +137,7 @@ impl ForceField {
     /// The summed pair term of pair (i, j) at distance `l` and normal
     /// velocity `vn` (`None`: velocity-dependent terms left out, as in the
     /// overdamped model and the conservative part of the damping split).
-    /// Each short-range force is evaluated only inside its range.
+    /// Each short-range force is evaluated only where it acts.
     #[inline]
     pub fn pair_term(
         &self,
@@ -154,29 +155,12 @@ impl ForceField {
             }
         }
         if flags & SHORT != 0 {
-            let (ri, rj) = (p.radius[i], p.radius[j]);
-            let rsum = ri + rj;
-            let gap = l - rsum;
-            if Contact::acts(gap) {
-                if let Some(c) = &self.contact {
-                    let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-                    t += c.term(gap, vn.unwrap_or(0.0), m_red);
-                }
-            }
-            let in_vdw = self.vdw.is_some_and(|v| v.acts(gap));
-            let lub = match (&self.lubrication, vn) {
-                (Some(lu), Some(vn)) => Some((lu, vn)),
-                _ => None,
-            };
-            if in_vdw || lub.is_some() {
-                let r_red = ri * rj / rsum;
-                if let (true, Some(v)) = (in_vdw, &self.vdw) {
-                    t += v.term(gap, r_red);
-                }
-                if let Some((lu, vn)) = lub {
-                    t += lu.term(gap, vn, r_red);
-                }
-            }
+            let pair = Pair::of(p, i, j);
+            let at = At::new(l, l - pair.rsum(), vn.unwrap_or(0.0));
+            let vel = vn.is_some();
+            t += law::term_of(&self.contact, &pair, &at, vel);
+            t += law::term_of(&self.vdw, &pair, &at, vel);
+            t += law::term_of(&self.lubrication, &pair, &at, vel);
         }
         t
     }
@@ -186,18 +170,16 @@ impl ForceField {
         pl.pairs
             .iter()
             .map(|&[i, j]| {
-                let (i, j) = (i as usize, j as usize);
-                let (ri, rj) = (p.radius[i], p.radius[j]);
-                let r_red = ri * rj / (ri + rj);
-                let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-                let (lub, range) = self.lubrication.map_or((0.0, 0.0), |l| l.prefactor(r_red));
+                let pair = Pair::of(p, i as usize, j as usize);
                 PairConst {
-                    capillary: self.capillary.as_ref().map_or(0.0, |c| c.prefactor(i, j)),
-                    rsum: ri + rj,
-                    dashpot: self.contact.map_or(0.0, |c| c.damping(m_red)),
-                    vdw: self.vdw.map_or(0.0, |v| v.prefactor(r_red)),
-                    lubrication: lub,
-                    lubrication_range: range,
+                    capillary: self
+                        .capillary
+                        .as_ref()
+                        .map_or(0.0, |c| c.law::<false>().consts(&pair)),
+                    rsum: pair.rsum(),
+                    dashpot: law::consts_of(&self.contact, &pair),
+                    vdw: law::consts_of(&self.vdw, &pair),
+                    lubrication: law::consts_of(&self.lubrication, &pair),
                 }
             })
             .collect()
@@ -312,9 +294,8 @@ impl ForceField {
             let vn = v.map_or(0.0, |v| {
                 (v[b][0] - v[a][0]) * r[0] / l + (v[b][1] - v[a][1]) * r[1] / l
             });
-            let (ra, rb) = (p.radius[a], p.radius[b]);
-            let gap = l - ra - rb;
-            let r_red = ra * rb / (ra + rb);
+            let pair = Pair::of(p, a, b);
+            let at = At::new(l, l - pair.ri - pair.rj, vn);
             let flags = pl.flags[k];
             let mut terms = [0.0; 4];
             if flags & CAPILLARY != 0 {
@@ -333,17 +314,9 @@ impl ForceField {
                 }
             }
             if flags & SHORT != 0 {
-                if let Some(c) = &self.contact {
-                    terms[1] = c
-                        .term(gap, vn, p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]))
-                        .s;
-                }
-                if let Some(w) = &self.vdw {
-                    terms[2] = w.term(gap, r_red).s;
-                }
-                if let Some(lu) = &self.lubrication {
-                    terms[3] = lu.term(gap, vn, r_red).s;
-                }
+                terms[1] = law::term_of(&self.contact, &pair, &at, true).s;
+                terms[2] = law::term_of(&self.vdw, &pair, &at, true).s;
+                terms[3] = law::term_of(&self.lubrication, &pair, &at, true).s;
             }
             for (f, s) in terms.iter().enumerate() {
                 acc[f][0] += s * n[0];

@@ -8,6 +8,7 @@
 //! U = −A R_ij/6 (1/d − 1/d_cut) for d_min ≤ d < d_cut, continued linearly
 //! below d_min.
 
+use super::law::{At, Pair, PairLaw};
 use super::PairTerm;
 
 /// Van der Waals attraction with a gap floor and a cut-off.
@@ -22,18 +23,61 @@ pub struct Vdw {
 }
 
 impl Vdw {
-    /// Whether the attraction acts at surface gap `gap` (below the cut-off).
+    /// Whether the gap is below the cut-off (where the attraction acts).
     #[inline(always)]
-    pub fn acts(&self, gap: f64) -> bool {
+    pub fn within(&self, gap: f64) -> bool {
         gap < self.cutoff_gap
     }
 
-    /// Pair term at surface gap `gap` for reduced radius `r_red`.
-    #[inline]
-    pub fn term(&self, gap: f64, r_red: f64) -> PairTerm {
-        if !self.acts(gap) {
-            return PairTerm::default();
+    /// Potential (J), zero at the cut-off.
+    pub fn potential(&self, gap: f64, r_red: f64) -> f64 {
+        if !self.within(gap) {
+            return 0.0;
         }
+        let a = self.hamaker * r_red / 6.0;
+        if gap > self.min_gap {
+            -a * (1.0 / gap - 1.0 / self.cutoff_gap)
+        } else {
+            let at_floor = -a * (1.0 / self.min_gap - 1.0 / self.cutoff_gap);
+            at_floor + a / (self.min_gap * self.min_gap) * (gap - self.min_gap)
+        }
+    }
+}
+
+/// Constant: the pair's prefactor A R_ij / 6.
+impl PairLaw for Vdw {
+    type Const = f64;
+
+    #[inline]
+    fn consts(&self, pair: &Pair) -> f64 {
+        self.hamaker * pair.r_red() / 6.0
+    }
+
+    #[inline(always)]
+    fn acts(&self, _c: &f64, gap: f64) -> bool {
+        self.within(gap)
+    }
+
+    #[inline]
+    fn reach(&self, _c: &f64) -> f64 {
+        self.cutoff_gap
+    }
+
+    /// s = (A R_ij / 6) / max(d, d_min)².
+    #[inline]
+    fn force(&self, c: &f64, at: &At) -> f64 {
+        if !self.within(at.gap) {
+            return 0.0;
+        }
+        let d = at.gap.max(self.min_gap);
+        c / (d * d)
+    }
+
+    /// A R_ij / (6 d²) (grouped as before the trait, so that the Jacobian
+    /// is unchanged) and ds/dL = −2s/d above the floor, 0 on it.
+    #[inline]
+    fn term(&self, _c: &f64, pair: &Pair, at: &At) -> PairTerm {
+        let (gap, r_red) = (at.gap, pair.r_red());
         if gap > self.min_gap {
             let s = self.hamaker * r_red / (6.0 * gap * gap);
             PairTerm {
@@ -49,41 +93,12 @@ impl Vdw {
             }
         }
     }
-
-    /// A R_ij / 6, the pair's prefactor.
-    #[inline]
-    pub fn prefactor(&self, r_red: f64) -> f64 {
-        self.hamaker * r_red / 6.0
-    }
-
-    /// The force alone from the prefactor: the hot path of the force loop.
-    #[inline]
-    pub fn force(&self, gap: f64, prefactor: f64) -> f64 {
-        if !self.acts(gap) {
-            return 0.0;
-        }
-        let d = gap.max(self.min_gap);
-        prefactor / (d * d)
-    }
-
-    /// Potential (J), zero at the cut-off.
-    pub fn potential(&self, gap: f64, r_red: f64) -> f64 {
-        if !self.acts(gap) {
-            return 0.0;
-        }
-        let a = self.hamaker * r_red / 6.0;
-        if gap > self.min_gap {
-            -a * (1.0 / gap - 1.0 / self.cutoff_gap)
-        } else {
-            let at_floor = -a * (1.0 / self.min_gap - 1.0 / self.cutoff_gap);
-            at_floor + a / (self.min_gap * self.min_gap) * (gap - self.min_gap)
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::forces::law::term_of;
 
     #[test]
     fn value_floor_and_cutoff() {
@@ -93,15 +108,25 @@ mod tests {
             cutoff_gap: 1e-7,
         };
         let r = 5e-8;
+        // a pair of reduced radius r: R_i = R_j = 2r
+        let pair = Pair {
+            i: 0,
+            j: 1,
+            ri: 2.0 * r,
+            rj: 2.0 * r,
+            mi: 1.0,
+            mj: 1.0,
+        };
+        let s = |gap: f64| term_of(&Some(v), &pair, &At::new(1.0, gap, 0.0), false).s;
         // A R/(6 d²) at d = 1e-9: 1e-20·5e-8/6e-18 = 8.333e-11 N (reference case E)
-        assert!((v.term(1e-9, r).s - 8.333333333333333e-11).abs() < 1e-24);
-        assert_eq!(v.term(-3e-9, r).s, v.term(1e-9, r).s);
-        assert!((v.term(2e-9, r).s - 8.333333333333333e-11 / 4.0).abs() < 1e-24);
-        assert_eq!(v.term(1e-7, r).s, 0.0);
-        assert!(v.term(5e-9, r).s > 0.0, "attractive");
+        assert!((s(1e-9) - 8.333333333333333e-11).abs() < 1e-24);
+        assert_eq!(s(-3e-9), s(1e-9));
+        assert!((s(2e-9) - 8.333333333333333e-11 / 4.0).abs() < 1e-24);
+        assert_eq!(s(1e-7), 0.0);
+        assert!(s(5e-9) > 0.0, "attractive");
         // F = −dU/dL (dL = dd)
         let h = 1e-14;
         let du = (v.potential(5e-9 + h, r) - v.potential(5e-9 - h, r)) / (2.0 * h);
-        assert!((du - v.term(5e-9, r).s).abs() < 1e-6 * du);
+        assert!((du - s(5e-9)).abs() < 1e-6 * du);
     }
 }

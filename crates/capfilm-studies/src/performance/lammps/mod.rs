@@ -37,7 +37,7 @@ pub mod side_by_side;
 
 use capfilm::error::{Error, Result};
 use capfilm::forces::capillary::CapillaryForm;
-use capfilm::forces::{Capillary, Contact};
+use capfilm::forces::{At, Capillary, Contact, PairLaw};
 use capfilm::init::initial_positions;
 use capfilm::scene::Resolved;
 use capfilm::setup::build_system;
@@ -153,10 +153,10 @@ impl AnchorScene {
     /// capfilm's pair force at centre distance r in LAMMPS's sign (> 0
     /// repulsive): −(1/L capillary) + spring, from capfilm's own laws.
     pub fn capfilm_force(&self, r: f64) -> f64 {
-        let cap = self.capillary.force(self.c, r, 1.0 / r);
+        let cap = self.capillary.force(self.c, r);
         let gap = r - 2.0 * self.radius;
-        // Contact::force: s > 0 attracts
-        let spring = self.contact.force(gap, 0.0, 0.0);
+        // the contact's PairLaw::force without dashpot: s > 0 attracts
+        let spring = self.contact.force(&0.0, &At::new(r, gap, 0.0));
         -(cap + spring)
     }
 

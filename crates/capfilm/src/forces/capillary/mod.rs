@@ -29,6 +29,7 @@
 //! mpmath at 40 digits (`data/reference/k1_mpmath.csv`) to ≤ 3.0e-15
 //! relative on [1e-8, 60] (test `k1_matches_mpmath`).
 
+use super::law::{At, Pair, PairLaw};
 use super::PairTerm;
 
 pub mod far_field;
@@ -83,70 +84,75 @@ pub fn asymptote_error(x: f64) -> f64 {
     }
 }
 
-/// Eq. 4 (corrected): s = 2πγ Q_i Q_j / L from the pair's prefactor
-/// 2πγ Q_i Q_j and 1/L. The one formula of the 1/L force.
-#[inline(always)]
-pub fn force_asymptotic(prefactor: f64, inv_l: f64) -> f64 {
-    prefactor * inv_l
+/// The capillary law of one form (`BES`: Eq. 3, Bessel; else Eq. 4, 1/L),
+/// borrowing the charges: what the force loop and the pair terms evaluate.
+#[derive(Clone, Copy, Debug)]
+pub struct CapillaryLaw<'a, const BES: bool> {
+    pub two_pi_gamma: f64,
+    pub q: f64,
+    pub charge: &'a [f64],
+    pub taper: Option<Taper>,
 }
 
-/// Eq. 3: s = 2πγ Q_i Q_j q K1(qL) from the pair's prefactor. The one
-/// formula of the Bessel force.
-#[inline(always)]
-pub fn force_bessel(prefactor: f64, q: f64, l: f64) -> f64 {
-    prefactor * q * k1(q * l)
-}
+/// Constant: the pair's prefactor 2πγ Q_i Q_j. Acts on every pair it is
+/// given (the capillary pairs of the list), tapered when there is a taper.
+impl<const BES: bool> PairLaw for CapillaryLaw<'_, BES> {
+    type Const = f64;
 
-impl Capillary {
-    /// Scalar attraction s (N) and ds/dL at centre distance `l` for charges
-    /// product `qq` = Q_i Q_j.
     #[inline]
-    pub fn term_qq(&self, qq: f64, l: f64) -> PairTerm {
-        let p = self.two_pi_gamma * qq;
-        match self.form {
-            CapillaryForm::Asymptotic => {
-                let s = p / l;
-                PairTerm {
-                    s,
-                    ds_dl: -s / l,
-                    ds_dvn: 0.0,
-                }
-            }
-            CapillaryForm::Bessel => {
-                let x = self.q * l;
-                let kk1 = k1(x);
-                let kk0 = k0(x);
-                PairTerm {
-                    s: p * self.q * kk1,
-                    // d/dL [q K1(qL)] = q² K1'(qL) = −q² (K0 + K1/x)
-                    ds_dl: -p * self.q * self.q * (kk0 + kk1 / x),
-                    ds_dvn: 0.0,
-                }
-            }
+    fn consts(&self, pair: &Pair) -> f64 {
+        self.two_pi_gamma * self.charge[pair.i] * self.charge[pair.j]
+    }
+
+    #[inline(always)]
+    fn acts(&self, _c: &f64, _gap: f64) -> bool {
+        true
+    }
+
+    #[inline]
+    fn reach(&self, _c: &f64) -> f64 {
+        f64::INFINITY
+    }
+
+    /// s = 2πγ Q_i Q_j q K1(qL) (Eq. 3) or 2πγ Q_i Q_j / L (Eq. 4,
+    /// corrected), times the taper S(L).
+    #[inline(always)]
+    fn force(&self, c: &f64, at: &At) -> f64 {
+        let mut f = if BES {
+            c * self.q * k1(self.q * at.l)
+        } else {
+            c * at.inv_l
+        };
+        if let Some(t) = &self.taper {
+            f *= t.value(at.l);
         }
+        f
     }
 
-    /// 2πγ Q_i Q_j, the pair's prefactor (per pair constant).
+    /// s and ds/dL (grouped as before the trait, 2πγ (Q_i Q_j), so that the
+    /// Jacobian is unchanged), times the taper (d(sS)/dL = s'S + sS').
     #[inline]
-    pub fn prefactor(&self, i: usize, j: usize) -> f64 {
-        self.two_pi_gamma * self.charge[i] * self.charge[j]
-    }
-
-    /// The force alone (no derivative) from the prefactor, L and 1/L: the
-    /// hot path of the force loop; same formula as [`Capillary::term_qq`].
-    #[inline]
-    pub fn force(&self, prefactor: f64, l: f64, inv_l: f64) -> f64 {
-        match self.form {
-            CapillaryForm::Asymptotic => force_asymptotic(prefactor, inv_l),
-            CapillaryForm::Bessel => force_bessel(prefactor, self.q, l),
-        }
-    }
-
-    /// Pair term between particles `i` and `j` at distance `l`, times the
-    /// taper S(L) when there is one (d(sS)/dL = s'S + sS').
-    #[inline]
-    pub fn term(&self, i: usize, j: usize, l: f64) -> PairTerm {
-        let t = self.term_qq(self.charge[i] * self.charge[j], l);
+    fn term(&self, _c: &f64, pair: &Pair, at: &At) -> PairTerm {
+        let p = self.two_pi_gamma * (self.charge[pair.i] * self.charge[pair.j]);
+        let l = at.l;
+        let t = if BES {
+            let x = self.q * l;
+            let kk1 = k1(x);
+            let kk0 = k0(x);
+            PairTerm {
+                s: p * self.q * kk1,
+                // d/dL [q K1(qL)] = q² K1'(qL) = −q² (K0 + K1/x)
+                ds_dl: -p * self.q * self.q * (kk0 + kk1 / x),
+                ds_dvn: 0.0,
+            }
+        } else {
+            let s = p / l;
+            PairTerm {
+                s,
+                ds_dl: -s / l,
+                ds_dvn: 0.0,
+            }
+        };
         match &self.taper {
             None => t,
             Some(tp) => {
@@ -157,6 +163,66 @@ impl Capillary {
                     ds_dvn: 0.0,
                 }
             }
+        }
+    }
+}
+
+/// The pair (i, j) of the capillary law (no radii or masses needed).
+fn pair(i: usize, j: usize) -> Pair {
+    Pair {
+        i,
+        j,
+        ri: 0.0,
+        rj: 0.0,
+        mi: 0.0,
+        mj: 0.0,
+    }
+}
+
+impl Capillary {
+    /// The law of form `BES` (see [`Capillary::bessel`]).
+    #[inline]
+    pub fn law<const BES: bool>(&self) -> CapillaryLaw<'_, BES> {
+        CapillaryLaw {
+            two_pi_gamma: self.two_pi_gamma,
+            q: self.q,
+            charge: &self.charge,
+            taper: self.taper,
+        }
+    }
+
+    /// Whether the form is the Bessel one.
+    #[inline]
+    pub fn bessel(&self) -> bool {
+        self.form == CapillaryForm::Bessel
+    }
+
+    /// 2πγ Q_i Q_j, the pair's prefactor (per pair constant).
+    #[inline]
+    pub fn prefactor(&self, i: usize, j: usize) -> f64 {
+        self.law::<false>().consts(&pair(i, j))
+    }
+
+    /// The force alone from the prefactor at distance `l`, as the force
+    /// loop computes it.
+    pub fn force(&self, prefactor: f64, l: f64) -> f64 {
+        let at = At::new(l, f64::NAN, 0.0);
+        if self.bessel() {
+            self.law::<true>().force(&prefactor, &at)
+        } else {
+            self.law::<false>().force(&prefactor, &at)
+        }
+    }
+
+    /// Pair term between particles `i` and `j` at distance `l`, times the
+    /// taper S(L) when there is one.
+    #[inline]
+    pub fn term(&self, i: usize, j: usize, l: f64) -> PairTerm {
+        let (p, at) = (pair(i, j), At::new(l, f64::NAN, 0.0));
+        if self.bessel() {
+            self.law::<true>().term(&0.0, &p, &at)
+        } else {
+            self.law::<false>().term(&0.0, &p, &at)
         }
     }
 
