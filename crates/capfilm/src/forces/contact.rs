@@ -82,7 +82,7 @@ impl PairLaw for Contact {
     }
 
     #[inline]
-    fn term(&self, c: &f64, _pair: &Pair, at: &At) -> PairTerm {
+    fn term(&self, c: &f64, at: &At) -> PairTerm {
         PairTerm {
             s: self.force(c, at),
             ds_dl: self.spring,
@@ -119,15 +119,7 @@ mod tests {
         };
         let m = 2.6179938779914946e-18;
         let d = c.dashpot(m);
-        let pair = Pair {
-            i: 0,
-            j: 1,
-            ri: 0.0,
-            rj: 0.0,
-            mi: 0.0,
-            mj: 0.0,
-        };
-        let term = |gap: f64, vn: f64| c.term(&d, &pair, &At::new(1.0, gap, vn));
+        let term = |gap: f64, vn: f64| c.term(&d, &At::new(1.0, gap, vn));
         let t = term(-5e-9, 0.0);
         assert!((t.s + 5e-9).abs() < 1e-24, "k δ = 5e-9 N repulsive");
         let moving = term(-5e-9, -0.1);

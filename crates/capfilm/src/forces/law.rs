@@ -112,9 +112,8 @@ pub trait PairLaw {
     /// The force s (> 0 attracts) alone: the hot path (0 where it does not act).
     fn force(&self, c: &Self::Const, at: &At) -> f64;
 
-    /// s with ∂s/∂L and ∂s/∂v_n where it acts (`pair` is the pair `c` was
-    /// computed for).
-    fn term(&self, c: &Self::Const, pair: &Pair, at: &At) -> PairTerm;
+    /// s (the value of [`PairLaw::force`]) with ∂s/∂L and ∂s/∂v_n where it acts.
+    fn term(&self, c: &Self::Const, at: &At) -> PairTerm;
 
     /// Damping coefficient ∂s/∂v_n at gap `gap` (0 where it does not act;
     /// the constants of [`PairLaw::per_mass`] give it over m_ij).
@@ -149,7 +148,7 @@ pub fn term_of<L: PairLaw>(law: &Option<L>, pair: &Pair, at: &At, vel: bool) -> 
         Some(l) if vel || !L::VISCOUS => {
             let c = l.consts(pair);
             if l.acts(&c, at.gap) {
-                l.term(&c, pair, at)
+                l.term(&c, at)
             } else {
                 PairTerm::default()
             }

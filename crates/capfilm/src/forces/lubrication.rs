@@ -81,14 +81,15 @@ impl PairLaw for Lubrication {
         c.prefactor * at.vn / self.floored(at.gap)
     }
 
-    /// s = c v_n with c the damping coefficient, ds/dL = −s/d above the floor.
+    /// s = [`PairLaw::force`], ds/dL = −s/d above the floor, ds/dv_n the
+    /// damping coefficient.
     #[inline]
-    fn term(&self, c: &LubConst, _pair: &Pair, at: &At) -> PairTerm {
+    fn term(&self, c: &LubConst, at: &At) -> PairTerm {
         let k = self.damping(c, at.gap);
         if k == 0.0 {
             return PairTerm::default();
         }
-        let s = k * at.vn;
+        let s = self.force(c, at);
         PairTerm {
             s,
             ds_dl: if at.gap > self.min_gap {

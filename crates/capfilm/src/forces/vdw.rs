@@ -73,24 +73,18 @@ impl PairLaw for Vdw {
         c / (d * d)
     }
 
-    /// A R_ij / (6 d²) (grouped as before the trait, so that the Jacobian
-    /// is unchanged) and ds/dL = −2s/d above the floor, 0 on it.
+    /// s = [`PairLaw::force`], ds/dL = −2s/d above the floor, 0 on it.
     #[inline]
-    fn term(&self, _c: &f64, pair: &Pair, at: &At) -> PairTerm {
-        let (gap, r_red) = (at.gap, pair.r_red());
-        if gap > self.min_gap {
-            let s = self.hamaker * r_red / (6.0 * gap * gap);
-            PairTerm {
-                s,
-                ds_dl: -2.0 * s / gap,
-                ds_dvn: 0.0,
-            }
-        } else {
-            PairTerm {
-                s: self.hamaker * r_red / (6.0 * self.min_gap * self.min_gap),
-                ds_dl: 0.0,
-                ds_dvn: 0.0,
-            }
+    fn term(&self, c: &f64, at: &At) -> PairTerm {
+        let s = self.force(c, at);
+        PairTerm {
+            s,
+            ds_dl: if at.gap > self.min_gap {
+                -2.0 * s / at.gap
+            } else {
+                0.0
+            },
+            ds_dvn: 0.0,
         }
     }
 }

@@ -118,51 +118,59 @@ impl<const BES: bool> PairLaw for CapillaryLaw<'_, BES> {
     /// corrected), times the taper S(L).
     #[inline(always)]
     fn force(&self, c: &f64, at: &At) -> f64 {
-        let mut f = if BES {
-            c * self.q * k1(self.q * at.l)
-        } else {
-            c * at.inv_l
-        };
+        let kk1 = if BES { k1(self.q * at.l) } else { 0.0 };
+        let mut f = self.untapered(*c, at, kk1);
         if let Some(t) = &self.taper {
             f *= t.value(at.l);
         }
         f
     }
 
-    /// s and ds/dL (grouped as before the trait, 2πγ (Q_i Q_j), so that the
-    /// Jacobian is unchanged), times the taper (d(sS)/dL = s'S + sS').
+    /// s = [`PairLaw::force`] and ds/dL, times the taper
+    /// (d(sS)/dL = s'S + sS').
     #[inline]
-    fn term(&self, _c: &f64, pair: &Pair, at: &At) -> PairTerm {
-        let p = self.two_pi_gamma * (self.charge[pair.i] * self.charge[pair.j]);
+    fn term(&self, c: &f64, at: &At) -> PairTerm {
         let l = at.l;
-        let t = if BES {
+        let (s, ds_dl) = if BES {
             let x = self.q * l;
             let kk1 = k1(x);
             let kk0 = k0(x);
-            PairTerm {
-                s: p * self.q * kk1,
-                // d/dL [q K1(qL)] = q² K1'(qL) = −q² (K0 + K1/x)
-                ds_dl: -p * self.q * self.q * (kk0 + kk1 / x),
-                ds_dvn: 0.0,
-            }
+            // d/dL [q K1(qL)] = q² K1'(qL) = −q² (K0 + K1/x)
+            (
+                self.untapered(*c, at, kk1),
+                -c * self.q * self.q * (kk0 + kk1 / x),
+            )
         } else {
-            let s = p / l;
-            PairTerm {
-                s,
-                ds_dl: -s / l,
-                ds_dvn: 0.0,
-            }
+            let s = self.untapered(*c, at, 0.0);
+            (s, -s / l)
         };
         match &self.taper {
-            None => t,
+            None => PairTerm {
+                s,
+                ds_dl,
+                ds_dvn: 0.0,
+            },
             Some(tp) => {
                 let (w, dw) = tp.value_and_slope(l);
                 PairTerm {
-                    s: t.s * w,
-                    ds_dl: t.ds_dl * w + t.s * dw,
+                    s: s * w,
+                    ds_dl: ds_dl * w + s * dw,
                     ds_dvn: 0.0,
                 }
             }
+        }
+    }
+}
+
+impl<const BES: bool> CapillaryLaw<'_, BES> {
+    /// The untapered s from the prefactor `c`: c q K1(qL) with `kk1` =
+    /// K1(qL) (Bessel), c / L (asymptote). The one formula of each form.
+    #[inline(always)]
+    fn untapered(&self, c: f64, at: &At, kk1: f64) -> f64 {
+        if BES {
+            c * self.q * kk1
+        } else {
+            c * at.inv_l
         }
     }
 }
@@ -220,9 +228,11 @@ impl Capillary {
     pub fn term(&self, i: usize, j: usize, l: f64) -> PairTerm {
         let (p, at) = (pair(i, j), At::new(l, f64::NAN, 0.0));
         if self.bessel() {
-            self.law::<true>().term(&0.0, &p, &at)
+            let law = self.law::<true>();
+            law.term(&law.consts(&p), &at)
         } else {
-            self.law::<false>().term(&0.0, &p, &at)
+            let law = self.law::<false>();
+            law.term(&law.consts(&p), &at)
         }
     }
 
