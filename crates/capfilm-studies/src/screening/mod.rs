@@ -218,7 +218,16 @@ fn read_seed(job: &Job) -> std::result::Result<SeedRun, String> {
     match capfilm::ensemble::read_back(job) {
         Some(Ok(r)) => Ok(r),
         Some(Err(e)) => Err(e.to_string()),
-        None => Err(NOT_RUN.to_string()),
+        None => {
+            // an interrupted run leaves its time series up to where it was
+            let (h, rows) = read_timeseries(&job.dir);
+            match column(&h, &rows, "t_s").last() {
+                Some(t) => Err(format!(
+                    "interrupted at t = {t:e} s, before the end time (no final state; the run was stopped from outside)"
+                )),
+                None => Err(NOT_RUN.to_string()),
+            }
+        }
     }
 }
 

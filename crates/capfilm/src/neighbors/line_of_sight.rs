@@ -168,23 +168,24 @@ impl Occluders {
                         let (u, v) = (pi[a], pi[a] + d[a]);
                         (coord(u.min(v) - reach, a), coord(u.max(v) + reach, a))
                     };
-                    let ((a0, a1), (b0, b1)) = (range(0), range(1));
-                    for b in b0..=b1 {
-                        let bb = if per {
-                            b.rem_euclid(dims[1])
-                        } else if b < 0 || b >= dims[1] {
-                            continue;
-                        } else {
-                            b
-                        };
-                        for a in a0..=a1 {
-                            let aa = if per {
-                                a.rem_euclid(dims[0])
-                            } else if a < 0 || a >= dims[0] {
-                                continue;
+                    // at most one sweep of the grid per axis, whatever the
+                    // segment's length (a diverging state can make it huge)
+                    let bound = |(lo, hi): (i64, i64), n: i64| -> (i64, i64) {
+                        if per {
+                            if hi.saturating_sub(lo) >= n - 1 {
+                                (0, n - 1)
                             } else {
-                                a
-                            };
+                                (lo, hi)
+                            }
+                        } else {
+                            (lo.max(0), hi.min(n - 1))
+                        }
+                    };
+                    let ((a0, a1), (b0, b1)) = (bound(range(0), dims[0]), bound(range(1), dims[1]));
+                    for b in b0..=b1 {
+                        let bb = b.rem_euclid(dims[1]);
+                        for a in a0..=a1 {
+                            let aa = a.rem_euclid(dims[0]);
                             let c = (bb * dims[0] + aa) as usize;
                             cand.extend_from_slice(
                                 &ids[cstart[c] as usize..cstart[c + 1] as usize],
