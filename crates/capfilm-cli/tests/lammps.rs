@@ -219,7 +219,10 @@ fn lammps_forces_match_capfilm() {
 #[test]
 fn floor_forces_are_the_schemes_conservative_forces() {
     use capfilm::solvers::OdeSystem;
-    let (r, y) = capfilm::init::clustered::clustered_state(2000, 1, &[]).unwrap();
+    // the floor's loops carry no line-of-sight weight (issue 16's floor was
+    // defined on the Gabriel scene): compare on that rule
+    let gabriel = ["capillary.screening=\"gabriel\"".to_string()];
+    let (r, y) = capfilm::init::clustered::clustered_state(2000, 1, &gabriel).unwrap();
     let mut sim = capfilm::simulation::Simulation::with_state(&r, 0.0, y).unwrap();
     sim.rebuild().unwrap();
     let mut f = capfilm_studies::performance::floor::Floor::from_sim(&sim).unwrap();

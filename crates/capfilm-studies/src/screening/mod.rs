@@ -427,7 +427,7 @@ fn rule_result(
             .iter()
             .map(|s| s.wall_s)
             .filter(|w| w.is_finite())
-            .sum(),
+            .fold(0.0, |a, w| a + w),
         seeds,
     })
 }
