@@ -173,7 +173,49 @@ fn screening(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group! {name = benches; config = common::config(); targets = forces, locality, screening}
+/// `capillary.neighbors = "all"`: the Barnes–Hut far field alone
+/// (`FarField::add`, tree built at every call, θ = 0.3) on the clustered
+/// paper scene at N = 2000 … 128000 (`CAPFILM_FAR_N` to change), for the
+/// N log N claim of docs/DESIGN.md §15: µs per particle should grow like
+/// log N.
+fn far_field(c: &mut Criterion) {
+    let mut g = c.benchmark_group("far_field");
+    let sizes: Vec<usize> = std::env::var("CAPFILM_FAR_N")
+        .ok()
+        .map(|s| s.split(',').filter_map(|v| v.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![2000, 8000, 32000, 128000]);
+    for n in sizes {
+        let sim = common::clustered_sim(
+            n,
+            &[
+                "capillary.screening=\"none\"",
+                "capillary.neighbors=\"all\"",
+            ],
+        );
+        let sys = sim.system();
+        let cap = sys.forces.capillary.as_ref().expect("capillary on");
+        let far = cap.far.as_ref().expect("a far field");
+        let x = capfilm::system::as_points(&sim.y()[..2 * n]);
+        let mut f = vec![[0.0; 2]; n];
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_with_input(BenchmarkId::new("tree", n), &n, |b, _| {
+            b.iter(|| {
+                far.add(
+                    x,
+                    &cap.charge,
+                    cap.two_pi_gamma,
+                    cap.form,
+                    cap.q,
+                    &sys.bbox,
+                    &mut f,
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group! {name = benches; config = common::config(); targets = forces, locality, screening, far_field}
 criterion_main!(benches);
 
 /// N = 2000, 8000, 32000, or the list in `CAPFILM_BENCH_N` (comma-separated).
