@@ -6,13 +6,18 @@
 //! The claims on the final structures' g(r) and order (C8–C11) are in
 //! [`crate::reproduce::structure_claims`].
 
-use crate::report::Report;
+use crate::reproduce::limits::{
+    Limits, EARLY_RATE_RATIO, EARLY_WINDOW_S, IOF0_MAX, IOF_CLOSE_TO_ONE, LATE_WINDOW_S, LITTLE,
+    NBL0_MIN, NBL_LOW, Z_LITTLE,
+};
 use crate::reproduce::structure_claims::{binary_order, rdf_binary, rdf_mono};
-use crate::reproduce::{interp, ReproduceOptions, SystemResult, PLATEAU_TOLERANCE, PROTOCOL};
+use crate::reproduce::{interp, ReproduceOptions, SystemResult, PROTOCOL};
 use capfilm::ensemble::{z_score, Stat};
 use capfilm::error::Result;
 use serde::Serialize;
-use std::path::Path;
+
+/// The template of CLAIMS.md (rendered from a [`ClaimsReport`]).
+pub const TEMPLATE: &str = include_str!("CLAIMS.md.j2");
 
 /// One claim and its verdict.
 #[derive(Clone, Debug, Serialize)]
@@ -29,14 +34,6 @@ pub const REPRODUCED: &str = "reproduced";
 pub const PARTLY: &str = "partly";
 pub const NOT: &str = "not reproduced";
 pub const NOT_RUN: &str = "not run";
-
-/// Final IOF above this counts as "close to 1".
-pub const IOF_CLOSE_TO_ONE: f64 = 0.8;
-/// Final NBL below this counts as "low".
-pub const NBL_LOW: f64 = 0.2;
-/// Differences of ensemble means below this (absolute, in IOF or NBL) count
-/// as "little difference" when they are also within 3 standard errors.
-pub const LITTLE: f64 = 0.05;
 
 fn find<'a>(s: &'a [SystemResult], name: &str) -> Option<&'a SystemResult> {
     s.iter().find(|x| x.name == name)
@@ -82,7 +79,7 @@ fn trends(id: &str, label: &str, systems: &[&SystemResult]) -> Vec<Claim> {
     // start values
     let ok: Vec<bool> = systems
         .iter()
-        .map(|s| s.initial.iof.mean < 0.01 && s.initial.nbl.mean > 0.98)
+        .map(|s| s.initial.iof.mean < IOF0_MAX && s.initial.nbl.mean > NBL0_MIN)
         .collect();
     out.push(Claim {
         id: format!("{id}1"),
@@ -99,7 +96,7 @@ fn trends(id: &str, label: &str, systems: &[&SystemResult]) -> Vec<Claim> {
             })
             .collect::<Vec<_>>()
             .join("; "),
-        criterion: "IOF(0) < 0.01 and NBL(0) > 0.98 (random placement at coverage 0.05 leaves a few particles within the bond tolerance)".into(),
+        criterion: format!("IOF(0) < {IOF0_MAX} and NBL(0) > {NBL0_MIN} (random placement at coverage 0.05 leaves a few particles within the bond tolerance)"),
         verdict: verdict(ok.iter().all(|&b| b), ok.iter().any(|&b| b)),
     });
     // directions (erratum 4)
@@ -132,7 +129,7 @@ fn trends(id: &str, label: &str, systems: &[&SystemResult]) -> Vec<Claim> {
     // shorter than 10 µs)
     let window = |s: &SystemResult| {
         let t_end = s.plateau.t_end_s;
-        (1e-6f64.min(t_end / 10.0), 1e-5f64.min(t_end))
+        (EARLY_WINDOW_S.min(t_end / 10.0), LATE_WINDOW_S.min(t_end))
     };
     let fast: Vec<(f64, f64, bool)> = systems
         .iter()
@@ -148,10 +145,12 @@ fn trends(id: &str, label: &str, systems: &[&SystemResult]) -> Vec<Claim> {
             let early_n = (s.initial.nbl.mean - at(&c.nbl, t1)) / t1;
             let late_n = (at(&c.nbl, t1) - at(&c.nbl, t2)) / (t2 - t1);
             let (ri, rn) = (early / late, early_n / late_n);
-            (ri, rn, ri > 3.0 && rn > 3.0)
+            (ri, rn, ri > EARLY_RATE_RATIO && rn > EARLY_RATE_RATIO)
         })
         .collect();
-    let (t1, t2) = systems.first().map_or((1e-6, 1e-5), |s| window(s));
+    let (t1, t2) = systems
+        .first()
+        .map_or((EARLY_WINDOW_S, LATE_WINDOW_S), |s| window(s));
     out.push(Claim {
         id: format!("{id}3"),
         paper: format!("{label}: IOF and NBL change fast in the first microsecond and then slowly."),
@@ -166,7 +165,7 @@ fn trends(id: &str, label: &str, systems: &[&SystemResult]) -> Vec<Claim> {
             })
             .collect::<Vec<_>>()
             .join("; "),
-        criterion: format!("mean rate of change over [0, {}] at least 3× that over [{}, {}], for IOF and NBL", us(t1), us(t1), us(t2)),
+        criterion: format!("mean rate of change over [0, {}] at least {EARLY_RATE_RATIO}× that over [{}, {}], for IOF and NBL", us(t1), us(t1), us(t2)),
         verdict: verdict(fast.iter().all(|f| f.2), fast.iter().any(|f| f.2)),
     });
     out
@@ -246,12 +245,12 @@ fn little_difference(id: &str, label: &str, systems: &[&SystemResult]) -> Claim 
     }
     let (di, zi, wi) = spread(systems, &|s| s.fin.iof);
     let (dn, zn, wn) = spread(systems, &|s| s.fin.nbl);
-    let small = |d: f64, z: f64| d < LITTLE && z < 3.0;
+    let small = |d: f64, z: f64| d < LITTLE && z < Z_LITTLE;
     let practical = |d: f64| d < LITTLE;
     let v = if small(di, zi) && small(dn, zn) {
         REPRODUCED.to_string()
     } else if practical(di) && practical(dn) {
-        format!("{PARTLY} (differences below {LITTLE} but beyond 3 standard errors)")
+        format!("{PARTLY} (differences below {LITTLE} but beyond {Z_LITTLE} standard errors)")
     } else if practical(di) || practical(dn) {
         PARTLY.into()
     } else {
@@ -269,7 +268,7 @@ fn little_difference(id: &str, label: &str, systems: &[&SystemResult]) -> Claim 
                 .join(", ")
         ),
         criterion: format!(
-            "every pairwise difference of final means below {LITTLE} and within 3 standard errors (z < 3)"
+            "every pairwise difference of final means below {LITTLE} and within {Z_LITTLE} standard errors (z < {Z_LITTLE})"
         ),
         verdict: v,
     }
@@ -325,13 +324,39 @@ fn size_claims(mono: &[&SystemResult]) -> Vec<Claim> {
     out
 }
 
-/// Check every claim and write `CLAIMS.md`; returns the claims.
-pub fn write(
-    path: &Path,
-    systems: &[SystemResult],
-    opts: &ReproduceOptions,
-    wall_s: f64,
-) -> Result<Vec<Claim>> {
+/// One system's row of the CLAIMS.md table.
+#[derive(Clone, Debug, Serialize)]
+pub struct SystemRow {
+    pub name: String,
+    /// End time, µs.
+    pub t_end_us: f64,
+    pub iof: Stat,
+    pub nbl: Stat,
+    pub iof_rel_change_last_decade: f64,
+    pub nbl_rel_change_last_decade: f64,
+    pub plateau_met: bool,
+}
+
+/// Everything CLAIMS.md shows (rendered from [`TEMPLATE`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct ClaimsReport {
+    pub systems: Vec<SystemRow>,
+    pub seeds: usize,
+    /// Particles per system (of the first system; 0 when none ran).
+    pub particles: usize,
+    /// End time of the first system, µs (`None` when none ran).
+    pub t_end_us: Option<f64>,
+    pub wall_s: f64,
+    pub threads: usize,
+    /// The protocol overrides, space-separated, and the user's `--set`s.
+    pub protocol: String,
+    pub sets: String,
+    pub limits: Limits,
+    pub claims: Vec<Claim>,
+}
+
+/// Check every claim against `systems`.
+pub fn check(systems: &[SystemResult]) -> Vec<Claim> {
     let mono: Vec<&SystemResult> = systems.iter().filter(|s| !s.binary).collect();
     let binary: Vec<&SystemResult> = systems.iter().filter(|s| s.binary).collect();
     let mut claims = Vec::new();
@@ -357,59 +382,37 @@ pub fn write(
     claims.push(rdf_mono(find(systems, "mono-100nm")));
     claims.extend(rdf_binary(&binary, find(systems, "mono-100nm")));
     claims.extend(binary_order(&binary));
-    let mut r = Report::new("The paper's claims, checked (generated by `capfilm reproduce`)");
-    r.para(&format!(
-        "Generated from {} systems × {} seeds ({} particles each, end time {}). Wall time of this `capfilm reproduce`: {:.0} s on {} threads. Protocol overrides: `{}`{}. Numbers are mean ± 1 s.d. over seeds; z is the difference of two ensemble means over its standard error. Discussion: `REPRODUCTION.md`.",
-        systems.len(),
-        opts.seeds,
-        systems.first().map_or(0, |s| s.n),
-        systems.first().map_or("?".into(), |s| us(s.plateau.t_end_s)),
+    claims
+}
+
+/// The CLAIMS.md result: the claims of `systems` and the table beside them.
+pub fn report(systems: &[SystemResult], opts: &ReproduceOptions, wall_s: f64) -> ClaimsReport {
+    ClaimsReport {
+        systems: systems
+            .iter()
+            .map(|s| SystemRow {
+                name: s.name.clone(),
+                t_end_us: 1e6 * s.plateau.t_end_s,
+                iof: s.fin.iof,
+                nbl: s.fin.nbl,
+                iof_rel_change_last_decade: s.plateau.iof_rel_change_last_decade,
+                nbl_rel_change_last_decade: s.plateau.nbl_rel_change_last_decade,
+                plateau_met: s.plateau.met,
+            })
+            .collect(),
+        seeds: opts.seeds,
+        particles: systems.first().map_or(0, |s| s.n),
+        t_end_us: systems.first().map(|s| 1e6 * s.plateau.t_end_s),
         wall_s,
-        rayon::current_num_threads(),
-        PROTOCOL.join(" "),
-        if opts.sets.is_empty() {
-            String::new()
-        } else {
-            format!(", then `{}`", opts.sets.join(" "))
-        }
-    ));
-    r.para(&format!(
-        "Plateau criterion: the relative change of the ensemble-mean IOF and NBL over the last decade of time, |m(t_end) − m(t_end/10)| / m(t_end), below {:.0} %.",
-        100.0 * PLATEAU_TOLERANCE
-    ));
-    let rows: Vec<Vec<String>> = systems
-        .iter()
-        .map(|s| {
-            vec![
-                s.name.clone(),
-                us(s.plateau.t_end_s),
-                s.fin.iof.pm(3),
-                s.fin.nbl.pm(3),
-                format!("{:.1} %", 100.0 * s.plateau.iof_rel_change_last_decade),
-                format!("{:.1} %", 100.0 * s.plateau.nbl_rel_change_last_decade),
-                if s.plateau.met { "yes" } else { "no" }.into(),
-            ]
-        })
-        .collect();
-    r.table(
-        &[
-            "system",
-            "t_end",
-            "final IOF",
-            "final NBL",
-            "IOF change, last decade",
-            "NBL change, last decade",
-            "plateau",
-        ],
-        &rows,
-    );
-    r.section("Claims");
-    for c in &claims {
-        r.para(&format!(
-            "**{}** {}\n\n- ours: {}\n- criterion: {}\n- **verdict: {}**",
-            c.id, c.paper, c.ours, c.criterion, c.verdict
-        ));
+        threads: rayon::current_num_threads(),
+        protocol: PROTOCOL.join(" "),
+        sets: opts.sets.join(" "),
+        limits: Limits::new(),
+        claims: check(systems),
     }
-    r.write(path)?;
-    Ok(claims)
+}
+
+/// Render CLAIMS.md from `report`.
+pub fn render(report: &ClaimsReport) -> Result<String> {
+    crate::template::render("CLAIMS.md.j2", TEMPLATE, report)
 }

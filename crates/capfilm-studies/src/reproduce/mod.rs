@@ -24,6 +24,7 @@
 
 pub mod claims;
 pub mod figures;
+pub mod limits;
 pub mod rdf;
 pub mod results;
 pub mod sensitivity;
@@ -33,6 +34,7 @@ use crate::reproduce::figures::{timeseries_figure, write_final_table, write_plat
 use crate::reproduce::results::{curves, initial_positions, plateau, structure_stats};
 use capfilm::ensemble::{job_dir, run_jobs, EnsembleProgress, Job, SeedRun};
 use capfilm::error::{Error, Result};
+use capfilm::output::atomic::write_atomic;
 use capfilm::output::plots::snapshot;
 use capfilm::output::summary::write_json;
 use capfilm::scene::{Resolved, Scene};
@@ -41,8 +43,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 pub use crate::reproduce::figures::{write_csv, Field, CURVE_COLUMNS};
+pub use crate::reproduce::limits::{EPS_SENSITIVITY, PLATEAU_TOLERANCE};
 pub use crate::reproduce::results::{
-    first_crossing, interp, Curves, FinalStats, Plateau, SystemResult, PLATEAU_TOLERANCE,
+    first_crossing, interp, Curves, FinalStats, Plateau, SystemResult,
 };
 
 pub use capfilm::scene::systems::{SystemDef, SYSTEMS};
@@ -68,10 +71,6 @@ pub const PROTOCOL: [&str; 8] = [
     "output.t_end_s=1e-4",
     "output.trajectory_interval_s=0",
 ];
-
-/// Bond tolerances at which the final structures are re-analysed (the
-/// scene's ε = 0.05 is the main one).
-pub const EPS_SENSITIVITY: [f64; 3] = [0.02, 0.05, 0.10];
 
 /// Bins of the paper g(r) (0.01 mean diameters up to 5).
 pub const RDF_BINS: usize = 500;
@@ -291,7 +290,12 @@ pub fn reproduce(opts: &ReproduceOptions, progress: ProgressFn) -> Result<serde_
     write_final_table(&opts.out.join("final_structure.csv"), &out_sys, &results)?;
     write_plateau_table(&opts.out.join("plateau.csv"), &out_sys)?;
     let wall = start.elapsed().as_secs_f64();
-    let claims = claims::write(&opts.out.join("CLAIMS.md"), &out_sys, opts, wall)?;
+    let report = claims::report(&out_sys, opts, wall);
+    write_atomic(
+        &opts.out.join("CLAIMS.md"),
+        claims::render(&report)?.as_bytes(),
+    )?;
+    let claims = &report.claims;
     let reused = results.iter().filter(|r| r.reused).count();
     let summary = serde_json::json!({
         "protocol": PROTOCOL,
@@ -308,6 +312,7 @@ pub fn reproduce(opts: &ReproduceOptions, progress: ProgressFn) -> Result<serde_
         "systems": out_sys,
         "claims": claims,
         "files": files,
+        "limits": report.limits,
     });
     write_json(&opts.out.join("reproduce.json"), &summary)?;
     let verdicts: Vec<String> = claims

@@ -4,8 +4,8 @@
 //! the plateau and equilibration times, and the interpolation and crossing
 //! helpers they use. Collected in [`SystemResult`].
 
+use crate::reproduce::limits::{EPS_SENSITIVITY, PLATEAU_TOLERANCE};
 use crate::reproduce::rdf::RdfMetrics;
-use crate::reproduce::EPS_SENSITIVITY;
 use capfilm::ensemble::{self, band, SeedRun, Stat};
 use capfilm::error::Result;
 use capfilm::scene::Resolved;
@@ -57,10 +57,6 @@ pub struct Plateau {
     pub t50_nbl_s: Stat,
     pub t90_nbl_s: Stat,
 }
-
-/// Relative change over the last decade below which a curve counts as a
-/// plateau.
-pub const PLATEAU_TOLERANCE: f64 = 0.01;
 
 /// Everything computed for one system.
 #[derive(Clone, Debug, Serialize)]

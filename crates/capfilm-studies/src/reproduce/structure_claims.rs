@@ -4,6 +4,11 @@
 //! ([`crate::reproduce::claims`]), with its verdict words and criteria style.
 
 use crate::reproduce::claims::{verdict, Claim, NOT, NOT_RUN, PARTLY, REPRODUCED};
+use crate::reproduce::limits::{
+    CONTACT_HEIGHT_MIN, CONTACT_POS_TOL, PARTIAL_HEIGHT_MIN, PARTIAL_POS_TOL, SHELL_HEIGHT_MIN,
+    Z_ORDER,
+};
+use crate::reproduce::rdf::SECOND_SHELL;
 use crate::reproduce::SystemResult;
 use capfilm::ensemble::{z_score, Stat};
 
@@ -19,11 +24,12 @@ pub(super) fn rdf_mono(s: Option<&SystemResult>) -> Claim {
         };
     };
     let m = &s.rdf;
-    let sharp = m.first.height.mean > 3.0 && (m.first.pos.mean - 1.0).abs() < 0.05;
+    let sharp = m.first.height.mean > CONTACT_HEIGHT_MIN
+        && (m.first.pos.mean - 1.0).abs() < CONTACT_POS_TOL;
     let split = 2 * m.split_resolved_seeds > s.seeds
-        && m.sqrt3.height.mean > 1.2
-        && m.two.height.mean > 1.2;
-    let third = m.third.height.mean > 1.2;
+        && m.sqrt3.height.mean > SHELL_HEIGHT_MIN
+        && m.two.height.mean > SHELL_HEIGHT_MIN;
+    let third = m.third.height.mean > SHELL_HEIGHT_MIN;
     let n = [sharp, split, third].iter().filter(|&&b| b).count();
     Claim {
         id: "C8".into(),
@@ -37,7 +43,7 @@ pub(super) fn rdf_mono(s: Option<&SystemResult>) -> Claim {
             m.third.height.pm(2), m.third.pos.pm(2),
             m.maxima_third_shell.iter().map(|x| (x * 100.0).round() / 100.0).collect::<Vec<_>>()
         ),
-        criterion: "contact peak within 0.05 of 1 and higher than 3; √3 and 2 maxima both above 1.2 with a dip below both in most seeds; third-shell maximum above 1.2".into(),
+        criterion: format!("contact peak within {CONTACT_POS_TOL} of 1 and higher than {CONTACT_HEIGHT_MIN}; √3 and 2 maxima both above {SHELL_HEIGHT_MIN} with a dip below both in most seeds; third-shell maximum above {SHELL_HEIGHT_MIN}"),
         verdict: verdict(n == 3, n > 0),
     }
 }
@@ -62,7 +68,10 @@ pub(super) fn rdf_binary(binary: &[&SystemResult], mono: Option<&SystemResult>) 
         let at_expected = m
             .partials
             .iter()
-            .filter(|p| (p.peak.pos.mean - p.expected_pos).abs() < 0.04 && p.peak.height.mean > 2.0)
+            .filter(|p| {
+                (p.peak.pos.mean - p.expected_pos).abs() < PARTIAL_POS_TOL
+                    && p.peak.height.mean > PARTIAL_HEIGHT_MIN
+            })
             .count();
         if at_expected == 3 {
             three_partial += 1;
@@ -72,7 +81,7 @@ pub(super) fn rdf_binary(binary: &[&SystemResult], mono: Option<&SystemResult>) 
         }
         let weaker_here = mono.is_some_and(|mo| {
             m.second_shell_max.mean < mo.rdf.second_shell_max.mean
-                && z_score(&m.second_shell_max, &mo.rdf.second_shell_max) > 2.0
+                && z_score(&m.second_shell_max, &mo.rdf.second_shell_max) > Z_ORDER
         });
         if weaker_here {
             weaker += 1;
@@ -110,7 +119,7 @@ pub(super) fn rdf_binary(binary: &[&SystemResult], mono: Option<&SystemResult>) 
             id: "C9a".into(),
             paper: "Binary g(r): three peaks near r/d̄ = 1 (small–small, small–large, large–large).".into(),
             ours: parts.join("; "),
-            criterion: format!("each partial's contact peak within 0.04 of 2R_a/d̄, (R_a+R_b)/d̄, 2R_b/d̄ and higher than 2 (separation of the three peaks: reproduced for {three_partial} of {nb} systems); the total g shows three resolved maxima in [0.75, 1.3] for {three_total} of {nb} systems"),
+            criterion: format!("each partial's contact peak within {PARTIAL_POS_TOL} of 2R_a/d̄, (R_a+R_b)/d̄, 2R_b/d̄ and higher than {PARTIAL_HEIGHT_MIN} (separation of the three peaks: reproduced for {three_partial} of {nb} systems); the total g shows three resolved maxima in [0.75, 1.3] for {three_total} of {nb} systems"),
             verdict: if three_partial == nb && three_total == nb {
                 REPRODUCED.into()
             } else if three_partial > 0 {
@@ -123,7 +132,7 @@ pub(super) fn rdf_binary(binary: &[&SystemResult], mono: Option<&SystemResult>) 
             id: "C9b".into(),
             paper: "Binary g(r): weaker later peaks than in the mono system.".into(),
             ours: parts.last().cloned().unwrap_or_default(),
-            criterion: "second-shell maximum of g (r/d̄ in [1.5, 2.25]) below mono-100nm's with z > 2".into(),
+            criterion: format!("second-shell maximum of g (r/d̄ in [{}, {}]) below mono-100nm's with z > {Z_ORDER}", SECOND_SHELL.0, SECOND_SHELL.1),
             verdict: if mono.is_none() { NOT_RUN.into() } else { verdict(weaker == nb, weaker > 0) },
         },
     ]
@@ -176,12 +185,12 @@ pub(super) fn binary_order(binary: &[&SystemResult]) -> Vec<Claim> {
             } else {
                 x.mean > y.mean
             };
-            worse && z_score(x, y) > 2.0
+            worse && z_score(x, y) > Z_ORDER
         };
         if lower_than(&sc, &sa) && lower_than(&sc, &sb) {
             less += 1;
         }
-        if z_score(&sa, &sb) < 2.0 {
+        if z_score(&sa, &sb) < Z_ORDER {
             similar += 1;
         }
         lines.push(format!(
@@ -203,14 +212,14 @@ pub(super) fn binary_order(binary: &[&SystemResult]) -> Vec<Claim> {
             id: "C10".into(),
             paper: "The 80–120 nm system is less ordered than 80–100 and 100–120.".into(),
             ours: detail.clone(),
-            criterion: "80–120 less ordered than both others with z > 2, counted over 4 measures (IOF, NBL, local |ψ6|, second-shell maximum of g)".into(),
+            criterion: format!("80–120 less ordered than both others with z > {Z_ORDER}, counted over 4 measures (IOF, NBL, local |ψ6|, second-shell maximum of g)"),
             verdict: format!("{} ({less} of 4 measures)", verdict(less >= 3, less >= 1)),
         },
         Claim {
             id: "C11".into(),
             paper: "80–100 and 100–120 are similar.".into(),
             ours: "see C10".into(),
-            criterion: "80–100 vs 100–120 within z < 2 on the same 4 measures".into(),
+            criterion: format!("80–100 vs 100–120 within z < {Z_ORDER} on the same 4 measures"),
             verdict: format!("{} ({similar} of 4 measures)", verdict(similar == 4, similar >= 2)),
         },
     ]
