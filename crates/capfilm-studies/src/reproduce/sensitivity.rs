@@ -15,16 +15,22 @@
 //! unit: those variants are also compared at equal scaled time
 //! τ = t · sin²φ / sin²30°.
 
-use crate::report::Report;
+use crate::reproduce::limits::{Limits, EPS_SENSITIVITY, Z_BEYOND};
 use crate::reproduce::{interp, scene_for, write_csv, Field, ReproduceOptions, SYSTEMS};
 use crate::timestep::Variant;
 use capfilm::ensemble::{
     job_dir, run_jobs, structure_of, z_score, EnsembleProgress, Job, SeedRun, Stat,
 };
 use capfilm::error::{Error, Result};
+use capfilm::output::atomic::write_atomic;
 use capfilm::output::plots::{panels, Axis, Panel, Series};
+use capfilm::output::summary::write_json;
+use serde::Serialize;
 use serde_json::json;
 use std::time::Instant;
+
+/// The template of SENSITIVITY.md (rendered from a [`SensitivityResult`]).
+pub const TEMPLATE: &str = include_str!("SENSITIVITY.md.j2");
 
 /// Default size of the sensitivity runs (`capfilm reproduce --sensitivity`
 /// without `--particles`, `--seeds`, `--t-end`).
@@ -99,6 +105,77 @@ pub fn variants() -> Vec<Variant> {
     ]
 }
 
+/// The filling-angle variants against the baseline at equal scaled time
+/// τ = t · sin²φ / sin²30°.
+#[derive(Clone, Debug, Serialize)]
+pub struct ScaledTime {
+    /// τ, µs.
+    pub tau_us: f64,
+    pub iof: Stat,
+    pub iof_baseline: Stat,
+    pub z_iof: f64,
+    pub nbl: Stat,
+    pub nbl_baseline: Stat,
+    pub z_nbl: f64,
+}
+
+/// One variant at t_end, against the baseline.
+#[derive(Clone, Debug, Serialize)]
+pub struct VariantRow {
+    pub family: String,
+    pub name: String,
+    pub label: String,
+    pub iof: Stat,
+    pub nbl: Stat,
+    pub psi6: Stat,
+    /// Differences of the means from the baseline's, and their z.
+    pub d_iof: f64,
+    pub z_iof: f64,
+    pub d_nbl: f64,
+    pub z_nbl: f64,
+    /// Mean wall time per run, s.
+    pub wall_per_run_s: f64,
+    /// z > [`Z_BEYOND`] for IOF or NBL (never the baseline).
+    pub beyond: bool,
+    pub scaled: Option<ScaledTime>,
+}
+
+/// The baseline's final configurations re-analysed at bond tolerance ε.
+#[derive(Clone, Debug, Serialize)]
+pub struct BondToleranceRow {
+    pub eps: f64,
+    pub iof: Stat,
+    pub nbl: Stat,
+    pub d_iof: f64,
+    pub z_iof: f64,
+    pub d_nbl: f64,
+    pub z_nbl: f64,
+}
+
+/// Everything SENSITIVITY.md shows, written as `sensitivity.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct SensitivityResult {
+    pub particles: usize,
+    pub seeds: usize,
+    pub t_end_s: f64,
+    /// t_end, µs.
+    pub t_end_us: f64,
+    pub runs: usize,
+    pub wall_s: f64,
+    pub variants: Vec<VariantRow>,
+    pub bond_tolerance: Vec<BondToleranceRow>,
+    /// One line per variant beyond the seed spread.
+    pub flagged: Vec<String>,
+    /// The command that regenerates the report.
+    pub command: String,
+    pub limits: Limits,
+}
+
+/// Render SENSITIVITY.md from `res`.
+pub fn render(res: &SensitivityResult) -> Result<String> {
+    crate::template::render("SENSITIVITY.md.j2", TEMPLATE, res)
+}
+
 fn time_scale(v: &Variant) -> f64 {
     let s30 = 30f64.to_radians().sin().powi(2);
     match v.name.as_str() {
@@ -153,7 +230,7 @@ pub fn run(
     let by = |name: &str| -> Vec<&SeedRun> { results.iter().filter(|r| r.group == name).collect() };
     let base = by("baseline");
     let mut rows = Vec::new();
-    let mut table = Vec::new();
+    let mut table: Vec<VariantRow> = Vec::new();
     let mut flagged = Vec::new();
     let mut summary = Vec::new();
     let stat_at = |runs: &[&SeedRun], col: &str, t: f64| -> Result<Stat> {
@@ -189,11 +266,19 @@ pub fn run(
             let vn = stat_at(&runs, "nbl", tau / s)?;
             let bi = stat_at(&base, "iof", tau)?;
             let bn = stat_at(&base, "nbl", tau)?;
-            Some((tau, vi, bi, z_score(&vi, &bi), vn, bn, z_score(&vn, &bn)))
+            Some(ScaledTime {
+                tau_us: tau * 1e6,
+                iof: vi,
+                iof_baseline: bi,
+                z_iof: z_score(&vi, &bi),
+                nbl: vn,
+                nbl_baseline: bn,
+                z_nbl: z_score(&vn, &bn),
+            })
         } else {
             None
         };
-        let beyond = v.name != "baseline" && (zi > 3.0 || zn > 3.0);
+        let beyond = v.name != "baseline" && (zi > Z_BEYOND || zn > Z_BEYOND);
         if beyond {
             flagged.push(format!(
                 "{}: ΔIOF = {:+.3} (z = {zi:.1}), ΔNBL = {:+.3} (z = {zn:.1})",
@@ -202,28 +287,21 @@ pub fn run(
                 nbl.mean - b_nbl.mean
             ));
         }
-        let mut cells = vec![
-            v.family.to_string(),
-            v.label.clone(),
-            iof.pm(3),
-            nbl.pm(3),
-            psi.pm(3),
-            format!("{:+.3} (z {zi:.1})", iof.mean - b_iof.mean),
-            format!("{:+.3} (z {zn:.1})", nbl.mean - b_nbl.mean),
-            format!("{:.1}", wall.mean),
-        ];
-        cells.push(match &scaled {
-            Some((tau, vi, bi, zsi, vn, bn, zsn)) => format!(
-                "at τ = {:.1} µs: IOF {} vs {} (z {zsi:.1}), NBL {} vs {} (z {zsn:.1})",
-                tau * 1e6,
-                vi.pm(3),
-                bi.pm(3),
-                vn.pm(3),
-                bn.pm(3)
-            ),
-            None => "—".into(),
+        table.push(VariantRow {
+            family: v.family.to_string(),
+            name: v.name.clone(),
+            label: v.label.clone(),
+            iof,
+            nbl,
+            psi6: psi,
+            d_iof: iof.mean - b_iof.mean,
+            z_iof: zi,
+            d_nbl: nbl.mean - b_nbl.mean,
+            z_nbl: zn,
+            wall_per_run_s: wall.mean,
+            beyond,
+            scaled,
         });
-        table.push(cells);
         rows.push(vec![
             Field::T(v.name.clone()),
             Field::T(v.family.into()),
@@ -250,28 +328,22 @@ pub fn run(
         },
     )?;
     let mut eps_rows = Vec::new();
-    for eps in [0.02, 0.05, 0.10] {
+    for eps in EPS_SENSITIVITY {
         let s: Vec<_> = base
             .iter()
             .map(|r| structure_of(&r0, &r.positions, eps))
             .collect::<Result<_>>()?;
         let iof = Stat::of(&s.iter().map(|x| x.iof).collect::<Vec<_>>());
         let nbl = Stat::of(&s.iter().map(|x| x.nbl).collect::<Vec<_>>());
-        eps_rows.push(vec![
-            format!("{eps:.2}"),
-            iof.pm(3),
-            nbl.pm(3),
-            format!(
-                "{:+.3} (z {:.1})",
-                iof.mean - b_iof.mean,
-                z_score(&iof, &b_iof)
-            ),
-            format!(
-                "{:+.3} (z {:.1})",
-                nbl.mean - b_nbl.mean,
-                z_score(&nbl, &b_nbl)
-            ),
-        ]);
+        eps_rows.push(BondToleranceRow {
+            eps,
+            iof,
+            nbl,
+            d_iof: iof.mean - b_iof.mean,
+            z_iof: z_score(&iof, &b_iof),
+            d_nbl: nbl.mean - b_nbl.mean,
+            z_nbl: z_score(&nbl, &b_nbl),
+        });
     }
     write_csv(
         &out.join("sensitivity.csv"),
@@ -328,51 +400,29 @@ pub fn run(
         2,
     )?;
     let wall = start.elapsed().as_secs_f64();
-    let mut rep = Report::new("Sensitivity of the final structure to the assumed values");
-    rep.para(&format!(
-        "Mono 100 nm under the reproduction protocol, reduced to **{n} particles** (coverage 0.05, so a smaller box), **{seeds} seeds** per variant (seed k starts every variant from the same placement), to **t_end = {:.0} µs**. {} runs in {wall:.0} s wall. Differences are against the baseline at t_end; z = difference over its standard error; a variant changes the result *beyond the seed spread* when z > 3 for IOF or NBL.",
-        t_end * 1e6,
-        results.len()
-    ));
-    rep.table(
-        &[
-            "assumption",
-            "variant",
-            "IOF(t_end)",
-            "NBL(t_end)",
-            "global |ψ6|",
-            "ΔIOF",
-            "ΔNBL",
-            "wall/run (s)",
-            "at equal scaled time τ = t sin²φ / sin²30°",
-        ],
-        &table,
-    );
-    rep.para("Bond tolerance ε (re-analysis of the baseline's final configurations; the runs do not depend on ε):");
-    rep.table(
-        &["ε", "IOF", "NBL", "ΔIOF vs ε = 0.05", "ΔNBL vs ε = 0.05"],
-        &eps_rows,
-    );
-    rep.section("Beyond the seed spread");
-    rep.para(&if flagged.is_empty() {
-        "No variant changes the final IOF or NBL beyond the seed spread (all z ≤ 3).".to_string()
-    } else {
-        flagged
-            .iter()
-            .map(|f| format!("- {f}"))
-            .collect::<Vec<_>>()
-            .join("\n")
-    });
-    rep.figure("sensitivity.svg", "IOF and NBL against time per variant");
-    rep.command(&format!(
-        "cargo run --release -- reproduce --sensitivity{}",
-        if n != PARTICLES || seeds != SEEDS || t_end != T_END_S {
-            format!(" --particles {n} --seeds {seeds} --t-end {t_end:e}")
-        } else {
-            String::new()
-        }
-    ));
-    rep.write(&out.join("SENSITIVITY.md"))?;
+    let res = SensitivityResult {
+        particles: n,
+        seeds,
+        t_end_s: t_end,
+        t_end_us: t_end * 1e6,
+        runs: results.len(),
+        wall_s: wall,
+        variants: table,
+        bond_tolerance: eps_rows,
+        flagged,
+        command: format!(
+            "cargo run --release -- reproduce --sensitivity{}",
+            if n != PARTICLES || seeds != SEEDS || t_end != T_END_S {
+                format!(" --particles {n} --seeds {seeds} --t-end {t_end:e}")
+            } else {
+                String::new()
+            }
+        ),
+        limits: Limits::new(),
+    };
+    write_json(&out.join("sensitivity.json"), &res)?;
+    write_atomic(&out.join("SENSITIVITY.md"), render(&res)?.as_bytes())?;
+    let flagged = &res.flagged;
     Ok(json!({
         "headline": format!("{} variants × {seeds} seeds ({n} particles, {:.0} µs) in {wall:.0} s; beyond the seed spread: {}", vars.len(), t_end * 1e6, if flagged.is_empty() { "none".to_string() } else { flagged.join("; ") }),
         "wall_time_s": wall,
