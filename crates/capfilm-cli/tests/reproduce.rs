@@ -87,6 +87,47 @@ fn check_timeseries(p: &Path, systems: &[&str]) {
     }
 }
 
+/// reproduce.json: the limits are the named constants, each system's
+/// plateau flag and the C4/C7.4 verdicts follow from its numbers and them.
+fn check_claims_against_limits(p: &Path) {
+    use capfilm_studies::reproduce::claims::{NOT, PARTLY, REPRODUCED};
+    use capfilm_studies::reproduce::limits::{IOF_CLOSE_TO_ONE, NBL_LOW, PLATEAU_TOLERANCE};
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+    let lim = &v["limits"];
+    assert_eq!(lim["plateau_tolerance"].as_f64(), Some(PLATEAU_TOLERANCE));
+    assert_eq!(lim["iof_close_to_one"].as_f64(), Some(IOF_CLOSE_TO_ONE));
+    assert_eq!(lim["nbl_low"].as_f64(), Some(NBL_LOW));
+    let systems = v["systems"].as_array().unwrap();
+    assert_eq!(systems.len(), 6);
+    let f = |x: &serde_json::Value| x.as_f64().unwrap();
+    for s in systems {
+        let pl = &s["plateau"];
+        let met = f(&pl["iof_rel_change_last_decade"]) < PLATEAU_TOLERANCE
+            && f(&pl["nbl_rel_change_last_decade"]) < PLATEAU_TOLERANCE;
+        assert_eq!(pl["met"].as_bool(), Some(met), "{}", s["name"]);
+    }
+    let claims = v["claims"].as_array().unwrap();
+    for (id, binary) in [("C4", false), ("C7.4", true)] {
+        let ok: Vec<bool> = systems
+            .iter()
+            .filter(|s| s["binary"].as_bool() == Some(binary))
+            .map(|s| {
+                f(&s["final"]["iof"]["mean"]) > IOF_CLOSE_TO_ONE
+                    && f(&s["final"]["nbl"]["mean"]) < NBL_LOW
+            })
+            .collect();
+        let want = if ok.iter().all(|&b| b) {
+            REPRODUCED
+        } else if ok.iter().any(|&b| b) {
+            PARTLY
+        } else {
+            NOT
+        };
+        let c = claims.iter().find(|c| c["id"] == id).unwrap();
+        assert_eq!(c["verdict"].as_str(), Some(want), "{id}");
+    }
+}
+
 #[test]
 fn reduced_reproduction_writes_every_figure() {
     let d = tmp();
@@ -171,6 +212,7 @@ fn reduced_reproduction_writes_every_figure() {
     for k in 0..rows.len() {
         assert!(i10[k] >= i2[k] && n10[k] <= n2[k]);
     }
+    check_claims_against_limits(&out.join("reproduce.json"));
     // --reuse reads the finished runs back and regenerates the same figures
     let fig1 = std::fs::read(out.join("fig1_iof_nbl_mono.csv")).unwrap();
     let o = run(&[
