@@ -53,7 +53,7 @@ pub fn variants() -> Vec<Variant> {
         var(
             "baseline",
             "baseline",
-            "protocol (φ = 30°, overdamped, 1/L, Gabriel screening, gap floor 0.4 nm)",
+            "protocol (φ = 30°, overdamped, 1/L, line-of-sight screening, gap floor 0.4 nm)",
             &[],
         ),
         var(
