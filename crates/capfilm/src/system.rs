@@ -159,6 +159,26 @@ impl Particles {
     }
 }
 
+/// Lower and upper corners of the bounding box of the finite points
+/// (both `[0, 0]` when there are none): open boxes grid this region.
+pub fn finite_bounds<'a>(points: impl IntoIterator<Item = &'a [f64; 2]>) -> ([f64; 2], [f64; 2]) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in points
+        .into_iter()
+        .filter(|p| p[0].is_finite() && p[1].is_finite())
+    {
+        for a in 0..2 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    if lo[0] > hi[0] {
+        ([0.0; 2], [0.0; 2])
+    } else {
+        (lo, hi)
+    }
+}
+
 /// View the first `2n` entries of a flat state as points.
 #[inline]
 pub fn as_points(y: &[f64]) -> &[[f64; 2]] {

@@ -113,21 +113,7 @@ impl CellList {
             self.cell = s / k as f64;
             self.origin = [0.0, 0.0];
         } else {
-            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            for p in self
-                .pos
-                .iter()
-                .filter(|p| p[0].is_finite() && p[1].is_finite())
-            {
-                for a in 0..2 {
-                    lo[a] = lo[a].min(p[a]);
-                    hi[a] = hi[a].max(p[a]);
-                }
-            }
-            if lo[0] > hi[0] {
-                lo = [0.0; 2];
-                hi = [0.0; 2];
-            }
+            let (lo, hi) = crate::system::finite_bounds(&self.pos);
             let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
             let k = per_side(extent);
             self.cell = if k > 1 {

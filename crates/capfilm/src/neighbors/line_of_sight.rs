@@ -110,17 +110,7 @@ impl Occluders {
             let n = ((bbox.side / reach).floor() as i64).clamp(1, 1 << 12);
             (bbox.side / n as f64, [0.0, 0.0], [n, n])
         } else {
-            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            for p in x.iter().filter(|p| finite(p)) {
-                for a in 0..2 {
-                    lo[a] = lo[a].min(p[a]);
-                    hi[a] = hi[a].max(p[a]);
-                }
-            }
-            if lo[0] > hi[0] {
-                lo = [0.0; 2];
-                hi = [0.0; 2];
-            }
+            let (lo, hi) = crate::system::finite_bounds(x);
             // at most ~4N cells
             let cap = (2.0 * (x.len() as f64).sqrt()).ceil().max(1.0);
             let cell = reach.max((hi[0] - lo[0]) / cap).max((hi[1] - lo[1]) / cap);

@@ -80,20 +80,7 @@ impl Tree {
         let (lo, side) = if bbox.is_periodic() {
             ([0.0, 0.0], bbox.side)
         } else {
-            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            for p in wrapped
-                .iter()
-                .filter(|p| p[0].is_finite() && p[1].is_finite())
-            {
-                for a in 0..2 {
-                    lo[a] = lo[a].min(p[a]);
-                    hi[a] = hi[a].max(p[a]);
-                }
-            }
-            if lo[0] > hi[0] {
-                lo = [0.0; 2];
-                hi = [0.0; 2];
-            }
+            let (lo, hi) = crate::system::finite_bounds(&wrapped);
             let s = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
             (lo, s * (1.0 + 1e-12))
         };
