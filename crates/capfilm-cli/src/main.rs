@@ -85,6 +85,9 @@ enum Cmd {
         /// performance only: run just the LAMMPS side-by-side and the per-step floor (writes LAMMPS.md).
         #[arg(long)]
         lammps: bool,
+        /// performance only: run just the diagnosis of what limits the adaptive step in each phase (writes STEP_LIMITS.md).
+        #[arg(long = "step-limits")]
+        step_limits: bool,
     },
     /// The paper's figures from ensembles of seeds run in parallel (writes CSV + SVG, CLAIMS.md).
     Reproduce {
@@ -361,6 +364,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             engine,
             slurm,
             lammps,
+            step_limits,
         } => {
             let slurm_engine = engine == capfilm::sweep::commands::Engine::Slurm;
             if slurm_engine && name != "timestep" {
@@ -373,6 +377,23 @@ fn dispatch(cli: Cli) -> Result<()> {
                 reuse,
                 variants,
             };
+            if step_limits {
+                if name != "performance" {
+                    anyhow::bail!(
+                        "--step-limits applies to the performance study only, not '{name}'"
+                    );
+                }
+                let v = capfilm_studies::performance::step_limits::run(&out, &opts)?;
+                if cli.json {
+                    out!("{v}");
+                } else {
+                    out!("wrote {}", out.join("STEP_LIMITS.md").display());
+                    if let Some(h) = v.get("headline").and_then(|h| h.as_str()) {
+                        out!("{h}");
+                    }
+                }
+                return Ok(());
+            }
             if lammps {
                 if name != "performance" {
                     anyhow::bail!("--lammps applies to the performance study only, not '{name}'");

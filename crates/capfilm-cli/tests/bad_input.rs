@@ -563,3 +563,25 @@ fn capillary_candidate_sets() {
     refuse_sets(&["capillary.cutoff_m=0"], &["capillary.cutoff_m", "> 0"]);
     refuse_sets(&["capillary.neighbors=ring"], &["capillary.neighbors"]);
 }
+
+#[test]
+fn rosenbrock_options_need_a_rosenbrock_method() {
+    refuse_sets(
+        &["solver.method=dopri5", "solver.error_estimate=filtered"],
+        &["solver.error_estimate", "filtered", "Rosenbrock", "plain"],
+    );
+    refuse_sets(
+        &["solver.method=rodas4", "solver.jacobian=short-range"],
+        &["solver.jacobian", "short-range", "W-method"],
+    );
+    refuse_sets(
+        &["solver.error_estimate=smoothed"],
+        &["solver.error_estimate", "smoothed"],
+    );
+    let o = run(&["study", "timestep", "--step-limits", "--quick"]);
+    assert_clean_failure(
+        "--step-limits elsewhere",
+        &o,
+        &["--step-limits", "performance"],
+    );
+}

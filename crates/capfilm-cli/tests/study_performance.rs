@@ -248,3 +248,59 @@ fn adaptive_steps_do_not_allocate_between_rebuilds() {
         );
     }
 }
+
+/// `study performance --step-limits --quick`: every phase steps every
+/// variant through its window; the counts add up (mean h × accepted steps
+/// = window, rejected fraction = rejected / attempts) and the fractions and
+/// speed percentiles are ordered as their definitions say.
+#[test]
+fn step_limits_quick_covers_every_phase_and_variant() {
+    use capfilm_studies::performance::step_limits::{variants, QUICK_PHASES};
+    let d = common::tmp();
+    let out = d.path().join("sl");
+    let o = common::run(&[
+        "study",
+        "performance",
+        "--step-limits",
+        "--quick",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    common::assert_success("study performance --step-limits --quick", &o);
+    for f in ["STEP_LIMITS.md", "step_limits.json", "step_limits.csv"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let phases = v["phases"].as_array().unwrap();
+    assert_eq!(phases.len(), QUICK_PHASES.len());
+    let labels: Vec<&str> = variants().iter().map(|(l, _)| *l).collect();
+    for (p, &(t0, len)) in phases.iter().zip(&QUICK_PHASES) {
+        assert_eq!(f(&p["t_start_s"]), t0);
+        assert_eq!(f(&p["window_s"]), len);
+        let vs = p["variants"].as_array().unwrap();
+        let got: Vec<&str> = vs.iter().map(|x| x["label"].as_str().unwrap()).collect();
+        assert_eq!(got, labels);
+        for x in vs {
+            let (acc, rej) = (f(&x["accepted"]), f(&x["rejected"]));
+            assert!(acc >= 1.0, "{x}");
+            assert!((f(&x["h_mean_s"]) * acc - len).abs() <= 1e-9 * len, "{x}");
+            assert!((f(&x["rejected_fraction"]) - rej / (acc + rej)).abs() <= 1e-12);
+            assert!(f(&x["h_median_s"]) <= f(&x["h_max_s"]));
+            assert!(f(&x["speed_median_m_s"]) <= f(&x["speed_p99_m_s"]));
+            assert!(f(&x["speed_p99_m_s"]) <= f(&x["speed_max_m_s"]));
+            for k in [
+                "rebuild_step_fraction",
+                "rejected_after_rebuild_fraction",
+                "worst_faster_fraction",
+                "worst_fast_fraction",
+                "worst_in_contact_fraction",
+            ] {
+                let q = f(&x[k]);
+                assert!((0.0..=1.0).contains(&q), "{k} = {q}");
+            }
+        }
+    }
+    let csv = std::fs::read_to_string(out.join("step_limits.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + QUICK_PHASES.len() * labels.len());
+}

@@ -16,7 +16,8 @@ use crate::forces::{
 use crate::init::initial_positions;
 use crate::neighbors::Screening;
 use crate::scene::{
-    CandidatesSpec, CapillaryModel, DynamicsModel, JacobianChoice, Method, Resolved, ScreeningSpec,
+    CandidatesSpec, CapillaryModel, DynamicsModel, ErrorEstimateChoice, JacobianChoice, Method,
+    Resolved, ScreeningSpec,
 };
 use crate::solvers::erk::Erk;
 use crate::solvers::rosenbrock::{Rosenbrock, Scheme};
@@ -172,7 +173,8 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             method.name()
         ));
     }
-    let sys = ParticleSystem::new(particles, bbox, ff, model);
+    let mut sys = ParticleSystem::new(particles, bbox, ff, model);
+    sys.jacobian_short_range_only = s.solver.jacobian == JacobianChoice::ShortRange;
     Ok((
         sys,
         ModelChoices {
@@ -342,7 +344,8 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
                 Method::Rodas4 => Scheme::Rodas4,
                 _ => Scheme::Ros34pw2,
             };
-            let ros = Rosenbrock::new(scheme, s.rtol, h_max, s.h_min_s, s.h_init_s);
+            let ros = Rosenbrock::new(scheme, s.rtol, h_max, s.h_min_s, s.h_init_s)
+                .with_error_filter(s.error_estimate == ErrorEstimateChoice::Filtered);
             // auto: the exact Jacobian (LU) for small systems, where it costs
             // nothing and keeps the error within 10·rtol on the stiff contact
             // case E (the SPD approximation gave 12–16·rtol there at
@@ -350,7 +353,7 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
             // from 50 particles up
             let exact = match s.jacobian {
                 JacobianChoice::Exact => true,
-                JacobianChoice::SpdApprox => false,
+                JacobianChoice::SpdApprox | JacobianChoice::ShortRange => false,
                 JacobianChoice::Auto => scheme != Scheme::Ros34pw2 || r.n <= SMALL_SYSTEM,
             };
             Box::new(if exact {

@@ -30,6 +30,33 @@ fn adaptive_methods_reach_the_analytic_contact_time() {
     }
 }
 
+/// Case A again with the options of the Rosenbrock engine that the step
+/// diagnosis measures (docs/DESIGN.md §16): the short-range W-matrix (here
+/// the pair is a capillary pair until it is close, so W is the mass matrix
+/// alone: the W-method keeps its order with any matrix) and the filtered
+/// error estimate. Both land within 10·rtol of the contact time.
+#[test]
+fn rosenbrock_options_reach_the_analytic_contact_time() {
+    for option in [
+        "solver.jacobian=short-range",
+        "solver.error_estimate=filtered",
+    ] {
+        for rtol in [1e-4, 1e-6, 1e-8, 1e-10] {
+            let r = scene(&[
+                "solver.method=rosenbrock",
+                option,
+                &format!("solver.rtol={rtol:e}"),
+            ]);
+            let c = numeric_contact(&r).unwrap();
+            let err = (c.contact_time_s - 4.0e-7).abs() / 4.0e-7;
+            assert!(
+                err <= 10.0 * rtol,
+                "{option} at rtol {rtol:e}: relative error {err:e}"
+            );
+        }
+    }
+}
+
 fn case_e(sets: &[&str]) -> capfilm::scene::Resolved {
     let mut all = vec![
         "dynamics.model=inertial",

@@ -25,6 +25,7 @@ pub mod outputs;
 pub mod report;
 pub mod result;
 pub mod scaling;
+pub mod step_limits;
 
 pub use result::PerformanceResult;
 

@@ -5,7 +5,7 @@
 //! blocks of the force field.
 
 use super::ParticleSystem;
-use crate::neighbors::pairlist::JACOBIAN_SKIP;
+use crate::neighbors::pairlist::{JACOBIAN_SKIP, SHORT};
 use crate::scene::DynamicsModel;
 use crate::solvers::{Jacobian, JacobianKind};
 use crate::system::as_points;
@@ -19,10 +19,16 @@ impl ParticleSystem {
             return false;
         };
         // `neighbors = "cutoff" | "all"`: the pairs flagged JACOBIAN_SKIP
-        // are left out of the pattern (docs/DESIGN.md §15)
-        self.jac_kept = self.pairs.has_jacobian_skips().then(|| {
+        // are left out of the pattern (docs/DESIGN.md §15); with
+        // `solver.jacobian = "short-range"` also every pair that is not a
+        // short-range pair (§16)
+        let short_only = self.jacobian_short_range_only;
+        self.jac_kept = (short_only || self.pairs.has_jacobian_skips()).then(|| {
             (0..self.pairs.len() as u32)
-                .filter(|&k| self.pairs.flags[k as usize] & JACOBIAN_SKIP == 0)
+                .filter(|&k| {
+                    let f = self.pairs.flags[k as usize];
+                    f & JACOBIAN_SKIP == 0 && (!short_only || f & SHORT != 0)
+                })
                 .collect()
         });
         let kept_pairs: Vec<[u32; 2]>;
@@ -279,5 +285,47 @@ mod tests {
         // the full list again: not covered by the fresh (sub) pattern
         sys.update_pairs(full, true);
         assert!(sys.settle_jacobian_pattern());
+    }
+
+    /// `solver.jacobian = "short-range"`: the pattern holds the short-range
+    /// pairs only, and their blocks are those of the full Jacobian (the
+    /// capillary-only pairs' blocks are left out, and with them their
+    /// contributions to the diagonal blocks).
+    #[test]
+    fn short_range_jacobian_keeps_exactly_the_short_range_blocks() {
+        use crate::neighbors::pairlist::{CAPILLARY, SHORT};
+        let (r, y) = clustered_state(300, 9, &["dynamics.model=overdamped".to_string()]).unwrap();
+        let n = r.n;
+        let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y.clone()).unwrap();
+        sim.rebuild().unwrap();
+        let sys = sim.system_mut();
+        let full = sys.pairs.clone();
+        let short = full.flags.iter().filter(|&&f| f & SHORT != 0).count();
+        let cap_only = full.flags.iter().filter(|&&f| f == CAPILLARY).count();
+        assert!(
+            short > 0 && cap_only > 0,
+            "{short} short, {cap_only} capillary-only"
+        );
+        let mut all = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut all);
+        sys.jacobian_short_range_only = true;
+        sys.update_pairs(full.clone(), false);
+        let mut part = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut part);
+        assert_eq!(part.idx.len(), 4 * n + 8 * short);
+        // the off-diagonal blocks of the kept pairs are the full ones
+        let (da, dp) = (dense(&all), dense(&part));
+        let mut checked = 0;
+        for (k, &[i, j]) in full.pairs.iter().enumerate() {
+            if full.flags[k] & SHORT == 0 {
+                continue;
+            }
+            for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                let rc = (2 * i + a, 2 * j + b);
+                assert_eq!(da.get(&rc), dp.get(&rc), "pair {i}-{j} entry {rc:?}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 4 * short);
     }
 }

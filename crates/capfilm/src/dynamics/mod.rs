@@ -67,6 +67,9 @@ pub struct ParticleSystem {
     /// Indices of the pairs in the Jacobian when some are flagged
     /// `JACOBIAN_SKIP` (`None`: every pair).
     jac_kept: Option<Vec<u32>>,
+    /// Leave the pairs that are not short-range pairs out of the Jacobian
+    /// (`solver.jacobian = "short-range"`, docs/DESIGN.md §16).
+    pub jacobian_short_range_only: bool,
     /// The damping-split constants lag behind `pairs`.
     damp_stale: bool,
     pub timing: SysTiming,
@@ -108,6 +111,7 @@ impl ParticleSystem {
             jac_absent: Vec::new(),
             jac_pending: None,
             jac_kept: None,
+            jacobian_short_range_only: false,
             damp_stale: false,
             timing: SysTiming::default(),
             consts: Vec::new(),

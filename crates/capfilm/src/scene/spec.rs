@@ -376,11 +376,30 @@ pub struct SolverSpec {
     /// Jacobian of the Rosenbrock schemes: `auto` (ros34pw2: exact with LU
     /// up to 50 particles, the SPD approximation with sparse Cholesky above;
     /// ros3p, rodas4: exact with LU),
-    /// `exact` or `spd-approx` (W-methods only: ros34pw2).
+    /// `exact` or `spd-approx` (W-methods only: ros34pw2), or `short-range`
+    /// (W-methods only: the SPD approximation of the short-range pair laws
+    /// alone, capillary pairs that are not short-range pairs left out, so
+    /// the stage matrix falls apart into one small block per contact
+    /// cluster; docs/DESIGN.md §16).
     pub jacobian: JacobianChoice,
+    /// Error estimate of the Rosenbrock schemes: `plain` (the embedded
+    /// difference Σ (m_i − m̂_i) U_i) or `filtered` ((I − hγJ)⁻¹ applied to
+    /// it, one more stage solve per attempt: Hairer & Wanner II §IV.8; it
+    /// damps the stiff components that an embedded formula which is not
+    /// L-stable overestimates; docs/DESIGN.md §16).
+    pub error_estimate: ErrorEstimateChoice,
     /// A particle faster than this in a step stops the run as diverged
     /// (physical speeds here are ≲ 10 m/s).
     pub max_speed_m_s: f64,
+}
+
+/// The error estimate of the Rosenbrock schemes.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum ErrorEstimateChoice {
+    #[default]
+    Plain,
+    Filtered,
 }
 
 /// Which Jacobian the Rosenbrock schemes use.
@@ -390,6 +409,7 @@ pub enum JacobianChoice {
     Auto,
     Exact,
     SpdApprox,
+    ShortRange,
 }
 
 impl Default for SolverSpec {
@@ -402,6 +422,7 @@ impl Default for SolverSpec {
             h_init_s: None,
             h_min_s: 1.0e-18,
             jacobian: JacobianChoice::Auto,
+            error_estimate: ErrorEstimateChoice::Plain,
             max_speed_m_s: 1.0e3,
         }
     }

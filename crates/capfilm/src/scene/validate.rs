@@ -255,11 +255,25 @@ impl Scene {
                 &format!("output.t_end_s / dt_s = {steps:.1e} steps is more than 1e13"),
             ));
         }
-        if s.jacobian == crate::scene::JacobianChoice::SpdApprox
-            && matches!(s.method, Method::Ros3p | Method::Rodas4)
+        if matches!(
+            s.jacobian,
+            crate::scene::JacobianChoice::SpdApprox | crate::scene::JacobianChoice::ShortRange
+        ) && matches!(s.method, Method::Ros3p | Method::Rodas4)
         {
             return Err(Error::Scene(format!(
-                "solver.jacobian = \"spd-approx\" needs a W-method (solver.method = \"rosenbrock\" or \"ros34pw2\"); {} needs the exact Jacobian",
+                "solver.jacobian = \"{}\" needs a W-method (solver.method = \"rosenbrock\" or \"ros34pw2\"); {} needs the exact Jacobian",
+                if s.jacobian == crate::scene::JacobianChoice::ShortRange { "short-range" } else { "spd-approx" },
+                s.method.name()
+            )));
+        }
+        if s.error_estimate == crate::scene::ErrorEstimateChoice::Filtered
+            && !matches!(
+                s.method,
+                Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4
+            )
+        {
+            return Err(Error::Scene(format!(
+                "solver.error_estimate = \"filtered\" needs a Rosenbrock method (its stage matrix filters the estimate); {} has no stage matrix: use \"plain\"",
                 s.method.name()
             )));
         }

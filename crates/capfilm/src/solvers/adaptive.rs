@@ -13,7 +13,7 @@
 //! error).
 
 use super::controller::{initial_step_finish, initial_step_h0, Controller, StepMemory};
-use super::{OdeSystem, SolverState, StepInfo, StepStats};
+use super::{Attempt, OdeSystem, SolverState, StepInfo, StepStats};
 use crate::error::{Error, Result};
 
 /// A fixed step that would leave less than this fraction of itself before
@@ -71,6 +71,8 @@ pub struct StepControl {
     pub h_init: Option<f64>,
     /// Constant steps of this size without error control.
     pub fixed: Option<f64>,
+    /// Every attempt, when recording (diagnostics).
+    pub log: Option<Vec<Attempt>>,
 }
 
 impl StepControl {
@@ -80,6 +82,7 @@ impl StepControl {
             mem: StepMemory::default(),
             h_init,
             fixed: None,
+            log: None,
         }
     }
 
@@ -149,6 +152,11 @@ pub trait Engine {
     /// into `y` (now at `t1`) and keep what dense output and the next step
     /// need.
     fn accept_step(&mut self, sys: &mut dyn OdeSystem, t0: f64, t1: f64, h: f64, y: &mut [f64]);
+    /// The unknown that decided the last attempt's error norm (`y` is the
+    /// state the attempt started from), if the engine can tell.
+    fn worst_component(&self, _y: &[f64]) -> Option<usize> {
+        None
+    }
     /// Appended to the step-collapse error.
     fn collapse_hint(&self) -> &'static str {
         ""
@@ -216,6 +224,19 @@ pub fn step<E: Engine + ?Sized>(
             Trial::Singular => (f64::INFINITY, None),
             Trial::Done { err, nonfinite } => (err, nonfinite),
         };
+        if e.control().log.is_some() {
+            let accepted = fixed || !(nonfinite.is_some() || err > 1.0 || err.is_nan());
+            let worst = if fixed { None } else { e.worst_component(y) };
+            if let Some(log) = &mut e.control().log {
+                log.push(Attempt {
+                    t: *t,
+                    h,
+                    err,
+                    accepted,
+                    worst,
+                });
+            }
+        }
         // a NaN error rejects the step
         if !fixed && (nonfinite.is_some() || err > 1.0 || err.is_nan()) {
             let err = if nonfinite.is_some() {

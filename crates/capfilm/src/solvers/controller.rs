@@ -134,6 +134,27 @@ pub fn error_norm(
     worst
 }
 
+/// The component that decides [`error_norm`] (its largest weighted
+/// error), for diagnostics.
+pub fn error_argmax(
+    e: &[f64],
+    y0: &[f64],
+    y1: &[f64],
+    rtol: f64,
+    scale: &[f64],
+    relative: &[f64],
+) -> Option<usize> {
+    let mut worst = (-1.0, None);
+    for i in 0..e.len() {
+        let w = rtol * (scale[i] + relative[i] * y0[i].abs().max(y1[i].abs()));
+        let r = (e[i] / w).abs();
+        if r > worst.0 {
+            worst = (r, Some(i));
+        }
+    }
+    worst.1
+}
+
 /// Hairer's initial step (Solving ODEs I, §II.4): from ‖y0‖, ‖f0‖ and a
 /// second derivative estimate. `f1` is f at y0 + h0 f0 (the caller evaluates
 /// it); returns (h0, h).

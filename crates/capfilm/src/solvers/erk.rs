@@ -5,7 +5,7 @@
 use super::adaptive::{self, Engine, StartBuffers, StepControl, Trial};
 use super::controller::{error_norm, Controller};
 use super::tableau::{ErrorEstimate, Tableau, DOP853_BHH, DOP853_E, DOPRI5_D};
-use super::{hermite, OdeSystem, Solver, SolverState, StepInfo, StepStats};
+use super::{hermite, Attempt, OdeSystem, Solver, SolverState, StepInfo, StepStats};
 use crate::error::Result;
 
 /// Explicit Runge–Kutta solver.
@@ -257,6 +257,14 @@ impl Solver for Erk {
     fn restore(&mut self, s: &SolverState) {
         self.stats = self.sc.restore(s);
         self.invalidate();
+    }
+
+    fn record_attempts(&mut self, on: bool) {
+        self.sc.log = on.then(Vec::new);
+    }
+
+    fn take_attempts(&mut self) -> Vec<Attempt> {
+        self.sc.log.as_mut().map(std::mem::take).unwrap_or_default()
     }
 }
 

@@ -117,6 +117,19 @@ pub struct StepInfo {
     pub err: f64,
 }
 
+/// One attempted step of an adaptive method, recorded for diagnostics
+/// ([`Solver::record_attempts`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Attempt {
+    pub t: f64,
+    pub h: f64,
+    /// Error norm (∞ for a non-finite or singular attempt).
+    pub err: f64,
+    pub accepted: bool,
+    /// The unknown whose weighted error decided `err`, if the method knows.
+    pub worst: Option<usize>,
+}
+
 /// Everything a solver needs to resume bit-identically (checkpoints).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolverState {
@@ -176,6 +189,15 @@ pub trait Solver: Send {
     fn save(&self) -> SolverState;
 
     fn restore(&mut self, s: &SolverState);
+
+    /// Start (`true`) or stop recording every attempt (diagnostics; the
+    /// adaptive methods only, which share `adaptive.rs`).
+    fn record_attempts(&mut self, _on: bool) {}
+
+    /// The attempts recorded since the last call.
+    fn take_attempts(&mut self) -> Vec<Attempt> {
+        Vec::new()
+    }
 }
 
 /// Cubic Hermite interpolation on [t0, t0 + h] from y0, f0, y1, f1.

@@ -62,8 +62,10 @@ mod stages;
 use self::coeffs::Coeffs;
 use self::linsolve::StageSolver;
 use super::adaptive::{self, Engine, StartBuffers, StepControl, Trial};
-use super::controller::{error_norm, Controller};
-use super::{hermite, Jacobian, JacobianKind, OdeSystem, Solver, SolverState, StepInfo, StepStats};
+use super::controller::{error_argmax, error_norm, Controller};
+use super::{
+    hermite, Attempt, Jacobian, JacobianKind, OdeSystem, Solver, SolverState, StepInfo, StepStats,
+};
 use crate::error::{Error, Result};
 
 /// The coefficient set.
@@ -138,6 +140,8 @@ pub struct Rosenbrock {
     /// Jacobian kind tried first in each step.
     first_kind: JacobianKind,
     rtol: f64,
+    /// Filter the error estimate with (I − hγJ)⁻¹ (`with_error_filter`).
+    filter: bool,
     /// Controller, its memory, fixed-step mode (`adaptive.rs`).
     sc: StepControl,
     jac: Jacobian,
@@ -161,6 +165,7 @@ impl Rosenbrock {
             co,
             first_kind: scheme.jacobian_kind(),
             rtol,
+            filter: false,
             sc: StepControl::new(Controller::new(co.embedded_order + 1, h_max, h_min), h_init),
             jac: Jacobian::default(),
             jac_kind: JacobianKind::Exact,
@@ -187,6 +192,18 @@ impl Rosenbrock {
     /// poor, and to compare the two paths.
     pub fn with_exact_jacobian(mut self) -> Self {
         self.first_kind = JacobianKind::Exact;
+        self
+    }
+
+    /// Filter the error estimate: e ← (I − hγJ)⁻¹ e, one more solve with
+    /// the stage matrix already factorised (Hairer & Wanner II §IV.8, the
+    /// estimate of RADAU5; Shampine's filter). On non-stiff components the
+    /// factor is I + O(h), so the estimate keeps its order; on a stiff
+    /// component with eigenvalue λ it is divided by |1 − hγλ|, which removes
+    /// what an embedded formula that is not L-stable leaves of a stiff
+    /// transient (ROS34PW2's embedded method has R̂(∞) ≠ 0).
+    pub fn with_error_filter(mut self, on: bool) -> Self {
+        self.filter = on;
         self
     }
 
@@ -276,6 +293,14 @@ impl Solver for Rosenbrock {
         self.stats = self.sc.restore(s);
         self.invalidate();
     }
+
+    fn record_attempts(&mut self, on: bool) {
+        self.sc.log = on.then(Vec::new);
+    }
+
+    fn take_attempts(&mut self) -> Vec<Attempt> {
+        self.sc.log.as_mut().map(std::mem::take).unwrap_or_default()
+    }
 }
 
 impl Engine for Rosenbrock {
@@ -359,6 +384,17 @@ impl Engine for Rosenbrock {
             )));
         }
         Ok(Trial::Done { err, nonfinite })
+    }
+
+    fn worst_component(&self, y: &[f64]) -> Option<usize> {
+        error_argmax(
+            &self.w.errv,
+            y,
+            &self.w.ynew,
+            self.rtol,
+            &self.w.scale,
+            &self.w.relative,
+        )
     }
 
     fn accept_step(&mut self, _sys: &mut dyn OdeSystem, t0: f64, t1: f64, h: f64, y: &mut [f64]) {

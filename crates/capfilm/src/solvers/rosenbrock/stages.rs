@@ -120,6 +120,11 @@ impl Rosenbrock {
             axpy(&mut self.w.ynew, co.m[j], uj);
             axpy(&mut self.w.errv, co.e[j], uj);
         }
+        if self.filter && self.sc.fixed.is_none() {
+            self.w.g.copy_from_slice(&self.w.errv);
+            self.lin.solve(&self.jac, &self.w.g, &mut self.w.errv);
+            self.stats.solves += 1;
+        }
     }
 }
 

@@ -412,6 +412,7 @@ fn large_steps_on_a_very_stiff_linear_problem() {
     }
 }
 
+mod filter;
 mod second_order;
 
 mod api;
