@@ -20,6 +20,7 @@ use crate::scene::{
     Resolved, ScreeningSpec,
 };
 use crate::solvers::erk::Erk;
+use crate::solvers::multirate::Multirate;
 use crate::solvers::rosenbrock::{Rosenbrock, Scheme};
 use crate::solvers::tableau::{DOP853, DOPRI5, EULER, HEUN, RK4};
 use crate::solvers::verlet::Verlet;
@@ -338,6 +339,18 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
         Method::VerletExplicit => Box::new(Verlet::new(s.dt_s, false)),
         Method::Dopri5 => Box::new(Erk::adaptive(DOPRI5, s.rtol, h_max, s.h_min_s, s.h_init_s)),
         Method::Dop853 => Box::new(Erk::adaptive(DOP853, s.rtol, h_max, s.h_min_s, s.h_init_s)),
+        Method::Multirate => {
+            // the displacement bound per macro step: half the short-range
+            // skin, so the frozen pair lists stay valid over the step
+            let max_change =
+                0.5 * r.scene.neighbors.skin_fraction * r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+            Box::new(
+                Multirate::new(s.rtol, h_max, s.h_min_s, s.h_init_s, max_change).with_macro_options(
+                    s.jacobian == JacobianChoice::Exact,
+                    s.error_estimate == ErrorEstimateChoice::Filtered,
+                ),
+            )
+        }
         Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 => {
             let scheme = match m {
                 Method::Ros3p => Scheme::Ros3p,

@@ -67,6 +67,9 @@ pub struct ParticleSystem {
     /// Indices of the pairs in the Jacobian when some are flagged
     /// `JACOBIAN_SKIP` (`None`: every pair).
     jac_kept: Option<Vec<u32>>,
+    /// The particles and pairs of the prepared partial evaluation
+    /// (`OdeSystem::prepare_subset`) and the pair pattern they belong to.
+    subset: Option<(u64, Vec<u32>, Vec<u32>)>,
     /// Leave the pairs that are not short-range pairs out of the Jacobian
     /// (`solver.jacobian = "short-range"`, docs/DESIGN.md §16).
     pub jacobian_short_range_only: bool,
@@ -112,6 +115,7 @@ impl ParticleSystem {
             jac_pending: None,
             jac_kept: None,
             jacobian_short_range_only: false,
+            subset: None,
             damp_stale: false,
             timing: SysTiming::default(),
             consts: Vec::new(),
@@ -265,6 +269,49 @@ impl OdeSystem for ParticleSystem {
                 }
             }
         }
+        self.timing.rhs += start.elapsed();
+    }
+
+    /// The overdamped model only, without a far field: the particles of
+    /// `comps` and every pair incident to one of them.
+    fn prepare_subset(&mut self, comps: &[usize]) -> bool {
+        if self.model != DynamicsModel::Overdamped || self.forces.has_far_field() {
+            self.subset = None;
+            return false;
+        }
+        let mut parts: Vec<u32> = comps.iter().map(|&q| (q / 2) as u32).collect();
+        parts.dedup();
+        let mut pairs: Vec<u32> = parts
+            .iter()
+            .flat_map(|&i| self.pairs.incident(i as usize).iter().map(|&e| e >> 1))
+            .collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        self.subset = Some((self.pattern, parts, pairs));
+        true
+    }
+
+    fn rhs_subset(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+        let Some((pattern, parts, pairs)) = self.subset.take() else {
+            return self.rhs(t, y, dy);
+        };
+        if pattern != self.pattern {
+            return self.rhs(t, y, dy);
+        }
+        let start = Instant::now();
+        let x = as_points(&y[..2 * self.n()]);
+        for &i in &parts {
+            self.force[i as usize] = [0.0; 2];
+        }
+        self.forces
+            .eval_subset(&self.bbox, &self.pairs, &self.consts, x, &mut self.force, &pairs);
+        for &i in &parts {
+            let i = i as usize;
+            let (f, inv) = (self.force[i], self.inv_zeta[i]);
+            dy[2 * i] = f[0] * inv;
+            dy[2 * i + 1] = f[1] * inv;
+        }
+        self.subset = Some((pattern, parts, pairs));
         self.timing.rhs += start.elapsed();
     }
 

@@ -228,6 +228,40 @@ fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
     }
 }
 
+/// The pairs `sub` only, scattered into `out` (zeroed first at every end
+/// of those pairs; other entries untouched), monomorphised.
+#[allow(clippy::too_many_arguments)]
+fn subset_pass<const PER: bool, const BES: bool, const VEL: bool>(
+    ff: &ForceField,
+    bbox: &SimBox,
+    pl: &PairList,
+    consts: &[PairConst],
+    x: &[[f64; 2]],
+    v: &[[f64; 2]],
+    out: &mut [[f64; 2]],
+    los: Los,
+    sub: &[u32],
+) {
+    let law = &Law::<BES>::of(ff);
+    let (side, inv) = (bbox.side, 1.0 / bbox.side);
+    for &k in sub {
+        let [i, j] = pl.pairs[k as usize];
+        out[i as usize] = [0.0; 2];
+        out[j as usize] = [0.0; 2];
+    }
+    for &k in sub {
+        let k = k as usize;
+        let [i, j] = pl.pairs[k];
+        let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
+        let w = los_weight::<PER>(los, side, inv, k, flags, i, j, x);
+        let f = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, w);
+        out[i][0] += f[0];
+        out[i][1] += f[1];
+        out[j][0] -= f[0];
+        out[j][1] -= f[1];
+    }
+}
+
 /// Call `$f::<PER, BES, VEL>($args)` for the runtime values of the three switches.
 macro_rules! dispatch {
     ($f:ident, $per:expr, $bes:expr, $vel:expr, $($args:expr),*) => {
@@ -281,6 +315,46 @@ impl ForceField {
             self.eval_fused(p, bbox, pl, consts, x, v, out);
         }
         self.add_far_field(bbox, x, out);
+    }
+
+    /// The pair forces of the pairs `sub` (indices into `pl`) only: `out[i]`
+    /// is the total force on every particle i all of whose pairs are in
+    /// `sub` (the multirate scheme's partial evaluation,
+    /// `solvers/multirate/`); the ends of other pairs hold partial sums.
+    /// Without drag and the far field (the caller checks
+    /// [`ForceField::has_far_field`]); the same pair law and weight as
+    /// [`ForceField::eval`], so such a particle's force equals the full one
+    /// up to the order of the additions.
+    #[allow(clippy::too_many_arguments)]
+    pub fn eval_subset(
+        &self,
+        bbox: &SimBox,
+        pl: &PairList,
+        consts: &[PairConst],
+        x: &[[f64; 2]],
+        out: &mut [[f64; 2]],
+        sub: &[u32],
+    ) {
+        dispatch!(
+            subset_pass,
+            bbox.is_periodic(),
+            self.bessel(),
+            false,
+            self,
+            bbox,
+            pl,
+            consts,
+            x,
+            &[],
+            out,
+            self.los(pl),
+            sub
+        );
+    }
+
+    /// Whether a Barnes–Hut far field is part of the force (`neighbors = "all"`).
+    pub fn has_far_field(&self) -> bool {
+        self.capillary.as_ref().is_some_and(|c| c.far.is_some())
     }
 
     /// `neighbors = "all"`: add the Barnes–Hut far field of the capillary

@@ -319,6 +319,10 @@ pub enum Method {
     Ros3p,
     /// Rodas4 (Hairer & Wanner), order 4(3).
     Rodas4,
+    /// Multirate ROS34PW2: a macro step for all unknowns, the unknowns it
+    /// cannot resolve integrated again with their own steps (overdamped
+    /// model only; docs/DESIGN.md §16).
+    Multirate,
 }
 
 impl Method {
@@ -334,7 +338,11 @@ impl Method {
     pub fn is_implicit(self) -> bool {
         matches!(
             self,
-            Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4
+            Method::Rosenbrock
+                | Method::Ros34pw2
+                | Method::Ros3p
+                | Method::Rodas4
+                | Method::Multirate
         )
     }
 
@@ -352,6 +360,7 @@ impl Method {
             Method::Ros34pw2 => "ros34pw2",
             Method::Ros3p => "ros3p",
             Method::Rodas4 => "rodas4",
+            Method::Multirate => "multirate",
         }
     }
 }

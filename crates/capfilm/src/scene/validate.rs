@@ -269,13 +269,22 @@ impl Scene {
         if s.error_estimate == crate::scene::ErrorEstimateChoice::Filtered
             && !matches!(
                 s.method,
-                Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4
+                Method::Rosenbrock
+                    | Method::Ros34pw2
+                    | Method::Ros3p
+                    | Method::Rodas4
+                    | Method::Multirate
             )
         {
             return Err(Error::Scene(format!(
                 "solver.error_estimate = \"filtered\" needs a Rosenbrock method (its stage matrix filters the estimate); {} has no stage matrix: use \"plain\"",
                 s.method.name()
             )));
+        }
+        if self.dynamics.model == DynamicsModel::Inertial && s.method == Method::Multirate {
+            return Err(Error::Scene(
+                "solver.method = \"multirate\" needs dynamics.model = \"overdamped\" (a first-order system); for the inertial model use rosenbrock".into(),
+            ));
         }
         if self.dynamics.model == DynamicsModel::Overdamped && s.method == Method::VerletExplicit {
             return Err(Error::Scene(

@@ -14,6 +14,7 @@ pub mod adaptive;
 pub mod controller;
 pub mod erk;
 pub mod events;
+pub mod multirate;
 pub mod noise;
 pub mod rosenbrock;
 pub mod tableau;
@@ -91,6 +92,20 @@ pub trait OdeSystem {
 
     /// Per-unknown absolute error scale: the error norm divides each local
     /// error by `rtol · (scale_i + |y_i|·relative_i)`; see `controller`.
+    /// Prepare partial evaluations of f for the unknowns `comps`
+    /// (ascending): afterwards [`OdeSystem::rhs_subset`] gives those
+    /// components of f. Returns false when the problem has no cheaper
+    /// partial evaluation (then `rhs_subset` is the full `rhs`).
+    fn prepare_subset(&mut self, _comps: &[usize]) -> bool {
+        false
+    }
+
+    /// f(t, y) at the components prepared by [`OdeSystem::prepare_subset`]
+    /// (the others of `dy` are unspecified).
+    fn rhs_subset(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.rhs(t, y, dy)
+    }
+
     fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
         scale.iter_mut().for_each(|s| *s = 0.0);
         relative.iter_mut().for_each(|r| *r = 1.0);

@@ -303,6 +303,54 @@ impl Solver for Rosenbrock {
     }
 }
 
+/// What the multirate scheme (`solvers/multirate/`) uses of one engine
+/// attempt: the attempt itself and read access to its vectors.
+impl Rosenbrock {
+    /// One attempt of size `h` from (t, y) with f(y) and the Jacobian
+    /// evaluated if not cached; Ok(false) when the stage matrix is singular.
+    pub(crate) fn single_attempt(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        h: f64,
+    ) -> Result<bool> {
+        self.begin(sys, t, y);
+        self.prepare(sys, t, y)?;
+        if !self.factorize(sys, t, y, h)? {
+            return Ok(false);
+        }
+        self.attempt(sys, t, y, h);
+        Ok(true)
+    }
+
+    /// The last attempt's error vector, solution, f at its start, the
+    /// Jacobian it used and the error weights.
+    pub(crate) fn attempt_vectors(&self) -> (&[f64], &[f64], &[f64]) {
+        (&self.w.errv, &self.w.ynew, &self.w.fy)
+    }
+
+    pub(crate) fn current_jacobian(&self) -> &Jacobian {
+        &self.jac
+    }
+
+    pub(crate) fn weights(&self) -> (f64, &[f64], &[f64]) {
+        (self.rtol, &self.w.scale, &self.w.relative)
+    }
+
+    pub(crate) fn add_stats(&mut self, s: StepStats) {
+        self.stats.f_evals += s.f_evals;
+        self.stats.jac_evals += s.jac_evals;
+        self.stats.factorizations += s.factorizations;
+        self.stats.solves += s.solves;
+        self.stats.rejected += s.rejected;
+    }
+
+    pub(crate) fn stats_mut(&mut self) -> &mut StepStats {
+        &mut self.stats
+    }
+}
+
 impl Engine for Rosenbrock {
     fn method(&self) -> &'static str {
         self.co.name

@@ -1,0 +1,469 @@
+//! Multirate Rosenbrock (`solver.method = "multirate"`): a macro step of
+//! ROS34PW2 for every unknown, then the unknowns whose error it cannot meet
+//! are integrated again over the same interval with their own adaptive
+//! ROS34PW2 steps, the others held to the macro step's cubic Hermite
+//! interpolant. The strategy of Savcenco, Hundsdorfer & Verwer, "A multirate
+//! time stepping strategy for stiff ordinary differential equations", BIT 47
+//! (2007) 137–155, with this project's W-method and error norm
+//! (docs/DESIGN.md §16).
+//!
+//! One macro step of size H from (t, y):
+//! 1. a ROS34PW2 attempt of size H (`Rosenbrock::single_attempt`), with the
+//!    per-unknown weighted errors r_q = |e_q| / w_q of `controller.rs`;
+//! 2. the refined set F: every unknown with r_q > 1, plus every unknown
+//!    coupled to one of them in the Jacobian's pattern (a buffer: for
+//!    particles, the other coordinate and the pair partners);
+//! 3. if F holds more than [`REFINE_MAX`] of the unknowns, or the step moves
+//!    an unknown by more than the displacement bound, the macro step is
+//!    rejected; if F is empty it is accepted as it is;
+//! 4. otherwise the unknowns in F are integrated from t to t + H by an
+//!    adaptive ROS34PW2 on the sub-problem (`subsystem.rs`) whose slow
+//!    unknowns follow the Hermite interpolant of (y0, f0, y1, f1) of the
+//!    macro step and whose stage matrix is the macro Jacobian restricted to
+//!    F (a W-method keeps its order with any matrix); the result replaces
+//!    the macro values of F.
+//!
+//! The macro step is controlled so that about [`REFINE_TARGET`] of the
+//! unknowns need refinement: the controller sees the (1 − REFINE_TARGET)
+//! quantile of r_q in place of the error norm.
+//!
+//! Order: 3 in every unknown when F is empty; the refined unknowns carry the
+//! inner method's error (order 3) plus the interpolation error of the slow
+//! unknowns they are coupled to (cubic Hermite: O(H⁴) locally, order 3);
+//! the slow unknowns carry the macro step's error, ≤ their tolerance, plus
+//! the coupling error from the fast unknowns' macro values, which the buffer
+//! keeps one coupling away. Stability: the macro step is ROS34PW2 (L-stable
+//! with the exact Jacobian); the inner steps are ROS34PW2 on a principal
+//! submatrix. First-order problems only (the overdamped model).
+//!
+//! Noise: the Brownian increments are added by `Simulation::step` after each
+//! macro step, for the macro H (Euler–Maruyama splitting at the macro step;
+//! the sub-steps add none). Counters: `accepted` and `rejected` count macro
+//! steps; the inner steps' f evaluations, factorisations, solves and
+//! rejections are added to the totals (each inner f is a full evaluation in
+//! this prototype).
+
+mod subsystem;
+
+use self::subsystem::{restrict, Macro, SubSystem};
+use super::adaptive::{clip_to_stop, start_step, Engine};
+use super::controller::{Controller, StepMemory};
+use super::rosenbrock::{Rosenbrock, Scheme};
+use super::{hermite, Attempt, Jacobian, OdeSystem, Solver, SolverState, StepInfo, StepStats};
+use crate::error::{Error, Result};
+
+/// The fraction of unknowns the macro step controller aims to refine.
+pub const REFINE_TARGET: f64 = 0.02;
+/// Above this fraction of refined unknowns the macro step is rejected.
+pub const REFINE_MAX: f64 = 0.25;
+
+pub struct Multirate {
+    ros: Rosenbrock,
+    rtol: f64,
+    ctrl: Controller,
+    mem: StepMemory,
+    h_init: Option<f64>,
+    h_min: f64,
+    /// Next inner step (saved in checkpoints: `SolverState::aux[0]`).
+    h_inner: f64,
+    /// Largest change of any unknown in one macro step.
+    max_change: f64,
+    y0: Vec<f64>,
+    f0: Vec<f64>,
+    y1: Vec<f64>,
+    f1: Vec<f64>,
+    f1_valid: bool,
+    last: (f64, f64),
+    t1: f64,
+    accepted: u64,
+    sub_jac: Jacobian,
+    pattern: u64,
+    full: Vec<f64>,
+    dfull: Vec<f64>,
+    ratio: Vec<f64>,
+    log: Option<Vec<Attempt>>,
+    /// Unknowns refined and inner steps taken, summed over macro steps.
+    pub refined_total: u64,
+    pub inner_steps: u64,
+    /// Partial evaluations of f (the refined unknowns only), not counted in
+    /// `StepStats::f_evals`.
+    pub partial_f_evals: u64,
+    /// Macro rejections: non-finite or singular, too many refined, slow
+    /// unknowns moved too far, fast unknowns moved too far.
+    pub rejections: [u64; 4],
+}
+
+impl Drop for Multirate {
+    fn drop(&mut self) {
+        if std::env::var_os("CAPFILM_MR_DEBUG").is_some() {
+            eprintln!(
+                "multirate: {} macro steps, {} inner steps, {} refined unknowns in all, {} partial f, rejections {:?}",
+                self.accepted, self.inner_steps, self.refined_total, self.partial_f_evals, self.rejections
+            );
+        }
+    }
+}
+
+impl Multirate {
+    /// A multirate ROS34PW2 with relative tolerance `rtol`, step bounds,
+    /// optional first macro step, and the largest change of an unknown per
+    /// macro step (`max_change`: for particles, a displacement bound that
+    /// keeps the frozen pair lists valid over the step).
+    pub fn new(rtol: f64, h_max: f64, h_min: f64, h_init: Option<f64>, max_change: f64) -> Self {
+        Multirate {
+            ros: Rosenbrock::new(Scheme::Ros34pw2, rtol, h_max, h_min, h_init),
+            rtol,
+            ctrl: Controller::new(3, h_max, h_min),
+            mem: StepMemory::default(),
+            h_init,
+            h_min,
+            h_inner: 0.0,
+            max_change,
+            y0: Vec::new(),
+            f0: Vec::new(),
+            y1: Vec::new(),
+            f1: Vec::new(),
+            f1_valid: false,
+            last: (0.0, 0.0),
+            t1: 0.0,
+            accepted: 0,
+            sub_jac: Jacobian::default(),
+            pattern: 0,
+            full: Vec::new(),
+            dfull: Vec::new(),
+            ratio: Vec::new(),
+            log: None,
+            refined_total: 0,
+            inner_steps: 0,
+            partial_f_evals: 0,
+            rejections: [0; 4],
+        }
+    }
+
+    /// The macro engine: with the exact Jacobian and LU (`exact`), and the
+    /// filtered error estimate (`filter`, `Rosenbrock::with_error_filter`).
+    pub fn with_macro_options(mut self, exact: bool, filter: bool) -> Self {
+        let (rtol, h_max, h_min, h_init) = (self.rtol, self.ctrl.h_max, self.h_min, self.h_init);
+        let ros = Rosenbrock::new(Scheme::Ros34pw2, rtol, h_max, h_min, h_init).with_error_filter(filter);
+        self.ros = if exact { ros.with_exact_jacobian() } else { ros };
+        self
+    }
+
+    fn reject(&mut self, h: f64, err: f64) -> Result<()> {
+        self.ros.stats_mut().rejected += 1;
+        if self.ctrl.reject(&mut self.mem, h, err) {
+            return Err(Error::Solver(format!(
+                "multirate: macro step collapsed to {:e} s (below solver.h_min_s = {:e} s)",
+                self.mem.h, self.ctrl.h_min
+            )));
+        }
+        Ok(())
+    }
+
+    /// A macro step moved an unknown by `change` > the bound: retry with
+    /// the step the linear prediction allows.
+    fn reject_displacement(&mut self, h: f64, change: f64) -> Result<()> {
+        self.ros.stats_mut().rejected += 1;
+        self.mem.last_rejected = true;
+        self.mem.h = DISPLACEMENT_SAFETY * h * self.max_change / change;
+        if self.mem.h < self.ctrl.h_min {
+            return Err(Error::Solver(format!(
+                "multirate: macro step collapsed to {:e} s (below solver.h_min_s = {:e} s): an unknown moved {change:e} in {h:e} s, the bound is {:e}",
+                self.mem.h, self.ctrl.h_min, self.max_change
+            )));
+        }
+        Ok(())
+    }
+
+    fn record(&mut self, t: f64, h: f64, err: f64, accepted: bool, worst: Option<usize>) {
+        if let Some(log) = &mut self.log {
+            log.push(Attempt {
+                t,
+                h,
+                err,
+                accepted,
+                worst,
+            });
+        }
+    }
+}
+
+/// Fraction of the displacement bound a macro step is aimed at.
+pub const DISPLACEMENT_SAFETY: f64 = 0.9;
+
+/// The largest change of an unknown between two states.
+fn y0_change(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (y - x).abs()).fold(0.0, f64::max)
+}
+
+/// The q-quantile (0 ≤ q ≤ 1) of `v` (reordered).
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    let k = ((v.len() as f64 - 1.0) * q).round() as usize;
+    let (_, x, _) = v.select_nth_unstable_by(k, f64::total_cmp);
+    *x
+}
+
+impl Solver for Multirate {
+    fn name(&self) -> &'static str {
+        "multirate"
+    }
+
+    fn order(&self) -> u32 {
+        3
+    }
+
+    fn step(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: &mut f64,
+        y: &mut [f64],
+        t_stop: f64,
+    ) -> Result<StepInfo> {
+        let remaining = t_stop - *t;
+        if remaining <= 0.0 || remaining.is_nan() {
+            return Err(Error::Solver(format!(
+                "multirate: asked to step to t = {t_stop:e} s from t = {:e} s",
+                *t
+            )));
+        }
+        if sys.second_order().is_some() {
+            return Err(Error::Solver(
+                "multirate: first-order problems only (dynamics.model = \"overdamped\")".into(),
+            ));
+        }
+        let n = y.len();
+        if self.full.len() != n {
+            self.full = vec![0.0; n];
+            self.dfull = vec![0.0; n];
+            self.ratio = vec![0.0; n];
+            self.y0 = vec![0.0; n];
+            self.f0 = vec![0.0; n];
+            self.y1 = vec![0.0; n];
+            self.f1 = vec![0.0; n];
+        }
+        if self.mem.h <= 0.0 {
+            let h = match self.h_init {
+                Some(h) => h,
+                None => {
+                    // Hairer's starting step from the macro engine's buffers
+                    self.ros.begin(sys, *t, y);
+                    start_step(&mut self.ros, sys, *t, y)
+                }
+            };
+            self.mem.h = h.min(self.ctrl.h_max);
+        }
+        loop {
+            let (h, clipped) = clip_to_stop(self.mem.h, remaining, true);
+            if !clipped && *t + h == *t {
+                return Err(Error::Solver(format!(
+                    "multirate: the step size {h:e} s no longer changes t = {:e} s",
+                    *t
+                )));
+            }
+            if !self.ros.single_attempt(sys, *t, y, h)? {
+                self.record(*t, h, f64::INFINITY, false, None);
+                self.rejections[0] += 1;
+                self.reject(h, f64::INFINITY)?;
+                continue;
+            }
+            let (rtol, scale, relative) = self.ros.weights();
+            let (errv, ynew, _) = self.ros.attempt_vectors();
+            let mut worst = (0.0f64, 0usize);
+            let mut finite = true;
+            for q in 0..n {
+                let w = rtol * (scale[q] + relative[q] * y[q].abs().max(ynew[q].abs()));
+                let r = (errv[q] / w).abs();
+                finite &= r.is_finite() && ynew[q].is_finite();
+                self.ratio[q] = r;
+                if r > worst.0 {
+                    worst = (r, q);
+                }
+            }
+            if !finite {
+                self.rejections[0] += 1;
+                self.record(*t, h, f64::INFINITY, false, None);
+                self.reject(h, f64::INFINITY)?;
+                continue;
+            }
+            // the refined set: r > 1 and its neighbours in the pattern
+            let mut mark: Vec<bool> = self.ratio.iter().map(|&r| r > 1.0).collect();
+            let refined0 = mark.iter().filter(|&&m| m).count();
+            let mut ratios = self.ratio.clone();
+            let err_ctrl = quantile(&mut ratios, 1.0 - REFINE_TARGET);
+            if refined0 > 0 {
+                let jac = self.ros.current_jacobian();
+                let seed = mark.clone();
+                for &(r, c) in &jac.idx {
+                    if seed[r as usize] {
+                        mark[c as usize] = true;
+                    }
+                }
+            }
+            let comps: Vec<usize> = (0..n).filter(|&q| mark[q]).collect();
+            let too_many = comps.len() as f64 > REFINE_MAX * n as f64;
+            // the slow unknowns' change (the fast ones are checked after their integration)
+            let slow_change = (0..n)
+                .filter(|&q| !mark[q])
+                .map(|q| (ynew[q] - y[q]).abs())
+                .fold(0.0, f64::max);
+            if too_many {
+                self.rejections[1] += 1;
+                let err = err_ctrl.max(1.0 + 1e-9);
+                self.record(*t, h, err, false, Some(worst.1));
+                self.reject(h, err)?;
+                continue;
+            }
+            if slow_change > self.max_change {
+                self.rejections[2] += 1;
+                self.record(*t, h, f64::INFINITY, false, Some(worst.1));
+                self.reject_displacement(h, slow_change)?;
+                continue;
+            }
+            self.y1.copy_from_slice(ynew);
+            let t0 = *t;
+            let t1 = if clipped { t_stop } else { t0 + h };
+            if !comps.is_empty() {
+                // the macro step's end derivative for the interpolant
+                sys.rhs(t1, &self.y1, &mut self.f1);
+                self.ros.stats_mut().f_evals += 1;
+                let (_, _, fy) = self.ros.attempt_vectors();
+                self.f0.copy_from_slice(fy);
+                self.y0.copy_from_slice(y);
+                self.pattern += 1;
+                restrict(self.ros.current_jacobian(), &comps, self.pattern, &mut self.sub_jac);
+                let (_, scale, relative) = self.ros.weights();
+                let (scale, relative) = (scale.to_vec(), relative.to_vec());
+                let h_in = if self.h_inner > 0.0 { self.h_inner.min(h) } else { h / 4.0 };
+                let mut inner = Rosenbrock::new(Scheme::Ros34pw2, self.rtol, h, self.h_min, Some(h_in));
+                let partial = sys.prepare_subset(&comps);
+                let mut yf: Vec<f64> = comps.iter().map(|&q| y[q]).collect();
+                let mut tau = t0;
+                {
+                    let mut sub = SubSystem {
+                        sys: &mut *sys,
+                        comps: &comps,
+                        mac: Macro {
+                            t0,
+                            h: t1 - t0,
+                            y0: &self.y0,
+                            f0: &self.f0,
+                            y1: &self.y1,
+                            f1: &self.f1,
+                        },
+                        full: &mut self.full,
+                        dfull: &mut self.dfull,
+                        jac: &self.sub_jac,
+                        scale: &scale,
+                        relative: &relative,
+                    };
+                    while tau < t1 {
+                        inner.step(&mut sub, &mut tau, &mut yf, t1)?;
+                    }
+                }
+                let mut st = inner.stats();
+                if partial {
+                    self.partial_f_evals += st.f_evals;
+                    st.f_evals = 0;
+                }
+                self.inner_steps += st.accepted;
+                self.refined_total += comps.len() as u64;
+                self.ros.add_stats(st);
+                self.h_inner = inner.save().h;
+                let fast_change = comps
+                    .iter()
+                    .zip(&yf)
+                    .map(|(&q, v)| (v - y[q]).abs())
+                    .fold(0.0, f64::max);
+                if fast_change > self.max_change {
+                    self.rejections[3] += 1;
+                    self.record(*t, h, f64::INFINITY, false, Some(worst.1));
+                    self.reject_displacement(h, fast_change)?;
+                    continue;
+                }
+                for (&q, v) in comps.iter().zip(&yf) {
+                    self.y1[q] = *v;
+                }
+            } else {
+                let (_, _, fy) = self.ros.attempt_vectors();
+                self.f0.copy_from_slice(fy);
+                self.y0.copy_from_slice(y);
+            }
+            self.record(*t, h, err_ctrl, true, Some(worst.1));
+            y.copy_from_slice(&self.y1);
+            *t = t1;
+            self.last = (t0, h);
+            self.t1 = t1;
+            self.f1_valid = false;
+            self.accepted += 1;
+            self.ros.stats_mut().accepted += 1;
+            self.ros.invalidate();
+            self.ctrl.accept(&mut self.mem, h, err_ctrl.min(1.0), clipped);
+            // the displacement bound, predicted linearly
+            let change = y0_change(&self.y0, &self.y1);
+            if change > 0.0 {
+                let bound = DISPLACEMENT_SAFETY * h * self.max_change / change;
+                self.mem.h = self.mem.h.min(bound.max(self.ctrl.h_min));
+            }
+            return Ok(StepInfo { h, err: err_ctrl });
+        }
+    }
+
+    fn invalidate(&mut self) {
+        self.ros.invalidate();
+        self.f1_valid = false;
+    }
+
+    fn invalidate_pattern(&mut self) {
+        self.ros.invalidate_pattern();
+        self.f1_valid = false;
+    }
+
+    fn dense(&mut self, sys: &mut dyn OdeSystem, theta: f64, out: &mut [f64]) {
+        let (_, h) = self.last;
+        if self.y0.len() != out.len() || self.accepted == 0 {
+            out.iter_mut().for_each(|v| *v = f64::NAN);
+            return;
+        }
+        if !self.f1_valid {
+            sys.rhs(self.t1, &self.y1, &mut self.f1);
+            self.ros.stats_mut().f_evals += 1;
+            self.f1_valid = true;
+        }
+        hermite(theta, h, &self.y0, &self.f0, &self.y1, &self.f1, out);
+    }
+
+    fn last_step(&self) -> (f64, f64) {
+        self.last
+    }
+
+    fn stats(&self) -> StepStats {
+        self.ros.stats()
+    }
+
+    fn save(&self) -> SolverState {
+        SolverState {
+            h: self.mem.h,
+            err_prev: self.mem.err_prev,
+            stats: self.ros.stats(),
+            last_rejected: self.mem.last_rejected,
+            aux: vec![self.h_inner],
+        }
+    }
+
+    fn restore(&mut self, s: &SolverState) {
+        self.mem.h = s.h;
+        self.mem.err_prev = s.err_prev;
+        self.mem.last_rejected = s.last_rejected;
+        *self.ros.stats_mut() = s.stats;
+        self.h_inner = s.aux.first().copied().unwrap_or(0.0);
+        self.invalidate();
+    }
+
+    fn record_attempts(&mut self, on: bool) {
+        self.log = on.then(Vec::new);
+    }
+
+    fn take_attempts(&mut self) -> Vec<Attempt> {
+        self.log.as_mut().map(std::mem::take).unwrap_or_default()
+    }
+}

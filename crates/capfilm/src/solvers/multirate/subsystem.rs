@@ -1,0 +1,85 @@
+//! The fast unknowns of one macro step as a problem of their own (child
+//! module `subsystem` of `multirate`): the slow unknowns follow the macro
+//! step's cubic Hermite interpolant, the Jacobian is the macro step's
+//! restricted to the fast unknowns (a principal submatrix: symmetric
+//! positive definite when the macro matrix is).
+
+use crate::solvers::{hermite, Jacobian, JacobianKind, OdeSystem};
+
+/// The macro step's data the fast unknowns are integrated against.
+pub struct Macro<'a> {
+    pub t0: f64,
+    pub h: f64,
+    pub y0: &'a [f64],
+    pub f0: &'a [f64],
+    pub y1: &'a [f64],
+    pub f1: &'a [f64],
+}
+
+pub struct SubSystem<'a> {
+    pub sys: &'a mut dyn OdeSystem,
+    /// The fast unknowns (indices into the full state, ascending).
+    pub comps: &'a [usize],
+    pub mac: Macro<'a>,
+    pub full: &'a mut [f64],
+    pub dfull: &'a mut [f64],
+    pub jac: &'a Jacobian,
+    pub scale: &'a [f64],
+    pub relative: &'a [f64],
+}
+
+impl OdeSystem for SubSystem<'_> {
+    fn dim(&self) -> usize {
+        self.comps.len()
+    }
+
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+        let m = &self.mac;
+        let theta = ((t - m.t0) / m.h).clamp(0.0, 1.0);
+        hermite(theta, m.h, m.y0, m.f0, m.y1, m.f1, self.full);
+        for (k, &q) in self.comps.iter().enumerate() {
+            self.full[q] = y[k];
+        }
+        self.sys.rhs_subset(t, self.full, self.dfull);
+        for (k, &q) in self.comps.iter().enumerate() {
+            dy[k] = self.dfull[q];
+        }
+    }
+
+    fn jacobian(&mut self, _t: f64, _y: &[f64], _kind: JacobianKind, jac: &mut Jacobian) -> bool {
+        jac.clone_from(self.jac);
+        true
+    }
+
+    fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
+        for (k, &q) in self.comps.iter().enumerate() {
+            scale[k] = self.scale[q];
+            relative[k] = self.relative[q];
+        }
+    }
+}
+
+/// `jac` (first order) restricted to the unknowns `comps` (ascending),
+/// renumbered 0..comps.len(); `pattern` is its pattern id.
+pub fn restrict(jac: &Jacobian, comps: &[usize], pattern: u64, out: &mut Jacobian) {
+    let mut map = vec![u32::MAX; jac.m];
+    for (k, &q) in comps.iter().enumerate() {
+        map[q] = k as u32;
+    }
+    out.second_order = false;
+    out.m = comps.len();
+    out.pattern = pattern;
+    out.idx.clear();
+    out.mass.clear();
+    out.kx.clear();
+    out.kv.clear();
+    for (t, &(r, c)) in jac.idx.iter().enumerate() {
+        let (a, b) = (map[r as usize], map[c as usize]);
+        if a != u32::MAX && b != u32::MAX {
+            out.idx.push((a, b));
+            out.mass.push(jac.mass[t]);
+            out.kx.push(jac.kx[t]);
+            out.kv.push(jac.kv[t]);
+        }
+    }
+}
