@@ -82,6 +82,17 @@ fn overdamped_dopri5_is_identical_on_1_2_and_3_threads() {
 }
 
 #[test]
+fn overdamped_multirate_is_identical_on_1_2_and_3_threads() {
+    same_for_any_thread_count(&[
+        "dynamics.model=overdamped",
+        "solver.method=multirate",
+        "solver.rtol=1e-2",
+        "output.t_end_s=1e-9",
+        "output.interval_s=5e-10",
+    ]);
+}
+
+#[test]
 fn a_different_seed_gives_different_output() {
     let d = common::tmp();
     let small = |out: &Path, seed: &str| {

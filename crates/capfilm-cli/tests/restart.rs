@@ -141,6 +141,14 @@ fn resumed_run_is_bit_identical_inertial() {
     }
 }
 
+/// The multirate prototype (overdamped only): its macro and inner step
+/// memories are in the checkpoint (`SolverState::aux`).
+#[test]
+fn resumed_multirate_run_is_bit_identical() {
+    split_equals_uninterrupted("multirate", "overdamped", 2, None);
+    split_equals_uninterrupted("multirate", "overdamped", 1, Some(1));
+}
+
 #[test]
 fn resumed_run_is_bit_identical_overdamped() {
     for m in methods() {

@@ -342,13 +342,15 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
         Method::Multirate => {
             // the displacement bound per macro step: half the short-range
             // skin, so the frozen pair lists stay valid over the step
-            let max_change =
-                0.5 * r.scene.neighbors.skin_fraction * r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+            let max_change = 0.5
+                * r.scene.neighbors.skin_fraction
+                * r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
             Box::new(
-                Multirate::new(s.rtol, h_max, s.h_min_s, s.h_init_s, max_change).with_macro_options(
-                    s.jacobian == JacobianChoice::Exact,
-                    s.error_estimate == ErrorEstimateChoice::Filtered,
-                ),
+                Multirate::new(s.rtol, h_max, s.h_min_s, s.h_init_s, max_change)
+                    .with_macro_options(
+                        s.jacobian == JacobianChoice::Exact,
+                        s.error_estimate == ErrorEstimateChoice::Filtered,
+                    ),
             )
         }
         Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 => {

@@ -14,7 +14,14 @@ fn scene(sets: &[&str]) -> capfilm::scene::Resolved {
 /// lands within 10·rtol of it at every tolerance.
 #[test]
 fn adaptive_methods_reach_the_analytic_contact_time() {
-    for method in ["dopri5", "dop853", "rosenbrock", "ros3p", "rodas4"] {
+    for method in [
+        "dopri5",
+        "dop853",
+        "rosenbrock",
+        "ros3p",
+        "rodas4",
+        "multirate",
+    ] {
         for rtol in [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10] {
             let r = scene(&[
                 &format!("solver.method={method}"),

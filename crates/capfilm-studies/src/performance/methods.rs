@@ -139,6 +139,29 @@ pub fn candidates(quick: bool) -> Vec<Candidate> {
             true,
         ),
         c(
+            "rosenbrock overdamped, short-range W",
+            &[
+                "solver.method=rosenbrock",
+                "dynamics.model=overdamped",
+                "solver.jacobian=short-range",
+            ],
+            "rtol",
+            &[1e-1, 1e-2],
+            true,
+        ),
+        c(
+            "multirate overdamped, short-range W, skin 0.8 R",
+            &[
+                "solver.method=multirate",
+                "dynamics.model=overdamped",
+                "solver.jacobian=short-range",
+                "neighbors.skin_fraction=0.8",
+            ],
+            "rtol",
+            &[1e-1, 1e-2],
+            true,
+        ),
+        c(
             "rosenbrock inertial",
             &["solver.method=rosenbrock"],
             "rtol",

@@ -303,8 +303,14 @@ impl OdeSystem for ParticleSystem {
         for &i in &parts {
             self.force[i as usize] = [0.0; 2];
         }
-        self.forces
-            .eval_subset(&self.bbox, &self.pairs, &self.consts, x, &mut self.force, &pairs);
+        self.forces.eval_subset(
+            &self.bbox,
+            &self.pairs,
+            &self.consts,
+            x,
+            &mut self.force,
+            &pairs,
+        );
         for &i in &parts {
             let i = i as usize;
             let (f, inv) = (self.force[i], self.inv_zeta[i]);

@@ -147,6 +147,15 @@ pub(super) fn finish(
         "per_step_us": if sim.steps() > 0 { 1e6 * wall.as_secs_f64() / sim.steps() as f64 } else { 0.0 },
         "particle_steps_per_s": if wall.as_secs_f64() > 0.0 { sim.n() as f64 * sim.steps() as f64 / wall.as_secs_f64() } else { 0.0 },
     });
+    let mut summary = summary;
+    let details = sim.solver().details();
+    if !details.is_empty() {
+        summary["solver"]["details"] = details
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), json!(v)))
+            .collect::<serde_json::Map<_, _>>()
+            .into();
+    }
     write_json(&out.join("summary.json"), &summary)?;
     Ok(RunReport {
         out_dir: out.to_path_buf(),

@@ -165,7 +165,12 @@ pub trait Engine {
 
 /// Hairer's starting step (Solving ODEs I, §II.4) for an estimator of the
 /// controller's order, from the buffers of the engine (one f evaluation).
-pub(crate) fn start_step<E: Engine + ?Sized>(e: &mut E, sys: &mut dyn OdeSystem, t: f64, y: &[f64]) -> f64 {
+pub(crate) fn start_step<E: Engine + ?Sized>(
+    e: &mut E,
+    sys: &mut dyn OdeSystem,
+    t: f64,
+    y: &[f64],
+) -> f64 {
     let order = e.control().ctrl.k as u32 - 1;
     let b = e.start_buffers();
     let h0 = initial_step_h0(y, b.f0, b.rtol, b.scale, b.relative);

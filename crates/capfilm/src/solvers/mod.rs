@@ -209,6 +209,12 @@ pub trait Solver: Send {
     /// adaptive methods only, which share `adaptive.rs`).
     fn record_attempts(&mut self, _on: bool) {}
 
+    /// Method-specific counters for `summary.json` (`solver.details`);
+    /// none for most methods.
+    fn details(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+
     /// The attempts recorded since the last call.
     fn take_attempts(&mut self) -> Vec<Attempt> {
         Vec::new()

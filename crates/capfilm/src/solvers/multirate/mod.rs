@@ -93,17 +93,6 @@ pub struct Multirate {
     pub rejections: [u64; 4],
 }
 
-impl Drop for Multirate {
-    fn drop(&mut self) {
-        if std::env::var_os("CAPFILM_MR_DEBUG").is_some() {
-            eprintln!(
-                "multirate: {} macro steps, {} inner steps, {} refined unknowns in all, {} partial f, rejections {:?}",
-                self.accepted, self.inner_steps, self.refined_total, self.partial_f_evals, self.rejections
-            );
-        }
-    }
-}
-
 impl Multirate {
     /// A multirate ROS34PW2 with relative tolerance `rtol`, step bounds,
     /// optional first macro step, and the largest change of an unknown per
@@ -144,8 +133,13 @@ impl Multirate {
     /// filtered error estimate (`filter`, `Rosenbrock::with_error_filter`).
     pub fn with_macro_options(mut self, exact: bool, filter: bool) -> Self {
         let (rtol, h_max, h_min, h_init) = (self.rtol, self.ctrl.h_max, self.h_min, self.h_init);
-        let ros = Rosenbrock::new(Scheme::Ros34pw2, rtol, h_max, h_min, h_init).with_error_filter(filter);
-        self.ros = if exact { ros.with_exact_jacobian() } else { ros };
+        let ros =
+            Rosenbrock::new(Scheme::Ros34pw2, rtol, h_max, h_min, h_init).with_error_filter(filter);
+        self.ros = if exact {
+            ros.with_exact_jacobian()
+        } else {
+            ros
+        };
         self
     }
 
@@ -193,7 +187,10 @@ pub const DISPLACEMENT_SAFETY: f64 = 0.9;
 
 /// The largest change of an unknown between two states.
 fn y0_change(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (y - x).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (y - x).abs())
+        .fold(0.0, f64::max)
 }
 
 /// The q-quantile (0 ≤ q ≤ 1) of `v` (reordered).
@@ -330,11 +327,21 @@ impl Solver for Multirate {
                 self.f0.copy_from_slice(fy);
                 self.y0.copy_from_slice(y);
                 self.pattern += 1;
-                restrict(self.ros.current_jacobian(), &comps, self.pattern, &mut self.sub_jac);
+                restrict(
+                    self.ros.current_jacobian(),
+                    &comps,
+                    self.pattern,
+                    &mut self.sub_jac,
+                );
                 let (_, scale, relative) = self.ros.weights();
                 let (scale, relative) = (scale.to_vec(), relative.to_vec());
-                let h_in = if self.h_inner > 0.0 { self.h_inner.min(h) } else { h / 4.0 };
-                let mut inner = Rosenbrock::new(Scheme::Ros34pw2, self.rtol, h, self.h_min, Some(h_in));
+                let h_in = if self.h_inner > 0.0 {
+                    self.h_inner.min(h)
+                } else {
+                    h / 4.0
+                };
+                let mut inner =
+                    Rosenbrock::new(Scheme::Ros34pw2, self.rtol, h, self.h_min, Some(h_in));
                 let partial = sys.prepare_subset(&comps);
                 let mut yf: Vec<f64> = comps.iter().map(|&q| y[q]).collect();
                 let mut tau = t0;
@@ -397,7 +404,8 @@ impl Solver for Multirate {
             self.accepted += 1;
             self.ros.stats_mut().accepted += 1;
             self.ros.invalidate();
-            self.ctrl.accept(&mut self.mem, h, err_ctrl.min(1.0), clipped);
+            self.ctrl
+                .accept(&mut self.mem, h, err_ctrl.min(1.0), clipped);
             // the displacement bound, predicted linearly
             let change = y0_change(&self.y0, &self.y1);
             if change > 0.0 {
@@ -446,7 +454,15 @@ impl Solver for Multirate {
             err_prev: self.mem.err_prev,
             stats: self.ros.stats(),
             last_rejected: self.mem.last_rejected,
-            aux: vec![self.h_inner],
+            aux: [
+                self.h_inner,
+                self.inner_steps as f64,
+                self.refined_total as f64,
+                self.partial_f_evals as f64,
+            ]
+            .into_iter()
+            .chain(self.rejections.iter().map(|&r| r as f64))
+            .collect(),
         }
     }
 
@@ -455,7 +471,14 @@ impl Solver for Multirate {
         self.mem.err_prev = s.err_prev;
         self.mem.last_rejected = s.last_rejected;
         *self.ros.stats_mut() = s.stats;
-        self.h_inner = s.aux.first().copied().unwrap_or(0.0);
+        let aux = |k: usize| s.aux.get(k).copied().unwrap_or(0.0);
+        self.h_inner = aux(0);
+        self.inner_steps = aux(1) as u64;
+        self.refined_total = aux(2) as u64;
+        self.partial_f_evals = aux(3) as u64;
+        for (k, r) in self.rejections.iter_mut().enumerate() {
+            *r = aux(4 + k) as u64;
+        }
         self.invalidate();
     }
 
@@ -463,7 +486,162 @@ impl Solver for Multirate {
         self.log = on.then(Vec::new);
     }
 
+    fn details(&self) -> Vec<(&'static str, f64)> {
+        vec![
+            ("inner_steps", self.inner_steps as f64),
+            ("refined_unknowns", self.refined_total as f64),
+            ("partial_f_evals", self.partial_f_evals as f64),
+            ("rejected_nonfinite", self.rejections[0] as f64),
+            ("rejected_too_many_refined", self.rejections[1] as f64),
+            ("rejected_slow_displacement", self.rejections[2] as f64),
+            ("rejected_fast_displacement", self.rejections[3] as f64),
+        ]
+    }
+
     fn take_attempts(&mut self) -> Vec<Attempt> {
         self.log.as_mut().map(std::mem::take).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solvers::JacobianKind;
+
+    /// K slow linear decays driven weakly by one fast forced component:
+    /// y_k' = −y_k + 0.1 y_f (k < K), y_f' = −50 (y_f − sin(40 τ)), τ' = 1.
+    /// The fast component needs steps ~40× shorter than the slow ones.
+    struct SlowFast {
+        k: usize,
+    }
+
+    impl OdeSystem for SlowFast {
+        fn dim(&self) -> usize {
+            self.k + 2
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            let (f, tau) = (self.k, self.k + 1);
+            for q in 0..self.k {
+                dy[q] = -y[q] + 0.1 * y[f];
+            }
+            dy[f] = -50.0 * (y[f] - (40.0 * y[tau]).sin());
+            dy[tau] = 1.0;
+        }
+        fn jacobian(&mut self, _t: f64, y: &[f64], _k: JacobianKind, jac: &mut Jacobian) -> bool {
+            let (f, tau) = (self.k, self.k + 1);
+            jac.second_order = false;
+            jac.m = self.k + 2;
+            jac.pattern = 1;
+            jac.idx.clear();
+            jac.kx.clear();
+            let mut push = |r: usize, c: usize, v: f64| {
+                jac.idx.push((r as u32, c as u32));
+                jac.kx.push(v);
+            };
+            for q in 0..self.k {
+                push(q, q, -1.0);
+                push(q, f, 0.1);
+            }
+            push(f, f, -50.0);
+            push(f, tau, 50.0 * 40.0 * (40.0 * y[tau]).cos());
+            push(tau, tau, 0.0);
+            let nt = jac.idx.len();
+            jac.mass = jac
+                .idx
+                .iter()
+                .map(|&(r, c)| if r == c { 1.0 } else { 0.0 })
+                .collect();
+            jac.kv = vec![0.0; nt];
+            true
+        }
+        fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
+            scale.iter_mut().for_each(|s| *s = 1.0);
+            relative.iter_mut().for_each(|r| *r = 0.0);
+        }
+    }
+
+    fn solve(s: &mut dyn Solver, k: usize, t1: f64) -> (Vec<f64>, u64) {
+        let mut y = vec![1.0; k + 2];
+        y[k] = 0.0;
+        y[k + 1] = 0.0;
+        let mut t = 0.0;
+        while t < t1 {
+            s.step(&mut SlowFast { k }, &mut t, &mut y, t1).unwrap();
+        }
+        (y, s.stats().accepted)
+    }
+
+    #[test]
+    fn refines_the_fast_unknown_and_follows_the_order() {
+        let k = 40;
+        let mut exact = Rosenbrock::new(Scheme::Ros34pw2, 1e-12, f64::INFINITY, 0.0, None)
+            .with_exact_jacobian();
+        let (y_ref, _) = solve(&mut exact, k, 1.0);
+        let (mut errs, mut steps) = (Vec::new(), Vec::new());
+        for rtol in [1e-4, 1e-5, 1e-6, 1e-7] {
+            let mut mr = Multirate::new(rtol, f64::INFINITY, 0.0, None, f64::INFINITY)
+                .with_macro_options(true, false);
+            let (y, macro_steps) = solve(&mut mr, k, 1.0);
+            let err = y
+                .iter()
+                .zip(&y_ref)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            // the macro steps refine a small part: the fast unknown and its
+            // Jacobian neighbours (τ and, through the coupling, nothing else)
+            assert!(
+                mr.inner_steps > macro_steps,
+                "rtol {rtol:e}: {} inner / {macro_steps} macro",
+                mr.inner_steps
+            );
+            assert!(
+                (mr.refined_total as f64) < 0.25 * (k as f64 + 2.0) * macro_steps as f64,
+                "rtol {rtol:e}: {} refined over {macro_steps} steps",
+                mr.refined_total
+            );
+            assert!(err < 50.0 * rtol, "rtol {rtol:e}: error {err:e}");
+            errs.push(err);
+            steps.push(macro_steps as f64 + mr.inner_steps as f64);
+        }
+        // error against total steps: order 3 (±0.6 as for ROS34PW2 itself)
+        let (x, yv): (Vec<f64>, Vec<f64>) = steps
+            .iter()
+            .zip(&errs)
+            .map(|(s, e)| ((1.0 / s).ln(), e.ln()))
+            .unzip();
+        let n = x.len() as f64;
+        let (mx, my) = (x.iter().sum::<f64>() / n, yv.iter().sum::<f64>() / n);
+        let q = x
+            .iter()
+            .zip(&yv)
+            .map(|(a, b)| (a - mx) * (b - my))
+            .sum::<f64>()
+            / x.iter().map(|a| (a - mx) * (a - mx)).sum::<f64>();
+        assert!(
+            (q - 3.0).abs() < 0.6,
+            "error ∝ steps^-{q}: {errs:?} {steps:?}"
+        );
+    }
+
+    #[test]
+    fn the_displacement_bound_holds_for_every_accepted_step() {
+        let k = 4;
+        let bound = 0.02;
+        let mut mr =
+            Multirate::new(1e-4, f64::INFINITY, 0.0, None, bound).with_macro_options(true, false);
+        let mut y = vec![1.0; k + 2];
+        y[k] = 0.0;
+        y[k + 1] = 0.0;
+        let mut t = 0.0;
+        while t < 1.0 {
+            let y0 = y.clone();
+            mr.step(&mut SlowFast { k }, &mut t, &mut y, 1.0).unwrap();
+            // τ moves by h: it is bounded too
+            assert!(
+                y0_change(&y0, &y) <= bound,
+                "t = {t}: change {}",
+                y0_change(&y0, &y)
+            );
+        }
     }
 }
