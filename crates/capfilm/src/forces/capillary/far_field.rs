@@ -13,7 +13,12 @@
 //!
 //! F_i^far = Σ_j (1 − S_near(L_ij)) S_half(L_ij) s(L_ij) n_ij
 //!
-//! by a quadtree over the wrapped positions: a cell whose every member is
+//! by a quadtree over the wrapped positions, walked under each of the 3 × 3
+//! image shifts of the box: S_half vanishes beyond half the side and two
+//! images of a pair are a side apart, so at most one image of a pair has a
+//! weight (the minimum image), and the sum over the shifted copies is the
+//! minimum-image sum exactly, with every cell seen under one shift (no cell
+//! straddles the minimum-image line |dx| = L/2). A cell whose every member is
 //! beyond the near reach (weight 1 − S_near = 1), that is seen under an
 //! angle size / distance < θ and, where it reaches into the half-box taper,
 //! is also smaller than θ × the taper's width, acts as one charge Σ Q_m at
@@ -24,7 +29,10 @@
 //! weights. θ = 0 opens every cell: the direct sum of the same weighted law.
 //!
 //! Cost: O(N log N) at fixed θ (the tree is rebuilt at every evaluation,
-//! O(N log N); each target visits O(log N / θ²) cells). Each target's sum
+//! O(N log N); each target visits O(log N / θ²) cells: a shifted copy
+//! beyond half the side is dropped at its root or first levels, and the
+//! cells in the half-box taper, of size ≤ θ × its width, are O(1/θ²)
+//! whatever N). Each target's sum
 //! runs in a fixed order, so the result does not depend on the thread
 //! count. Newton's third law holds only to the tree's accuracy; the far
 //! field is not in the Jacobian (it is smooth and soft: a W-method
@@ -195,14 +203,24 @@ impl FarField {
         if tree.nodes[0].start == tree.nodes[0].end {
             return;
         }
-        let per = bbox.is_periodic();
-        let half_side = 0.5 * bbox.side;
-        let delta = |a: [f64; 2], b: [f64; 2]| -> [f64; 2] {
-            if per {
-                bbox.delta(a, b)
-            } else {
-                [b[0] - a[0], b[1] - a[1]]
+        // The image shifts the walk sees the tree under: S_half vanishes
+        // beyond half the box side, and two images of a pair are a side
+        // apart, so at most one image of each pair has a weight, and it is
+        // the minimum image. The minimum-image sum is therefore exactly the
+        // sum over the 9 shifted copies of the tree (wrapped positions in
+        // [0, side)², target in the same cell), each cell seen under one
+        // shift: no cell straddles the minimum-image line.
+        let shifts: Vec<[f64; 2]> = if bbox.is_periodic() {
+            let s = bbox.side;
+            let mut v = Vec::with_capacity(9);
+            for sy in [-s, 0.0, s] {
+                for sx in [-s, 0.0, s] {
+                    v.push([sx, sy]);
+                }
             }
+            v
+        } else {
+            vec![[0.0, 0.0]]
         };
         // g(L)/L: the force vector of unit prefactor along d is d · g(L)/L
         let g_over_l = |l2: f64| -> f64 {
@@ -223,54 +241,58 @@ impl FarField {
                 return [0.0; 2];
             }
             let mut acc = [0.0f64; 2];
-            let mut stack: Vec<u32> = Vec::with_capacity(64);
-            stack.push(0);
-            while let Some(k) = stack.pop() {
+            let mut stack: Vec<(u32, u8)> = Vec::with_capacity(64);
+            for k in (0..shifts.len()).rev() {
+                stack.push((0, k as u8));
+            }
+            while let Some((k, si)) = stack.pop() {
                 let nd = &tree.nodes[k as usize];
+                let sh = shifts[si as usize];
+                // target → this image of the cell (no minimum image)
+                let o = [sh[0] - p[0], sh[1] - p[1]];
                 let h = nd.half;
-                let dc = delta(p, nd.center);
+                let dc = [nd.center[0] + o[0], nd.center[1] + o[1]];
                 let (ax, ay) = (dc[0].abs(), dc[1].abs());
-                let consistent = !per || (ax + h <= half_side && ay + h <= half_side);
-                if consistent {
-                    let (ex, ey) = ((ax - h).max(0.0), (ay - h).max(0.0));
-                    let rmin = (ex * ex + ey * ey).sqrt();
-                    if rmin >= r_zero {
-                        continue;
-                    }
-                    let (fx, fy) = (ax + h, ay + h);
-                    let rmax = (fx * fx + fy * fy).sqrt();
-                    // a cell that touches the half-box taper must also be
-                    // smaller than θ × the taper width (the kernel's
-                    // curvature scale there)
-                    let tapered = rmax > r_full;
-                    if rmin >= self.near.r_out && (!tapered || 2.0 * h <= self.theta * half_width) {
-                        let d = [
-                            dc[0] + nd.centroid[0] - nd.center[0],
-                            dc[1] + nd.centroid[1] - nd.center[1],
-                        ];
-                        let l2 = d[0] * d[0] + d[1] * d[1];
-                        if 4.0 * h * h < self.theta * self.theta * l2 {
-                            let mut s = nd.charge * g_over_l(l2);
-                            if tapered {
-                                s *= self.half.map_or(1.0, |t| t.value(l2.sqrt()));
-                            }
-                            acc[0] += s * d[0];
-                            acc[1] += s * d[1];
-                            continue;
+                let (ex, ey) = ((ax - h).max(0.0), (ay - h).max(0.0));
+                let rmin = (ex * ex + ey * ey).sqrt();
+                if rmin >= r_zero {
+                    continue;
+                }
+                let (fx, fy) = (ax + h, ay + h);
+                let rmax = (fx * fx + fy * fy).sqrt();
+                // a cell that touches the half-box taper must also be
+                // smaller than θ × the taper width (the kernel's
+                // curvature scale there)
+                let tapered = rmax > r_full;
+                if rmin >= self.near.r_out && (!tapered || 2.0 * h <= self.theta * half_width) {
+                    let d = [nd.centroid[0] + o[0], nd.centroid[1] + o[1]];
+                    let l2 = d[0] * d[0] + d[1] * d[1];
+                    if 4.0 * h * h < self.theta * self.theta * l2 {
+                        let mut s = nd.charge * g_over_l(l2);
+                        if tapered {
+                            s *= self.half.map_or(1.0, |t| t.value(l2.sqrt()));
                         }
+                        acc[0] += s * d[0];
+                        acc[1] += s * d[1];
+                        continue;
                     }
                 }
                 if nd.children == [NONE; 4] {
                     for m in nd.start as usize..nd.end as usize {
                         if tree.ids[m] as usize == i {
+                            // the target itself (its other images are a
+                            // side away, where S_half = 0)
                             continue;
                         }
-                        let d = delta(p, tree.pos[m]);
+                        let d = [tree.pos[m][0] + o[0], tree.pos[m][1] + o[1]];
                         let l2 = d[0] * d[0] + d[1] * d[1];
                         if l2 == 0.0 || !l2.is_finite() {
                             continue;
                         }
                         let l = l2.sqrt();
+                        if l >= r_zero {
+                            continue;
+                        }
                         let mut w = 1.0 - self.near.value(l);
                         if let Some(t) = &self.half {
                             w *= t.value(l);
@@ -284,7 +306,7 @@ impl FarField {
                 } else {
                     for &c in nd.children.iter().rev() {
                         if c != NONE {
-                            stack.push(c);
+                            stack.push((c, si));
                         }
                     }
                 }
@@ -418,6 +440,69 @@ mod tests {
             assert!(errs[1] < 0.2 * 0.25f64.powi(2), "{errs:?}");
             assert!(errs[2] < 0.2 * 0.5f64.powi(2), "{errs:?}");
             assert!(errs[2] > errs[1], "error grows with θ: {errs:?}");
+        }
+    }
+
+    #[test]
+    fn per_particle_error_near_the_half_box_line() {
+        // 100 targets in a band around x = 0.3 L and a dense band of 500
+        // sources straddling their half-box line x = 0.8 L (not a cell
+        // boundary of the coarse levels), over 900 random particles: every
+        // cell there lies in the half-box taper, seen under one image shift.
+        // The error of each target's far field, over the rms total
+        // capillary force (as in `tree_matches_the_direct_sum`), stays
+        // within the bound of the rms test, 0.2 θ²
+        let side = 3.0e-5;
+        let bbox = SimBox::new(side, Boundary::Periodic);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+        let mut band = |n: usize, x0: f64, w: f64| -> Vec<[f64; 2]> {
+            (0..n)
+                .map(|_| {
+                    [
+                        x0 + w * (rng.random::<f64>() - 0.5),
+                        side * rng.random::<f64>(),
+                    ]
+                })
+                .collect()
+        };
+        let targets = band(100, 0.3 * side, 1.0e-6);
+        let mut x = targets.clone();
+        x.extend(band(500, 0.8 * side, 3.0e-6));
+        x.extend(points(900, side, 4));
+        let n = x.len();
+        let q = vec![5.0e-8; n];
+        let tpg = 2.0 * std::f64::consts::PI * 0.072;
+        let ff = field(0.0, side, true);
+        let exact = direct(&ff, &x, &q, &bbox, false);
+        let near = direct(&ff, &x, &q, &bbox, true);
+        let rms_total = (exact
+            .iter()
+            .zip(&near)
+            .map(|(a, b)| (a[0] + b[0]).powi(2) + (a[1] + b[1]).powi(2))
+            .sum::<f64>()
+            / n as f64)
+            .sqrt();
+        for theta in [0.25, 0.5] {
+            let mut out = vec![[0.0; 2]; n];
+            field(theta, side, true).add(
+                &x,
+                &q,
+                tpg,
+                CapillaryForm::Asymptotic,
+                0.0,
+                &bbox,
+                &mut out,
+            );
+            let worst = (0..targets.len())
+                .map(|i| (out[i][0] - exact[i][0]).hypot(out[i][1] - exact[i][1]))
+                .fold(0.0, f64::max)
+                / rms_total;
+            let all = (0..n)
+                .map(|i| (out[i][0] - exact[i][0]).hypot(out[i][1] - exact[i][1]))
+                .fold(0.0, f64::max)
+                / rms_total;
+            eprintln!("θ = {theta}: max error / rms total: targets {worst:e}, all {all:e}, over θ²: {:.3} / {:.3}", worst / theta / theta, all / theta / theta);
+            assert!(worst < 0.2 * theta * theta, "θ = {theta}: {worst:e}");
         }
     }
 
