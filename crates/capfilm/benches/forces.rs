@@ -177,40 +177,62 @@ fn screening(c: &mut Criterion) {
 /// (`FarField::add`, tree built at every call, θ = 0.3) on the clustered
 /// paper scene at N = 2000 … 128000 (`CAPFILM_FAR_N` to change), for the
 /// N log N claim of docs/DESIGN.md §15: µs per particle should grow like
-/// log N.
+/// log N. The form is pinned (`capillary.model = "auto"` switches from 1/L
+/// to K1 between N = 8000 and 32000, as the box grows): `tree_asymptotic`
+/// and `tree_bessel` (K1 costs more per kernel, the same walk). The work
+/// per target (cells visited, kernel evaluations) is printed: it does not
+/// depend on the machine's load.
 fn far_field(c: &mut Criterion) {
     let mut g = c.benchmark_group("far_field");
     let sizes: Vec<usize> = std::env::var("CAPFILM_FAR_N")
         .ok()
         .map(|s| s.split(',').filter_map(|v| v.trim().parse().ok()).collect())
         .unwrap_or_else(|| vec![2000, 8000, 32000, 128000]);
-    for n in sizes {
-        let sim = common::clustered_sim(
-            n,
-            &[
-                "capillary.screening=\"none\"",
-                "capillary.neighbors=\"all\"",
-            ],
-        );
-        let sys = sim.system();
-        let cap = sys.forces.capillary.as_ref().expect("capillary on");
-        let far = cap.far.as_ref().expect("a far field");
-        let x = capfilm::system::as_points(&sim.y()[..2 * n]);
-        let mut f = vec![[0.0; 2]; n];
-        g.throughput(Throughput::Elements(n as u64));
-        g.bench_with_input(BenchmarkId::new("tree", n), &n, |b, _| {
-            b.iter(|| {
-                far.add(
-                    x,
-                    &cap.charge,
-                    cap.two_pi_gamma,
-                    cap.form,
-                    cap.q,
-                    &sys.bbox,
-                    &mut f,
-                )
-            })
-        });
+    for model in ["asymptotic", "bessel"] {
+        for &n in &sizes {
+            let set = format!("capillary.model=\"{model}\"");
+            let sim = common::clustered_sim(
+                n,
+                &[
+                    "capillary.screening=\"none\"",
+                    "capillary.neighbors=\"all\"",
+                    set.as_str(),
+                ],
+            );
+            let sys = sim.system();
+            let cap = sys.forces.capillary.as_ref().expect("capillary on");
+            let far = cap.far.as_ref().expect("a far field");
+            let x = capfilm::system::as_points(&sim.y()[..2 * n]);
+            let mut f = vec![[0.0; 2]; n];
+            let w = far.add_counted(
+                x,
+                &cap.charge,
+                cap.two_pi_gamma,
+                cap.form,
+                cap.q,
+                &sys.bbox,
+                &mut f,
+            );
+            eprintln!(
+                "far_field {model} N = {n}: per target {:.1} cells visited, {:.1} kernel evaluations",
+                w.cells as f64 / n as f64,
+                w.kernels as f64 / n as f64
+            );
+            g.throughput(Throughput::Elements(n as u64));
+            g.bench_with_input(BenchmarkId::new(format!("tree_{model}"), n), &n, |b, _| {
+                b.iter(|| {
+                    far.add(
+                        x,
+                        &cap.charge,
+                        cap.two_pi_gamma,
+                        cap.form,
+                        cap.q,
+                        &sys.bbox,
+                        &mut f,
+                    )
+                })
+            });
+        }
     }
     g.finish();
 }

@@ -185,6 +185,17 @@ impl Tree {
     }
 }
 
+/// The work of one far-field evaluation, summed over the targets: a
+/// load-independent measure of its cost (the `far_field` benchmark prints
+/// it per target).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FarWork {
+    /// Cells visited (under any image shift).
+    pub cells: u64,
+    /// Kernel evaluations: cells used as one charge, and leaf members.
+    pub kernels: u64,
+}
+
 impl FarField {
     /// Add F^far (see the module doc) to `out`, for positions `x`
     /// (unwrapped state positions), charges Q, prefactor 2πγ and the form.
@@ -199,9 +210,24 @@ impl FarField {
         bbox: &SimBox,
         out: &mut [[f64; 2]],
     ) {
+        self.add_counted(x, charge, two_pi_gamma, form, q, bbox, out);
+    }
+
+    /// [`FarField::add`], returning the work it did.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_counted(
+        &self,
+        x: &[[f64; 2]],
+        charge: &[f64],
+        two_pi_gamma: f64,
+        form: CapillaryForm,
+        q: f64,
+        bbox: &SimBox,
+        out: &mut [[f64; 2]],
+    ) -> FarWork {
         let tree = Tree::build(x, charge, bbox);
         if tree.nodes[0].start == tree.nodes[0].end {
-            return;
+            return FarWork::default();
         }
         // The image shifts the walk sees the tree under: S_half vanishes
         // beyond half the box side, and two images of a pair are a side
@@ -235,10 +261,11 @@ impl FarField {
         let r_full = self.half.map_or(f64::INFINITY, |t| t.r_in);
         let r_zero = self.half.map_or(f64::INFINITY, |t| t.r_out);
         let half_width = self.half.map_or(f64::INFINITY, |t| t.r_out - t.r_in);
-        let far_of = |i: usize| -> [f64; 2] {
+        let far_of = |i: usize| -> ([f64; 2], FarWork) {
             let p = bbox.wrap(x[i]);
+            let mut work = FarWork::default();
             if !(p[0].is_finite() && p[1].is_finite()) {
-                return [0.0; 2];
+                return ([0.0; 2], work);
             }
             let mut acc = [0.0f64; 2];
             let mut stack: Vec<(u32, u8)> = Vec::with_capacity(64);
@@ -246,6 +273,7 @@ impl FarField {
                 stack.push((0, k as u8));
             }
             while let Some((k, si)) = stack.pop() {
+                work.cells += 1;
                 let nd = &tree.nodes[k as usize];
                 let sh = shifts[si as usize];
                 // target → this image of the cell (no minimum image)
@@ -268,6 +296,7 @@ impl FarField {
                     let d = [nd.centroid[0] + o[0], nd.centroid[1] + o[1]];
                     let l2 = d[0] * d[0] + d[1] * d[1];
                     if 4.0 * h * h < self.theta * self.theta * l2 {
+                        work.kernels += 1;
                         let mut s = nd.charge * g_over_l(l2);
                         if tapered {
                             s *= self.half.map_or(1.0, |t| t.value(l2.sqrt()));
@@ -298,6 +327,7 @@ impl FarField {
                             w *= t.value(l);
                         }
                         if w > 0.0 {
+                            work.kernels += 1;
                             let s = w * tree.q[m] * g_over_l(l2);
                             acc[0] += s * d[0];
                             acc[1] += s * d[1];
@@ -312,17 +342,21 @@ impl FarField {
                 }
             }
             let c = two_pi_gamma * charge[i];
-            [c * acc[0], c * acc[1]]
+            ([c * acc[0], c * acc[1]], work)
         };
-        let far: Vec<[f64; 2]> = (0..x.len())
+        let far: Vec<([f64; 2], FarWork)> = (0..x.len())
             .into_par_iter()
             .with_min_len(64)
             .map(far_of)
             .collect();
-        for (o, f) in out.iter_mut().zip(&far) {
+        let mut total = FarWork::default();
+        for (o, (f, w)) in out.iter_mut().zip(&far) {
             o[0] += f[0];
             o[1] += f[1];
+            total.cells += w.cells;
+            total.kernels += w.kernels;
         }
+        total
     }
 }
 
