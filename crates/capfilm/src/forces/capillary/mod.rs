@@ -32,6 +32,7 @@
 use super::law::{At, Pair, PairLaw};
 use super::PairTerm;
 
+pub mod ewald;
 pub mod far_field;
 pub mod taper;
 
