@@ -225,6 +225,13 @@ impl FarField {
         bbox: &SimBox,
         out: &mut [[f64; 2]],
     ) -> FarWork {
+        // the walk over the image shifts counts every image with a weight:
+        // the minimum image must be the only one (S_half = 0 from half the
+        // side on)
+        assert!(
+            !bbox.is_periodic() || self.half.is_some_and(|t| t.r_out <= 0.5 * bbox.side),
+            "neighbors = \"all\" in a periodic box needs the half-box taper"
+        );
         let tree = Tree::build(x, charge, bbox);
         if tree.nodes[0].start == tree.nodes[0].end {
             return FarWork::default();
