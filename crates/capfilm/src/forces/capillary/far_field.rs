@@ -548,6 +548,37 @@ mod tests {
     }
 
     #[test]
+    fn work_per_target_grows_like_log_n() {
+        // The load-free cost measure (cells visited + kernel evaluations per
+        // target, θ = 0.3) at coverage 0.05 for N = 2000, 8000, 32000:
+        // N log N means a constant increment per 4× N. Measured: 866, 1111,
+        // 1355, increments 244.7 and 244.3 (ratio 1.00); the walk that
+        // opened the cells on the minimum-image line to their leaves did
+        // 865, 1336, 1995 (ratio 1.40: O(√N) per target). Asserted ≤ 1.1
+        let work = |n: usize| -> f64 {
+            let side = (n as f64 * std::f64::consts::PI * 1e-14 / 0.05).sqrt();
+            let bbox = SimBox::new(side, Boundary::Periodic);
+            let x = points(n, side, 6);
+            let q = vec![5.0e-8; n];
+            let mut out = vec![[0.0; 2]; n];
+            let w = field(0.3, side, true).add_counted(
+                &x,
+                &q,
+                1.0,
+                CapillaryForm::Asymptotic,
+                0.0,
+                &bbox,
+                &mut out,
+            );
+            (w.cells + w.kernels) as f64 / n as f64
+        };
+        let w: Vec<f64> = [2000, 8000, 32000].iter().map(|&n| work(n)).collect();
+        let (d1, d2) = (w[1] - w[0], w[2] - w[1]);
+        eprintln!("work per target at N = 2000, 8000, 32000: {w:?}; increments {d1:.1}, {d2:.1} (ratio {:.3})", d2 / d1);
+        assert!(d1 > 0.0 && d2 <= 1.1 * d1, "{w:?}");
+    }
+
+    #[test]
     fn thread_count_does_not_change_the_far_field() {
         let side = 2.0e-5;
         let bbox = SimBox::new(side, Boundary::Periodic);
