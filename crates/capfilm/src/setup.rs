@@ -174,6 +174,16 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             method.name()
         ));
     }
+    if s.solver.method == Method::Multirate {
+        let r_min = r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+        notes.push(format!(
+            "solver: multirate ROS34PW2 (docs/DESIGN.md §16): macro steps bounded to {:.3e} m of motion per unknown (half the short-range skin, neighbors.skin_fraction = {}), {:.0} % of the unknowns refined per macro step aimed at, the refined ones sub-stepped with a partial right-hand side; W-matrix {}",
+            0.5 * s.neighbors.skin_fraction * r_min,
+            s.neighbors.skin_fraction,
+            100.0 * crate::solvers::multirate::REFINE_TARGET,
+            if s.solver.jacobian == JacobianChoice::ShortRange { "of the short-range pairs only" } else { "of every pair" }
+        ));
+    }
     let mut sys = ParticleSystem::new(particles, bbox, ff, model);
     sys.jacobian_short_range_only = s.solver.jacobian == JacobianChoice::ShortRange;
     Ok((
