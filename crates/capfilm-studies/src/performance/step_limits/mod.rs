@@ -7,7 +7,8 @@
 //! is taken to the start of each phase ([`PHASES`]); the states there are
 //! kept. From each state every variant ([`variants`]: the protocol itself,
 //! without Brownian motion, with the filtered error estimate, with the
-//! short-range Jacobian, with both, with a doubled neighbour skin) steps one
+//! short-range Jacobian, with both, with a doubled neighbour skin, the
+//! multirate prototype with the short-range Jacobian and a 4× skin) steps one
 //! window with every attempt recorded (`Solver::record_attempts`). Per
 //! accepted step the study records the particle whose weighted error
 //! decided the error norm (the worst component), its contacts at the step's
@@ -78,6 +79,14 @@ pub fn variants() -> Vec<(&'static str, Vec<&'static str>)> {
             vec![
                 "neighbors.displacement_fraction=0.5",
                 "neighbors.skin_fraction=0.4",
+            ],
+        ),
+        (
+            "multirate, short-range W, skin 0.8 R",
+            vec![
+                "solver.method=\"multirate\"",
+                "solver.jacobian=\"short-range\"",
+                "neighbors.skin_fraction=0.8",
             ],
         ),
     ]
