@@ -88,6 +88,9 @@ enum Cmd {
         /// performance only: run just the diagnosis of what limits the adaptive step in each phase (writes STEP_LIMITS.md).
         #[arg(long = "step-limits")]
         step_limits: bool,
+        /// performance only: run just issue 11's speed targets side by side (writes TARGETS.md).
+        #[arg(long)]
+        targets: bool,
     },
     /// The paper's figures from ensembles of seeds run in parallel (writes CSV + SVG, CLAIMS.md).
     Reproduce {
@@ -365,6 +368,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             slurm,
             lammps,
             step_limits,
+            targets,
         } => {
             let slurm_engine = engine == capfilm::sweep::commands::Engine::Slurm;
             if slurm_engine && name != "timestep" {
@@ -377,6 +381,18 @@ fn dispatch(cli: Cli) -> Result<()> {
                 reuse,
                 variants,
             };
+            if targets {
+                if name != "performance" {
+                    anyhow::bail!("--targets applies to the performance study only, not '{name}'");
+                }
+                let v = capfilm_studies::performance::targets::run(&out, &opts)?;
+                if cli.json {
+                    out!("{v}");
+                } else {
+                    out!("wrote {}", out.join("TARGETS.md").display());
+                }
+                return Ok(());
+            }
             if step_limits {
                 if name != "performance" {
                     anyhow::bail!(

@@ -26,6 +26,7 @@ pub mod report;
 pub mod result;
 pub mod scaling;
 pub mod step_limits;
+pub mod targets;
 
 pub use result::PerformanceResult;
 
