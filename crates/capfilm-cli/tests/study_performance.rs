@@ -304,3 +304,46 @@ fn step_limits_quick_covers_every_phase_and_variant() {
     let csv = std::fs::read_to_string(out.join("step_limits.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + QUICK_PHASES.len() * labels.len());
 }
+
+/// `study performance --targets --quick`: every configuration on every
+/// seed; the reference's speed-up is 1 by definition, a configuration
+/// matches exactly when every observable's z is within MATCH_SES and every
+/// seed ran.
+#[test]
+fn targets_quick_compares_every_configuration_on_every_seed() {
+    use capfilm_studies::performance::targets::{configs, MATCH_SES};
+    let d = common::tmp();
+    let out = d.path().join("tg");
+    let o = common::run(&[
+        "study",
+        "performance",
+        "--targets",
+        "--quick",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    common::assert_success("study performance --targets --quick", &o);
+    assert!(out.join("TARGETS.md").is_file() && out.join("targets.json").is_file());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let seeds = v["seeds"].as_u64().unwrap();
+    let cs = v["configs"].as_array().unwrap();
+    assert_eq!(cs.len(), configs().len());
+    assert_eq!(
+        v["runs"].as_array().unwrap().len() as u64,
+        seeds * configs().len() as u64
+    );
+    assert_eq!(f(&cs[0]["speedup_vs_paper"]), 1.0);
+    assert_eq!(f(&cs[1]["speedup_vs_verlet_1e9"]), 1.0);
+    for c in cs {
+        let obs = c["observables"].as_array().unwrap();
+        assert_eq!(obs.len(), 4);
+        let all = obs.iter().all(|o| f(&o["z"]) <= MATCH_SES);
+        let full = c["seeds_done"].as_u64() == Some(seeds);
+        assert_eq!(c["all_match"].as_bool(), Some(all && full), "{c}");
+    }
+    // the reference against itself: z = 0
+    for o in cs[0]["observables"].as_array().unwrap() {
+        assert_eq!(f(&o["z"]), 0.0, "{o}");
+    }
+}
