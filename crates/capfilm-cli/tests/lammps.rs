@@ -214,18 +214,26 @@ fn lammps_forces_match_capfilm() {
 }
 
 /// The floor's force loop computes the scheme's conservative accelerations
-/// (same pairs, same laws; it sums in the same pair order, so only the
-/// rounding of the running sums may differ: 1e-12 of the largest |a|).
+/// on the default scene (line-of-sight screening: the weight of every
+/// capillary pair from its occluder list) and on the Gabriel scene (same
+/// pairs, same laws; it sums in the same pair order, so only the rounding
+/// of the running sums and of L and the unit vector may differ: 1e-12 of
+/// the largest |a|).
 #[test]
 fn floor_forces_are_the_schemes_conservative_forces() {
+    for sets in [vec![], vec!["capillary.screening=\"gabriel\"".to_string()]] {
+        floor_matches_scheme(&sets);
+    }
+}
+
+fn floor_matches_scheme(sets: &[String]) {
     use capfilm::solvers::OdeSystem;
-    // the floor's loops carry no line-of-sight weight (issue 16's floor was
-    // defined on the Gabriel scene): compare on that rule
-    let gabriel = ["capillary.screening=\"gabriel\"".to_string()];
-    let (r, y) = capfilm::init::clustered::clustered_state(2000, 1, &gabriel).unwrap();
+    let (r, y) = capfilm::init::clustered::clustered_state(2000, 1, sets).unwrap();
     let mut sim = capfilm::simulation::Simulation::with_state(&r, 0.0, y).unwrap();
     sim.rebuild().unwrap();
     let mut f = capfilm_studies::performance::floor::Floor::from_sim(&sim).unwrap();
+    // the default scene's capillary pairs carry occluders, the Gabriel scene's none
+    assert_eq!(f.los_pairs > 0, sets.is_empty(), "{sets:?}");
     f.forces();
     let n = sim.n();
     let x = sim.y()[..2 * n].to_vec();
@@ -238,7 +246,7 @@ fn floor_forces_are_the_schemes_conservative_forces() {
             let d = (fa[i][c] - a[2 * i + c]).abs();
             assert!(
                 d <= 1e-12 * scale,
-                "particle {i}.{c}: floor {} vs scheme {}",
+                "{sets:?} particle {i}.{c}: floor {} vs scheme {}",
                 fa[i][c],
                 a[2 * i + c]
             );

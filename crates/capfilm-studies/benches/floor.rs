@@ -1,8 +1,10 @@
 //! The named per-step floor of the paper's scheme at N = 2000 (issue 16,
-//! part 3): three plain loops over prepared arrays on the paper scene's own
-//! pairs (clustered configuration, `performance::floor`) — the conservative
-//! force pass, the pairwise damping split, 2N normal variates with the
-//! kick–drift update — each alone and together, next to one step of the
+//! part 3; docs/DESIGN.md §16): plain loops over prepared arrays on the
+//! paper scene's own pairs (clustered configuration, default screening
+//! `"line-of-sight"`, `performance::floor`) — the conservative force pass
+//! with the line-of-sight weight over each capillary pair's occluder list,
+//! the pairwise damping split, 2N normal variates with the kick–drift
+//! update — each alone and together, next to one step of the
 //! scheme itself (`verlet_step`, as in `benches/steps.rs`) on the same
 //! configuration. `capfilm study performance --lammps` times the same loops
 //! in its own run and prints "paper step / floor".
@@ -17,8 +19,8 @@ fn floor(c: &mut Criterion) {
     g.throughput(Throughput::Elements(n as u64));
     let mut f = Floor::paper(n, &[]).expect("floor arrays");
     eprintln!(
-        "floor N = {n}: {} pairs ({} capillary, {} short-range)",
-        f.pairs, f.capillary_pairs, f.short_pairs
+        "floor N = {n}: {} pairs ({} capillary, {} short-range); {} capillary pairs with {} occluder candidates",
+        f.pairs, f.capillary_pairs, f.short_pairs, f.los_pairs, f.occluders
     );
     g.bench_with_input(BenchmarkId::new("forces", n), &n, |b, _| {
         b.iter(|| f.forces())

@@ -1,21 +1,26 @@
-//! The per-step floor of the paper's scheme: three plain loops over
-//! prepared arrays on the paper scene's own pairs, the least work one
-//! velocity-Verlet step with the pairwise damping split and Brownian kicks
-//! has to do (issue 16, part 3). `benches/floor.rs` is the named criterion
-//! benchmark; `capfilm study performance` (and `--lammps`) times the same
-//! loops in the same run as the scheme's step and prints "paper step /
-//! floor".
+//! The per-step floor of the paper's scheme: plain loops over prepared
+//! arrays on the paper scene's own pairs, the least work one velocity-Verlet
+//! step with the pairwise damping split, Brownian kicks and the default
+//! line-of-sight screening has to do (issue 16, part 3; docs/DESIGN.md §16).
+//! `benches/floor.rs` is the named criterion benchmark; `capfilm study
+//! performance` (and `--lammps`) times the same loops in the same run as the
+//! scheme's step and prints "paper step / floor".
 //!
 //! The configuration is the one the scaling part and the benches use: the
 //! paper scene at N particles in a partially aggregated configuration
 //! (`performance_config::clustered_state`, seed 1), with the pair list the
-//! code builds for it (screened Delaunay edges for the capillary force plus
-//! the short-range pairs within the skin). The arrays are copied out once
-//! (structure of arrays, per-pair constants precomputed); the loops are:
+//! code builds for it (Delaunay edges for the capillary force, screened by
+//! the scene's `capillary.screening` — by default `"line-of-sight"`, with
+//! each edge's candidate occluders — plus the short-range pairs within the
+//! skin). The arrays are copied out once (per-pair constants precomputed,
+//! the occluder lists concatenated); the loops are:
 //!
 //! 1. **forces**: the conservative pair forces over every pair of the list
-//!    — capillary 1/L on the Delaunay edges, the contact spring and vdW on
-//!    the short-range pairs — scattered into accelerations (F/m);
+//!    — capillary 1/L on the Delaunay edges times the line-of-sight weight
+//!    w_ij = Π_k (1 − b_k) over the pair's candidate occluders (one plain
+//!    inner loop per capillary pair, no early exit; w = 1 without
+//!    candidates or under another screening), the contact spring and vdW
+//!    on the short-range pairs — scattered into accelerations (F/m);
 //! 2. **damping split**: the geometry of the damped pairs (normal,
 //!    exp(−c τ/m_ij) − 1, one exponential per damped pair unless the rate
 //!    repeats the previous pair's, τ = Δt/2),
@@ -28,11 +33,17 @@
 //! The scheme draws 2N variates per step (one per velocity component), so
 //! the floor draws 2N; the issue's "4N" would be the count of a scheme with
 //! separate position and velocity increments, which this one is not.
+//!
+//! What the floor leaves out is bookkeeping the physics does not need at
+//! every step: building the occluder lists (once per triangulation, like
+//! the pair list itself), the neighbour-rebuild check and the rebuilds,
+//! state copies.
 
 use capfilm::error::{Error, Result};
 use capfilm::forces::brownian::{Brownian, K_B};
 use capfilm::forces::{Pair, PairLaw};
 use capfilm::init::clustered::clustered_state;
+use capfilm::neighbors::line_of_sight::blocked;
 use capfilm::neighbors::pairlist::{CAPILLARY, SHORT};
 use capfilm::simulation::Simulation;
 use capfilm::system::round_even;
@@ -56,6 +67,10 @@ struct FPair {
     rsum: f64,
     /// A R_ij / 6.
     vdw: f64,
+    /// The pair's candidate occluders `occ[o0..o1]` (line-of-sight screening;
+    /// empty otherwise).
+    o0: u32,
+    o1: u32,
 }
 
 /// One damped-pair candidate (a short-range pair): constants of the split.
@@ -101,6 +116,13 @@ pub struct Floor {
     kick: Vec<f64>,
     drag: Vec<f64>,
     pl: Vec<FPair>,
+    /// Candidate occluders of the capillary pairs, concatenated (`FPair::o0..o1`).
+    occ: Vec<u32>,
+    /// Contact-line radii Q_k (the occluder radii and band half-widths).
+    q: Vec<f64>,
+    /// Capillary pairs with at least one candidate occluder, and candidates in all.
+    pub los_pairs: usize,
+    pub occluders: usize,
     spring: f64,
     vdw_min: f64,
     vdw_cut: f64,
@@ -121,6 +143,9 @@ pub struct FloorTiming {
     pub capillary_pairs: usize,
     pub short_pairs: usize,
     pub damped_pairs: usize,
+    /// Capillary pairs with candidate occluders, and the candidates in all.
+    pub los_pairs: usize,
+    pub occluders: usize,
     pub iterations: usize,
     pub forces_us: f64,
     pub damping_us: f64,
@@ -158,14 +183,28 @@ impl Floor {
         let amp = Brownian::inertial(kt, &p.zeta, &p.mass).amplitude;
         let sqrt_dt = dt.sqrt();
         let pl = &sys.pairs;
-        let pairs = pl
+        // line-of-sight screening: each capillary pair's occluder list, as
+        // the scheme's force loop reads it (`ForceField::los`)
+        let los = match (&pl.occluders, &ff.capillary) {
+            (Some(o), Some(c)) => Some((o, c.charge.clone())),
+            _ => None,
+        };
+        let mut occ = Vec::new();
+        let pairs: Vec<FPair> = pl
             .pairs
             .iter()
             .zip(&pl.flags)
-            .map(|(&[i, j], &flags)| {
+            .enumerate()
+            .map(|(k, (&[i, j], &flags))| {
                 let (iu, ju) = (i as usize, j as usize);
                 let (ri, rj) = (p.radius[iu], p.radius[ju]);
+                let o0 = occ.len() as u32;
+                if let (Some((o, _)), true) = (&los, flags & CAPILLARY != 0) {
+                    occ.extend_from_slice(o.of(k));
+                }
                 FPair {
+                    o0,
+                    o1: occ.len() as u32,
                     i,
                     j,
                     cap: match &ff.capillary {
@@ -217,6 +256,10 @@ impl Floor {
                 })
                 .collect(),
             a: vec![[0.0; 2]; n],
+            los_pairs: pairs.iter().filter(|f| f.o1 > f.o0).count(),
+            occluders: occ.len(),
+            occ,
+            q: los.map(|(_, q)| q).unwrap_or_default(),
             pl: pairs,
             spring: ff.contact.map_or(0.0, |c| c.spring),
             vdw_min: ff.vdw.map_or(0.0, |w| w.min_gap),
@@ -233,11 +276,12 @@ impl Floor {
         })
     }
 
-    /// Loop 1: conservative pair forces into accelerations.
+    /// Loop 1: conservative pair forces into accelerations, the capillary
+    /// term times the line-of-sight weight of the pair's occluder list.
     pub fn forces(&mut self) {
         let (side, inv, per) = (self.side, self.inv_side, self.periodic);
         let (spring, vdw_min, vdw_cut) = (self.spring, self.vdw_min, self.vdw_cut);
-        let (x, a) = (&self.x, &mut self.a);
+        let (x, a, q, occ) = (&self.x, &mut self.a, &self.q, &self.occ);
         a.iter_mut().for_each(|f| *f = [0.0; 2]);
         for p in &self.pl {
             let (i, j) = (p.i as usize, p.j as usize);
@@ -245,7 +289,22 @@ impl Floor {
             let l2 = r[0] * r[0] + r[1] * r[1];
             let inv_l = 1.0 / l2.sqrt();
             let l = l2 * inv_l;
-            let mut s = p.cap * inv_l;
+            let mut w = 1.0;
+            if p.o1 > p.o0 {
+                // the weight w_ij = Π_k (1 − b_k) over the candidates
+                // (docs/DESIGN.md §14), the pair's unit vector t = r/L
+                let t = [r[0] * inv_l, r[1] * inv_l];
+                let (qi, qj) = (q[i], q[j]);
+                let h = qi.min(qj);
+                for &o in &occ[p.o0 as usize..p.o1 as usize] {
+                    let o = o as usize;
+                    let d = delta(side, inv, per, x[i], x[o]);
+                    let al = d[0] * t[0] + d[1] * t[1];
+                    let c = d[0] * t[1] - d[1] * t[0];
+                    w *= 1.0 - blocked(al, c, q[o], h, qi, qj, l);
+                }
+            }
+            let mut s = w * p.cap * inv_l;
             let gap = l - p.rsum;
             if gap < 0.0 {
                 s += spring * gap;
@@ -398,6 +457,8 @@ impl Floor {
             capillary_pairs: self.capillary_pairs,
             short_pairs: self.short_pairs,
             damped_pairs: self.damped.len(),
+            los_pairs: self.los_pairs,
+            occluders: self.occluders,
             iterations: iters,
             forces_us: f,
             damping_us: d,
