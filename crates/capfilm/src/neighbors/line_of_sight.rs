@@ -145,6 +145,11 @@ impl Occluders {
                 fill[*c] += 1;
             }
         }
+        // squared-distance bounds of the reach test (`within_reach`)
+        let (lo2, hi2) = (
+            reach * reach * (1.0 - 1e-12),
+            reach * reach * (1.0 + 1e-12),
+        );
         let mut cand: Vec<u32> = Vec::new();
         for (k, &[i, j]) in pairs.iter().enumerate() {
             if is_cap(k) {
@@ -172,28 +177,29 @@ impl Occluders {
                         }
                     };
                     let ((a0, a1), (b0, b1)) = (bound(range(0), dims[0]), bound(range(1), dims[1]));
+                    // the reach test first, then sort the (fewer) kept ones;
+                    // the visited cells are distinct, so every particle is
+                    // met once (the dedup only guards that)
                     for b in b0..=b1 {
                         let bb = b.rem_euclid(dims[1]);
                         for a in a0..=a1 {
                             let aa = a.rem_euclid(dims[0]);
                             let c = (bb * dims[0] + aa) as usize;
-                            cand.extend_from_slice(
-                                &ids[cstart[c] as usize..cstart[c + 1] as usize],
-                            );
+                            for &o in &ids[cstart[c] as usize..cstart[c + 1] as usize] {
+                                if o == i || o == j {
+                                    continue;
+                                }
+                                let p = bbox.delta(pi, x[o as usize]);
+                                if within_reach(p, d, l, reach, lo2, hi2) {
+                                    cand.push(o);
+                                }
+                            }
                         }
                     }
                     cand.sort_unstable();
                     cand.dedup();
                 }
-                for &o in &cand {
-                    if o == i || o == j {
-                        continue;
-                    }
-                    let p = bbox.delta(pi, x[o as usize]);
-                    if segment_distance(p, d, l) <= reach {
-                        occ.push(o);
-                    }
-                }
+                occ.extend_from_slice(&cand);
             }
             start.push(occ.len() as u32);
         }
@@ -228,6 +234,26 @@ fn segment_distance(p: [f64; 2], d: [f64; 2], l: f64) -> f64 {
     }
     let t = ((p[0] * d[0] + p[1] * d[1]) / (l * l)).clamp(0.0, 1.0);
     (p[0] - t * d[0]).hypot(p[1] - t * d[1])
+}
+
+/// `segment_distance(p, d, l) <= reach`, decided on the squared distance
+/// where it is clear by a margin (`lo2`, `hi2`: reach² × (1 ∓ 1e-12); the
+/// squared sum and `hypot` differ by a few ulp), else by `segment_distance`
+/// itself: the same answer, without a `hypot` per candidate.
+#[inline(always)]
+fn within_reach(p: [f64; 2], d: [f64; 2], l: f64, reach: f64, lo2: f64, hi2: f64) -> bool {
+    if l != 0.0 {
+        let t = ((p[0] * d[0] + p[1] * d[1]) / (l * l)).clamp(0.0, 1.0);
+        let e = [p[0] - t * d[0], p[1] - t * d[1]];
+        let s2 = e[0] * e[0] + e[1] * e[1];
+        if s2 < lo2 {
+            return true;
+        }
+        if s2 > hi2 {
+            return false;
+        }
+    }
+    segment_distance(p, d, l) <= reach
 }
 
 #[inline(always)]
