@@ -19,6 +19,14 @@
 //! then the pairs (i, j) (added) — starting from 0.0, with drag added last.
 //! (Test `serial_and_parallel_paths_are_bit_identical`.)
 //!
+//! Under line-of-sight screening the weight w_ij of each capillary pair
+//! (`neighbors/line_of_sight.rs`) is the costly part of a pair. In the
+//! serial fused pass it is computed pair by pair in the loop, or — at or
+//! above [`LOS_PAR_MIN_OCCLUDERS`] candidates with more than one thread —
+//! by a parallel pass over the pairs first, which the fused pass then reads:
+//! the same function of the same positions, so the forces are the same bit
+//! for bit. (Test `parallel_weight_pass_is_bit_identical`.)
+//!
 //! The force law's switches (which forces are on, Bessel or 1/L) are
 //! flattened into a [`Law`] of loop-invariant [`PairLaw`]s (the form a
 //! const generic), each pair's force is the sum of their
@@ -133,9 +141,27 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
     [s * n[0], s * n[1]]
 }
 
-/// Line-of-sight screening in the force loop: the candidate occluders of
-/// each pair and the contact-line radii Q_k.
-type Los<'a> = Option<(&'a Occluders, &'a [f64])>;
+/// At or above this many line-of-sight occluder candidates, with more than
+/// one rayon thread, the serial fused pass takes its weights w_ij from a
+/// parallel pass over the pairs that runs first ([`LOS_PAR_MIN_LEN`] pairs a
+/// task). Each weight is the same function of the same positions either way,
+/// so the forces are bit-identical for any thread count. The paper scene at
+/// N = 2000 has ≈ 31000 candidates (the weight pass is most of its force
+/// evaluation, docs/DESIGN.md §16).
+pub const LOS_PAR_MIN_OCCLUDERS: usize = 8192;
+
+/// Pairs per rayon task of the parallel weight pass.
+pub const LOS_PAR_MIN_LEN: usize = 512;
+
+/// Line-of-sight screening in the force loop: off, the candidate occluders
+/// of each pair with the contact-line radii Q_k, or the weights computed
+/// already (`w[k][0]` for pair k, the scratch buffer of [`ForceField::eval`]).
+#[derive(Clone, Copy)]
+enum Los<'a> {
+    Off,
+    Lists(&'a Occluders, &'a [f64]),
+    Given(&'a [[f64; 2]]),
+}
 
 /// The line-of-sight weight of pair `k` = (i, j) (1.0 without it).
 #[inline(always)]
@@ -151,11 +177,33 @@ fn los_weight<const PER: bool>(
     x: &[[f64; 2]],
 ) -> f64 {
     match los {
-        Some((o, q)) if flags & CAPILLARY != 0 => {
+        Los::Lists(o, q) if flags & CAPILLARY != 0 => {
             line_of_sight::weight::<PER>(side, inv, i, j, o.of(k), x, q)
         }
+        Los::Given(w) if flags & CAPILLARY != 0 => w[k][0],
         _ => 1.0,
     }
+}
+
+/// The line-of-sight weight of every pair into `w[k][0]` (1.0 for pairs
+/// without the capillary flag), in parallel.
+fn weights<const PER: bool>(
+    bbox: &SimBox,
+    pl: &PairList,
+    o: &Occluders,
+    q: &[f64],
+    x: &[[f64; 2]],
+    w: &mut [[f64; 2]],
+) {
+    let (side, inv) = (bbox.side, 1.0 / bbox.side);
+    w.par_iter_mut()
+        .enumerate()
+        .with_min_len(LOS_PAR_MIN_LEN)
+        .for_each(|(k, s)| {
+            let [i, j] = pl.pairs[k];
+            let los = Los::Lists(o, q);
+            s[0] = los_weight::<PER>(los, side, inv, k, pl.flags[k], i as usize, j as usize, x);
+        });
 }
 
 /// The serial fused pass (see the module doc), monomorphised.
@@ -254,8 +302,8 @@ impl ForceField {
     /// list carries occluders and the capillary force is on).
     fn los<'a>(&'a self, pl: &'a PairList) -> Los<'a> {
         match (&pl.occluders, &self.capillary) {
-            (Some(o), Some(c)) => Some((o, &c.charge)),
-            _ => None,
+            (Some(o), Some(c)) => Los::Lists(o, &c.charge),
+            _ => Los::Off,
         }
     }
 
@@ -278,7 +326,19 @@ impl ForceField {
         if pl.pairs.len() >= PAR_MIN_PAIRS {
             self.eval_two_pass(p, bbox, pl, consts, x, v, out, buf, true);
         } else {
-            self.eval_fused(p, bbox, pl, consts, x, v, out);
+            let mut los = self.los(pl);
+            if let Los::Lists(o, q) = los {
+                if o.total() >= LOS_PAR_MIN_OCCLUDERS && rayon::current_num_threads() > 1 {
+                    buf.resize(pl.pairs.len(), [0.0; 2]);
+                    if bbox.is_periodic() {
+                        weights::<true>(bbox, pl, o, q, x, buf);
+                    } else {
+                        weights::<false>(bbox, pl, o, q, x, buf);
+                    }
+                    los = Los::Given(buf);
+                }
+            }
+            self.fused_with(p, bbox, pl, consts, x, v, out, los);
         }
         self.add_far_field(bbox, x, out);
     }
@@ -305,6 +365,22 @@ impl ForceField {
         v: Option<&[[f64; 2]]>,
         out: &mut [[f64; 2]],
     ) {
+        self.fused_with(p, bbox, pl, consts, x, v, out, self.los(pl));
+    }
+
+    /// [`Self::eval_fused`] with the line-of-sight data `los`.
+    #[allow(clippy::too_many_arguments)]
+    fn fused_with(
+        &self,
+        p: &Particles,
+        bbox: &SimBox,
+        pl: &PairList,
+        consts: &[PairConst],
+        x: &[[f64; 2]],
+        v: Option<&[[f64; 2]]>,
+        out: &mut [[f64; 2]],
+        los: Los,
+    ) {
         let vs = v.unwrap_or(&[]);
         dispatch!(
             fused,
@@ -318,7 +394,7 @@ impl ForceField {
             x,
             vs,
             out,
-            self.los(pl)
+            los
         );
         if let (true, Some(v)) = (self.drag, v) {
             for ((f, &z), vi) in out.iter_mut().zip(&p.zeta).zip(v) {

@@ -63,3 +63,54 @@ fn serial_and_parallel_paths_are_bit_identical() {
         assert!(a.iter().any(|f| f[0] != 0.0));
     }
 }
+
+/// `eval` with the line-of-sight weights from the parallel weight pass (two
+/// threads, above `LOS_PAR_MIN_OCCLUDERS`) gives the serial fused pass's
+/// forces bit for bit, and so does one thread.
+#[test]
+fn parallel_weight_pass_is_bit_identical() {
+    let (r, y) = clustered_state(2000, 1, &[]).unwrap();
+    let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y).unwrap();
+    sim.rebuild().unwrap();
+    let n = r.n;
+    let sys = sim.system();
+    let total = sys.pairs.occluders.as_ref().map_or(0, |o| o.total());
+    assert!(total >= super::kernel::LOS_PAR_MIN_OCCLUDERS, "{total}");
+    let x = crate::system::as_points(&sim.y()[..2 * n]);
+    let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
+    let f = &sys.forces;
+    let mut serial = vec![[0.0; 2]; n];
+    f.eval_fused(
+        &sys.particles,
+        &sys.bbox,
+        &sys.pairs,
+        &consts,
+        x,
+        None,
+        &mut serial,
+    );
+    let bits = |f: &[[f64; 2]]| -> Vec<u64> { f.iter().flatten().map(|v| v.to_bits()).collect() };
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut out = vec![[1.0; 2]; n];
+        let mut buf = Vec::new();
+        pool.install(|| {
+            f.eval(
+                &sys.particles,
+                &sys.bbox,
+                &sys.pairs,
+                &consts,
+                x,
+                None,
+                &mut out,
+                &mut buf,
+            )
+        });
+        assert_eq!(bits(&serial), bits(&out), "{threads} threads");
+        // with two threads the weights came from the parallel pass
+        assert_eq!(buf.len() == sys.pairs.len(), threads > 1);
+    }
+}
