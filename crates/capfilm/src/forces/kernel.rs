@@ -6,7 +6,7 @@
 //! ## Force evaluation: one fused pass, or two passes in parallel
 //!
 //! Each pair contributes F_i = s n, F_j = −s n. Below [`PAR_MIN_PAIRS`]
-//! pairs one serial pass computes s n and adds it to both particles at once
+//! pairs (at any size with one thread) one serial pass computes s n and adds it to both particles at once
 //! (scatter), keeping the running sum of the pair list's current first
 //! particle in registers. At or above it, a parallel pass writes s n of
 //! every pair into a buffer and a parallel pass over particles gathers the
@@ -47,7 +47,9 @@ use rayon::prelude::*;
 /// machine (criterion, one run, load ≈ 7, clustered paper scene): serial
 /// fused / parallel two-pass = 51 / 87 µs at N = 2000, 230 / 416 µs at 8000,
 /// 2.0 / 2.6 ms at 32000, 12.8 / 13.5 ms at 128000 (`benches/forces.rs`), so
-/// the parallel path only starts beyond N ≈ 55000.
+/// the parallel path only starts beyond N ≈ 55000. With one rayon thread
+/// the serial fused pass is used at any size (the two-pass evaluation only
+/// adds the buffer's memory traffic there).
 pub const PAR_MIN_PAIRS: usize = 131_072;
 
 /// The force law's loop-invariant switches and laws (small `Copy` values,
@@ -323,12 +325,13 @@ impl ForceField {
         out: &mut [[f64; 2]],
         buf: &mut Vec<[f64; 2]>,
     ) {
-        if pl.pairs.len() >= PAR_MIN_PAIRS {
+        let threads = rayon::current_num_threads();
+        if pl.pairs.len() >= PAR_MIN_PAIRS && threads > 1 {
             self.eval_two_pass(p, bbox, pl, consts, x, v, out, buf, true);
         } else {
             let mut los = self.los(pl);
             if let Los::Lists(o, q) = los {
-                if o.total() >= LOS_PAR_MIN_OCCLUDERS && rayon::current_num_threads() > 1 {
+                if o.total() >= LOS_PAR_MIN_OCCLUDERS && threads > 1 {
                     buf.resize(pl.pairs.len(), [0.0; 2]);
                     if bbox.is_periodic() {
                         weights::<true>(bbox, pl, o, q, x, buf);
