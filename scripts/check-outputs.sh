@@ -39,7 +39,9 @@ base, new = sys.argv[1], sys.argv[2]
 # time: those choices are exempt too (its methods.csv is compared on the rows both runs have).
 exempt_sub = ("wall", "per_step_us", "particle_steps_per_s", "time_split", "load", "vm_hwm",
               "fastest", "best_adaptive", "vs_lammps", "scaling_exponent", "peak_memory",
-              "lammps", "floor", "loop_s", "_us", "speedup", "cost_per_attempt", "pct_")
+              "lammps", "floor", "loop_s", "_us", "speedup", "cost_per_attempt", "pct_",
+              # performance.json: present when the wall-time scaling exponent exceeds N log N
+              "steeper")
 exempt_exact = {"setup_s", "us_per_step", "ns_per_particle_step", "forces_s", "rebuild_s",
                 "noise_s", "time_s", "timed_runs",
                 # work-precision.json: its --json keys chosen or measured by wall time
