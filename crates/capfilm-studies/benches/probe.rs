@@ -1,7 +1,8 @@
 //! Not a criterion benchmark: a fixed-work driver for instruction counts
 //! under `valgrind --tool=callgrind` (repeatable where wall times on a shared
 //! machine are not). `cargo bench --bench probe` runs a tiny default; set
-//! `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise`, `PROBE_N`
+//! `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise|scaling`, `PROBE_N`
+//! (`scaling`: `PROBE_NS`, comma-separated)
 //! and `PROBE_ITERS`, and run the built binary under callgrind, e.g.
 //!
 //! ```sh
@@ -22,6 +23,30 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(10);
+    if what == "scaling" {
+        // the performance study's scaling part (`scaling_point`: the
+        // clustered paper scene, PROBE_ITERS Verlet steps after the first,
+        // rebuilds included) at each N of PROBE_NS (comma-separated), and
+        // the log-log exponent of µs/step against N
+        let ns: Vec<usize> = std::env::var("PROBE_NS")
+            .unwrap_or_else(|_| "2000,8000,32000,128000".into())
+            .split(',')
+            .map(|s| s.trim().parse().expect("PROBE_NS: comma-separated counts"))
+            .collect();
+        let mut pts = Vec::new();
+        for &m in &ns {
+            let p =
+                capfilm_studies::performance::scaling::scaling_point(m, iters as u64, &[]).unwrap();
+            eprintln!(
+                "scaling N = {m}: {:.1} µs/step, {:.1} ns/particle-step ({} steps, {} pairs, {} triangulations)",
+                p.us_per_step, p.ns_per_particle_step, p.steps, p.pairs, p.triangulations
+            );
+            pts.push((m as f64, p.us_per_step));
+        }
+        let (e, _, _) = capfilm_studies::report::loglog_fit(&pts);
+        eprintln!("scaling exponent (µs/step ∝ N^e): {e:.3}");
+        return;
+    }
     if what == "ros" {
         // adaptive ROS34PW2 on the paper scene from t = 0: rebuilds against
         // Jacobian pattern changes

@@ -247,7 +247,10 @@ fn single<'a>(cs: &'a [Config], code: &str) -> Option<&'a Config> {
 
 /// The paper step (the scaling part's N = 2000 point: 300 Verlet steps on
 /// the clustered configuration, rebuilds included) against the floor on
-/// the same configuration, interleaved, medians.
+/// the same configuration, interleaved, medians. The floor's loops are
+/// serial; the paper step is timed on one thread (`ratio`, the named
+/// comparison) and on two (`ratio_2_threads`: the parallel line-of-sight
+/// weight pass, bit-identical results).
 #[derive(Clone, Debug, Serialize)]
 pub struct FloorCompare {
     pub floor: FloorTiming,
@@ -256,6 +259,9 @@ pub struct FloorCompare {
     pub paper_us_median: f64,
     pub floor_us_median: f64,
     pub ratio: f64,
+    pub paper_2_threads_us_per_step: Vec<f64>,
+    pub paper_2_threads_us_median: f64,
+    pub ratio_2_threads: f64,
 }
 
 /// Measure the floor against the paper step, `rounds` interleaved rounds.
@@ -265,20 +271,28 @@ pub fn floor_compare(sets: &[String], quick: bool) -> Result<FloorCompare> {
     } else {
         (FLOOR_N, 300, 2000, REPEATS)
     };
+    let pool = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::Solver(format!("rayon pool of {threads} threads: {e}")))
+    };
+    let (one, two) = (pool(1)?, pool(2)?);
     let mut floor = Floor::paper(n, sets)?;
     let mut ft = Vec::new();
     let mut pt = Vec::new();
+    let mut pt2 = Vec::new();
     let mut last = None;
     for _ in 0..rounds {
         let f = floor.time(iters, 3);
         ft.push(f.total_us);
         last = Some(f);
-        let p = scaling_point(n, steps, sets)?;
-        pt.push(p.us_per_step);
+        pt.push(one.install(|| scaling_point(n, steps, sets))?.us_per_step);
+        pt2.push(two.install(|| scaling_point(n, steps, sets))?.us_per_step);
     }
     let floor_t = last.unwrap_or_default();
-    let (mut a, mut b) = (ft.clone(), pt.clone());
-    let (fm, pm) = (median(&mut a), median(&mut b));
+    let (mut a, mut b, mut c) = (ft.clone(), pt.clone(), pt2.clone());
+    let (fm, pm, pm2) = (median(&mut a), median(&mut b), median(&mut c));
     Ok(FloorCompare {
         floor: floor_t,
         floor_total_us: ft,
@@ -286,6 +300,9 @@ pub fn floor_compare(sets: &[String], quick: bool) -> Result<FloorCompare> {
         paper_us_median: pm,
         floor_us_median: fm,
         ratio: pm / fm,
+        paper_2_threads_us_per_step: pt2,
+        paper_2_threads_us_median: pm2,
+        ratio_2_threads: pm2 / fm,
     })
 }
 
