@@ -146,7 +146,10 @@ impl Occluders {
             }
         }
         // squared-distance bounds of the reach test (`within_reach`)
-        let (lo2, hi2) = (reach * reach * (1.0 - 1e-12), reach * reach * (1.0 + 1e-12));
+        let (lo2, hi2) = (
+            reach * reach * (1.0 - 1e-12),
+            reach * reach * (1.0 + 1e-12),
+        );
         let mut cand: Vec<u32> = Vec::new();
         for (k, &[i, j]) in pairs.iter().enumerate() {
             if is_cap(k) {
@@ -173,46 +176,12 @@ impl Occluders {
                             (lo.max(0), hi.min(n - 1))
                         }
                     };
-                    let (rx, ry) = (range(0), range(1));
-                    let ((a0, a1), (b0, b1)) = (bound(rx, dims[0]), bound(ry, dims[1]));
-                    // Row by row, only the columns the segment's reach can
-                    // touch: the closest segment point of a centre in row b
-                    // has y within `reach` of the row, so its x lies in the
-                    // segment clipped to that y band, and the centre's x
-                    // within `reach` of it (widened by a margin against
-                    // rounding; the reach test below decides exactly, so the
-                    // lists are those of the whole box of cells). Only in
-                    // the segment's own frame, i.e. unless an axis was
-                    // widened to the whole periodic grid.
-                    let prune = !per || ((a0, a1) == rx && (b0, b1) == ry);
-                    let margin = 1e-6 * reach;
-                    let columns = |b: i64| -> (i64, i64) {
-                        if !prune {
-                            return (a0, a1);
-                        }
-                        let ylo = origin[1] + b as f64 * cell - reach - margin;
-                        let yhi = origin[1] + (b + 1) as f64 * cell + reach + margin;
-                        let (u0, u1) = if d[1] != 0.0 {
-                            let (ua, ub) = ((ylo - pi[1]) / d[1], (yhi - pi[1]) / d[1]);
-                            (ua.min(ub) - 1e-9, ua.max(ub) + 1e-9)
-                        } else {
-                            (0.0, 1.0)
-                        };
-                        let (u0, u1) = (u0.max(0.0), u1.min(1.0));
-                        if u0 > u1 || u0.is_nan() || u1.is_nan() {
-                            return (a0, a1);
-                        }
-                        let (xa, xb) = (pi[0] + u0 * d[0], pi[0] + u1 * d[0]);
-                        let lo = coord(xa.min(xb) - reach - margin, 0);
-                        let hi = coord(xa.max(xb) + reach + margin, 0);
-                        (lo.max(a0), hi.min(a1))
-                    };
+                    let ((a0, a1), (b0, b1)) = (bound(range(0), dims[0]), bound(range(1), dims[1]));
                     // the reach test first, then sort the (fewer) kept ones;
                     // the visited cells are distinct, so every particle is
                     // met once (the dedup only guards that)
                     for b in b0..=b1 {
                         let bb = b.rem_euclid(dims[1]);
-                        let (a0, a1) = columns(b);
                         for a in a0..=a1 {
                             let aa = a.rem_euclid(dims[0]);
                             let c = (bb * dims[0] + aa) as usize;
@@ -488,31 +457,23 @@ mod tests {
                 .map(|_| [20.0 * rng.random::<f64>(), 20.0 * rng.random::<f64>()])
                 .collect();
             let pairs: Vec<[u32; 2]> = (0..60).map(|k| [k, k + 100]).collect();
-            // cells of side ≥ reach: 15 a side at 1.3 (segments of up to 10
-            // cells), 50 at 0.4 (long segments, most cells of their box
-            // skipped by the row-by-row walk)
-            for reach in [1.3, 0.4] {
-                let occ = Occluders::build(&x, &bbox, &pairs, |k| k % 3 != 0, reach);
-                for (k, &[i, j]) in pairs.iter().enumerate() {
-                    let d = bbox.delta(x[i as usize], x[j as usize]);
-                    let l = d[0].hypot(d[1]);
-                    let expect: Vec<u32> = if k % 3 == 0 {
-                        Vec::new()
-                    } else {
-                        (0..300u32)
-                            .filter(|&o| o != i && o != j)
-                            .filter(|&o| {
-                                segment_distance(bbox.delta(x[i as usize], x[o as usize]), d, l)
-                                    <= reach
-                            })
-                            .collect()
-                    };
-                    assert_eq!(
-                        occ.of(k),
-                        &expect[..],
-                        "{boundary:?} reach {reach} pair {k}"
-                    );
-                }
+            let reach = 1.3;
+            let occ = Occluders::build(&x, &bbox, &pairs, |k| k % 3 != 0, reach);
+            for (k, &[i, j]) in pairs.iter().enumerate() {
+                let d = bbox.delta(x[i as usize], x[j as usize]);
+                let l = d[0].hypot(d[1]);
+                let expect: Vec<u32> = if k % 3 == 0 {
+                    Vec::new()
+                } else {
+                    (0..300u32)
+                        .filter(|&o| o != i && o != j)
+                        .filter(|&o| {
+                            segment_distance(bbox.delta(x[i as usize], x[o as usize]), d, l)
+                                <= reach
+                        })
+                        .collect()
+                };
+                assert_eq!(occ.of(k), &expect[..], "{boundary:?} pair {k}");
             }
         }
     }
