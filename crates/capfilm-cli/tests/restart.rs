@@ -257,8 +257,8 @@ fn damaged_checkpoints_are_refused_clearly() {
         ),
         (
             "version field",
-            swap(b"\"version\":1", b"\"version\":7"),
-            vec!["version 7", "reads 1"],
+            swap(b"\"version\":2", b"\"version\":7"),
+            vec!["version 7", "reads 2"],
         ),
         (
             "truncated",

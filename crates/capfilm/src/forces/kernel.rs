@@ -119,7 +119,8 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
     j: usize,
     x: &[[f64; 2]],
     v: &[[f64; 2]],
-    w: f64,
+    los: Los,
+    k: usize,
 ) -> [f64; 2] {
     let r = delta::<PER>(side, inv, x[i], x[j]);
     let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
@@ -128,6 +129,19 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
     }
     let inv_l = 1.0 / l;
     let n = [r[0] * inv_l, r[1] * inv_l];
+    // the line-of-sight weight along this L and n (1.0 without it)
+    let w = match los {
+        Los::Lists(o, q) if flags & CAPILLARY != 0 => {
+            let occ = o.of(k);
+            if occ.is_empty() {
+                1.0
+            } else {
+                line_of_sight::weight_along::<PER>(side, inv, i, j, n, l, occ, x, q)
+            }
+        }
+        Los::Given(w) if flags & CAPILLARY != 0 => w[k][0],
+        _ => 1.0,
+    };
     let vn = if VEL {
         (v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1]
     } else {
@@ -165,28 +179,6 @@ enum Los<'a> {
     Given(&'a [[f64; 2]]),
 }
 
-/// The line-of-sight weight of pair `k` = (i, j) (1.0 without it).
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn los_weight<const PER: bool>(
-    los: Los,
-    side: f64,
-    inv: f64,
-    k: usize,
-    flags: u8,
-    i: usize,
-    j: usize,
-    x: &[[f64; 2]],
-) -> f64 {
-    match los {
-        Los::Lists(o, q) if flags & CAPILLARY != 0 => {
-            line_of_sight::weight::<PER>(side, inv, i, j, o.of(k), x, q)
-        }
-        Los::Given(w) if flags & CAPILLARY != 0 => w[k][0],
-        _ => 1.0,
-    }
-}
-
 /// The line-of-sight weight of every pair into `w[k][0]` (1.0 for pairs
 /// without the capillary flag), in parallel.
 fn weights<const PER: bool>(
@@ -203,8 +195,11 @@ fn weights<const PER: bool>(
         .with_min_len(LOS_PAR_MIN_LEN)
         .for_each(|(k, s)| {
             let [i, j] = pl.pairs[k];
-            let los = Los::Lists(o, q);
-            s[0] = los_weight::<PER>(los, side, inv, k, pl.flags[k], i as usize, j as usize, x);
+            s[0] = if pl.flags[k] & CAPILLARY != 0 {
+                line_of_sight::weight::<PER>(side, inv, i as usize, j as usize, o.of(k), x, q)
+            } else {
+                1.0
+            };
         });
 }
 
@@ -235,8 +230,7 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
             cur = i;
             acc = out[i];
         }
-        let w = los_weight::<PER>(los, side, inv, k, flags, i, j, x);
-        let f = pair_vector::<PER, BES, VEL>(law, side, inv, c, flags, i, j, x, v, w);
+        let f = pair_vector::<PER, BES, VEL>(law, side, inv, c, flags, i, j, x, v, los, k);
         acc[0] += f[0];
         acc[1] += f[1];
         out[j][0] -= f[0];
@@ -265,8 +259,7 @@ fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
     let pair = |k: usize, slot: &mut [f64; 2]| {
         let [i, j] = pl.pairs[k];
         let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
-        let w = los_weight::<PER>(los, side, inv, k, flags, i, j, x);
-        *slot = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, w);
+        *slot = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k);
     };
     if parallel {
         buf.par_iter_mut()

@@ -146,10 +146,7 @@ impl Occluders {
             }
         }
         // squared-distance bounds of the reach test (`within_reach`)
-        let (lo2, hi2) = (
-            reach * reach * (1.0 - 1e-12),
-            reach * reach * (1.0 + 1e-12),
-        );
+        let (lo2, hi2) = (reach * reach * (1.0 - 1e-12), reach * reach * (1.0 + 1e-12));
         let mut cand: Vec<u32> = Vec::new();
         for (k, &[i, j]) in pairs.iter().enumerate() {
             if is_cap(k) {
@@ -282,7 +279,8 @@ pub fn blocked(a: f64, c: f64, rho: f64, h: f64, qi: f64, qj: f64, l: f64) -> f6
 
 /// w_ij of the pair (i, j) with candidate occluders `occ` at positions `x`
 /// (module doc), `q` the contact-line radii Q_k. `PER`: periodic box of
-/// side `side` (`inv` = 1/side), minimum images as `SimBox::delta`.
+/// side `side` (`inv` = 1/side), minimum images as `SimBox::delta`. L and
+/// the unit vector as the force kernel computes them (`weight_along`).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn weight<const PER: bool>(
@@ -298,11 +296,30 @@ pub fn weight<const PER: bool>(
         return 1.0;
     }
     let d = delta::<PER>(side, inv, x[i], x[j]);
-    let l = d[0].hypot(d[1]);
+    let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
     if l == 0.0 {
         return 1.0;
     }
-    let t = [d[0] / l, d[1] / l];
+    let inv_l = 1.0 / l;
+    weight_along::<PER>(side, inv, i, j, [d[0] * inv_l, d[1] * inv_l], l, occ, x, q)
+}
+
+/// [`weight`] of the pair (i, j) at distance `l` along the unit vector `t`
+/// from i to j (the force kernel's L and n, so that the pair's geometry is
+/// computed once per pair).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn weight_along<const PER: bool>(
+    side: f64,
+    inv: f64,
+    i: usize,
+    j: usize,
+    t: [f64; 2],
+    l: f64,
+    occ: &[u32],
+    x: &[[f64; 2]],
+    q: &[f64],
+) -> f64 {
     let (qi, qj) = (q[i], q[j]);
     let h = qi.min(qj);
     let mut w = 1.0;

@@ -17,8 +17,11 @@ use std::path::Path;
 
 const MAGIC: &[u8] = b"CAPFILM-CHECKPOINT 1\n";
 
-/// Current checkpoint format version.
-pub const VERSION: u32 = 1;
+/// Current checkpoint format version. 2: the line-of-sight weight takes L
+/// and the unit vector from the force kernel (sqrt and 1/L instead of hypot
+/// and a division), so a version-1 run resumed by this build would not
+/// continue bit for bit.
+pub const VERSION: u32 = 2;
 
 /// Step-size statistics kept over a run (log-spaced histogram for the median).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
