@@ -307,7 +307,7 @@ pub fn weight<const PER: bool>(
 /// [`weight`] of the pair (i, j) at distance `l` along the unit vector `t`
 /// from i to j (the force kernel's L and n, so that the pair's geometry is
 /// computed once per pair).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn weight_along<const PER: bool>(
     side: f64,
