@@ -328,12 +328,9 @@ pub fn weight_along<const PER: bool>(
         let p = delta::<PER>(side, inv, x[i], x[o]);
         let a = p[0] * t[0] + p[1] * t[1];
         let c = p[0] * t[1] - p[1] * t[0];
+        // the factors are in [0, 1]: once 0 the product stays exactly 0
+        // (finite states), so no test per candidate for an early stop
         w *= 1.0 - blocked(a, c, q[o], h, qi, qj, l);
-        // fully blocked: the product stays exactly 0 (the factors are
-        // finite and in [0, 1]), so stop
-        if w == 0.0 {
-            break;
-        }
     }
     w
 }
