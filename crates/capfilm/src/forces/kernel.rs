@@ -163,7 +163,10 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
 /// task). Each weight is the same function of the same positions either way,
 /// so the forces are bit-identical for any thread count. The paper scene at
 /// N = 2000 has ≈ 31000 candidates (the weight pass is most of its force
-/// evaluation, docs/DESIGN.md §16).
+/// evaluation, docs/DESIGN.md §16). Not tuned: on the shared 2-core machine
+/// (load 3–5 from other jobs) two threads were slower than one at every N
+/// measured, the second core being busy; the gain on a free machine is not
+/// measured yet (`RAYON_NUM_THREADS=1` keeps the serial path).
 pub const LOS_PAR_MIN_OCCLUDERS: usize = 8192;
 
 /// Pairs per rayon task of the parallel weight pass.
