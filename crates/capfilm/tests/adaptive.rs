@@ -38,7 +38,7 @@ fn adaptive_methods_reach_the_analytic_contact_time() {
 }
 
 /// Case A again with the options of the Rosenbrock engine that the step
-/// diagnosis measures (docs/DESIGN.md §16): the short-range W-matrix (here
+/// diagnosis measures (docs/DESIGN.md §17): the short-range W-matrix (here
 /// the pair is a capillary pair until it is close, so W is the mass matrix
 /// alone: the W-method keeps its order with any matrix) and the filtered
 /// error estimate. Both land within 10·rtol of the contact time.

@@ -21,7 +21,7 @@ impl ParticleSystem {
         // `neighbors = "cutoff" | "all"`: the pairs flagged JACOBIAN_SKIP
         // are left out of the pattern (docs/DESIGN.md §15); with
         // `solver.jacobian = "short-range"` also every pair that is not a
-        // short-range pair (§16)
+        // short-range pair (§17)
         let short_only = self.jacobian_short_range_only;
         self.jac_kept = (short_only || self.pairs.has_jacobian_skips()).then(|| {
             (0..self.pairs.len() as u32)

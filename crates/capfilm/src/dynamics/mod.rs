@@ -71,7 +71,7 @@ pub struct ParticleSystem {
     /// (`OdeSystem::prepare_subset`) and the pair pattern they belong to.
     subset: Option<(u64, Vec<u32>, Vec<u32>)>,
     /// Leave the pairs that are not short-range pairs out of the Jacobian
-    /// (`solver.jacobian = "short-range"`, docs/DESIGN.md §16).
+    /// (`solver.jacobian = "short-range"`, docs/DESIGN.md §17).
     pub jacobian_short_range_only: bool,
     /// The damping-split constants lag behind `pairs`.
     damp_stale: bool,

@@ -6,7 +6,7 @@
 //! ## Force evaluation: one fused pass, or two passes in parallel
 //!
 //! Each pair contributes F_i = s n, F_j = −s n. Below [`PAR_MIN_PAIRS`]
-//! pairs one serial pass computes s n and adds it to both particles at once
+//! pairs (at any size with one thread) one serial pass computes s n and adds it to both particles at once
 //! (scatter), keeping the running sum of the pair list's current first
 //! particle in registers. At or above it, a parallel pass writes s n of
 //! every pair into a buffer and a parallel pass over particles gathers the
@@ -18,6 +18,14 @@
 //! in both — first the pairs (m, i), m < i, where i is second (subtracted),
 //! then the pairs (i, j) (added) — starting from 0.0, with drag added last.
 //! (Test `serial_and_parallel_paths_are_bit_identical`.)
+//!
+//! Under line-of-sight screening the weight w_ij of each capillary pair
+//! (`neighbors/line_of_sight.rs`) is the costly part of a pair. In the
+//! serial fused pass it is computed pair by pair in the loop, or — at or
+//! above [`LOS_PAR_MIN_OCCLUDERS`] candidates with more than one thread —
+//! by a parallel pass over the pairs first, which the fused pass then reads:
+//! the same function of the same positions, so the forces are the same bit
+//! for bit. (Test `parallel_weight_pass_is_bit_identical`.)
 //!
 //! The force law's switches (which forces are on, Bessel or 1/L) are
 //! flattened into a [`Law`] of loop-invariant [`PairLaw`]s (the form a
@@ -39,7 +47,9 @@ use rayon::prelude::*;
 /// machine (criterion, one run, load ≈ 7, clustered paper scene): serial
 /// fused / parallel two-pass = 51 / 87 µs at N = 2000, 230 / 416 µs at 8000,
 /// 2.0 / 2.6 ms at 32000, 12.8 / 13.5 ms at 128000 (`benches/forces.rs`), so
-/// the parallel path only starts beyond N ≈ 55000.
+/// the parallel path only starts beyond N ≈ 55000. With one rayon thread
+/// the serial fused pass is used at any size (the two-pass evaluation only
+/// adds the buffer's memory traffic there).
 pub const PAR_MIN_PAIRS: usize = 131_072;
 
 /// The force law's loop-invariant switches and laws (small `Copy` values,
@@ -109,7 +119,8 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
     j: usize,
     x: &[[f64; 2]],
     v: &[[f64; 2]],
-    w: f64,
+    los: Los,
+    k: usize,
 ) -> [f64; 2] {
     let r = delta::<PER>(side, inv, x[i], x[j]);
     let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
@@ -118,6 +129,19 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
     }
     let inv_l = 1.0 / l;
     let n = [r[0] * inv_l, r[1] * inv_l];
+    // the line-of-sight weight along this L and n (1.0 without it)
+    let w = match los {
+        Los::Lists(o, q) if flags & CAPILLARY != 0 => {
+            let occ = o.of(k);
+            if occ.is_empty() {
+                1.0
+            } else {
+                line_of_sight::weight_along::<PER>(side, inv, i, j, n, l, occ, x, q)
+            }
+        }
+        Los::Given(w) if flags & CAPILLARY != 0 => w[k][0],
+        _ => 1.0,
+    };
     let vn = if VEL {
         (v[j][0] - v[i][0]) * n[0] + (v[j][1] - v[i][1]) * n[1]
     } else {
@@ -133,29 +157,53 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
     [s * n[0], s * n[1]]
 }
 
-/// Line-of-sight screening in the force loop: the candidate occluders of
-/// each pair and the contact-line radii Q_k.
-type Los<'a> = Option<(&'a Occluders, &'a [f64])>;
+/// At or above this many line-of-sight occluder candidates, with more than
+/// one rayon thread, the serial fused pass takes its weights w_ij from a
+/// parallel pass over the pairs that runs first ([`LOS_PAR_MIN_LEN`] pairs a
+/// task). Each weight is the same function of the same positions either way,
+/// so the forces are bit-identical for any thread count. The paper scene at
+/// N = 2000 has ≈ 31000 candidates (the weight pass is most of its force
+/// evaluation, docs/DESIGN.md §16). Not tuned: on the shared 2-core machine
+/// (load 3–5 from other jobs) two threads were slower than one at every N
+/// measured, the second core being busy; the gain on a free machine is not
+/// measured yet (`RAYON_NUM_THREADS=1` keeps the serial path).
+pub const LOS_PAR_MIN_OCCLUDERS: usize = 8192;
 
-/// The line-of-sight weight of pair `k` = (i, j) (1.0 without it).
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn los_weight<const PER: bool>(
-    los: Los,
-    side: f64,
-    inv: f64,
-    k: usize,
-    flags: u8,
-    i: usize,
-    j: usize,
+/// Pairs per rayon task of the parallel weight pass.
+pub const LOS_PAR_MIN_LEN: usize = 512;
+
+/// Line-of-sight screening in the force loop: off, the candidate occluders
+/// of each pair with the contact-line radii Q_k, or the weights computed
+/// already (`w[k][0]` for pair k, the scratch buffer of [`ForceField::eval`]).
+#[derive(Clone, Copy)]
+enum Los<'a> {
+    Off,
+    Lists(&'a Occluders, &'a [f64]),
+    Given(&'a [[f64; 2]]),
+}
+
+/// The line-of-sight weight of every pair into `w[k][0]` (1.0 for pairs
+/// without the capillary flag), in parallel.
+fn weights<const PER: bool>(
+    bbox: &SimBox,
+    pl: &PairList,
+    o: &Occluders,
+    q: &[f64],
     x: &[[f64; 2]],
-) -> f64 {
-    match los {
-        Some((o, q)) if flags & CAPILLARY != 0 => {
-            line_of_sight::weight::<PER>(side, inv, i, j, o.of(k), x, q)
-        }
-        _ => 1.0,
-    }
+    w: &mut [[f64; 2]],
+) {
+    let (side, inv) = (bbox.side, 1.0 / bbox.side);
+    w.par_iter_mut()
+        .enumerate()
+        .with_min_len(LOS_PAR_MIN_LEN)
+        .for_each(|(k, s)| {
+            let [i, j] = pl.pairs[k];
+            s[0] = if pl.flags[k] & CAPILLARY != 0 {
+                line_of_sight::weight::<PER>(side, inv, i as usize, j as usize, o.of(k), x, q)
+            } else {
+                1.0
+            };
+        });
 }
 
 /// The serial fused pass (see the module doc), monomorphised.
@@ -185,8 +233,7 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
             cur = i;
             acc = out[i];
         }
-        let w = los_weight::<PER>(los, side, inv, k, flags, i, j, x);
-        let f = pair_vector::<PER, BES, VEL>(law, side, inv, c, flags, i, j, x, v, w);
+        let f = pair_vector::<PER, BES, VEL>(law, side, inv, c, flags, i, j, x, v, los, k);
         acc[0] += f[0];
         acc[1] += f[1];
         out[j][0] -= f[0];
@@ -215,8 +262,7 @@ fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
     let pair = |k: usize, slot: &mut [f64; 2]| {
         let [i, j] = pl.pairs[k];
         let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
-        let w = los_weight::<PER>(los, side, inv, k, flags, i, j, x);
-        *slot = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, w);
+        *slot = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k);
     };
     if parallel {
         buf.par_iter_mut()
@@ -253,8 +299,7 @@ fn subset_pass<const PER: bool, const BES: bool, const VEL: bool>(
         let k = k as usize;
         let [i, j] = pl.pairs[k];
         let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
-        let w = los_weight::<PER>(los, side, inv, k, flags, i, j, x);
-        let f = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, w);
+        let f = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k);
         out[i][0] += f[0];
         out[i][1] += f[1];
         out[j][0] -= f[0];
@@ -288,8 +333,8 @@ impl ForceField {
     /// list carries occluders and the capillary force is on).
     fn los<'a>(&'a self, pl: &'a PairList) -> Los<'a> {
         match (&pl.occluders, &self.capillary) {
-            (Some(o), Some(c)) => Some((o, &c.charge)),
-            _ => None,
+            (Some(o), Some(c)) => Los::Lists(o, &c.charge),
+            _ => Los::Off,
         }
     }
 
@@ -309,10 +354,23 @@ impl ForceField {
         out: &mut [[f64; 2]],
         buf: &mut Vec<[f64; 2]>,
     ) {
-        if pl.pairs.len() >= PAR_MIN_PAIRS {
+        let threads = rayon::current_num_threads();
+        if pl.pairs.len() >= PAR_MIN_PAIRS && threads > 1 {
             self.eval_two_pass(p, bbox, pl, consts, x, v, out, buf, true);
         } else {
-            self.eval_fused(p, bbox, pl, consts, x, v, out);
+            let mut los = self.los(pl);
+            if let Los::Lists(o, q) = los {
+                if o.total() >= LOS_PAR_MIN_OCCLUDERS && threads > 1 {
+                    buf.resize(pl.pairs.len(), [0.0; 2]);
+                    if bbox.is_periodic() {
+                        weights::<true>(bbox, pl, o, q, x, buf);
+                    } else {
+                        weights::<false>(bbox, pl, o, q, x, buf);
+                    }
+                    los = Los::Given(buf);
+                }
+            }
+            self.fused_with(p, bbox, pl, consts, x, v, out, los);
         }
         self.add_far_field(bbox, x, out);
     }
@@ -379,6 +437,22 @@ impl ForceField {
         v: Option<&[[f64; 2]]>,
         out: &mut [[f64; 2]],
     ) {
+        self.fused_with(p, bbox, pl, consts, x, v, out, self.los(pl));
+    }
+
+    /// [`Self::eval_fused`] with the line-of-sight data `los`.
+    #[allow(clippy::too_many_arguments)]
+    fn fused_with(
+        &self,
+        p: &Particles,
+        bbox: &SimBox,
+        pl: &PairList,
+        consts: &[PairConst],
+        x: &[[f64; 2]],
+        v: Option<&[[f64; 2]]>,
+        out: &mut [[f64; 2]],
+        los: Los,
+    ) {
         let vs = v.unwrap_or(&[]);
         dispatch!(
             fused,
@@ -392,7 +466,7 @@ impl ForceField {
             x,
             vs,
             out,
-            self.los(pl)
+            los
         );
         if let (true, Some(v)) = (self.drag, v) {
             for ((f, &z), vi) in out.iter_mut().zip(&p.zeta).zip(v) {

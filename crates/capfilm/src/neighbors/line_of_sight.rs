@@ -145,6 +145,8 @@ impl Occluders {
                 fill[*c] += 1;
             }
         }
+        // squared-distance bounds of the reach test (`within_reach`)
+        let (lo2, hi2) = (reach * reach * (1.0 - 1e-12), reach * reach * (1.0 + 1e-12));
         let mut cand: Vec<u32> = Vec::new();
         for (k, &[i, j]) in pairs.iter().enumerate() {
             if is_cap(k) {
@@ -172,28 +174,29 @@ impl Occluders {
                         }
                     };
                     let ((a0, a1), (b0, b1)) = (bound(range(0), dims[0]), bound(range(1), dims[1]));
+                    // the reach test first, then sort the (fewer) kept ones;
+                    // the visited cells are distinct, so every particle is
+                    // met once (the dedup only guards that)
                     for b in b0..=b1 {
                         let bb = b.rem_euclid(dims[1]);
                         for a in a0..=a1 {
                             let aa = a.rem_euclid(dims[0]);
                             let c = (bb * dims[0] + aa) as usize;
-                            cand.extend_from_slice(
-                                &ids[cstart[c] as usize..cstart[c + 1] as usize],
-                            );
+                            for &o in &ids[cstart[c] as usize..cstart[c + 1] as usize] {
+                                if o == i || o == j {
+                                    continue;
+                                }
+                                let p = bbox.delta(pi, x[o as usize]);
+                                if within_reach(p, d, l, reach, lo2, hi2) {
+                                    cand.push(o);
+                                }
+                            }
                         }
                     }
                     cand.sort_unstable();
                     cand.dedup();
                 }
-                for &o in &cand {
-                    if o == i || o == j {
-                        continue;
-                    }
-                    let p = bbox.delta(pi, x[o as usize]);
-                    if segment_distance(p, d, l) <= reach {
-                        occ.push(o);
-                    }
-                }
+                occ.extend_from_slice(&cand);
             }
             start.push(occ.len() as u32);
         }
@@ -230,6 +233,26 @@ fn segment_distance(p: [f64; 2], d: [f64; 2], l: f64) -> f64 {
     (p[0] - t * d[0]).hypot(p[1] - t * d[1])
 }
 
+/// `segment_distance(p, d, l) <= reach`, decided on the squared distance
+/// where it is clear by a margin (`lo2`, `hi2`: reach² × (1 ∓ 1e-12); the
+/// squared sum and `hypot` differ by a few ulp), else by `segment_distance`
+/// itself: the same answer, without a `hypot` per candidate.
+#[inline(always)]
+fn within_reach(p: [f64; 2], d: [f64; 2], l: f64, reach: f64, lo2: f64, hi2: f64) -> bool {
+    if l != 0.0 {
+        let t = ((p[0] * d[0] + p[1] * d[1]) / (l * l)).clamp(0.0, 1.0);
+        let e = [p[0] - t * d[0], p[1] - t * d[1]];
+        let s2 = e[0] * e[0] + e[1] * e[1];
+        if s2 < lo2 {
+            return true;
+        }
+        if s2 > hi2 {
+            return false;
+        }
+    }
+    segment_distance(p, d, l) <= reach
+}
+
 #[inline(always)]
 fn clamp01(x: f64) -> f64 {
     x.clamp(0.0, 1.0)
@@ -256,7 +279,8 @@ pub fn blocked(a: f64, c: f64, rho: f64, h: f64, qi: f64, qj: f64, l: f64) -> f6
 
 /// w_ij of the pair (i, j) with candidate occluders `occ` at positions `x`
 /// (module doc), `q` the contact-line radii Q_k. `PER`: periodic box of
-/// side `side` (`inv` = 1/side), minimum images as `SimBox::delta`.
+/// side `side` (`inv` = 1/side), minimum images as `SimBox::delta`. L and
+/// the unit vector as the force kernel computes them (`weight_along`).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn weight<const PER: bool>(
@@ -272,11 +296,30 @@ pub fn weight<const PER: bool>(
         return 1.0;
     }
     let d = delta::<PER>(side, inv, x[i], x[j]);
-    let l = d[0].hypot(d[1]);
+    let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
     if l == 0.0 {
         return 1.0;
     }
-    let t = [d[0] / l, d[1] / l];
+    let inv_l = 1.0 / l;
+    weight_along::<PER>(side, inv, i, j, [d[0] * inv_l, d[1] * inv_l], l, occ, x, q)
+}
+
+/// [`weight`] of the pair (i, j) at distance `l` along the unit vector `t`
+/// from i to j (the force kernel's L and n, so that the pair's geometry is
+/// computed once per pair).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn weight_along<const PER: bool>(
+    side: f64,
+    inv: f64,
+    i: usize,
+    j: usize,
+    t: [f64; 2],
+    l: f64,
+    occ: &[u32],
+    x: &[[f64; 2]],
+    q: &[f64],
+) -> f64 {
     let (qi, qj) = (q[i], q[j]);
     let h = qi.min(qj);
     let mut w = 1.0;
@@ -285,12 +328,9 @@ pub fn weight<const PER: bool>(
         let p = delta::<PER>(side, inv, x[i], x[o]);
         let a = p[0] * t[0] + p[1] * t[1];
         let c = p[0] * t[1] - p[1] * t[0];
+        // the factors are in [0, 1]: once 0 the product stays exactly 0
+        // (finite states), so no test per candidate for an early stop
         w *= 1.0 - blocked(a, c, q[o], h, qi, qj, l);
-        // fully blocked: the product stays exactly 0 (the factors are
-        // finite and in [0, 1]), so stop
-        if w == 0.0 {
-            break;
-        }
     }
     w
 }

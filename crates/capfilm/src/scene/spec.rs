@@ -321,7 +321,7 @@ pub enum Method {
     Rodas4,
     /// Multirate ROS34PW2: a macro step for all unknowns, the unknowns it
     /// cannot resolve integrated again with their own steps (overdamped
-    /// model only; docs/DESIGN.md §16).
+    /// model only; docs/DESIGN.md §17).
     Multirate,
 }
 
@@ -389,13 +389,13 @@ pub struct SolverSpec {
     /// (W-methods only: the SPD approximation of the short-range pair laws
     /// alone, capillary pairs that are not short-range pairs left out, so
     /// the stage matrix falls apart into one small block per contact
-    /// cluster; docs/DESIGN.md §16).
+    /// cluster; docs/DESIGN.md §17).
     pub jacobian: JacobianChoice,
     /// Error estimate of the Rosenbrock schemes: `plain` (the embedded
     /// difference Σ (m_i − m̂_i) U_i) or `filtered` ((I − hγJ)⁻¹ applied to
     /// it, one more stage solve per attempt: Hairer & Wanner II §IV.8; it
     /// damps the stiff components that an embedded formula which is not
-    /// L-stable overestimates; docs/DESIGN.md §16).
+    /// L-stable overestimates; docs/DESIGN.md §17).
     pub error_estimate: ErrorEstimateChoice,
     /// A particle faster than this in a step stops the run as diverged
     /// (physical speeds here are ≲ 10 m/s).

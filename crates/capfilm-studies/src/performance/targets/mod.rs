@@ -54,7 +54,12 @@ pub fn configs() -> Vec<ConfigDef> {
             "dt_s",
             1e-10,
         ),
-        ("verlet, dt = 1e-9 s", vec!["solver.method=\"verlet\""], "dt_s", 1e-9),
+        (
+            "verlet, dt = 1e-9 s",
+            vec!["solver.method=\"verlet\""],
+            "dt_s",
+            1e-9,
+        ),
         (
             "multirate overdamped, short-range W, skin 0.8 R, rtol 1e-1",
             mr.clone(),
@@ -148,7 +153,11 @@ fn load1() -> f64 {
 /// and the bin width.
 fn contact_peak(dir: &Path) -> Result<(f64, f64, f64)> {
     let (_, rows) = read_table(&dir.join("rdf.csv"))?;
-    let bin = if rows.len() > 1 { rows[1][0] - rows[0][0] } else { 0.0 };
+    let bin = if rows.len() > 1 {
+        rows[1][0] - rows[0][0]
+    } else {
+        0.0
+    };
     rows.iter()
         .filter(|r| r[0] >= PEAK_RANGE.0 && r[0] <= PEAK_RANGE.1)
         .map(|r| (r[0], r[1]))
@@ -173,7 +182,10 @@ fn one(c: &ConfigDef, common: &[String], n: usize, seed: u64, scratch: &Path) ->
         steps: 0,
         load1: load1(),
     };
-    let dir = scratch.join(format!("{}-seed{seed}", label.replace([' ', ',', '=', '\''], "_")));
+    let dir = scratch.join(format!(
+        "{}-seed{seed}",
+        label.replace([' ', ',', '=', '\''], "_")
+    ));
     let res = scene_for(n, common, &sets, knob, *value, seed).and_then(|r| {
         let start = Instant::now();
         let rep = run::run(&r, &dir, &mut |_| {})?;
@@ -228,7 +240,9 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<TargetsResult> {
                 r.wall_s.map_or("failed".into(), |w| format!("{w:.2}")),
                 r.iof,
                 r.nbl,
-                r.error.as_deref().map_or(String::new(), |e| format!(" ({e})"))
+                r.error
+                    .as_deref()
+                    .map_or(String::new(), |e| format!(" ({e})"))
             );
             runs.push(r);
         }
@@ -258,7 +272,12 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<TargetsResult> {
             })
             .collect()
     };
-    let names = ["final IOF", "final NBL", "g(r) peak position (r/d)", "g(r) peak height"];
+    let names = [
+        "final IOF",
+        "final NBL",
+        "g(r) peak position (r/d)",
+        "g(r) peak height",
+    ];
     let mut configs_out = Vec::new();
     for (label, sets, knob, value) in &cfgs {
         let rs = of(label);
@@ -275,7 +294,13 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<TargetsResult> {
                 se = se.max(bin / 12f64.sqrt() * (1.0 / n1 + 1.0 / n2).sqrt());
             }
             let d = (m - rm).abs();
-            let z = if se > 0.0 { d / se } else if d == 0.0 { 0.0 } else { f64::INFINITY };
+            let z = if se > 0.0 {
+                d / se
+            } else if d == 0.0 {
+                0.0
+            } else {
+                f64::INFINITY
+            };
             obs.push(Compare {
                 name: name.to_string(),
                 mean: m,

@@ -5,7 +5,7 @@
 //! interpolant. The strategy of Savcenco, Hundsdorfer & Verwer, "A multirate
 //! time stepping strategy for stiff ordinary differential equations", BIT 47
 //! (2007) 137–155, with this project's W-method and error norm
-//! (docs/DESIGN.md §16).
+//! (docs/DESIGN.md §17).
 //!
 //! One macro step of size H from (t, y):
 //! 1. a ROS34PW2 attempt of size H (`Rosenbrock::single_attempt`), with the

@@ -1,5 +1,5 @@
 //! The filtered error estimate (`Rosenbrock::with_error_filter`,
-//! docs/DESIGN.md §16): e_f = (I − hγJ)⁻¹ e.
+//! docs/DESIGN.md §17): e_f = (I − hγJ)⁻¹ e.
 
 use super::*;
 
