@@ -226,7 +226,8 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<TargetsResult> {
         common.push("particles.coverage=0.2".into());
     }
     common.extend(opts.sets.iter().cloned());
-    let scratch = out.join(".runs");
+    // its own scratch directory: the other parts of the study clear `.runs`
+    let scratch = out.join(".runs-targets");
     std::fs::create_dir_all(&scratch)
         .map_err(|e| Error::io("create the scratch directory", &scratch, e))?;
     let cfgs = configs();
