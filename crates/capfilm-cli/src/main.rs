@@ -259,6 +259,9 @@ fn dispatch(cli: Cli) -> Result<()> {
                 None => {
                     let sc = scene::load(scene.as_deref(), &cli.sets)?;
                     let r = sc.resolve()?;
+                    for a in capfilm::setup::advisories(&r) {
+                        eprintln!("{a}");
+                    }
                     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&r.scene.name));
                     capfilm::run::run(&r, &out, &mut cb)?
                 }

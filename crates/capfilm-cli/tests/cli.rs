@@ -307,3 +307,70 @@ fn basic_bad_input_is_one_sentence() {
         "{err}"
     );
 }
+
+/// `capfilm run` prints one line of advice before a many-particle run whose
+/// solver settings cost steps for nothing (issue 11 item 4): an explicit
+/// adaptive method held at its stability limit on the inertial model, and
+/// a Rosenbrock tolerance below the loosest one that gives the same
+/// observables; none for the default scheme.
+#[test]
+fn run_advises_on_costly_solver_settings() {
+    use capfilm::setup::LOOSEST_MATCHING_RTOL;
+    let d = common::tmp();
+    let case = |name: &str, extra: &[&str]| {
+        let mut args = vec![
+            "run".to_string(),
+            "--out".into(),
+            d.path().join(name).display().to_string(),
+        ];
+        args.extend(common::small_scene_args(60, extra));
+        let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        let o = common::run(&args);
+        common::assert_success(name, &o);
+        String::from_utf8_lossy(&o.stderr)
+            .lines()
+            .filter(|l| l.starts_with("advice:"))
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
+    let a = case(
+        "dopri5",
+        &[
+            "solver.method=dopri5",
+            "solver.rtol=1e-3",
+            "output.t_end_s=2e-9",
+            "output.interval_s=1e-9",
+        ],
+    );
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert!(
+        a[0].contains("dopri5 on the inertial model") && a[0].contains("rosenbrock"),
+        "{a:?}"
+    );
+    let a = case(
+        "ros",
+        &[
+            "dynamics.model=overdamped",
+            "solver.method=rosenbrock",
+            "solver.rtol=1e-5",
+        ],
+    );
+    assert_eq!(a.len(), 1, "{a:?}");
+    // (1e-2 / 1e-5)^(1/3) = 10.0
+    let ratio = (LOOSEST_MATCHING_RTOL / 1e-5f64).powf(1.0 / 3.0);
+    assert!(
+        a[0].contains("solver.rtol = 1e-5") && a[0].contains(&format!("{ratio:.1}×")),
+        "{a:?}"
+    );
+    let a = case(
+        "ros-loose",
+        &[
+            "dynamics.model=overdamped",
+            "solver.method=rosenbrock",
+            "solver.rtol=1e-2",
+        ],
+    );
+    assert!(a.is_empty(), "{a:?}");
+    let a = case("verlet", &[]);
+    assert!(a.is_empty(), "{a:?}");
+}

@@ -174,6 +174,7 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             method.name()
         ));
     }
+    notes.extend(advisories(r));
     if s.solver.method == Method::Multirate {
         let r_min = r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
         notes.push(format!(
@@ -330,6 +331,63 @@ pub fn initial_state(r: &Resolved) -> Result<Vec<f64>> {
         }
     }
     Ok(y)
+}
+
+/// The loosest relative tolerance the timestep study
+/// (`validation/timestep`) found to leave IOF, NBL and g(r) within the seed
+/// spread for the Rosenbrock methods on the many-particle scene (the
+/// reproduction protocol's rtol).
+pub const LOOSEST_MATCHING_RTOL: f64 = 1e-2;
+
+/// One-line advice on a many-particle scene's solver settings (also in the
+/// model notes; `capfilm run` prints them first): an explicit adaptive
+/// method on the inertial model is held at its stability limit, and a
+/// Rosenbrock or multirate tolerance below [`LOOSEST_MATCHING_RTOL`] costs
+/// steps without changing the observables.
+pub fn advisories(r: &Resolved) -> Vec<String> {
+    let s = &r.scene;
+    let mut out = Vec::new();
+    if r.n <= SMALL_SYSTEM {
+        return out;
+    }
+    let m = effective_method(s.solver.method, s.dynamics.model);
+    if matches!(m, Method::Dopri5 | Method::Dop853) && s.dynamics.model == DynamicsModel::Inertial {
+        // the stiffest pair law: the contact spring, or vdW at its gap floor
+        let rad = r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+        let k_vdw = if s.vdw.enabled {
+            s.vdw.hamaker_j * 0.5 * rad / (3.0 * s.vdw.min_gap_m.powi(3))
+        } else {
+            0.0
+        };
+        let k = k_vdw.max(if s.contact.enabled {
+            s.contact.spring_n_m
+        } else {
+            0.0
+        });
+        let m_red =
+            0.5 * s.particles.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * rad.powi(3);
+        if k > 0.0 {
+            let omega = (k / m_red).sqrt();
+            out.push(format!(
+                "advice: {} on the inertial model is held at its explicit stability limit by the stiffest pair law (k = {k:.3} N/m, ω = √(k/m_ij) = {omega:.3e} /s: steps of order 1/ω = {:.2e} s whatever solver.rtol); solver.method = \"rosenbrock\" (implicit) or dynamics.model = \"overdamped\" avoids it",
+                m.name(),
+                1.0 / omega
+            ));
+        }
+    }
+    if matches!(
+        m,
+        Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 | Method::Multirate
+    ) && s.solver.rtol < LOOSEST_MATCHING_RTOL
+    {
+        let order = if m == Method::Rodas4 { 4.0 } else { 3.0 };
+        out.push(format!(
+            "advice: solver.rtol = {:e} is below {LOOSEST_MATCHING_RTOL:e}, the loosest tolerance the timestep study found to give the same IOF, NBL and g(r) on the many-particle scene (validation/timestep); a method of order {order} takes about (rtol ratio)^(1/{order}) = {:.1}× the steps there, where they are set by accuracy",
+            s.solver.rtol,
+            (LOOSEST_MATCHING_RTOL / s.solver.rtol).powf(1.0 / order)
+        ));
+    }
+    out
 }
 
 /// Largest particle count for which `solver.jacobian = "auto"` picks the
