@@ -145,6 +145,24 @@ fn resumed_run_is_bit_identical_inertial() {
 /// memories are in the checkpoint (`SolverState::aux`).
 #[test]
 fn resumed_multirate_run_is_bit_identical() {
+    // the scene refines (inner steps taken), so the inner step memory in
+    // the checkpoint is exercised by the comparisons below
+    let d = common::tmp();
+    let dir = d.path().join("probe");
+    assert_success(
+        "multirate probe",
+        &run_into(&dir, &scene_args("multirate", "overdamped", &[]), &[]),
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let inner = s["solver"]["details"]["inner_steps"]
+        .as_f64()
+        .unwrap_or(0.0);
+    assert!(
+        inner > 0.0,
+        "no refinement in the restart scene: {}",
+        s["solver"]
+    );
     split_equals_uninterrupted("multirate", "overdamped", 2, None);
     split_equals_uninterrupted("multirate", "overdamped", 1, Some(1));
 }

@@ -339,6 +339,29 @@ pub fn initial_state(r: &Resolved) -> Result<Vec<f64>> {
 /// reproduction protocol's rtol).
 pub const LOOSEST_MATCHING_RTOL: f64 = 1e-2;
 
+/// The stiffest pair law of a scene, for an equal pair of the smallest
+/// particles: (k, m_ij, ζ) with k = max(k_p, vdW stiffness at the gap floor
+/// A R_ij / (3 d_min³)), the reduced mass m/2 and the drag ζ of one particle.
+/// Its ω = √(k/m_ij) and λ = 2k/ζ bound the explicit methods' steps.
+pub fn stiffest_pair_law(r: &Resolved) -> (f64, f64, f64) {
+    let s = &r.scene;
+    let rad = r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+    let r_red = 0.5 * rad;
+    let k_vdw = if s.vdw.enabled {
+        s.vdw.hamaker_j * r_red / (3.0 * s.vdw.min_gap_m.powi(3))
+    } else {
+        0.0
+    };
+    let k = k_vdw.max(if s.contact.enabled {
+        s.contact.spring_n_m
+    } else {
+        0.0
+    });
+    let m = s.particles.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * rad.powi(3);
+    let zeta = 6.0 * std::f64::consts::PI * s.liquid.viscosity_pa_s * rad;
+    (k, 0.5 * m, zeta)
+}
+
 /// One-line advice on a many-particle scene's solver settings (also in the
 /// model notes; `capfilm run` prints them first): an explicit adaptive
 /// method on the inertial model is held at its stability limit, and a
@@ -352,20 +375,7 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
     }
     let m = effective_method(s.solver.method, s.dynamics.model);
     if matches!(m, Method::Dopri5 | Method::Dop853) && s.dynamics.model == DynamicsModel::Inertial {
-        // the stiffest pair law: the contact spring, or vdW at its gap floor
-        let rad = r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
-        let k_vdw = if s.vdw.enabled {
-            s.vdw.hamaker_j * 0.5 * rad / (3.0 * s.vdw.min_gap_m.powi(3))
-        } else {
-            0.0
-        };
-        let k = k_vdw.max(if s.contact.enabled {
-            s.contact.spring_n_m
-        } else {
-            0.0
-        });
-        let m_red =
-            0.5 * s.particles.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * rad.powi(3);
+        let (k, m_red, _) = stiffest_pair_law(r);
         if k > 0.0 {
             let omega = (k / m_red).sqrt();
             out.push(format!(

@@ -18,6 +18,7 @@ use capfilm::neighbors::pairlist::SHORT;
 use capfilm::output::csv_out::read_table;
 use capfilm::run;
 use capfilm::scene::Resolved;
+use capfilm::setup::stiffest_pair_law;
 use capfilm::simulation::Simulation;
 use capfilm::system::as_points;
 use serde::Serialize;
@@ -36,34 +37,12 @@ pub struct Candidate {
     pub adaptive: bool,
 }
 
-/// Stiffest pair law of the paper scene: max(k_p, the vdW stiffness just
-/// above the gap floor A R_ij / (3 d_min³)), N/m, and the reduced mass and
-/// drag of an equal pair of the smallest particles.
-pub fn stiffest(r: &Resolved) -> (f64, f64, f64) {
-    let s = &r.scene;
-    let rad = r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
-    let r_red = 0.5 * rad;
-    let k_vdw = if s.vdw.enabled {
-        s.vdw.hamaker_j * r_red / (3.0 * s.vdw.min_gap_m.powi(3))
-    } else {
-        0.0
-    };
-    let k = k_vdw.max(if s.contact.enabled {
-        s.contact.spring_n_m
-    } else {
-        0.0
-    });
-    let m = s.particles.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * rad.powi(3);
-    let zeta = 6.0 * std::f64::consts::PI * s.liquid.viscosity_pa_s * rad;
-    (k, 0.5 * m, zeta)
-}
-
 /// Stability number of a fixed step h on the stiffest pair law: ω h for
 /// Verlet (ω² = k / m_ij; the method's limit is 2), λ h for Heun on the
 /// overdamped model (λ = 2k/ζ, the relative rate of an equal pair; limit 2).
 /// Adaptive methods: None.
 pub fn stability_number(r: &Resolved, label: &str, h: f64) -> Option<f64> {
-    let (k, m_red, zeta) = stiffest(r);
+    let (k, m_red, zeta) = stiffest_pair_law(r);
     if label.starts_with("verlet") {
         Some((k / m_red).sqrt() * h)
     } else if label.starts_with("heun") {

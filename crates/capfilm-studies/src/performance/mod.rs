@@ -32,8 +32,8 @@ pub use result::PerformanceResult;
 
 use crate::performance::limits::{DT_REF, GIVE_UP, SD_FLOOR, SEED_AGREE_SES};
 use crate::performance::methods::{
-    adaptive_diagnostics, candidates, scene_for, stiffest, timed_run, walk_ladder,
-    AdaptiveDiagnostics, Reference, RunResult,
+    adaptive_diagnostics, candidates, scene_for, timed_run, walk_ladder, AdaptiveDiagnostics,
+    Reference, RunResult,
 };
 use crate::performance::neighbors::{delaunay_staleness, short_list_exactness, DelaunayStaleness};
 use crate::performance::outputs::write_outputs;
@@ -328,7 +328,8 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<PerformanceResult> {
                 .unwrap_or(f64::MAX)
                 .total_cmp(&b.wall_s.unwrap_or(f64::MAX))
         });
-    let stiffest_k = stiffest(&scene_for(n, &common, &[], "dt_s", DT_REF, 1)?).0;
+    let stiffest_k =
+        capfilm::setup::stiffest_pair_law(&scene_for(n, &common, &[], "dt_s", DT_REF, 1)?).0;
     let res = report::result(
         Setup {
             n,

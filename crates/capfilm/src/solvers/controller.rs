@@ -112,6 +112,23 @@ impl Controller {
     }
 }
 
+/// |e_i| / w_i with w_i = rtol · (scale_i + relative_i · max(|y0_i|, |y1_i|)):
+/// the per-unknown term of [`error_norm`] (also [`error_argmax`] and the
+/// multirate refinement test).
+#[inline(always)]
+pub fn weighted_error(
+    e: &[f64],
+    y0: &[f64],
+    y1: &[f64],
+    rtol: f64,
+    scale: &[f64],
+    relative: &[f64],
+    i: usize,
+) -> f64 {
+    let w = rtol * (scale[i] + relative[i] * y0[i].abs().max(y1[i].abs()));
+    (e[i] / w).abs()
+}
+
 /// Weighted maximum norm of `e` with weights from `y0`, `y1`.
 #[inline]
 pub fn error_norm(
@@ -124,8 +141,7 @@ pub fn error_norm(
 ) -> f64 {
     let mut worst: f64 = 0.0;
     for i in 0..e.len() {
-        let w = rtol * (scale[i] + relative[i] * y0[i].abs().max(y1[i].abs()));
-        let r = (e[i] / w).abs();
+        let r = weighted_error(e, y0, y1, rtol, scale, relative, i);
         // NaN propagates (a NaN error must reject the step)
         if r > worst || r.is_nan() {
             worst = r;
@@ -146,8 +162,7 @@ pub fn error_argmax(
 ) -> Option<usize> {
     let mut worst = (-1.0, None);
     for i in 0..e.len() {
-        let w = rtol * (scale[i] + relative[i] * y0[i].abs().max(y1[i].abs()));
-        let r = (e[i] / w).abs();
+        let r = weighted_error(e, y0, y1, rtol, scale, relative, i);
         if r > worst.0 {
             worst = (r, Some(i));
         }

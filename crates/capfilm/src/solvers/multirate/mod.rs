@@ -47,7 +47,7 @@ mod subsystem;
 
 use self::subsystem::{restrict, Macro, SubSystem};
 use super::adaptive::{clip_to_stop, start_step, Engine};
-use super::controller::{Controller, StepMemory};
+use super::controller::{weighted_error, Controller, StepMemory};
 use super::rosenbrock::{Rosenbrock, Scheme};
 use super::{hermite, Attempt, Jacobian, OdeSystem, Solver, SolverState, StepInfo, StepStats};
 use crate::error::{Error, Result};
@@ -75,12 +75,19 @@ pub struct Multirate {
     f1_valid: bool,
     last: (f64, f64),
     t1: f64,
-    accepted: u64,
     sub_jac: Jacobian,
     pattern: u64,
     full: Vec<f64>,
     dfull: Vec<f64>,
+    /// Scratch of one macro step (sized once): per-unknown weighted errors,
+    /// their sorted copy for the quantile, the refined marks before and
+    /// after the buffer, the refined unknowns and their values.
     ratio: Vec<f64>,
+    sorted: Vec<f64>,
+    seed: Vec<bool>,
+    mark: Vec<bool>,
+    comps: Vec<usize>,
+    yf: Vec<f64>,
     log: Option<Vec<Attempt>>,
     /// Unknowns refined and inner steps taken, summed over macro steps.
     pub refined_total: u64,
@@ -115,12 +122,16 @@ impl Multirate {
             f1_valid: false,
             last: (0.0, 0.0),
             t1: 0.0,
-            accepted: 0,
             sub_jac: Jacobian::default(),
             pattern: 0,
             full: Vec::new(),
             dfull: Vec::new(),
             ratio: Vec::new(),
+            sorted: Vec::new(),
+            seed: Vec::new(),
+            mark: Vec::new(),
+            comps: Vec::new(),
+            yf: Vec::new(),
             log: None,
             refined_total: 0,
             inner_steps: 0,
@@ -233,6 +244,9 @@ impl Solver for Multirate {
             self.full = vec![0.0; n];
             self.dfull = vec![0.0; n];
             self.ratio = vec![0.0; n];
+            self.sorted = vec![0.0; n];
+            self.seed = vec![false; n];
+            self.mark = vec![false; n];
             self.y0 = vec![0.0; n];
             self.f0 = vec![0.0; n];
             self.y1 = vec![0.0; n];
@@ -268,8 +282,7 @@ impl Solver for Multirate {
             let mut worst = (0.0f64, 0usize);
             let mut finite = true;
             for q in 0..n {
-                let w = rtol * (scale[q] + relative[q] * y[q].abs().max(ynew[q].abs()));
-                let r = (errv[q] / w).abs();
+                let r = weighted_error(errv, y, ynew, rtol, scale, relative, q);
                 finite &= r.is_finite() && ynew[q].is_finite();
                 self.ratio[q] = r;
                 if r > worst.0 {
@@ -283,21 +296,25 @@ impl Solver for Multirate {
                 continue;
             }
             // the refined set: r > 1 and its neighbours in the pattern
-            let mut mark: Vec<bool> = self.ratio.iter().map(|&r| r > 1.0).collect();
-            let refined0 = mark.iter().filter(|&&m| m).count();
-            let mut ratios = self.ratio.clone();
-            let err_ctrl = quantile(&mut ratios, 1.0 - REFINE_TARGET);
+            let mut refined0 = 0;
+            for (s, &r) in self.seed.iter_mut().zip(&self.ratio) {
+                *s = r > 1.0;
+                refined0 += usize::from(*s);
+            }
+            self.mark.copy_from_slice(&self.seed);
+            self.sorted.copy_from_slice(&self.ratio);
+            let err_ctrl = quantile(&mut self.sorted, 1.0 - REFINE_TARGET);
             if refined0 > 0 {
-                let jac = self.ros.current_jacobian();
-                let seed = mark.clone();
-                for &(r, c) in &jac.idx {
-                    if seed[r as usize] {
-                        mark[c as usize] = true;
+                for &(r, c) in &self.ros.current_jacobian().idx {
+                    if self.seed[r as usize] {
+                        self.mark[c as usize] = true;
                     }
                 }
             }
-            let comps: Vec<usize> = (0..n).filter(|&q| mark[q]).collect();
-            let too_many = comps.len() as f64 > REFINE_MAX * n as f64;
+            let mark = &self.mark;
+            self.comps.clear();
+            self.comps.extend((0..n).filter(|&q| mark[q]));
+            let too_many = self.comps.len() as f64 > REFINE_MAX * n as f64;
             // the slow unknowns' change (the fast ones are checked after their integration)
             let slow_change = (0..n)
                 .filter(|&q| !mark[q])
@@ -319,7 +336,7 @@ impl Solver for Multirate {
             self.y1.copy_from_slice(ynew);
             let t0 = *t;
             let t1 = if clipped { t_stop } else { t0 + h };
-            if !comps.is_empty() {
+            if !self.comps.is_empty() {
                 // the macro step's end derivative for the interpolant
                 sys.rhs(t1, &self.y1, &mut self.f1);
                 self.ros.stats_mut().f_evals += 1;
@@ -329,12 +346,10 @@ impl Solver for Multirate {
                 self.pattern += 1;
                 restrict(
                     self.ros.current_jacobian(),
-                    &comps,
+                    &self.comps,
                     self.pattern,
                     &mut self.sub_jac,
                 );
-                let (_, scale, relative) = self.ros.weights();
-                let (scale, relative) = (scale.to_vec(), relative.to_vec());
                 let h_in = if self.h_inner > 0.0 {
                     self.h_inner.min(h)
                 } else {
@@ -342,13 +357,15 @@ impl Solver for Multirate {
                 };
                 let mut inner =
                     Rosenbrock::new(Scheme::Ros34pw2, self.rtol, h, self.h_min, Some(h_in));
-                let partial = sys.prepare_subset(&comps);
-                let mut yf: Vec<f64> = comps.iter().map(|&q| y[q]).collect();
+                let partial = sys.prepare_subset(&self.comps);
+                self.yf.clear();
+                self.yf.extend(self.comps.iter().map(|&q| y[q]));
+                let (_, scale, relative) = self.ros.weights();
                 let mut tau = t0;
                 {
                     let mut sub = SubSystem {
                         sys: &mut *sys,
-                        comps: &comps,
+                        comps: &self.comps,
                         mac: Macro {
                             t0,
                             h: t1 - t0,
@@ -360,11 +377,11 @@ impl Solver for Multirate {
                         full: &mut self.full,
                         dfull: &mut self.dfull,
                         jac: &self.sub_jac,
-                        scale: &scale,
-                        relative: &relative,
+                        scale,
+                        relative,
                     };
                     while tau < t1 {
-                        inner.step(&mut sub, &mut tau, &mut yf, t1)?;
+                        inner.step(&mut sub, &mut tau, &mut self.yf, t1)?;
                     }
                 }
                 let mut st = inner.stats();
@@ -373,12 +390,13 @@ impl Solver for Multirate {
                     st.f_evals = 0;
                 }
                 self.inner_steps += st.accepted;
-                self.refined_total += comps.len() as u64;
+                self.refined_total += self.comps.len() as u64;
                 self.ros.add_stats(st);
                 self.h_inner = inner.save().h;
-                let fast_change = comps
+                let fast_change = self
+                    .comps
                     .iter()
-                    .zip(&yf)
+                    .zip(&self.yf)
                     .map(|(&q, v)| (v - y[q]).abs())
                     .fold(0.0, f64::max);
                 if fast_change > self.max_change {
@@ -387,7 +405,7 @@ impl Solver for Multirate {
                     self.reject_displacement(h, fast_change)?;
                     continue;
                 }
-                for (&q, v) in comps.iter().zip(&yf) {
+                for (&q, v) in self.comps.iter().zip(&self.yf) {
                     self.y1[q] = *v;
                 }
             } else {
@@ -401,7 +419,6 @@ impl Solver for Multirate {
             self.last = (t0, h);
             self.t1 = t1;
             self.f1_valid = false;
-            self.accepted += 1;
             self.ros.stats_mut().accepted += 1;
             self.ros.invalidate();
             self.ctrl
@@ -428,7 +445,7 @@ impl Solver for Multirate {
 
     fn dense(&mut self, sys: &mut dyn OdeSystem, theta: f64, out: &mut [f64]) {
         let (_, h) = self.last;
-        if self.y0.len() != out.len() || self.accepted == 0 {
+        if self.y0.len() != out.len() || self.ros.stats().accepted == 0 {
             out.iter_mut().for_each(|v| *v = f64::NAN);
             return;
         }

@@ -37,21 +37,6 @@ fn first_estimate(lam: f64, h: f64, filter: bool) -> f64 {
     s.take_attempts()[0].err
 }
 
-/// R̂(∞) = 1 − b̂ᵀ B⁻¹ 𝟙 of the embedded formula (B = α + Γ).
-fn rhat_infinity(co: &Coeffs) -> f64 {
-    let p = co.published();
-    let s = co.stages;
-    let mut x = [0.0; 6];
-    for i in 0..s {
-        let mut acc = 1.0;
-        for j in 0..i {
-            acc -= (p.alpha[i][j] + p.gam[i][j]) * x[j];
-        }
-        x[i] = acc / p.gam[i][i];
-    }
-    1.0 - (0..s).map(|i| p.bhat[i] * x[i]).sum::<f64>()
-}
-
 #[test]
 fn the_filter_divides_the_estimate_by_one_minus_h_gamma_lambda() {
     let co = Scheme::Ros34pw2.coeffs();
@@ -72,7 +57,7 @@ fn the_plain_estimate_sees_a_stiff_mode_that_the_solution_has_damped() {
     // on a stiff mode the plain estimate tends to |R̂(∞)|·|y0|, the filtered
     // one to 0 like 1/(γ|z|)
     let co = Scheme::Ros34pw2.coeffs();
-    let rhat = rhat_infinity(&co);
+    let rhat = stability_at_infinity(&co, &co.published().bhat);
     assert!(rhat.abs() > 0.1, "R̂(∞) = {rhat}");
     let z = -1e8;
     let plain = first_estimate(z, 1.0, false);

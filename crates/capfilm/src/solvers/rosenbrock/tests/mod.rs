@@ -314,8 +314,14 @@ fn smooth(lam: f64, t: f64) -> f64 {
     (lam * lam * t.cos() + lam * t.sin()) / (lam * lam + 1.0)
 }
 
-/// R(∞) = 1 − bᵀ B⁻¹ 𝟙 with B = α + Γ.
+/// R(∞) = 1 − bᵀ B⁻¹ 𝟙 with B = α + Γ (the propagated solution).
 fn r_infinity(co: &Coeffs) -> f64 {
+    stability_at_infinity(co, &co.published().b)
+}
+
+/// 1 − wᵀ B⁻¹ 𝟙 with B = α + Γ: the stability function at ∞ of the formula
+/// with weights `w` (b: the solution; b̂: the embedded one).
+fn stability_at_infinity(co: &Coeffs, w: &[f64; 6]) -> f64 {
     let p = co.published();
     let s = co.stages;
     // solve B x = 1 by forward substitution
@@ -327,7 +333,7 @@ fn r_infinity(co: &Coeffs) -> f64 {
         }
         x[i] = acc / p.gam[i][i];
     }
-    1.0 - (0..s).map(|i| p.b[i] * x[i]).sum::<f64>()
+    1.0 - (0..s).map(|i| w[i] * x[i]).sum::<f64>()
 }
 
 #[test]
