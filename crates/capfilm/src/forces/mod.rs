@@ -126,6 +126,10 @@ impl ForceField {
             short_range: self.has_short_range(),
             short_gap: self.short_range_gap(0.5 * p.max_radius()),
             candidates,
+            occluder_radius: self
+                .capillary
+                .as_ref()
+                .map_or(0.0, |c| c.charge.iter().fold(0.0, |m: f64, &q| m.max(q))),
         }
     }
 

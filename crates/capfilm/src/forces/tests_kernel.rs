@@ -69,8 +69,15 @@ fn serial_and_parallel_paths_are_bit_identical() {
 /// forces bit for bit, and so does one thread.
 #[test]
 fn parallel_weight_pass_is_bit_identical() {
-    let (r, y) = clustered_state(2000, 1, &[]).unwrap();
-    let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y).unwrap();
+    // line-of-sight on a 2 µm cut-off from the paper scene's random start:
+    // long segments, many candidate occluders (Delaunay edges have few
+    // within the reach 2 Q_max + 2 d: 430 in the clustered film)
+    let sets = [
+        "capillary.neighbors=\"cutoff\"".to_string(),
+        "capillary.cutoff_m=2e-6".to_string(),
+    ];
+    let r = crate::init::clustered::paper_scene(2000, &sets).unwrap();
+    let mut sim = crate::simulation::Simulation::new(&r).unwrap();
     sim.rebuild().unwrap();
     let n = r.n;
     let sys = sim.system();

@@ -54,12 +54,29 @@
 //! positions; only the candidate occluders of each pair are frozen between
 //! rebuilds, like the capillary pairs. They come from a grid of cells
 //! (side ≥ the reach) walked along the segment: every particle whose centre
-//! lies within reach = 2 R_max + 2 d of the segment at the build, where d
-//! is the displacement that triggers a re-triangulation. Until that
-//! trigger no particle has moved more than d, so the distance of any
-//! particle to any segment changes by at most 2d, and an occluder that can
-//! touch the band (centre within h + ρ_k ≤ 2 R_max of the segment) is in
-//! the list: the candidate set is complete between rebuilds.
+//! lies within reach = 2 Q_max + 2 d of the segment at the build
+//! ([`occluder_reach`]), where Q_max is the largest contact-line radius and
+//! d the displacement that triggers a re-triangulation. Until that trigger
+//! no particle has moved more than d, so the distance of any particle to
+//! any segment changes by at most 2d. An occluder k blocks nothing (b_k = 0
+//! exactly, so dropping it leaves the product w bit for bit the same)
+//! unless |c| < h + ρ_k and Q_i − ρ_k < a < L − Q_j + ρ_k: beside the
+//! segment its distance is |c| < h + ρ_k ≤ 2 Q_max, and beyond an end it is
+//! below √((ρ_k − h)² + (h + ρ_k)²) = √(2h² + 2ρ_k²) ≤ 2 Q_max (h ≤ Q_i, Q_j).
+//! So every occluder that can touch the band is in the list at every state
+//! the displacement trigger has passed (the start of every step, and every
+//! state of a step that moves no particle beyond d): the same guarantee as
+//! the short-range lists and their skin. The stage states of an attempt that
+//! moves particles farther (large rejected attempts of the adaptive
+//! engines) see the candidates of the build, like the short-range forces.
+//! Until 2026-12-18 the reach was 2 R_max + 2 d (R ≥ Q): 2 (R_max − Q_max)
+//! more slack for such attempts, and on the paper scene (N = 2000, φ = 30°:
+//! reach 250 nm against 150 nm now) 1406 candidates against 80 at the random
+//! start and 31006 against 430 in the clustered film; the fixed-step,
+//! inertial Rosenbrock and multirate runs of `scripts/check-outputs.sh` are
+//! bit-identical under both reaches, overdamped dopri5 and Rosenbrock runs at
+//! rtol 1e-2 are not (their large rejected attempts move particles past
+//! either reach).
 
 use crate::system::{round_even, SimBox};
 
@@ -222,6 +239,15 @@ impl Occluders {
         }
         Occluders { start, occ }
     }
+}
+
+/// The candidate reach of the occluder lists (module doc): 2 Q_max + 2 d,
+/// `q_max` the largest occluder (contact-line) radius and `d` the
+/// re-triangulation displacement, grown by a relative 1e-9 so that rounding
+/// in the displacement test cannot drop an occluder at the bound (an extra
+/// candidate only multiplies w by exactly 1).
+pub fn occluder_reach(q_max: f64, d: f64) -> f64 {
+    (2.0 * q_max + 2.0 * d) * (1.0 + 1e-9)
 }
 
 /// Distance of point `p` from the segment 0 → `d` (length `l`).
@@ -489,6 +515,56 @@ mod tests {
                 };
                 assert_eq!(occ.of(k), &expect[..], "{boundary:?} pair {k}");
             }
+        }
+    }
+
+    /// With the reach of [`occluder_reach`], the candidate lists give the
+    /// weights of all particles bit for bit at every state where no particle
+    /// has moved more than d since the build (binary contact-line radii).
+    #[test]
+    fn occluder_reach_is_complete_within_the_trigger() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let (side, n, d) = (12.0, 400, 0.25 * 0.8);
+        let q: Vec<f64> = (0..n).map(|k| if k % 2 == 0 { 0.4 } else { 0.6 }).collect();
+        for boundary in [Boundary::Open, Boundary::Periodic] {
+            let bbox = SimBox::new(side, boundary);
+            let x: Vec<[f64; 2]> = (0..n)
+                .map(|_| [side * rng.random::<f64>(), side * rng.random::<f64>()])
+                .collect();
+            // pairs as short as Delaunay edges (far below half the box)
+            let pairs: Vec<[u32; 2]> = (0..n as u32)
+                .flat_map(|i| (i + 1..n as u32).map(move |j| [i, j]))
+                .filter(|&[i, j]| {
+                    let d = bbox.delta(x[i as usize], x[j as usize]);
+                    d[0].hypot(d[1]) < 2.0
+                })
+                .take(300)
+                .collect();
+            let occ = Occluders::build(&x, &bbox, &pairs, |_| true, occluder_reach(0.6, d));
+            let mut blocking = 0;
+            for _ in 0..20 {
+                // every particle moved by at most d
+                let y: Vec<[f64; 2]> = x
+                    .iter()
+                    .map(|p| {
+                        let (r, a) = (d * rng.random::<f64>(), 6.3 * rng.random::<f64>());
+                        [p[0] + r * a.cos(), p[1] + r * a.sin()]
+                    })
+                    .collect();
+                for (k, &[i, j]) in pairs.iter().enumerate() {
+                    let (i, j) = (i as usize, j as usize);
+                    let all: Vec<u32> = (0..n as u32)
+                        .filter(|&o| o as usize != i && o as usize != j)
+                        .collect();
+                    let w_all = weight_in(&bbox, i, j, &all, &y, &q);
+                    let w_list = weight_in(&bbox, i, j, occ.of(k), &y, &q);
+                    assert_eq!(w_all.to_bits(), w_list.to_bits(), "{boundary:?} pair {k}");
+                    blocking += (w_all < 1.0) as usize;
+                }
+            }
+            // the check is not vacuous: many pairs are partly screened
+            assert!(blocking > 1000, "{blocking}");
         }
     }
 }

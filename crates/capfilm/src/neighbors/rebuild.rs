@@ -26,6 +26,7 @@
 //! together. Policy `every-step` rebuilds both
 //! before each step.
 
+use super::line_of_sight::occluder_reach;
 use super::line_of_sight::Occluders;
 use super::pairlist::{PairList, CAPILLARY};
 use super::{capillary_edges, delaunay_with_info, pairs_within, CellList, FlipMesh, Screening};
@@ -47,6 +48,9 @@ pub struct PairRanges {
     pub short_gap: f64,
     /// The capillary candidate pairs.
     pub candidates: Candidates,
+    /// The largest line-of-sight occluder radius, max_k Q_k (the capillary
+    /// charge R_k sin φ_k), m; 0 without a capillary force.
+    pub occluder_radius: f64,
 }
 
 /// The capillary candidate pairs (`capillary.neighbors`, docs/DESIGN.md §15).
@@ -238,10 +242,10 @@ impl Rebuilder {
                 };
                 capillary_edges(&tri, x, bbox, self.screening)
             };
-            // Line-of-sight: occluders within 2 R_max + 2 d of each segment
+            // Line-of-sight: occluders within 2 Q_max + 2 d of each segment
             // (complete until the next triangulation, line_of_sight.rs).
             self.cap_occ = (self.screening == Screening::LineOfSight).then(|| {
-                let reach = 2.0 * p.max_radius() + 2.0 * self.threshold;
+                let reach = occluder_reach(ranges.occluder_radius, self.threshold);
                 Occluders::build(x, bbox, &self.cap, |_| true, reach)
             });
             self.ref_tri.clear();
