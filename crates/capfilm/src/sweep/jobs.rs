@@ -9,13 +9,13 @@
 //! writes the same outputs as the local engine. Running the study command
 //! with `--engine slurm` again once every run is done does the same.
 //!
-//! The hook is [`hand_off`], called first by
-//! [`crate::ensemble::run_jobs`] inside [`with_slurm`].
+//! The hook is [`hand_off`], called first by `ensemble::run_jobs` inside
+//! [`with_slurm`].
 
 use super::manifest::{Manifest, Row};
 use super::plan::is_done;
 use super::slurm::{self, SlurmOptions};
-use crate::ensemble::Job;
+use crate::ensemble::job::Job;
 use crate::error::{Error, Result};
 use crate::output::atomic::write_atomic;
 use serde_json::{json, Value};

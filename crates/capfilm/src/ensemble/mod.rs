@@ -10,6 +10,10 @@
 //! the same resolved scene (`scene.resolved.toml` byte-identical) is read
 //! back instead of run again.
 
+pub mod job;
+
+pub use job::Job;
+
 use crate::analysis::{self, Structure};
 use crate::error::{Error, Result};
 use crate::neighbors::delaunay;
@@ -20,17 +24,6 @@ use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
-
-/// One run of an ensemble.
-#[derive(Clone, Debug)]
-pub struct Job {
-    /// Group the job belongs to (a system or a study variant).
-    pub group: String,
-    /// The resolved scene (its `seed` is the job's seed).
-    pub resolved: Resolved,
-    /// Output directory of the run.
-    pub dir: PathBuf,
-}
 
 /// What a finished job left behind.
 #[derive(Clone, Debug)]
