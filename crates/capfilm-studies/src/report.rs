@@ -1,5 +1,5 @@
 //! Number helpers shared by the studies (the reports themselves are
-//! templates, [`crate::template`]).
+//! templates, rendered by the `template` module, which uses [`sci`]).
 
 /// A number in compact scientific notation with `digits` significant digits.
 pub fn sci(x: f64, digits: usize) -> String {

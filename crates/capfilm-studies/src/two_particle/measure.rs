@@ -7,9 +7,8 @@
 //!   against Gauss–Kronrod quadrature, both inside the code);
 //! - (c) the inertial − overdamped contact-time gap in units of m/ζ against
 //!   an asymptotic series in ε = (m/ζ) C / L_c²;
-//! - (d) `verify two-particle` across scene overrides: in
-//!   [`crate::two_particle::overrides`], which uses this file's
-//!   [`with_method`] and [`CASE_METHODS`].
+//! - (d) `verify two-particle` across scene overrides: in `overrides`,
+//!   which uses this file's [`with_method`] and [`CASE_METHODS`].
 
 use capfilm::error::{Error, Result};
 use capfilm::scene::{Method, Resolved};
