@@ -1,6 +1,6 @@
 //! The stability study's limits and thresholds, each named once and used by
-//! the code (`measure`, `mod`), the report (the template receives them as
-//! values, `StabilityResult::limits`) and the tests.
+//! the code (`measure`, `map`, `mod`), the report (the template receives
+//! them as values, `StabilityResult::limits`) and the tests.
 
 /// Initial perturbation of the separation: u0 = `PERTURBATION` × δ_eq.
 pub const PERTURBATION: f64 = 1e-3;

@@ -269,6 +269,13 @@ pub fn predicted_dt_max(m: Method, a: f64, b: f64, drag_rate: f64) -> f64 {
     matrix_limit(m, a, b).min(matrix_limit(m, 0.0, drag_rate))
 }
 
+/// The DOPRI5 real stability interval x_R.
+pub fn dopri5_x_real() -> f64 {
+    tableau_of(Method::Dopri5)
+        .map(real_limit)
+        .unwrap_or(f64::NAN)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -410,3 +410,8 @@ pub fn median_in(tr: &StepTrace, t0: f64, t1: f64) -> Option<(f64, f64)> {
     };
     Some((med(&mut h), med(&mut lim)))
 }
+
+/// Median step and limit of a trace in the resting phase.
+pub fn resting_medians(tr: &StepTrace, rest: (f64, f64)) -> Option<(f64, f64)> {
+    median_in(tr, rest.0, rest.1)
+}

@@ -11,20 +11,21 @@
 
 pub mod limits;
 pub mod linear;
+pub mod map;
 pub mod measure;
+pub mod paper;
 pub mod report;
 pub mod result;
 
+pub use map::METHODS;
+pub use paper::{PAPER_DMIN, PAPER_DT, PAPER_KP};
 pub use result::StabilityResult;
 
 use crate::stability::limits::{
-    FULL_REL_WIDTH, FULL_STEPS, QUICK_REL_WIDTH, QUICK_STEPS, THIN_CHANGE, THIN_EVERY,
-    TRACE_END_FULL, TRACE_END_QUICK, TRACE_RTOL,
+    THIN_CHANGE, THIN_EVERY, TRACE_END_FULL, TRACE_END_QUICK, TRACE_RTOL,
 };
-use crate::stability::linear as lin;
-use crate::stability::measure::{
-    median_in, resting_pair, resting_pair_with, step_trace, Bracket, RestingPair, StepTrace,
-};
+use crate::stability::map::{axes, map, run_length, Cell};
+use crate::stability::measure::{resting_pair, resting_pair_with, step_trace, StepTrace};
 use crate::work_precision::problems::case_e_scene;
 use crate::StudyOptions;
 use capfilm::error::Result;
@@ -34,83 +35,8 @@ use capfilm::scene::Method;
 use std::path::Path;
 use std::time::Instant;
 
-/// The fixed-step methods of the map.
-pub const METHODS: [Method; 5] = [
-    Method::Euler,
-    Method::VerletExplicit,
-    Method::Verlet,
-    Method::Heun,
-    Method::Rk4,
-];
-
-/// The paper's time step (s) and parameters (k_p = 1 N/m, d_min = 0.4 nm).
-pub const PAPER_DT: f64 = 1e-10;
-pub const PAPER_KP: f64 = 1.0;
-pub const PAPER_DMIN: f64 = 0.4e-9;
-
 /// Resting phase of the stiff case E (settled after contact at ≈ 0.5 µs).
 pub const REST: (f64, f64) = (1e-6, 2e-6);
-
-/// One map cell for one method.
-#[derive(Clone, Debug)]
-pub struct Cell {
-    pub k_p: f64,
-    pub d_min: f64,
-    pub method: Method,
-    pub predicted: f64,
-    /// Midpoint of the measured bracket.
-    pub measured: f64,
-    pub bracket: Bracket,
-}
-
-/// Map axes of the full or quick study. k_p starts at 0.3 N/m: below
-/// 2πγ sin²φ = 0.113 N/m (plus the vdW share) no resting contact exists,
-/// the 1/L attraction beats the spring at every overlap.
-pub fn axes(quick: bool) -> (Vec<f64>, Vec<f64>) {
-    if quick {
-        (vec![1.0, 100.0], vec![0.4e-9, 4e-9])
-    } else {
-        (
-            vec![0.3, 1.0, 10.0, 100.0],
-            vec![0.2e-9, 0.4e-9, 1e-9, 4e-9],
-        )
-    }
-}
-
-/// Steps per stability run and relative bisection width.
-pub fn run_length(quick: bool) -> (usize, f64) {
-    if quick {
-        (QUICK_STEPS, QUICK_REL_WIDTH)
-    } else {
-        (FULL_STEPS, FULL_REL_WIDTH)
-    }
-}
-
-/// The map: every (k_p, d_min) pair and method.
-pub fn map(opts: &StudyOptions) -> Result<(Vec<RestingPair>, Vec<Cell>)> {
-    let (kps, dmins) = axes(opts.quick);
-    let (steps, rel) = run_length(opts.quick);
-    let mut pairs = Vec::new();
-    let mut cells = Vec::new();
-    for &k in &kps {
-        for &d in &dmins {
-            let rp = resting_pair(k, d, opts)?;
-            for m in METHODS {
-                let bracket = rp.measured(m, steps, rel)?;
-                cells.push(Cell {
-                    k_p: k,
-                    d_min: d,
-                    method: m,
-                    predicted: rp.predicted(m),
-                    measured: bracket.mid(),
-                    bracket,
-                });
-            }
-            pairs.push(rp);
-        }
-    }
-    Ok((pairs, cells))
-}
 
 fn map_chart(out: &Path, cells: &[Cell], kps: &[f64]) -> Result<()> {
     let mut figs: Vec<Panel> = Vec::new();
@@ -334,16 +260,4 @@ fn thin(steps: &[(f64, f64, f64)]) -> Vec<(f64, f64, f64)> {
         }
     }
     out
-}
-
-/// The DOPRI5 real stability interval x_R.
-pub fn dopri5_x_real() -> f64 {
-    lin::tableau_of(Method::Dopri5)
-        .map(lin::real_limit)
-        .unwrap_or(f64::NAN)
-}
-
-/// Median step and limit of a trace in the resting phase.
-pub fn resting_medians(tr: &StepTrace, rest: (f64, f64)) -> Option<(f64, f64)> {
-    median_in(tr, rest.0, rest.1)
 }

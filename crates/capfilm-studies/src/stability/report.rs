@@ -3,13 +3,14 @@
 //! from the template `REPORT.md.j2` (the prose lives there, not here).
 
 use crate::stability::limits::BRACKET_TOL;
-use crate::stability::linear as lin;
-use crate::stability::measure::{RestingPair, StepTrace};
+use crate::stability::linear::{self as lin, dopri5_x_real};
+use crate::stability::map::{Cell, METHODS};
+use crate::stability::measure::{resting_medians, RestingPair, StepTrace};
+use crate::stability::paper::PAPER_DT;
 use crate::stability::result::{
     Adaptive, CellRow, DefaultPoint, Eigen, Limits, PairRow, PaperPoint, SmallGap, StabilityResult,
     Summary, TraceRow, Verdict,
 };
-use crate::stability::{dopri5_x_real, resting_medians, Cell, METHODS, PAPER_DT};
 use crate::StudyOptions;
 use capfilm::error::{Error, Result};
 use capfilm::output::atomic::write_atomic;

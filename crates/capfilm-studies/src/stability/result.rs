@@ -3,6 +3,7 @@
 //! REPORT.md by the template `REPORT.md.j2` (docs/DESIGN.md §13).
 
 use crate::stability::limits as lim;
+use crate::stability::paper::{PAPER_DMIN, PAPER_DT, PAPER_KP};
 use serde::Serialize;
 
 /// The headline figures: the keys `capfilm --json study stability` prints
@@ -93,9 +94,9 @@ pub struct Limits {
 impl Limits {
     pub fn new() -> Self {
         Limits {
-            paper_dt: super::PAPER_DT,
-            paper_k_p: super::PAPER_KP,
-            paper_d_min_nm: super::PAPER_DMIN * 1e9,
+            paper_dt: PAPER_DT,
+            paper_k_p: PAPER_KP,
+            paper_d_min_nm: PAPER_DMIN * 1e9,
             perturbation: lim::PERTURBATION,
             linear_regime: lim::LINEAR_REGIME,
             overlap_bound: lim::LINEAR_REGIME * lim::PERTURBATION,
