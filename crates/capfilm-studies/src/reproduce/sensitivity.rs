@@ -17,7 +17,7 @@
 
 use crate::reproduce::limits::{Limits, EPS_SENSITIVITY, Z_BEYOND};
 use crate::reproduce::{interp, scene_for, write_csv, Field, ReproduceOptions, SYSTEMS};
-use crate::timestep::Variant;
+use crate::timestep::settings::Variant;
 use capfilm::ensemble::{
     job_dir, run_jobs, structure_of, z_score, EnsembleProgress, Job, SeedRun, Stat,
 };

@@ -4,7 +4,7 @@
 //! g(r)) and `timestep_cost.svg` (accuracy against cost).
 
 use crate::timestep::measure::{compare, stat, Measured};
-use crate::timestep::Size;
+use crate::timestep::settings::Size;
 use capfilm::ensemble::SeedRun;
 use capfilm::error::{Error, Result};
 use capfilm::output::csv_out::write_table;

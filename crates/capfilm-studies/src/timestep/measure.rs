@@ -6,7 +6,7 @@
 
 use crate::reproduce::interp;
 use crate::reproduce::rdf;
-use crate::timestep::Variant;
+use crate::timestep::settings::Variant;
 use capfilm::ensemble::{mean_sd, z_score, SeedRun, Stat};
 use capfilm::error::Result;
 use capfilm::scene::Resolved;

@@ -7,7 +7,7 @@ use crate::timestep::measure::{compare, first_value, stat, Measured, OBS_NAMES};
 use crate::timestep::result::{
     Flag, Limits, ObsRow, Pair, Protocol, SettingRow, SettingSummary, Summary, TimestepResult,
 };
-use crate::timestep::Size;
+use crate::timestep::settings::Size;
 use crate::StudyOptions;
 use capfilm::error::{Error, Result};
 use capfilm::output::atomic::write_atomic;
