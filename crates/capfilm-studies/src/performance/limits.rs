@@ -1,7 +1,10 @@
 //! The performance study's targets, limits and thresholds, each named once
 //! and used by the code (`mod`, `methods`, `lammps::side_by_side`), the
 //! reports (the templates receive them as values,
-//! `PerformanceResult::limits`, `LammpsResult::limits`) and the tests.
+//! `PerformanceResult::limits`, `LammpsResult::limits`, both a [`Limits`])
+//! and the tests.
+
+use serde::Serialize;
 
 /// The paper's time step, the reference run's (s).
 pub const DT_REF: f64 = 1e-10;
@@ -40,3 +43,47 @@ pub const STABILITY_MARGIN: f64 = 1.5;
 /// steeper than N log N (and names the likely cause).
 pub const NLOGN_EXPONENT: f64 = 1.1;
 pub const STEEPER_THAN_NLOGN: f64 = 1.15;
+
+/// The named constants (`performance::limits`) as values for the templates.
+#[derive(Clone, Debug, Serialize)]
+pub struct Limits {
+    pub dt_ref: f64,
+    pub lammps_target: f64,
+    pub lammps_best_target: f64,
+    pub floor_target: f64,
+    pub adaptive_target: f64,
+    pub main_job_target_s: f64,
+    pub match_sds: f64,
+    pub sd_floor: f64,
+    pub seed_agree_ses: f64,
+    pub give_up: f64,
+    pub stability_margin: f64,
+    pub nlogn_exponent: f64,
+    pub steeper_than_nlogn: f64,
+}
+
+impl Limits {
+    pub fn new() -> Self {
+        Limits {
+            dt_ref: DT_REF,
+            lammps_target: LAMMPS_TARGET,
+            lammps_best_target: LAMMPS_BEST_TARGET,
+            floor_target: FLOOR_TARGET,
+            adaptive_target: ADAPTIVE_TARGET,
+            main_job_target_s: MAIN_JOB_TARGET_S,
+            match_sds: MATCH_SDS,
+            sd_floor: SD_FLOOR,
+            seed_agree_ses: SEED_AGREE_SES,
+            give_up: GIVE_UP,
+            stability_margin: STABILITY_MARGIN,
+            nlogn_exponent: NLOGN_EXPONENT,
+            steeper_than_nlogn: STEEPER_THAN_NLOGN,
+        }
+    }
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -36,10 +36,10 @@ use crate::performance::methods::{
     Reference, RunResult,
 };
 use crate::performance::neighbors::{delaunay_staleness, short_list_exactness, DelaunayStaleness};
-use crate::performance::outputs::write_outputs;
+use crate::performance::outputs::{opt, write_outputs};
 use crate::performance::report::{Inputs, Setup};
 use crate::performance::scaling::{scaling_point, vm_hwm_kb, ScalingPoint};
-use crate::report::{loglog_fit, sci};
+use crate::report::loglog_fit;
 use crate::StudyOptions;
 use capfilm::ensemble::mean_sd;
 use capfilm::error::{Error, Result};
@@ -52,10 +52,6 @@ fn load_average() -> String {
     std::fs::read_to_string("/proc/loadavg")
         .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
         .unwrap_or_else(|_| "unknown".into())
-}
-
-pub(super) fn opt(x: Option<f64>, d: usize) -> String {
-    x.map_or("failed".into(), |v| sci(v, d))
 }
 
 fn progress(msg: &str) {

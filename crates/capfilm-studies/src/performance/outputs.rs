@@ -6,13 +6,16 @@
 
 use crate::performance::methods::{AdaptiveDiagnostics, RunResult};
 use crate::performance::neighbors::DelaunayStaleness;
-use crate::performance::opt;
 use crate::performance::scaling::ScalingPoint;
 use crate::report::sci;
 use capfilm::error::Result;
 use capfilm::output::atomic::write_atomic;
 use capfilm::output::plots::{line_chart, Axis, Series};
 use std::path::Path;
+
+pub(super) fn opt(x: Option<f64>, d: usize) -> String {
+    x.map_or("failed".into(), |v| sci(v, d))
+}
 
 fn write_csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<()> {
     let mut s = header.join(",");

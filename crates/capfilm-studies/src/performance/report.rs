@@ -5,13 +5,13 @@
 
 use crate::performance::lammps::result::LammpsResult;
 use crate::performance::limits::{
-    ADAPTIVE_TARGET, DT_REF, FLOOR_TARGET, MAIN_JOB_TARGET_S, STEEPER_THAN_NLOGN,
+    Limits, ADAPTIVE_TARGET, DT_REF, FLOOR_TARGET, MAIN_JOB_TARGET_S, STEEPER_THAN_NLOGN,
 };
 use crate::performance::methods::{AdaptiveDiagnostics, Reference, RunResult};
 use crate::performance::neighbors::{DelaunayStaleness, ShortExactness};
 use crate::performance::result::{
-    AdaptiveTarget, BestAdaptive, DiagRow, Fastest, Limits, MethodRow, PerformanceResult,
-    ReferenceSummary, ScalingRow, SplitRow, Steeper, Summary, Targets,
+    AdaptiveTarget, BestAdaptive, DiagRow, Fastest, MethodRow, PerformanceResult, ReferenceSummary,
+    ScalingRow, SplitRow, Steeper, Summary, Targets,
 };
 use crate::performance::scaling::ScalingPoint;
 use capfilm::error::{Error, Result};

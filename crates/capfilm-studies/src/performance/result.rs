@@ -4,7 +4,7 @@
 //! the template `REPORT.md.j2` (docs/DESIGN.md §13).
 
 use crate::performance::lammps::result::LammpsResult;
-use crate::performance::limits as lim;
+use crate::performance::limits::Limits;
 use crate::performance::methods::{AdaptiveDiagnostics, RunResult};
 use crate::performance::neighbors::DelaunayStaleness;
 use crate::performance::scaling::ScalingPoint;
@@ -134,50 +134,6 @@ impl PerformanceResult {
     pub fn summary_json(&self) -> capfilm::error::Result<serde_json::Value> {
         serde_json::to_value(&self.summary)
             .map_err(|e| capfilm::error::Error::Input(format!("performance summary as JSON: {e}")))
-    }
-}
-
-/// The named constants (`performance::limits`) as values for the templates.
-#[derive(Clone, Debug, Serialize)]
-pub struct Limits {
-    pub dt_ref: f64,
-    pub lammps_target: f64,
-    pub lammps_best_target: f64,
-    pub floor_target: f64,
-    pub adaptive_target: f64,
-    pub main_job_target_s: f64,
-    pub match_sds: f64,
-    pub sd_floor: f64,
-    pub seed_agree_ses: f64,
-    pub give_up: f64,
-    pub stability_margin: f64,
-    pub nlogn_exponent: f64,
-    pub steeper_than_nlogn: f64,
-}
-
-impl Limits {
-    pub fn new() -> Self {
-        Limits {
-            dt_ref: lim::DT_REF,
-            lammps_target: lim::LAMMPS_TARGET,
-            lammps_best_target: lim::LAMMPS_BEST_TARGET,
-            floor_target: lim::FLOOR_TARGET,
-            adaptive_target: lim::ADAPTIVE_TARGET,
-            main_job_target_s: lim::MAIN_JOB_TARGET_S,
-            match_sds: lim::MATCH_SDS,
-            sd_floor: lim::SD_FLOOR,
-            seed_agree_ses: lim::SEED_AGREE_SES,
-            give_up: lim::GIVE_UP,
-            stability_margin: lim::STABILITY_MARGIN,
-            nlogn_exponent: lim::NLOGN_EXPONENT,
-            steeper_than_nlogn: lim::STEEPER_THAN_NLOGN,
-        }
-    }
-}
-
-impl Default for Limits {
-    fn default() -> Self {
-        Self::new()
     }
 }
 

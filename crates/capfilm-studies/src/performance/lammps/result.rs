@@ -3,8 +3,8 @@
 //! `lammps.json`, rendered into `LAMMPS.md` by the template `LAMMPS.md.j2`
 //! and shown in the performance REPORT.md (docs/DESIGN.md §13).
 
-use crate::performance::lammps::side_by_side::{Config, FloorCompare};
-use crate::performance::result::Limits;
+use crate::performance::floor::FloorTiming;
+use crate::performance::limits::Limits;
 use serde::Serialize;
 
 /// Everything the side by side measured and LAMMPS.md shows. The keys up to
@@ -88,4 +88,37 @@ pub struct Anchor {
     pub r_lo_over_r: f64,
     /// Outputs of the run (one per 1e-7 s).
     pub outputs: f64,
+}
+
+/// Medians of one configuration.
+#[derive(Clone, Debug, Serialize)]
+pub struct Config {
+    pub code: String,
+    pub config: String,
+    pub ranks: usize,
+    pub threads: usize,
+    pub runs: usize,
+    pub wall_s: Option<f64>,
+    pub loop_s: Option<f64>,
+    pub particle_steps_per_s: Option<f64>,
+    pub us_per_step: Option<f64>,
+}
+
+/// The paper step (the scaling part's N = 2000 point: 300 Verlet steps on
+/// the clustered configuration, rebuilds included) against the floor on
+/// the same configuration, interleaved, medians. The floor's loops are
+/// serial; the paper step is timed on one thread (`ratio`, the named
+/// comparison) and on two (`ratio_2_threads`: the parallel line-of-sight
+/// weight pass, bit-identical results).
+#[derive(Clone, Debug, Serialize)]
+pub struct FloorCompare {
+    pub floor: FloorTiming,
+    pub floor_total_us: Vec<f64>,
+    pub paper_us_per_step: Vec<f64>,
+    pub paper_us_median: f64,
+    pub floor_us_median: f64,
+    pub ratio: f64,
+    pub paper_2_threads_us_per_step: Vec<f64>,
+    pub paper_2_threads_us_median: f64,
+    pub ratio_2_threads: f64,
 }

@@ -20,11 +20,11 @@
 //! directory. Without LAMMPS the report says so and how to install it, and
 //! the capfilm and floor parts still run.
 
-use crate::performance::floor::{Floor, FloorTiming, FLOOR_N};
-use crate::performance::lammps::result::{Anchor, LammpsResult};
-use crate::performance::lammps::{AnchorScene, Lammps, CUTOFF_M, INSTALL_HINT, LAMMPS_WHEEL};
-use crate::performance::limits::{FLOOR_TARGET, LAMMPS_BEST_TARGET, LAMMPS_TARGET};
-use crate::performance::result::Limits;
+use crate::performance::floor::{Floor, FLOOR_N};
+use crate::performance::lammps::anchor::{AnchorScene, CUTOFF_M};
+use crate::performance::lammps::installation::{Lammps, INSTALL_HINT, LAMMPS_WHEEL};
+use crate::performance::lammps::result::{Anchor, Config, FloorCompare, LammpsResult};
+use crate::performance::limits::{Limits, FLOOR_TARGET, LAMMPS_BEST_TARGET, LAMMPS_TARGET};
 use crate::performance::scaling::scaling_point;
 use crate::StudyOptions;
 use capfilm::ensemble::median;
@@ -59,20 +59,6 @@ pub struct Timed {
     pub steps: u64,
     pub load1: f64,
     pub error: Option<String>,
-}
-
-/// Medians of one configuration.
-#[derive(Clone, Debug, Serialize)]
-pub struct Config {
-    pub code: String,
-    pub config: String,
-    pub ranks: usize,
-    pub threads: usize,
-    pub runs: usize,
-    pub wall_s: Option<f64>,
-    pub loop_s: Option<f64>,
-    pub particle_steps_per_s: Option<f64>,
-    pub us_per_step: Option<f64>,
 }
 
 fn load1() -> f64 {
@@ -243,25 +229,6 @@ fn best<'a>(cs: &'a [Config], code: &str) -> Option<&'a Config> {
 fn single<'a>(cs: &'a [Config], code: &str) -> Option<&'a Config> {
     cs.iter()
         .find(|c| c.code == code && c.ranks == 1 && c.threads == 1)
-}
-
-/// The paper step (the scaling part's N = 2000 point: 300 Verlet steps on
-/// the clustered configuration, rebuilds included) against the floor on
-/// the same configuration, interleaved, medians. The floor's loops are
-/// serial; the paper step is timed on one thread (`ratio`, the named
-/// comparison) and on two (`ratio_2_threads`: the parallel line-of-sight
-/// weight pass, bit-identical results).
-#[derive(Clone, Debug, Serialize)]
-pub struct FloorCompare {
-    pub floor: FloorTiming,
-    pub floor_total_us: Vec<f64>,
-    pub paper_us_per_step: Vec<f64>,
-    pub paper_us_median: f64,
-    pub floor_us_median: f64,
-    pub ratio: f64,
-    pub paper_2_threads_us_per_step: Vec<f64>,
-    pub paper_2_threads_us_median: f64,
-    pub ratio_2_threads: f64,
 }
 
 /// Measure the floor against the paper step, `rounds` interleaved rounds.
