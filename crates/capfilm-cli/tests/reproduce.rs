@@ -90,7 +90,7 @@ fn check_timeseries(p: &Path, systems: &[&str]) {
 /// reproduce.json: the limits are the named constants, each system's
 /// plateau flag and the C4/C7.4 verdicts follow from its numbers and them.
 fn check_claims_against_limits(p: &Path) {
-    use capfilm_studies::reproduce::claims::{NOT, PARTLY, REPRODUCED};
+    use capfilm_studies::reproduce::claim::{NOT, PARTLY, REPRODUCED};
     use capfilm_studies::reproduce::limits::{IOF_CLOSE_TO_ONE, NBL_LOW, PLATEAU_TOLERANCE};
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
     let lim = &v["limits"];

@@ -6,12 +6,15 @@
 //! The claims on the final structures' g(r) and order (C8–C11) are in
 //! [`crate::reproduce::structure_claims`].
 
+use crate::reproduce::claim::{verdict, Claim, NOT, NOT_RUN, PARTLY, REPRODUCED};
 use crate::reproduce::limits::{
     Limits, EARLY_RATE_RATIO, EARLY_WINDOW_S, IOF0_MAX, IOF_CLOSE_TO_ONE, LATE_WINDOW_S, LITTLE,
     NBL0_MIN, NBL_LOW, Z_LITTLE,
 };
+use crate::reproduce::options::ReproduceOptions;
+use crate::reproduce::protocol::PROTOCOL;
+use crate::reproduce::results::{interp, SystemResult};
 use crate::reproduce::structure_claims::{binary_order, rdf_binary, rdf_mono};
-use crate::reproduce::{interp, ReproduceOptions, SystemResult, PROTOCOL};
 use capfilm::ensemble::{z_score, Stat};
 use capfilm::error::Result;
 use serde::Serialize;
@@ -19,35 +22,8 @@ use serde::Serialize;
 /// The template of CLAIMS.md (rendered from a [`ClaimsReport`]).
 pub const TEMPLATE: &str = include_str!("CLAIMS.md.j2");
 
-/// One claim and its verdict.
-#[derive(Clone, Debug, Serialize)]
-pub struct Claim {
-    pub id: String,
-    pub paper: String,
-    pub ours: String,
-    pub criterion: String,
-    pub verdict: String,
-}
-
-/// Verdict words.
-pub const REPRODUCED: &str = "reproduced";
-pub const PARTLY: &str = "partly";
-pub const NOT: &str = "not reproduced";
-pub const NOT_RUN: &str = "not run";
-
 fn find<'a>(s: &'a [SystemResult], name: &str) -> Option<&'a SystemResult> {
     s.iter().find(|x| x.name == name)
-}
-
-pub(super) fn verdict(all: bool, some: bool) -> String {
-    if all {
-        REPRODUCED
-    } else if some {
-        PARTLY
-    } else {
-        NOT
-    }
-    .into()
 }
 
 fn us(t: f64) -> String {

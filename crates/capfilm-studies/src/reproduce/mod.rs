@@ -11,7 +11,7 @@
 //! - Fig. 2 (`fig2_iof_nbl_binary.{csv,svg}`): the same for the binary
 //!   systems (80–100 first, the other two beside it);
 //! - Fig. 3 (`fig3_rdf_mono-100nm.{csv,svg}`): g(r) of the final mono 100 nm
-//!   structure ([`crate::reproduce::rdf`]);
+//!   structure (measured in [`crate::reproduce::rdf`]);
 //! - Fig. 4a–c (`fig4{a,b,c}_rdf_<system>.{csv,svg}`): g(r) and the partials
 //!   of the three binary systems;
 //! - `snapshot_<system>.svg`: the final structure of seed 1;
@@ -20,177 +20,43 @@
 //!   [`crate::reproduce::claims`]).
 //!
 //! The per-system measures are in [`crate::reproduce::results`], the CSV
-//! tables and Figs. 1–2 in [`crate::reproduce::figures`].
+//! tables and Figs. 1–4 in [`crate::reproduce::figures`]; what the command
+//! is asked to do in [`crate::reproduce::options`], the protocol and the
+//! scenes in [`crate::reproduce::protocol`].
 
+pub mod claim;
 pub mod claims;
 pub mod figures;
 pub mod limits;
+pub mod options;
+pub mod protocol;
 pub mod rdf;
 pub mod results;
 pub mod sensitivity;
 pub mod structure_claims;
 
-use crate::reproduce::figures::{timeseries_figure, write_final_table, write_plateau_table};
+use crate::reproduce::figures::{
+    figure3, figure4, timeseries_figure, write_final_table, write_plateau_table,
+};
 use crate::reproduce::results::{curves, initial_positions, plateau, structure_stats};
 use capfilm::ensemble::{job_dir, run_jobs, EnsembleProgress, Job, SeedRun};
 use capfilm::error::{Error, Result};
 use capfilm::output::atomic::write_atomic;
 use capfilm::output::plots::snapshot;
 use capfilm::output::summary::write_json;
-use capfilm::scene::{Resolved, Scene};
 use capfilm::system::SimBox;
-use std::path::PathBuf;
 use std::time::Instant;
 
 pub use crate::reproduce::figures::{write_csv, Field, CURVE_COLUMNS};
 pub use crate::reproduce::limits::{EPS_SENSITIVITY, PLATEAU_TOLERANCE};
+pub use crate::reproduce::options::{ReproduceOptions, MAX_SEEDS};
+pub use crate::reproduce::protocol::{scene_for, PROTOCOL};
+pub use crate::reproduce::rdf::{RDF_BINS, RDF_MAX_OVER_D};
 pub use crate::reproduce::results::{
     first_crossing, interp, Curves, FinalStats, Plateau, SystemResult,
 };
 
 pub use capfilm::scene::systems::{SystemDef, SYSTEMS};
-
-/// The reproduction protocol: overrides applied to every scene before the
-/// user's `--set`s. The overdamped model (ζ r' = ΣF: m/ζ ≈ 2.8 ns is far
-/// below the capillary approach time; it drops the contact dashpot and
-/// lubrication, and `paper/ASSUMPTIONS.md` checks it against the paper's
-/// inertial model) integrated with the sparse Rosenbrock method at a loose
-/// tolerance (the timestep study, `validation/timestep/REPORT.md`, checks
-/// that this does not move the observables beyond the seed spread), to
-/// 100 µs (10× the paper's 10 µs) on a log output grid of 10 points per
-/// decade from 10 ns, without trajectory files. The inertial model at the
-/// same tolerance costs ~1.6× more steps; on this shared 2-core machine the
-/// 48 runs to 100 µs take about 1900 CPU-seconds overdamped.
-pub const PROTOCOL: [&str; 8] = [
-    "dynamics.model=\"overdamped\"",
-    "solver.method=\"rosenbrock\"",
-    "solver.rtol=1e-2",
-    "output.time_grid=\"log\"",
-    "output.interval_s=1e-8",
-    "output.points_per_decade=10",
-    "output.t_end_s=1e-4",
-    "output.trajectory_interval_s=0",
-];
-
-/// Bins of the paper g(r) (0.01 mean diameters up to 5).
-pub const RDF_BINS: usize = 500;
-/// Range of the paper g(r) in mean diameters.
-pub const RDF_MAX_OVER_D: f64 = 5.0;
-
-/// What `capfilm reproduce` is asked to do.
-#[derive(Clone, Debug)]
-pub struct ReproduceOptions {
-    /// Figures to make (1–4); empty = all.
-    pub figures: Vec<u8>,
-    /// Systems to run (names of [`SYSTEMS`]); empty = those the figures need.
-    pub systems: Vec<String>,
-    /// Seeds per system (1..=K).
-    pub seeds: usize,
-    pub out: PathBuf,
-    /// `--set` overrides, applied after the protocol.
-    pub sets: Vec<String>,
-    /// Particle count instead of the paper's 2000.
-    pub particles: Option<usize>,
-    /// End time instead of the protocol's.
-    pub t_end_s: Option<f64>,
-    /// Read back finished runs of identical scenes instead of running them.
-    pub reuse: bool,
-}
-
-impl Default for ReproduceOptions {
-    fn default() -> Self {
-        ReproduceOptions {
-            figures: Vec::new(),
-            systems: Vec::new(),
-            seeds: 8,
-            out: PathBuf::from("paper"),
-            sets: Vec::new(),
-            particles: None,
-            t_end_s: None,
-            reuse: false,
-        }
-    }
-}
-
-/// Largest number of seeds accepted.
-pub const MAX_SEEDS: usize = 1000;
-
-impl ReproduceOptions {
-    pub fn check(&self) -> Result<()> {
-        if let Some(f) = self.figures.iter().find(|f| !(1..=4).contains(*f)) {
-            return Err(Error::Input(format!(
-                "--figure {f} is not a figure of the paper (allowed: 1, 2, 3, 4)"
-            )));
-        }
-        if self.seeds == 0 || self.seeds > MAX_SEEDS {
-            return Err(Error::Input(format!(
-                "--seeds {} is out of range (allowed: 1 to {MAX_SEEDS})",
-                self.seeds
-            )));
-        }
-        if let Some(s) = self
-            .systems
-            .iter()
-            .find(|s| !SYSTEMS.iter().any(|d| d.name == *s))
-        {
-            return Err(Error::Input(format!(
-                "--system '{s}' is not one of the paper's systems (allowed: {})",
-                SYSTEMS.map(|d| d.name).join(", ")
-            )));
-        }
-        if let Some(n) = self.particles {
-            if n < 10 {
-                return Err(Error::Input(format!(
-                    "--particles {n} is too few for the structure measures (allowed: at least 10)"
-                )));
-            }
-        }
-        if let Some(t) = self.t_end_s {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(Error::Input(format!(
-                    "--t-end {t} must be a positive time in seconds"
-                )));
-            }
-        }
-        Ok(())
-    }
-
-    fn wants(&self, fig: u8) -> bool {
-        self.figures.is_empty() || self.figures.contains(&fig)
-    }
-
-    /// The systems to run, in [`SYSTEMS`] order.
-    pub fn selected(&self) -> Vec<SystemDef> {
-        SYSTEMS
-            .iter()
-            .copied()
-            .filter(|d| {
-                if !self.systems.is_empty() {
-                    return self.systems.iter().any(|s| s == d.name);
-                }
-                (d.binary && (self.wants(2) || self.wants(4)))
-                    || (!d.binary && self.wants(1))
-                    || (d.name == "mono-100nm" && self.wants(3))
-            })
-            .collect()
-    }
-}
-
-/// The resolved scene of `sys` for seed `seed` under the protocol and the
-/// options.
-pub fn scene_for(sys: &SystemDef, seed: u64, opts: &ReproduceOptions) -> Result<Resolved> {
-    let mut sets: Vec<String> = PROTOCOL.iter().map(|s| s.to_string()).collect();
-    if let Some(n) = opts.particles {
-        sets.push(format!("particles.count={n}"));
-    }
-    if let Some(t) = opts.t_end_s {
-        sets.push(format!("output.t_end_s={t:e}"));
-    }
-    sets.extend(opts.sets.iter().cloned());
-    sets.push(format!("seed={seed}"));
-    Scene::from_toml_with_sets(sys.toml, &format!("data/scenes/{}.toml", sys.name), &sets)?
-        .resolve()
-}
 
 /// Progress of the whole reproduction (one bar).
 pub type ProgressFn<'a> = &'a (dyn Fn(EnsembleProgress) + Sync);
@@ -278,13 +144,13 @@ pub fn reproduce(opts: &ReproduceOptions, progress: ProgressFn) -> Result<serde_
     }
     if opts.wants(3) {
         if let Some(s) = out_sys.iter().find(|s| s.name == "mono-100nm") {
-            files.extend(rdf::figure3(&opts.out, s, &mono)?);
+            files.extend(figure3(&opts.out, s, &mono)?);
         }
     }
     if opts.wants(4) {
         for (k, s) in binary.iter().enumerate() {
             let letter = ["a", "b", "c"].get(k).copied().unwrap_or("x");
-            files.extend(rdf::figure4(&opts.out, letter, s)?);
+            files.extend(figure4(&opts.out, letter, s)?);
         }
     }
     write_final_table(&opts.out.join("final_structure.csv"), &out_sys, &results)?;

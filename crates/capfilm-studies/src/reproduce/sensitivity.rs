@@ -15,8 +15,11 @@
 //! unit: those variants are also compared at equal scaled time
 //! τ = t · sin²φ / sin²30°.
 
+use crate::reproduce::figures::{write_csv, Field};
 use crate::reproduce::limits::{Limits, EPS_SENSITIVITY, Z_BEYOND};
-use crate::reproduce::{interp, scene_for, write_csv, Field, ReproduceOptions, SYSTEMS};
+use crate::reproduce::options::ReproduceOptions;
+use crate::reproduce::protocol::scene_for;
+use crate::reproduce::results::interp;
 use crate::timestep::settings::Variant;
 use capfilm::ensemble::{
     job_dir, run_jobs, structure_of, z_score, EnsembleProgress, Job, SeedRun, Stat,
@@ -25,6 +28,7 @@ use capfilm::error::{Error, Result};
 use capfilm::output::atomic::write_atomic;
 use capfilm::output::plots::{panels, Axis, Panel, Series};
 use capfilm::output::summary::write_json;
+use capfilm::scene::systems::SYSTEMS;
 use serde::Serialize;
 use serde_json::json;
 use std::time::Instant;

@@ -1,15 +1,16 @@
 //! The claims of `capfilm reproduce` on the final structures' g(r) and
 //! order (C8–C11): the mono 100 nm peaks, the binary peaks against the mono
 //! system, and the order of the three binary systems. Part of `CLAIMS.md`
-//! ([`crate::reproduce::claims`]), with its verdict words and criteria style.
+//! (assembled in `claims`), with the same verdict words
+//! ([`crate::reproduce::claim`]) and criteria style.
 
-use crate::reproduce::claims::{verdict, Claim, NOT, NOT_RUN, PARTLY, REPRODUCED};
+use crate::reproduce::claim::{verdict, Claim, NOT, NOT_RUN, PARTLY, REPRODUCED};
 use crate::reproduce::limits::{
     CONTACT_HEIGHT_MIN, CONTACT_POS_TOL, PARTIAL_HEIGHT_MIN, PARTIAL_POS_TOL, SHELL_HEIGHT_MIN,
     Z_ORDER,
 };
 use crate::reproduce::rdf::SECOND_SHELL;
-use crate::reproduce::SystemResult;
+use crate::reproduce::results::SystemResult;
 use capfilm::ensemble::{z_score, Stat};
 
 pub(super) fn rdf_mono(s: Option<&SystemResult>) -> Claim {

@@ -64,7 +64,8 @@ fn every_system_scene_resolves_with_the_protocol() {
 /// plateau tolerance as the filters format it.
 #[test]
 fn claims_without_systems_are_not_run_and_render() {
-    use crate::reproduce::claims::{render, report, NOT_RUN};
+    use crate::reproduce::claim::NOT_RUN;
+    use crate::reproduce::claims::{render, report};
     let r = report(&[], &ReproduceOptions::default(), 1.0);
     assert!(!r.claims.is_empty());
     assert!(
