@@ -3,7 +3,8 @@
 //! call to [`Simulation::step`] rebuilds the frozen pair list if the policy
 //! asks, takes one accepted deterministic step, then adds the Brownian
 //! increment of that step (Euler–Maruyama splitting, docs/DESIGN.md §4).
-//! Observers and outputs sit outside (`run.rs`, `studies/`).
+//! Observers and outputs sit outside (`run/`, `output/`; the studies are the
+//! `capfilm-studies` crate).
 
 use crate::dynamics::ParticleSystem;
 use crate::error::{Error, Result};
