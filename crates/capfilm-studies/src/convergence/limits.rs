@@ -24,3 +24,15 @@ pub const Z95: f64 = 1.96;
 /// The statistical checks (MSD, equipartition) allow this many standard
 /// errors between measured and predicted values (false-alarm rate 6e-5).
 pub const STAT_SE_BOUND: f64 = 4.0;
+/// The order the multirate scheme states (docs/DESIGN.md §17): that of
+/// ROS34PW2, its macro and inner scheme. Its verdicts use `WORK_MARGIN`
+/// (the adaptive criterion) and `ORDER_BAND` (the fixed-step one).
+pub const MULTIRATE_ORDER: f64 = 3.0;
+/// Relative tolerance of the ROS34PW2 run that is the multirate problem's
+/// reference, and of the dop853 run that cross-checks it.
+pub const MR_REFERENCE_RTOL: f64 = 1e-12;
+pub const MR_CHECK_RTOL: f64 = 1e-13;
+/// The multirate problem's fits use only errors (RMS position error / mean
+/// radius) above this floor: 100× the reference's own error (about the
+/// cross-check difference).
+pub const MR_ERROR_FLOOR: f64 = 1e-10;

@@ -14,6 +14,7 @@
 pub mod deterministic;
 pub mod limits;
 pub mod measure;
+pub mod multirate;
 pub mod outputs;
 pub mod report;
 pub mod result;
