@@ -5,7 +5,10 @@ use crate::convergence::deterministic::{
     adaptive_methods, adaptive_sweep, fixed_levels, fixed_methods, fixed_sweep, inertial_problem,
     k1_problem, overdamped_problem, rtol_grid, run_point, Problem, Sweep,
 };
-use crate::convergence::limits::{N_FIT_ADAPTIVE, N_FIT_FIXED, N_FIT_STRONG, REFERENCE_RTOL};
+use crate::convergence::limits::{
+    MULTIRATE_ORDER, N_FIT_ADAPTIVE, N_FIT_FIXED, N_FIT_STRONG, REFERENCE_RTOL,
+};
+use crate::convergence::multirate::MrResults;
 use crate::convergence::sde::{equipartition, msd_free, strong_sweep, Equipartition, Msd, Strong};
 use crate::StudyOptions;
 use capfilm::error::Result;
@@ -20,7 +23,12 @@ pub struct Results {
     /// |L_ref − our dop853 at rtol 1e-13| / L_ref for each problem.
     pub reference_checks: Vec<f64>,
     pub fixed: Vec<Sweep>,
+    /// The adaptive sweeps: every method of `adaptive_methods` on every
+    /// problem, then the multirate scheme on the overdamped ones (it refuses
+    /// second-order systems), appended so the earlier rows keep their places.
     pub adaptive: Vec<Sweep>,
+    /// The multirate scheme and ROS34PW2 on a many-particle problem where it refines.
+    pub multirate: MrResults,
     pub strong: Vec<Strong>,
     pub msd: Vec<Msd>,
     pub equipartition: Vec<Equipartition>,
@@ -160,7 +168,19 @@ pub fn measure(opts: &StudyOptions) -> Result<Results> {
             )?);
         }
     }
+    for p in problems.iter().take(2) {
+        adaptive.push(adaptive_sweep(
+            p,
+            Method::Multirate,
+            MULTIRATE_ORDER,
+            &rtol_grid(quick),
+            N_FIT_ADAPTIVE,
+        )?);
+    }
     timings.push(("adaptive", clock.elapsed().as_secs_f64()));
+    let clock = Instant::now();
+    let multirate = crate::convergence::multirate::measure(quick, sets)?;
+    timings.push(("multirate", clock.elapsed().as_secs_f64()));
     let clock = Instant::now();
     let strong = strong_configs(quick)
         .into_iter()
@@ -208,6 +228,7 @@ pub fn measure(opts: &StudyOptions) -> Result<Results> {
         reference_checks,
         fixed,
         adaptive,
+        multirate,
         strong,
         msd,
         equipartition: eq,

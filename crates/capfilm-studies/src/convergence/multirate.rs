@@ -154,7 +154,7 @@ pub fn problem(quick: bool, sets: &[String]) -> Result<MrProblem> {
         name: format!("overdamped, {n} particles"),
         reference_check: diff,
         reference: format!(
-            "ros34pw2 at rtol {MR_REFERENCE_RTOL:.0e} (dop853 at rtol {MR_CHECK_RTOL:.0e} differs by {diff:.1e}); error = RMS position difference at T / mean radius"
+            "ros34pw2 at rtol {MR_REFERENCE_RTOL:.0e} (dop853 at rtol {MR_CHECK_RTOL:.0e} differs by {diff:.1e})"
         ),
         r,
         y0,

@@ -39,6 +39,50 @@ fn sweep_series(sweeps: &[Sweep], problem: &str, work: bool) -> Vec<Series> {
     v
 }
 
+/// `multirate.svg`: error against rtol and against f-evaluations on the
+/// multirate problem (dashed: fitted range).
+fn multirate_figure(out: &Path, res: &Results) -> Result<()> {
+    let mr = &res.multirate;
+    let mut ps: Vec<Panel> = Vec::new();
+    for work in [false, true] {
+        let mut v = Vec::new();
+        for s in &mr.sweeps {
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .map(|p| (if work { p.run.f_evals as f64 } else { p.rtol }, p.err))
+                .collect();
+            if pts.is_empty() {
+                continue;
+            }
+            let f = if work { &s.fit_work } else { &s.fit };
+            v.push(
+                Series::new(format!("{} (slope {:.2})", s.method.name(), f.slope), pts.clone())
+                    .with_markers(),
+            );
+            if !f.slope.is_nan() {
+                let line: Vec<(f64, f64)> = [pts[f.first].0, pts[f.last].0]
+                    .iter()
+                    .map(|&x| (x, 10f64.powf(f.intercept + f.slope * x.log10())))
+                    .collect();
+                v.push(Series::new("", line).dashed());
+            }
+        }
+        ps.push((
+            format!("{}: against {}", mr.problem.name, if work { "work" } else { "rtol" }),
+            Axis::log(if work { "f-evaluations" } else { "rtol" }),
+            Axis::log("RMS position error / mean radius"),
+            v,
+        ));
+    }
+    panels(
+        &out.join("multirate.svg"),
+        "Multirate ROS34PW2 and ROS34PW2 on an overdamped many-particle problem (dashed: fitted range)",
+        &ps,
+        2,
+    )
+}
+
 /// Write the CSVs and SVGs.
 pub fn write(out: &Path, res: &Results) -> Result<()> {
     // ---- CSV
@@ -185,6 +229,42 @@ pub fn write(out: &Path, res: &Results) -> Result<()> {
         ],
         &rows,
     )?;
+
+    let mut rows = Vec::new();
+    for s in &res.multirate.sweeps {
+        for p in &s.points {
+            let r = &p.run;
+            rows.push(vec![
+                s.method.name().to_string(),
+                cell(p.rtol),
+                cell(p.err),
+                r.f_evals.to_string(),
+                r.partial_f_evals.to_string(),
+                r.accepted.to_string(),
+                r.rejected.to_string(),
+                r.refined_steps.to_string(),
+                r.inner_steps.to_string(),
+                r.refined_unknowns.to_string(),
+            ]);
+        }
+    }
+    write_text_table(
+        &out.join("multirate.csv"),
+        &[
+            "method",
+            "rtol",
+            "rms_error_over_mean_radius",
+            "f_evals",
+            "partial_f_evals",
+            "accepted",
+            "rejected",
+            "refined_steps",
+            "inner_steps",
+            "refined_unknowns",
+        ],
+        &rows,
+    )?;
+    multirate_figure(out, res)?;
 
     // ---- figures
     let names: Vec<&str> = res.problems.iter().map(|p| p.name).collect();

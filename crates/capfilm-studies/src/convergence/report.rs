@@ -4,12 +4,14 @@
 
 use crate::convergence::deterministic::Sweep;
 use crate::convergence::limits::{
-    N_FIT_ADAPTIVE, N_FIT_FIXED, ORDER_BAND, STRONG_ORDER, WORK_MARGIN, Z95,
+    MULTIRATE_ORDER, N_FIT_ADAPTIVE, N_FIT_FIXED, ORDER_BAND, STRONG_ORDER, WORK_MARGIN, Z95,
 };
 use crate::convergence::measure::Results;
+use crate::convergence::multirate::MrResults;
 use crate::convergence::result::{
-    AdaptiveRow, ConvergenceResult, Departure, EquipartitionRow, FixedRow, Limits, MsdRow, Notes,
-    ProblemRow, StrongProblem, StrongRow, Summary, Timing, Verdict, WeakBias,
+    AdaptiveRow, ConvergenceResult, Departure, EquipartitionRow, FixedRow, Limits, MsdRow,
+    Multirate, MultirateRow, MultirateSweep, Notes, ProblemRow, StrongProblem, StrongRow, Summary,
+    Timing, Verdict, WeakBias,
 };
 use crate::report::loglog_fit;
 use capfilm::error::{Error, Result};
@@ -98,6 +100,98 @@ fn notes(res: &Results) -> Notes {
         rodas4_rtol_range: range(res, Method::Rodas4, false),
         ros34pw2_work_range: range(res, Method::Ros34pw2, true),
         rodas4_work_range: range(res, Method::Rodas4, true),
+        multirate_rtol_range: range(res, Method::Multirate, false),
+        multirate_work_range: range(res, Method::Multirate, true),
+    }
+}
+
+/// The adaptive criterion: a work exponent of at least p − `WORK_MARGIN`.
+fn verdict_work(work: f64, order: f64) -> Verdict {
+    if work.is_nan() {
+        Verdict::NotAvailable
+    } else if work >= order - WORK_MARGIN {
+        Verdict::Pass
+    } else {
+        Verdict::Below
+    }
+}
+
+fn ratio(a: u64, b: u64) -> f64 {
+    if b == 0 {
+        0.0
+    } else {
+        a as f64 / b as f64
+    }
+}
+
+/// The multirate part of the result.
+pub fn multirate(mr: &MrResults) -> Multirate {
+    let sweeps: Vec<MultirateSweep> = mr
+        .sweeps
+        .iter()
+        .map(|s| {
+            let (f, w) = (&s.fit, &s.fit_work);
+            let x = |k: usize| s.points.get(k).map(|p| p.rtol).unwrap_or(f64::NAN);
+            let n = |k: usize| s.points.get(k).map(|p| p.run.f_evals).unwrap_or(0);
+            let work = -w.slope;
+            let order = MULTIRATE_ORDER;
+            let (refined, accepted) = s.points.iter().fold((0, 0), |a, p| {
+                (a.0 + p.run.refined_steps, a.1 + p.run.accepted)
+            });
+            MultirateSweep {
+                method: s.method.name().into(),
+                order,
+                slope_rtol: f.slope,
+                order_from_work: work,
+                fit_first_rtol: x(f.first),
+                fit_last_rtol: x(f.last),
+                fit_first_f_evals: n(w.first),
+                fit_last_f_evals: n(w.last),
+                verdict_work: verdict_work(work, order),
+                verdict_band: verdict(work, order, ORDER_BAND),
+                refined_fraction: ratio(refined, accepted),
+                points: s
+                    .points
+                    .iter()
+                    .map(|p| {
+                        let r = &p.run;
+                        MultirateRow {
+                            rtol: p.rtol,
+                            error: p.err,
+                            f_evals: r.f_evals,
+                            partial_f_evals: r.partial_f_evals,
+                            accepted: r.accepted,
+                            rejected: r.rejected,
+                            refined_steps: r.refined_steps,
+                            refined_fraction: ratio(r.refined_steps, r.accepted),
+                            inner_steps: r.inner_steps,
+                            refined_unknowns: r.refined_unknowns,
+                            refined_per_refined_step: ratio(r.refined_unknowns, r.refined_steps),
+                        }
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    let work = |m: Method| {
+        sweeps
+            .iter()
+            .find(|s| s.method == m.name())
+            .map_or(f64::NAN, |s| s.order_from_work)
+    };
+    let p = &mr.problem;
+    Multirate {
+        problem: p.name.clone(),
+        reference: p.reference.clone(),
+        reference_check: p.reference_check,
+        particles: p.n,
+        t_s: p.t,
+        multirate_order_from_work: work(Method::Multirate),
+        ros34pw2_order_from_work: work(Method::Ros34pw2),
+        order_departure: work(Method::Multirate) - MULTIRATE_ORDER,
+        refine_target: capfilm::solvers::multirate::REFINE_TARGET,
+        refine_max: capfilm::solvers::multirate::REFINE_MAX,
+        sweeps,
     }
 }
 
@@ -291,6 +385,7 @@ pub fn result(res: &Results, wall: f64) -> ConvergenceResult {
         departures: departures(res),
         notes: notes(res),
         strong_problem: StrongProblem::new(),
+        multirate: multirate(&res.multirate),
         msd_windows: res.msd_windows,
         msd_window_s: res.msd.first().map(|m| m.window),
         equipartition_max_abs_z: zs.iter().fold(0.0f64, |a, z| a.max(z.abs())),

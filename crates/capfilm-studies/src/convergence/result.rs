@@ -139,6 +139,8 @@ pub struct ConvergenceResult {
     /// The figures the fixed-step and adaptive discussions quote.
     pub notes: Notes,
     pub strong_problem: StrongProblem,
+    /// The multirate scheme and ROS34PW2 on the many-particle problem.
+    pub multirate: Multirate,
     pub msd_windows: usize,
     /// Length of one MSD window (s; absent without MSD cases).
     pub msd_window_s: Option<f64>,
@@ -167,6 +169,10 @@ pub struct Limits {
     pub reference_rtol: f64,
     pub z95: f64,
     pub stat_se_bound: f64,
+    pub multirate_order: f64,
+    pub mr_reference_rtol: f64,
+    pub mr_check_rtol: f64,
+    pub mr_error_floor: f64,
 }
 
 impl Limits {
@@ -181,6 +187,10 @@ impl Limits {
             reference_rtol: lim::REFERENCE_RTOL,
             z95: lim::Z95,
             stat_se_bound: lim::STAT_SE_BOUND,
+            multirate_order: lim::MULTIRATE_ORDER,
+            mr_reference_rtol: lim::MR_REFERENCE_RTOL,
+            mr_check_rtol: lim::MR_CHECK_RTOL,
+            mr_error_floor: lim::MR_ERROR_FLOOR,
         }
     }
 }
@@ -251,6 +261,9 @@ pub struct Notes {
     pub rodas4_rtol_range: (f64, f64),
     pub ros34pw2_work_range: (f64, f64),
     pub rodas4_work_range: (f64, f64),
+    /// The multirate scheme on the two overdamped two-particle problems.
+    pub multirate_rtol_range: (f64, f64),
+    pub multirate_work_range: (f64, f64),
 }
 
 /// The strong-order problem's parameters.
@@ -280,4 +293,64 @@ impl Default for StrongProblem {
     fn default() -> Self {
         Self::new()
     }
+}
+
+/// The multirate part: the many-particle problem and one sweep per method.
+#[derive(Clone, Debug, Serialize)]
+pub struct Multirate {
+    pub problem: String,
+    pub reference: String,
+    /// RMS difference / mean radius between the reference and its cross-check.
+    pub reference_check: f64,
+    pub particles: usize,
+    pub t_s: f64,
+    pub sweeps: Vec<MultirateSweep>,
+    /// Work exponents of the multirate scheme and of ROS34PW2 (NaN: a fit
+    /// failed), and the multirate one minus `MULTIRATE_ORDER`.
+    pub multirate_order_from_work: f64,
+    pub ros34pw2_order_from_work: f64,
+    pub order_departure: f64,
+    /// The solver's refinement constants (`solvers::multirate`).
+    pub refine_target: f64,
+    pub refine_max: f64,
+}
+
+/// One method's sweep on the multirate problem, with its fits and verdicts.
+#[derive(Clone, Debug, Serialize)]
+pub struct MultirateSweep {
+    pub method: String,
+    pub order: f64,
+    pub slope_rtol: f64,
+    pub order_from_work: f64,
+    pub fit_first_rtol: f64,
+    pub fit_last_rtol: f64,
+    pub fit_first_f_evals: u64,
+    pub fit_last_f_evals: u64,
+    /// The work exponent against p − `WORK_MARGIN` (the adaptive criterion).
+    pub verdict_work: Verdict,
+    /// |work exponent − p| against `ORDER_BAND` (the fixed-step criterion).
+    pub verdict_band: Verdict,
+    /// Refined macro steps / accepted macro steps over the whole sweep.
+    pub refined_fraction: f64,
+    pub points: Vec<MultirateRow>,
+}
+
+/// One run of the multirate problem.
+#[derive(Clone, Debug, Serialize)]
+pub struct MultirateRow {
+    pub rtol: f64,
+    /// RMS position error at T / mean radius.
+    pub error: f64,
+    pub f_evals: u64,
+    /// Evaluations of the refined unknowns' right-hand side only (multirate).
+    pub partial_f_evals: u64,
+    pub accepted: u64,
+    pub rejected: u64,
+    /// Accepted macro steps whose refined set was not empty, and their share.
+    pub refined_steps: u64,
+    pub refined_fraction: f64,
+    pub inner_steps: u64,
+    /// Unknowns refined, summed over the macro steps, and per refined step.
+    pub refined_unknowns: u64,
+    pub refined_per_refined_step: f64,
 }
