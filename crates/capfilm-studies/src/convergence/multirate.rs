@@ -16,7 +16,9 @@
 //! the inner steps and the refined unknowns (`Solver::details`).
 
 use crate::convergence::deterministic::{fit_asymptotic, Fit};
-use crate::convergence::limits::{MR_CHECK_RTOL, MR_ERROR_FLOOR, MR_REFERENCE_RTOL, N_FIT_ADAPTIVE};
+use crate::convergence::limits::{
+    MR_CHECK_RTOL, MR_ERROR_FLOOR, MR_REFERENCE_RTOL, N_FIT_ADAPTIVE,
+};
 use crate::work_precision::problems::rms_diff;
 use capfilm::error::{Error, Result};
 use capfilm::scene::{Method, Resolved, Scene};

@@ -57,8 +57,11 @@ fn multirate_figure(out: &Path, res: &Results) -> Result<()> {
             }
             let f = if work { &s.fit_work } else { &s.fit };
             v.push(
-                Series::new(format!("{} (slope {:.2})", s.method.name(), f.slope), pts.clone())
-                    .with_markers(),
+                Series::new(
+                    format!("{} (slope {:.2})", s.method.name(), f.slope),
+                    pts.clone(),
+                )
+                .with_markers(),
             );
             if !f.slope.is_nan() {
                 let line: Vec<(f64, f64)> = [pts[f.first].0, pts[f.last].0]
@@ -69,7 +72,11 @@ fn multirate_figure(out: &Path, res: &Results) -> Result<()> {
             }
         }
         ps.push((
-            format!("{}: against {}", mr.problem.name, if work { "work" } else { "rtol" }),
+            format!(
+                "{}: against {}",
+                mr.problem.name,
+                if work { "work" } else { "rtol" }
+            ),
             Axis::log(if work { "f-evaluations" } else { "rtol" }),
             Axis::log("RMS position error / mean radius"),
             v,

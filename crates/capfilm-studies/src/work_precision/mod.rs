@@ -58,6 +58,7 @@ pub fn build_problems(opts: &StudyOptions) -> Result<Vec<Problem>> {
         problems::case_e(opts)?,
         problems::case_e_stiff(opts)?,
         problems::many(n, t_end, opts)?,
+        problems::many_overdamped(n, t_end, opts)?,
     ])
 }
 

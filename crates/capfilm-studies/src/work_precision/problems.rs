@@ -9,6 +9,7 @@
 //! | `contact` | case E: inertial, contact + vdW + lubrication (d_min = 1 nm), to 2 µs | mpmath Taylor solver (`caseE_ref.csv`, 2978 grid times) | same |
 //! | `contact-stiff` | case E with lubrication through contact and d_min = 0.4 nm (c/m_ij ≈ 4.5e10 /s) | tight in-code run (rodas4 rtol 1e-12, else dop853 rtol 1e-13), on the case E grid | same |
 //! | `many` | 200 particles, periodic, Brownian off, every force on | tight in-code run | RMS over particles of the position difference at t_end / mean radius |
+//! | `many-overdamped` | `many` with `dynamics.model = "overdamped"` (the multirate scheme's problem: it refuses second-order systems) | tight in-code run, made as `many` makes its own | same |
 
 use crate::work_precision::limits::MANY_THRESHOLD;
 pub use crate::work_precision::sampling::{
@@ -174,6 +175,17 @@ pub const ADAPTIVE: [Method; 5] = [
     Method::Rodas4,
 ];
 
+/// The adaptive methods of the overdamped problems: every adaptive method
+/// and the multirate scheme (first-order systems only).
+pub const OVERDAMPED_ADAPTIVE: [Method; 6] = [
+    Method::Dopri5,
+    Method::Dop853,
+    Method::Rosenbrock,
+    Method::Ros3p,
+    Method::Rodas4,
+    Method::Multirate,
+];
+
 /// Case A: overdamped 1/L.
 pub fn case_a(opts: &StudyOptions) -> Result<Problem> {
     let rows = read_ref(case_csv('A'), "caseA_ref.csv")?;
@@ -192,7 +204,7 @@ pub fn case_a(opts: &StudyOptions) -> Result<Problem> {
         skin: Some(2e-3),
         fixed: OVERDAMPED_FIXED.to_vec(),
         dts: geometric(t_end / 32.0, 0.5, n_dt),
-        adaptive: ADAPTIVE.to_vec(),
+        adaptive: OVERDAMPED_ADAPTIVE.to_vec(),
         rtols: rtols(opts.quick),
         ode_solvers: true,
         budget_s: 2.0,
@@ -226,7 +238,7 @@ pub fn case_c(opts: &StudyOptions) -> Result<Problem> {
         skin: Some(2e-3),
         fixed: OVERDAMPED_FIXED.to_vec(),
         dts: geometric(t_end / 32.0, 0.5, n_dt),
-        adaptive: ADAPTIVE.to_vec(),
+        adaptive: OVERDAMPED_ADAPTIVE.to_vec(),
         rtols: rtols(opts.quick),
         ode_solvers: true,
         budget_s: 2.0,
@@ -392,7 +404,20 @@ pub fn many_sets(n: usize, t_end: f64) -> Vec<String> {
 
 /// The many-particle problem: `n` particles of the default scene.
 pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
+    many_of(false, n, t_end, opts)
+}
+
+/// `many` on the overdamped model (the same scene, particles and end time):
+/// the problem of the multirate scheme, which refuses second-order systems.
+pub fn many_overdamped(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
+    many_of(true, n, t_end, opts)
+}
+
+fn many_of(overdamped: bool, n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
     let mut sets = many_sets(n, t_end);
+    if overdamped {
+        sets.push("dynamics.model=overdamped".into());
+    }
     sets.extend(opts.sets.iter().cloned());
     let r = Scene::from_toml_with_sets(capfilm::scene::DEFAULT_SCENE, "the default scene", &sets)?
         .resolve()?;
@@ -414,18 +439,20 @@ pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
     )?;
     if builds != 1 {
         return Err(Error::Input(format!(
-            "work-precision many-particle problem: the pair graph was rebuilt {} times; lower t_end",
+            "work-precision many-particle problem{}: the pair graph was rebuilt {} times; lower t_end",
+            if overdamped { " (overdamped)" } else { "" },
             builds - 1
         )));
     }
     let n_dt = if opts.quick { 3 } else { 7 };
     let contacts = contacts(&x_ref, &r.radii, &bbox);
     Ok(Problem {
-        key: "many",
+        key: if overdamped { "many-overdamped" } else { "many" },
         title: format!(
-            "{n} particles, periodic (box {:.2} µm), coverage {}, every force on, Brownian off, pair graph of t = 0, to {:.0} ns ({contacts} pairs in contact at t_end)",
+            "{n} particles, periodic (box {:.2} µm), coverage {}, {}every force on, Brownian off, pair graph of t = 0, to {:.0} ns ({contacts} pairs in contact at t_end)",
             r.side * 1e6,
             r.scene.particles.coverage,
+            if overdamped { "overdamped, " } else { "" },
             t_end * 1e9
         ),
         y0,
@@ -434,9 +461,17 @@ pub fn many(n: usize, t_end: f64, opts: &StudyOptions) -> Result<Problem> {
         reference: format!("in-code: {note} (RMS position difference / mean radius)"),
         rebuild_threshold: MANY_THRESHOLD,
         skin: None,
-        fixed: INERTIAL_FIXED.to_vec(),
+        fixed: if overdamped {
+            OVERDAMPED_FIXED.to_vec()
+        } else {
+            INERTIAL_FIXED.to_vec()
+        },
         dts: geometric(t_end / 512.0, 0.5, n_dt),
-        adaptive: ADAPTIVE.to_vec(),
+        adaptive: if overdamped {
+            OVERDAMPED_ADAPTIVE.to_vec()
+        } else {
+            ADAPTIVE.to_vec()
+        },
         rtols: if opts.quick {
             vec![1e-3, 1e-5]
         } else {

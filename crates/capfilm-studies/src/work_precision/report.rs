@@ -9,14 +9,15 @@ use crate::work_precision::limits::{
 use crate::work_precision::problems::Problem;
 use crate::work_precision::result::{
     Cheapest, Conclusions, Contact, ContactStiff, Cost, Dense, Entry, Failure, Limits, Many,
-    MethodRow, OdeSolvers, ProblemWinners, Ranking, Ros3p, Section, Smooth, Summary, Winner,
-    WorkPrecisionResult,
+    MethodRow, MultirateProblem, MultirateRun, MultirateTimes, MultirateVs, OdeSolvers,
+    ProblemWinners, Ranking, Ros3p, Section, Smooth, Summary, Winner, WorkPrecisionResult,
 };
 use crate::work_precision::runner::{algorithms, Point};
 use crate::work_precision::summary::{at, cheapest, local_slope, ok, ranking, rows, winner};
 use crate::StudyOptions;
 use capfilm::error::{Error, Result};
 use capfilm::output::atomic::write_atomic;
+use capfilm::scene::Method;
 use std::path::Path;
 
 /// The report's template (Markdown with MiniJinja tags).
@@ -244,6 +245,13 @@ fn conclusions(probs: &[Problem], pts: &[Point]) -> Conclusions {
             error: q.error,
             error_dense: q.error_dense,
         });
+    // 7. the multirate scheme against its single-rate scheme
+    let multirate = ["1/L", "K1", "many-overdamped"]
+        .iter()
+        .filter_map(|&k| find(k))
+        .filter(|p| p.adaptive.contains(&Method::Multirate))
+        .map(|p| multirate_on(p, pts))
+        .collect();
     Conclusions {
         fastest_smooth: smooth,
         contact_stiff,
@@ -252,6 +260,75 @@ fn conclusions(probs: &[Problem], pts: &[Point]) -> Conclusions {
         fastest_ode_solvers: ode_solvers,
         many,
         dense,
+        multirate,
+    }
+}
+
+/// The run of `m` on `key` with the fewest f-evaluations reaching `target`.
+fn fewest_f_evals(pts: &[Point], key: &str, m: &str, target: f64) -> Option<u64> {
+    rows(pts, key, m)
+        .filter(|q| q.error <= target)
+        .map(|q| q.f_evals)
+        .min()
+}
+
+/// The multirate conclusions on one problem.
+fn multirate_on(p: &Problem, pts: &[Point]) -> MultirateProblem {
+    let (mr, ros) = (Method::Multirate.name(), Method::Rosenbrock.name());
+    let r_min = p
+        .resolved
+        .radii
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
+    let targets = [LOOSE_TARGET, MAIN_TARGET]
+        .iter()
+        .map(|&target| {
+            let (fm, fr) = (
+                fewest_f_evals(pts, p.key, mr, target),
+                fewest_f_evals(pts, p.key, ros, target),
+            );
+            let (tm, tr) = (
+                at(pts, p.key, mr, target).map(|x| x.0),
+                at(pts, p.key, ros, target).map(|x| x.0),
+            );
+            let ratio = tm.zip(tr).map(|(a, b)| a / b);
+            let w = winner(p, pts, target);
+            MultirateVs {
+                target,
+                f_evals_multirate: fm,
+                f_evals_rosenbrock: fr,
+                f_evals_ratio: fm.zip(fr).map(|(a, b)| a as f64 / b.max(1) as f64),
+                fastest: MultirateTimes {
+                    multirate_s: tm,
+                    rosenbrock_s: tr,
+                    ratio,
+                    outcome: match ratio {
+                        None => "—",
+                        Some(x) if x * TIMING_NOISE < 1.0 => "wins",
+                        Some(x) if x > TIMING_NOISE => "loses",
+                        Some(_) => "ties",
+                    }
+                    .into(),
+                    winner_s: w.as_ref().map(|w| w.1),
+                    winner: w.map(|w| w.0),
+                },
+            }
+        })
+        .collect();
+    MultirateProblem {
+        key: p.key.to_string(),
+        displacement_bound_m: 0.5 * p.resolved.scene.neighbors.skin_fraction * r_min,
+        runs: rows(pts, p.key, mr)
+            .map(|q| MultirateRun {
+                rtol: q.param,
+                error: q.error,
+                f_evals: q.f_evals,
+                accepted: q.accepted,
+                rejected: q.rejected,
+            })
+            .collect(),
+        targets,
     }
 }
 

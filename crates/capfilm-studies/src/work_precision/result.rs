@@ -191,6 +191,8 @@ pub struct Conclusions {
     pub fastest_ode_solvers: Vec<OdeSolvers>,
     pub many: Option<Many>,
     pub dense: Option<Dense>,
+    /// The multirate scheme against ROS34PW2 on the overdamped problems.
+    pub multirate: Vec<MultirateProblem>,
 }
 
 /// A smooth two-particle problem at `MAIN_TARGET`.
@@ -275,4 +277,55 @@ pub struct Many {
 pub struct Dense {
     pub error: f64,
     pub error_dense: f64,
+}
+
+/// The multirate scheme on one overdamped problem: its runs and how it
+/// compares with ROS34PW2 (`rosenbrock`, its macro and inner scheme).
+#[derive(Clone, Debug, Serialize)]
+pub struct MultirateProblem {
+    pub key: String,
+    /// The largest change of an unknown per macro step (½ ·
+    /// `neighbors.skin_fraction` · R_min, set up from the scene), m.
+    pub displacement_bound_m: f64,
+    pub runs: Vec<MultirateRun>,
+    /// At `LOOSE_TARGET` and `MAIN_TARGET`.
+    pub targets: Vec<MultirateVs>,
+}
+
+/// One multirate run of the sweep.
+#[derive(Clone, Debug, Serialize)]
+pub struct MultirateRun {
+    pub rtol: f64,
+    pub error: f64,
+    pub f_evals: u64,
+    pub accepted: u64,
+    pub rejected: u64,
+}
+
+/// Multirate against ROS34PW2 at one error target.
+#[derive(Clone, Debug, Serialize)]
+pub struct MultirateVs {
+    pub target: f64,
+    /// The fewest f-evaluations of a run reaching the target (None: no run did).
+    pub f_evals_multirate: Option<u64>,
+    pub f_evals_rosenbrock: Option<u64>,
+    /// multirate / rosenbrock.
+    pub f_evals_ratio: Option<f64>,
+    /// Chosen by wall time.
+    pub fastest: MultirateTimes,
+}
+
+/// The wall-time side of [`MultirateVs`]: the cheapest point of each and
+/// the cheapest method of the problem.
+#[derive(Clone, Debug, Serialize)]
+pub struct MultirateTimes {
+    pub multirate_s: Option<f64>,
+    pub rosenbrock_s: Option<f64>,
+    /// multirate / rosenbrock.
+    pub ratio: Option<f64>,
+    /// "wins", "loses" or "ties" (within `TIMING_NOISE`) against rosenbrock;
+    /// "—" when either misses the target.
+    pub outcome: String,
+    pub winner: Option<String>,
+    pub winner_s: Option<f64>,
 }
