@@ -102,6 +102,19 @@ fn notes(res: &Results) -> Notes {
         rodas4_work_range: range(res, Method::Rodas4, true),
         multirate_rtol_range: range(res, Method::Multirate, false),
         multirate_work_range: range(res, Method::Multirate, true),
+        multirate_displacement_bound_m: res.problems.first().map_or(f64::NAN, |p| {
+            let r_min = p.r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+            0.5 * p.r.scene.neighbors.skin_fraction * r_min
+        }),
+        multirate_a_steps: res
+            .adaptive
+            .iter()
+            .find(|s| {
+                s.method == Method::Multirate
+                    && Some(s.problem) == res.problems.first().map(|p| p.name)
+            })
+            .map(|s| s.points.iter().map(|p| (p.x, p.steps)).collect())
+            .unwrap_or_default(),
     }
 }
 

@@ -264,6 +264,11 @@ pub struct Notes {
     /// The multirate scheme on the two overdamped two-particle problems.
     pub multirate_rtol_range: (f64, f64),
     pub multirate_work_range: (f64, f64),
+    /// The multirate scheme's displacement bound per macro step on case A
+    /// (½ · `neighbors.skin_fraction` · R_min, m) and its accepted macro
+    /// steps at each tolerance there, (rtol, steps), loosest first.
+    pub multirate_displacement_bound_m: f64,
+    pub multirate_a_steps: Vec<(f64, u64)>,
 }
 
 /// The strong-order problem's parameters.
