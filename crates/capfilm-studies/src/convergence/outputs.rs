@@ -1,11 +1,12 @@
 //! CSV tables and SVG figures of `capfilm study convergence` (the report
 //! is `report.rs` and `REPORT.md.j2`).
 
-use crate::convergence::deterministic::Sweep;
+use crate::convergence::deterministic::{Fit, Sweep};
 use crate::convergence::limits::STAT_SE_BOUND;
 use crate::convergence::measure::Results;
 use capfilm::error::Result;
 use capfilm::output::plots::{line_chart, panels, Axis, Panel, Series};
+use capfilm::scene::Method;
 use capfilm::verify::cases::{cell, write_text_table};
 use std::path::Path;
 
@@ -21,22 +22,28 @@ fn sweep_series(sweeps: &[Sweep], problem: &str, work: bool) -> Vec<Series> {
             .map(|p| (if work { p.f_evals as f64 } else { p.x }, p.err))
             .collect();
         let f = if work { &s.fit_work } else { &s.fit };
-        v.push(
-            Series::new(
-                format!("{} (slope {:.2})", s.method.name(), f.slope),
-                pts.clone(),
-            )
-            .with_markers(),
-        );
-        if !f.slope.is_nan() {
-            let line: Vec<(f64, f64)> = [pts[f.first].0, pts[f.last].0]
-                .iter()
-                .map(|&x| (x, 10f64.powf(f.intercept + f.slope * x.log10())))
-                .collect();
-            v.push(Series::new("", line).dashed());
-        }
+        fitted_series(s.method, pts, f, &mut v);
     }
     v
+}
+
+/// One sweep's points (with markers) and its fitted line over the fitted
+/// range (dashed), appended to `v` as chart series.
+fn fitted_series(method: Method, pts: Vec<(f64, f64)>, f: &Fit, v: &mut Vec<Series>) {
+    v.push(
+        Series::new(
+            format!("{} (slope {:.2})", method.name(), f.slope),
+            pts.clone(),
+        )
+        .with_markers(),
+    );
+    if !f.slope.is_nan() {
+        let line: Vec<(f64, f64)> = [pts[f.first].0, pts[f.last].0]
+            .iter()
+            .map(|&x| (x, 10f64.powf(f.intercept + f.slope * x.log10())))
+            .collect();
+        v.push(Series::new("", line).dashed());
+    }
 }
 
 /// `multirate.svg`: error against rtol and against f-evaluations on the
@@ -56,20 +63,7 @@ fn multirate_figure(out: &Path, res: &Results) -> Result<()> {
                 continue;
             }
             let f = if work { &s.fit_work } else { &s.fit };
-            v.push(
-                Series::new(
-                    format!("{} (slope {:.2})", s.method.name(), f.slope),
-                    pts.clone(),
-                )
-                .with_markers(),
-            );
-            if !f.slope.is_nan() {
-                let line: Vec<(f64, f64)> = [pts[f.first].0, pts[f.last].0]
-                    .iter()
-                    .map(|&x| (x, 10f64.powf(f.intercept + f.slope * x.log10())))
-                    .collect();
-                v.push(Series::new("", line).dashed());
-            }
+            fitted_series(s.method, pts, f, &mut v);
         }
         ps.push((
             format!(
