@@ -426,10 +426,13 @@ fn many_of(overdamped: bool, n: usize, t_end: f64, opts: &StudyOptions) -> Resul
     let bbox = capfilm::system::SimBox::new(r.side, r.scene.bbox.boundary);
     // rodas4 at rtol 1e-12 takes ~65 s on 200 particles against ~4 s for
     // dop853 at 1e-13 (which agrees with it to 2e-11)
-    let checks: &[(Method, f64)] = if opts.quick {
-        &[(Method::Dop853, 1e-12)]
-    } else {
-        &[(Method::Dop853, 1e-12), (Method::Rodas4, 1e-10)]
+    // on the overdamped model the implicit cross-check is ROS34PW2: Rodas4
+    // at tight tolerances crawls there (60 particles to 100 ns: 200 000
+    // steps at rtol 1e-11, against ROS34PW2's 24 000)
+    let checks: &[(Method, f64)] = match (opts.quick, overdamped) {
+        (true, _) => &[(Method::Dop853, 1e-12)],
+        (false, false) => &[(Method::Dop853, 1e-12), (Method::Rodas4, 1e-10)],
+        (false, true) => &[(Method::Dop853, 1e-12), (Method::Ros34pw2, 1e-10)],
     };
     let ((x_ref, builds), note) = tight_reference(
         (Method::Dop853, 1e-13),
