@@ -160,6 +160,7 @@ pub fn multirate(mr: &MrResults) -> Multirate {
                 fit_last_rtol: x(f.last),
                 fit_first_f_evals: n(w.first),
                 fit_last_f_evals: n(w.last),
+                local_work: w.local.iter().map(|x| -x).collect(),
                 verdict_work: verdict_work(work, order),
                 verdict_band: verdict(work, order, ORDER_BAND),
                 refined_fraction: ratio(refined, accepted),

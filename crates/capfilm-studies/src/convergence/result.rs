@@ -331,6 +331,8 @@ pub struct MultirateSweep {
     pub fit_last_rtol: f64,
     pub fit_first_f_evals: u64,
     pub fit_last_f_evals: u64,
+    /// Local work exponents (−slope between consecutive tolerances, loose to tight).
+    pub local_work: Vec<f64>,
     /// The work exponent against p − `WORK_MARGIN` (the adaptive criterion).
     pub verdict_work: Verdict,
     /// |work exponent − p| against `ORDER_BAND` (the fixed-step criterion).
