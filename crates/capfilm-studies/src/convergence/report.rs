@@ -349,14 +349,15 @@ pub fn result(res: &Results, wall: f64) -> ConvergenceResult {
                 method: m.name().into(),
                 measured,
                 predicted,
-                verdict: if (measured - predicted).abs() <= ORDER_BAND {
-                    Verdict::Pass
-                } else {
-                    Verdict::Below
-                },
+                verdict: verdict(measured, predicted, ORDER_BAND),
             }
         })
-        .collect();
+        .collect::<Vec<_>>();
+    let stochastic_all_pass = weak_bias.iter().all(|w| w.verdict == Verdict::Pass)
+        && res
+            .strong
+            .iter()
+            .all(|s| (s.slope - STRONG_ORDER).abs() <= ORDER_BAND);
     let zs: Vec<f64> = equipartition.iter().map(|e| e.z).collect();
     ConvergenceResult {
         summary: Summary {
@@ -396,6 +397,7 @@ pub fn result(res: &Results, wall: f64) -> ConvergenceResult {
             .collect(),
         reference_checks: res.reference_checks.clone(),
         weak_bias,
+        stochastic_all_pass,
         departures: departures(res),
         notes: notes(res),
         strong_problem: StrongProblem::new(),

@@ -134,6 +134,9 @@ pub struct ConvergenceResult {
     pub reference_checks: Vec<f64>,
     /// The equipartition bias exponent per method, measured and predicted.
     pub weak_bias: Vec<WeakBias>,
+    /// Every strong-order slope within the band of 1 and every weak-bias
+    /// exponent within the band of its exact-variance fit.
+    pub stochastic_all_pass: bool,
     /// Fits outside their band (the summary's "Departures").
     pub departures: Vec<Departure>,
     /// The figures the fixed-step and adaptive discussions quote.
