@@ -19,15 +19,12 @@ use crate::convergence::deterministic::{fit_asymptotic, Fit};
 use crate::convergence::limits::{
     MR_CHECK_RTOL, MR_ERROR_FLOOR, MR_REFERENCE_RTOL, N_FIT_ADAPTIVE,
 };
-use crate::work_precision::problems::rms_diff;
+use crate::work_precision::limits::MANY_THRESHOLD;
+use crate::work_precision::problems::{rms_diff, with_method};
 use capfilm::error::{Error, Result};
 use capfilm::scene::{Method, Resolved, Scene};
 use capfilm::simulation::Simulation;
 use capfilm::system::SimBox;
-
-/// Rebuild threshold (m) that freezes the pair graph of t = 0 (checked:
-/// the reference run builds the pair lists once).
-const FROZEN_THRESHOLD: f64 = 1e-6;
 
 /// The multirate test problem: an overdamped many-particle scene.
 #[derive(Clone, Debug)]
@@ -71,14 +68,6 @@ pub fn rtols(quick: bool) -> Vec<f64> {
     (a..=b).map(|k| 10f64.powi(-k)).collect()
 }
 
-fn configured(r: &Resolved, m: Method, rtol: f64) -> Resolved {
-    let mut r = r.clone();
-    r.scene.solver.method = m;
-    r.scene.solver.rtol = rtol;
-    r.scene.solver.h_init_s = None;
-    r
-}
-
 /// One run: final positions, counters, and the macro steps that refined.
 #[derive(Clone, Debug, Default)]
 pub struct MrRun {
@@ -100,10 +89,12 @@ fn detail(d: &[(&'static str, f64)], key: &str) -> f64 {
 
 /// Run `m` at `rtol` on `p`'s scene from its initial state to T.
 fn run(r: &Resolved, y0: &[f64], t: f64, m: Method, rtol: f64) -> Result<MrRun> {
-    let r = configured(r, m, rtol);
+    let r = with_method(r, m, rtol);
     let mut sim = Simulation::with_state(&r, 0.0, y0.to_vec())?;
     sim.disable_noise();
-    sim.rebuilder_mut().threshold = FROZEN_THRESHOLD;
+    // the work-precision `many` problem's threshold, which freezes the pair
+    // graph of t = 0 (checked: the reference run builds the lists once)
+    sim.rebuilder_mut().threshold = MANY_THRESHOLD;
     sim.rebuild()?;
     let mut refined_steps = 0;
     let mut last = 0.0;

@@ -306,7 +306,7 @@ pub fn result(res: &Results, wall: f64) -> ConvergenceResult {
             h_ref_s: s.h_ref,
             verdict: verdict(s.slope, STRONG_ORDER, ORDER_BAND),
         })
-        .collect();
+        .collect::<Vec<StrongRow>>();
     let msd = res
         .msd
         .iter()
@@ -354,10 +354,7 @@ pub fn result(res: &Results, wall: f64) -> ConvergenceResult {
         })
         .collect::<Vec<_>>();
     let stochastic_all_pass = weak_bias.iter().all(|w| w.verdict == Verdict::Pass)
-        && res
-            .strong
-            .iter()
-            .all(|s| (s.slope - STRONG_ORDER).abs() <= ORDER_BAND);
+        && strong.iter().all(|s| s.verdict == Verdict::Pass);
     let zs: Vec<f64> = equipartition.iter().map(|e| e.z).collect();
     ConvergenceResult {
         summary: Summary {

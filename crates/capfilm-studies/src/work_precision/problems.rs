@@ -353,7 +353,10 @@ fn tight_reference<T>(
     ))
 }
 
-fn with_method(r: &Resolved, m: Method, rtol: f64) -> Resolved {
+/// `r` with solver `m` at `rtol` and no initial step (the step controller
+/// picks it): how the study's problems and the convergence study's multirate
+/// problem configure a run.
+pub fn with_method(r: &Resolved, m: Method, rtol: f64) -> Resolved {
     let mut r = r.clone();
     r.scene.solver.method = m;
     r.scene.solver.rtol = rtol;
