@@ -80,7 +80,8 @@ fn reusable(job: &Job) -> bool {
     let Ok(toml) = std::fs::read_to_string(job.dir.join("scene.resolved.toml")) else {
         return false;
     };
-    toml == job.resolved.scene.to_toml() && job.dir.join("summary.json").exists()
+    job.dir.join("summary.json").exists()
+        && crate::scene::same_scene(&toml, &job.resolved.scene.to_toml())
 }
 
 fn load(job: &Job, reused: bool) -> Result<SeedRun> {

@@ -105,6 +105,18 @@ impl Scene {
     }
 }
 
+/// Whether a run directory's `scene.resolved.toml` describes `scene`. The
+/// text is compared as written first; if it differs, it is parsed and
+/// written again, so a run made before a key was added (its file lacks the
+/// key, which then takes its default — the value that keeps the old
+/// behaviour, by the scene-key contract of docs/DESIGN.md) still counts as
+/// the same scene. A value that differs, or a file that no longer parses,
+/// does not. `now` is [`Scene::to_toml`] of the scene.
+pub fn same_scene(stored: &str, now: &str) -> bool {
+    stored == now
+        || Scene::from_toml(stored, "scene.resolved.toml").is_ok_and(|old| old.to_toml() == now)
+}
+
 /// A float as TOML, exact and readable.
 pub fn toml_float(x: f64) -> String {
     if !x.is_finite() {
@@ -323,6 +335,29 @@ mod tests {
         let mut d = Scene::default();
         d.particles.count = s.particles.count;
         assert_eq!(s, d);
+    }
+
+    #[test]
+    fn a_run_from_before_a_key_was_added_is_the_same_scene() {
+        let scene = Scene::default();
+        let now = scene.to_toml();
+        assert!(same_scene(&now, &now));
+        // a file written before `solver.error_estimate` existed
+        let old: String = now
+            .lines()
+            .filter(|l| !l.starts_with("error_estimate"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert_ne!(old, now, "the key was not in the written scene");
+        assert!(same_scene(&old, &now));
+        // a value that differs is another scene
+        let other = now.replace(
+            "error_estimate = \"plain\"",
+            "error_estimate = \"filtered\"",
+        );
+        assert_ne!(other, now);
+        assert!(!same_scene(&other, &now));
+        assert!(!same_scene("not = [toml", &now));
     }
 
     #[test]

@@ -377,11 +377,10 @@ pub fn prepare(plan: &Plan, out: &Path) -> Result<()> {
     plan.manifest(out).write(&out.join(super::MANIFEST))
 }
 
-/// Whether a run folder holds a finished run of exactly this scene.
+/// Whether a run folder holds a finished run of this scene
+/// ([`crate::scene::same_scene`]: keys added since it ran take their defaults).
 pub fn is_done(dir: &Path, scene_toml: &str) -> bool {
     state::of_folder(dir) == RunState::Done
         && std::fs::read_to_string(dir.join("scene.resolved.toml"))
-            .ok()
-            .as_deref()
-            == Some(scene_toml)
+            .is_ok_and(|stored| crate::scene::same_scene(&stored, scene_toml))
 }
