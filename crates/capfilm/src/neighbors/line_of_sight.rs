@@ -118,18 +118,21 @@ impl Occluders {
             return Occluders { start, occ };
         }
         let per = bbox.is_periodic();
-        // A flat grid of cells of side ≥ reach (periodic: an integer number
-        // per side; open: over the bounding box of the points), counting
-        // sorted; each pair visits the cells of its segment's bounding box
-        // grown by `reach`, then keeps the centres within `reach`.
+        // A flat grid of cells of side ≥ reach and ≥ the mean spacing
+        // √(area / N) (about one particle a cell: finer cells are mostly
+        // empty and each costs a visit; periodic: an integer number per
+        // side; open: over the bounding box of the points), counting sorted;
+        // each pair visits the cells its band can reach, then keeps the
+        // centres within `reach`. The kept set does not depend on the grid.
         let finite = |p: &[f64; 2]| p[0].is_finite() && p[1].is_finite();
         let (cell, origin, dims) = if per {
-            let n = ((bbox.side / reach).floor() as i64).clamp(1, 1 << 12);
+            let spacing = bbox.side / (x.len() as f64).sqrt();
+            let n = ((bbox.side / reach.max(spacing)).floor() as i64).clamp(1, 1 << 12);
             (bbox.side / n as f64, [0.0, 0.0], [n, n])
         } else {
             let (lo, hi) = crate::system::finite_bounds(x);
-            // at most ~4N cells
-            let cap = (2.0 * (x.len() as f64).sqrt()).ceil().max(1.0);
+            // at most ~N cells
+            let cap = (x.len() as f64).sqrt().ceil().max(1.0);
             let cell = reach.max((hi[0] - lo[0]) / cap).max((hi[1] - lo[1]) / cap);
             let nx = ((hi[0] - lo[0]) / cell).floor() as i64 + 1;
             let ny = ((hi[1] - lo[1]) / cell).floor() as i64 + 1;
@@ -190,12 +193,50 @@ impl Occluders {
                             (lo.max(0), hi.min(n - 1))
                         }
                     };
-                    let ((a0, a1), (b0, b1)) = (bound(range(0), dims[0]), bound(range(1), dims[1]));
+                    let (cols, rows) = (range(0), range(1));
+                    let ((a0, a1), (b0, b1)) = (bound(cols, dims[0]), bound(rows, dims[1]));
+                    // Each row of cells visits only the columns the band can
+                    // reach there: the segment's points within `reach` (and
+                    // one cell, for rounding) of the row's strip, grown by
+                    // `reach` and one cell in x. A superset of the band, so
+                    // the kept set is the same as over the whole bounding
+                    // box. Periodic, not when the rows or columns wrapped (a
+                    // segment about as long as the box): then every row
+                    // takes the bounding box.
+                    let restrict = !per || ((a0, a1) == cols && (b0, b1) == rows);
+                    let columns = |b: i64| -> Option<(i64, i64)> {
+                        if !restrict {
+                            return Some((a0, a1));
+                        }
+                        let margin = reach + cell;
+                        let (y0, y1) = (
+                            origin[1] + b as f64 * cell - margin,
+                            origin[1] + (b + 1) as f64 * cell + margin,
+                        );
+                        let (t0, t1) = if d[1] != 0.0 {
+                            let (u, v) = ((y0 - pi[1]) / d[1], (y1 - pi[1]) / d[1]);
+                            (u.min(v).max(0.0), u.max(v).min(1.0))
+                        } else if pi[1] >= y0 && pi[1] <= y1 {
+                            (0.0, 1.0)
+                        } else {
+                            return None;
+                        };
+                        if !(t0 <= t1) {
+                            return None;
+                        }
+                        let (u, v) = (pi[0] + t0 * d[0], pi[0] + t1 * d[0]);
+                        let lo = coord(u.min(v) - reach, 0) - 1;
+                        let hi = coord(u.max(v) + reach, 0) + 1;
+                        Some(bound((lo.max(a0), hi.min(a1)), dims[0]))
+                    };
                     // the reach test first, then sort the (fewer) kept ones;
                     // the visited cells are distinct, so every particle is
                     // met once (the dedup only guards that)
                     for b in b0..=b1 {
                         let bb = b.rem_euclid(dims[1]);
+                        let Some((a0, a1)) = columns(b) else {
+                            continue;
+                        };
                         for a in a0..=a1 {
                             let aa = a.rem_euclid(dims[0]);
                             let c = (bb * dims[0] + aa) as usize;
@@ -493,27 +534,40 @@ mod tests {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
         for boundary in [Boundary::Open, Boundary::Periodic] {
             let bbox = SimBox::new(20.0, boundary);
-            let x: Vec<[f64; 2]> = (0..300)
+            let mut x: Vec<[f64; 2]> = (0..300)
                 .map(|_| [20.0 * rng.random::<f64>(), 20.0 * rng.random::<f64>()])
                 .collect();
-            let pairs: Vec<[u32; 2]> = (0..60).map(|k| [k, k + 100]).collect();
-            let reach = 1.3;
-            let occ = Occluders::build(&x, &bbox, &pairs, |k| k % 3 != 0, reach);
-            for (k, &[i, j]) in pairs.iter().enumerate() {
-                let d = bbox.delta(x[i as usize], x[j as usize]);
-                let l = d[0].hypot(d[1]);
-                let expect: Vec<u32> = if k % 3 == 0 {
-                    Vec::new()
-                } else {
-                    (0..300u32)
-                        .filter(|&o| o != i && o != j)
-                        .filter(|&o| {
-                            segment_distance(bbox.delta(x[i as usize], x[o as usize]), d, l)
-                                <= reach
-                        })
-                        .collect()
-                };
-                assert_eq!(occ.of(k), &expect[..], "{boundary:?} pair {k}");
+            let mut pairs: Vec<[u32; 2]> = (0..60).map(|k| [k, k + 100]).collect();
+            // and a horizontal and a vertical segment (d_y = 0, d_x = 0)
+            x.extend([[2.0, 5.0], [9.5, 5.0], [5.0, 2.0], [5.0, 11.0]]);
+            // (index 60 is not capillary: k % 3 == 0)
+            pairs.extend([[300, 301], [300, 301], [302, 303]]);
+            let n = x.len() as u32;
+            // a coarse grid (cells of 1.3: 15 per side) and a fine one
+            // (cells of 0.3: long segments cross ~50 rows, where each row
+            // visits only the band's columns)
+            for reach in [1.3, 0.3] {
+                let occ = Occluders::build(&x, &bbox, &pairs, |k| k % 3 != 0, reach);
+                for (k, &[i, j]) in pairs.iter().enumerate() {
+                    let d = bbox.delta(x[i as usize], x[j as usize]);
+                    let l = d[0].hypot(d[1]);
+                    let expect: Vec<u32> = if k % 3 == 0 {
+                        Vec::new()
+                    } else {
+                        (0..n)
+                            .filter(|&o| o != i && o != j)
+                            .filter(|&o| {
+                                segment_distance(bbox.delta(x[i as usize], x[o as usize]), d, l)
+                                    <= reach
+                            })
+                            .collect()
+                    };
+                    assert_eq!(
+                        occ.of(k),
+                        &expect[..],
+                        "{boundary:?} reach {reach} pair {k}"
+                    );
+                }
             }
         }
     }
