@@ -221,7 +221,7 @@ impl Occluders {
                         } else {
                             return None;
                         };
-                        if !(t0 <= t1) {
+                        if t0 > t1 {
                             return None;
                         }
                         let (u, v) = (pi[0] + t0 * d[0], pi[0] + t1 * d[0]);
