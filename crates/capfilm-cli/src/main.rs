@@ -283,6 +283,12 @@ fn dispatch(cli: Cli) -> Result<()> {
                     s["solver"]["f_evals"],
                     s["wall_time_s"].as_f64().unwrap_or(0.0)
                 );
+                if let Some(reason) = s["stopped_early"]["reason"].as_str() {
+                    out!(
+                        "stopped early at t = {:e} s (before output.t_end_s): {reason}",
+                        s["t_end_s"].as_f64().unwrap_or(0.0)
+                    );
+                }
                 out!(
                     "final IOF = {:.4}, NBL = {:.4}, mean coordination = {:.3}, clusters = {}",
                     report.final_structure.iof,

@@ -343,6 +343,12 @@ fn output_grid_limits() {
     );
     refuse_sets(&["solver.dt_s=1e-30"], &["solver.dt_s", "1e13"]);
     refuse_sets(&["analysis.rdf_bins=0"], &["analysis.rdf_bins"]);
+    for bad in ["-0.1", "2.5", "nan"] {
+        refuse_sets(
+            &[&format!("output.stop_at_overlap={bad}")],
+            &["output.stop_at_overlap", "0 ≤ fraction ≤ 2"],
+        );
+    }
 }
 
 #[test]

@@ -306,3 +306,45 @@ fn a_failed_rerun_leaves_no_stale_results() {
         );
     }
 }
+
+/// `output.stop_at_overlap`: the run ends at the first output where a
+/// contact overlaps by more than the fraction, writes its final outputs
+/// there and says why.
+#[test]
+fn a_collapsed_film_ends_the_run_at_its_first_output_past_the_limit() {
+    use capfilm::analysis::largest_overlap;
+    use capfilm::system::{Boundary, SimBox};
+    let d = common::tmp();
+    let out = d.path().join("run");
+    // dense (coverage 0.3) and pulled together: the springs compress by a
+    // few 1e-2 R within 0.2 µs; the limit 1e-3 R is passed before t_end
+    let limit = 1e-3;
+    let sets = [
+        "output.t_end_s=2e-7".to_string(),
+        "output.interval_s=1e-8".to_string(),
+        format!("output.stop_at_overlap={limit}"),
+    ];
+    let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
+    let o = run_into(&out, &sets, 60);
+    assert_success("stop at overlap", &o);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("stopped early"), "{stdout}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let t_stop = summary["t_end_s"].as_f64().unwrap();
+    assert!(t_stop > 0.0 && t_stop < 2e-7, "stopped at {t_stop}");
+    let stop = &summary["stopped_early"];
+    assert_eq!(stop["limit"].as_f64(), Some(limit));
+    let overlap = stop["overlap"].as_f64().unwrap();
+    assert!(overlap > limit);
+    // the final state is the state at the stop: its largest overlap is the
+    // reported one (final.csv holds the positions exactly)
+    let (x, r) = capfilm::output::read_positions(&out.join("final.csv")).unwrap();
+    let bbox = SimBox::new(summary["box_side_m"].as_f64().unwrap(), Boundary::Periodic);
+    let (o_final, pair) = largest_overlap(&x, &r, &bbox).unwrap();
+    assert_eq!(o_final, overlap);
+    assert_eq!(serde_json::json!(pair), stop["pair"]);
+    // the time series ends at the stop
+    let rows = common::parse_timeseries(&out.join("timeseries.csv"));
+    assert_eq!(rows.last().unwrap()[0], t_stop);
+}

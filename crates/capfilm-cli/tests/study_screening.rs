@@ -4,7 +4,7 @@
 //! two criteria of docs/DESIGN.md §15 — not for prose.
 
 use capfilm_studies::screening::limits::{
-    COLLAPSE_OVERLAP, IOF_THRESHOLD, NBL_THRESHOLD, QUICK_PARTICLES, QUICK_SEEDS,
+    COLLAPSE_OVERLAP, IOF_THRESHOLD, NBL_THRESHOLD, QUICK_PARTICLES, QUICK_SEEDS, QUICK_T_END_S,
 };
 use capfilm_studies::screening::{run_rules, RULES};
 use capfilm_studies::StudyOptions;
@@ -27,20 +27,38 @@ fn quick_screening_decides_from_its_own_numbers() {
     assert_eq!(r.rules.len(), 3);
     for rule in &r.rules {
         assert_eq!(rule.seeds.len(), QUICK_SEEDS);
-        assert!(rule.completed, "{} did not complete", rule.name);
+        // "all" ends each seed at its collapse (output.stop_at_overlap)
+        assert_eq!(rule.completed, rule.name != "all", "{}", rule.name);
         // supported ⇒ completed and not collapsed
         if rule.supported {
             assert!(rule.completed && !rule.collapsed, "{}", rule.name);
         }
         assert_eq!(rule.collapsed, rule.max_overlap.unwrap() > COLLAPSE_OVERLAP);
     }
-    // pairwise superposition piles the 200 particles into each other
+    // pairwise superposition piles the 200 particles into each other: each
+    // seed ends at the first output past the collapse overlap, before the
+    // end time, with its final state there
     let all = r.rules.iter().find(|x| x.name == "all").unwrap();
     assert!(
         all.collapsed && !all.supported,
         "overlap {:?}",
         all.max_overlap
     );
+    for s in &all.seeds {
+        assert!(!s.completed && !s.not_run, "seed {}", s.seed);
+        assert!(
+            s.t_reached_s < QUICK_T_END_S,
+            "seed {}: {}",
+            s.seed,
+            s.t_reached_s
+        );
+        assert!(s.max_overlap.unwrap() > COLLAPSE_OVERLAP, "seed {}", s.seed);
+        assert!(
+            s.error.as_deref().unwrap().contains("collapsed"),
+            "{:?}",
+            s.error
+        );
+    }
     // the screened rules keep their contacts near the spring's compression
     for name in ["gabriel", "line-of-sight"] {
         let x = r.rules.iter().find(|x| x.name == name).unwrap();
@@ -82,7 +100,8 @@ fn quick_screening_decides_from_its_own_numbers() {
             .unwrap();
     assert_eq!(v["choice"], serde_json::json!(r.choice));
     let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
-    for rule in &r.rules {
+    // (over the seeds that reached the end time: none of "all")
+    for rule in r.rules.iter().filter(|x| x.iof.n > 0) {
         assert_eq!(
             v["rules"]
                 .as_array()

@@ -7,8 +7,10 @@
 //! [`RULES`]. Each seed runs on its own, so a seed that stops (diverges)
 //! is recorded with its error in `<rule>/runs/mono-100nm/seed-k/failed.txt`
 //! and its partial time series, and does not cancel the others; with
-//! `--reuse` finished and failed seeds are read back. A rule whose seeds
-//! all finish also gets the reproduction's figures in `<rule>/` (IOF/NBL
+//! `--reuse` finished and failed seeds are read back. A rule with
+//! [`Rule::stop_on_collapse`] ends each seed at its collapse (a finished
+//! run that did not reach the end time: its final state is the collapsed
+//! one). A rule whose seeds all reach the end time also gets the reproduction's figures in `<rule>/` (IOF/NBL
 //! curves, g(r), snapshot, final structure). The study writes
 //! `screening.json`, `summary.csv`, `curves.csv`, `iof_nbl.svg` and
 //! `REPORT.md`, and chooses the default by the two criteria of
@@ -40,6 +42,10 @@ pub struct Rule {
     pub sets: &'static [&'static str],
     /// Closeness to the paper's words, 0 closest (docs/DESIGN.md §15).
     pub words_rank: usize,
+    /// End each seed once its film has collapsed (`output.stop_at_overlap`
+    /// = [`COLLAPSE_OVERLAP`]): past that the contact model is out of its
+    /// range and the run only crawls at ever smaller steps.
+    pub stop_on_collapse: bool,
 }
 
 /// The six rules of the study, in the order.
@@ -49,18 +55,21 @@ pub const RULES: [Rule; 6] = [
         label: "Gabriel on Delaunay",
         sets: &["capillary.screening=\"gabriel\""],
         words_rank: 3,
+        stop_on_collapse: false,
     },
     Rule {
         name: "none",
         label: "none on Delaunay",
         sets: &["capillary.screening=\"none\""],
         words_rank: 4,
+        stop_on_collapse: false,
     },
     Rule {
         name: "line-of-sight",
         label: "line-of-sight on Delaunay",
         sets: &["capillary.screening=\"line-of-sight\""],
         words_rank: 0,
+        stop_on_collapse: false,
     },
     Rule {
         name: "line-of-sight-cutoff-2um",
@@ -71,6 +80,7 @@ pub const RULES: [Rule; 6] = [
             "capillary.cutoff_m=2e-6",
         ],
         words_rank: 1,
+        stop_on_collapse: false,
     },
     Rule {
         name: "line-of-sight-cutoff-5um",
@@ -81,6 +91,7 @@ pub const RULES: [Rule; 6] = [
             "capillary.cutoff_m=5e-6",
         ],
         words_rank: 2,
+        stop_on_collapse: false,
     },
     Rule {
         name: "all",
@@ -94,6 +105,7 @@ pub const RULES: [Rule; 6] = [
             "solver.h_min_s=1e-12",
         ],
         words_rank: 5,
+        stop_on_collapse: true,
     },
 ];
 
@@ -136,6 +148,9 @@ pub fn run_rules(out: &Path, opts: &StudyOptions, rules: &[Rule]) -> Result<Scre
     let mut n = 0;
     for rule in rules {
         let mut sets: Vec<String> = rule.sets.iter().map(|s| s.to_string()).collect();
+        if rule.stop_on_collapse {
+            sets.push(format!("output.stop_at_overlap={COLLAPSE_OVERLAP}"));
+        }
         sets.extend(opts.sets.iter().cloned());
         let rep = ReproduceOptions {
             figures: vec![1, 3],
@@ -167,7 +182,7 @@ pub fn run_rules(out: &Path, opts: &StudyOptions, rules: &[Rule]) -> Result<Scre
         } else {
             jobs.iter().map(read_seed).collect()
         };
-        let completed = runs.iter().all(|r| r.is_ok());
+        let completed = runs.iter().all(reached_the_end);
         if runs.iter().all(not_run) {
             eprintln!("study screening: {} not run (no finished seeds)", rule.name);
         }
@@ -254,6 +269,18 @@ fn run_seed(job: &Job, reuse: bool) -> std::result::Result<SeedRun, String> {
     }
 }
 
+/// Why a finished seed ended before the end time (`output.stop_at_overlap`).
+fn stopped_early(r: &SeedRun) -> Option<String> {
+    r.summary["stopped_early"]["reason"]
+        .as_str()
+        .map(|why| format!("the film collapsed: {why}"))
+}
+
+/// Whether a seed finished at the end time (not stopped, not ended early).
+fn reached_the_end(r: &std::result::Result<SeedRun, String>) -> bool {
+    r.as_ref().is_ok_and(|s| stopped_early(s).is_none())
+}
+
 /// The time series of a run directory (possibly partial): header and rows.
 fn read_timeseries(dir: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let Ok(text) = std::fs::read_to_string(dir.join("timeseries.csv")) else {
@@ -282,16 +309,10 @@ fn column(header: &[String], rows: &[Vec<f64>], name: &str) -> Vec<f64> {
     }
 }
 
-/// The largest contact overlap R_i + R_j − L over min(R_i, R_j).
+/// The largest contact overlap R_i + R_j − L over min(R_i, R_j) (0 when
+/// nothing touches).
 pub fn max_overlap(x: &[[f64; 2]], radii: &[f64], bbox: &SimBox) -> f64 {
-    capfilm::neighbors::pairs_within(x, radii, bbox, 0.0)
-        .iter()
-        .map(|&[i, j]| {
-            let (i, j) = (i as usize, j as usize);
-            let d = bbox.delta(x[i], x[j]);
-            (radii[i] + radii[j] - d[0].hypot(d[1])) / radii[i].min(radii[j])
-        })
-        .fold(0.0, f64::max)
+    capfilm::analysis::largest_overlap(x, radii, bbox).map_or(0.0, |(o, _)| o.max(0.0))
 }
 
 /// Particles with exactly [`CHAIN_BONDS`] bonds in clusters of at least
@@ -349,9 +370,12 @@ fn rule_result(
         };
         seeds.push(SeedResult {
             seed: r.scene.seed,
-            completed: run.is_ok(),
+            completed: reached_the_end(run),
             not_run: matches!(run, Err(e) if e == NOT_RUN),
-            error: run.as_ref().err().cloned(),
+            error: match run {
+                Ok(s) => stopped_early(s),
+                Err(e) => Some(e.clone()),
+            },
             t_reached_s: t.last().copied().unwrap_or(0.0),
             iof: last("iof"),
             nbl: last("nbl"),
@@ -378,7 +402,7 @@ fn rule_result(
             .is_some_and(|&t| t >= PAPER_TIME_S * (1.0 - 1e-9)))
         .then(|| reproduce::results::interp(&t_grid, y, PAPER_TIME_S))
     };
-    let completed = runs.iter().all(|r| r.is_ok());
+    let completed = runs.iter().all(reached_the_end);
     let stat = |f: &dyn Fn(&SeedResult) -> Option<f64>| {
         Stat::of(
             &seeds

@@ -11,6 +11,26 @@ pub fn is_bond(r2: f64, ri: f64, rj: f64, tolerance: f64) -> bool {
     c > 0.0 && r2 <= c * c
 }
 
+/// The largest contact overlap (R_i + R_j − L) / min(R_i, R_j) over the
+/// touching pairs (minimum image when periodic) and its pair, or `None`
+/// when no pair touches. Ties keep the first pair in sorted order.
+pub fn largest_overlap(
+    points: &[[f64; 2]],
+    radii: &[f64],
+    bbox: &SimBox,
+) -> Option<(f64, [u32; 2])> {
+    let mut best: Option<(f64, [u32; 2])> = None;
+    for [i, j] in pairs_within(points, radii, bbox, 0.0) {
+        let (a, b) = (i as usize, j as usize);
+        let d = bbox.delta(points[a], points[b]);
+        let o = (radii[a] + radii[b] - d[0].hypot(d[1])) / radii[a].min(radii[b]);
+        if best.is_none_or(|(m, _)| o > m) {
+            best = Some((o, [i, j]));
+        }
+    }
+    best
+}
+
 /// Every bonded pair `[i, j]`, i < j, sorted, each once (minimum image when
 /// periodic). Candidates come from [`pairs_within`] with the extra gap
 /// max over pairs of ε(R_i + R_j) (plus a 1e-9 relative margin, so pairs

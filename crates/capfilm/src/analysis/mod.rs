@@ -16,7 +16,7 @@ mod rdf;
 #[cfg(test)]
 mod tests;
 
-pub use bonds::{bonds, coordination, is_bond};
+pub use bonds::{bonds, coordination, is_bond, largest_overlap};
 pub use clusters::{clusters, Clusters};
 pub use hexatic::{psi6, Psi6};
 pub use iof::{bonded_triangles, iof};

@@ -23,6 +23,7 @@ pub(super) fn finish(
     w: &Writers,
     wall: Duration,
     out_time: Duration,
+    stopped_early: Option<super::EarlyStop>,
 ) -> Result<RunReport> {
     let t_fin = Instant::now();
     let p = sim.system().particles.clone();
@@ -148,6 +149,17 @@ pub(super) fn finish(
         "particle_steps_per_s": if wall.as_secs_f64() > 0.0 { sim.n() as f64 * sim.steps() as f64 / wall.as_secs_f64() } else { 0.0 },
     });
     let mut summary = summary;
+    if let Some(stop) = &stopped_early {
+        summary["stopped_early"] = json!({
+            "reason": format!(
+                "a contact overlaps by {:.3} of the smaller radius (particles {} and {}), beyond output.stop_at_overlap = {}",
+                stop.overlap, stop.pair[0], stop.pair[1], stop.limit
+            ),
+            "overlap": stop.overlap,
+            "pair": stop.pair,
+            "limit": stop.limit,
+        });
+    }
     let details = sim.solver().details();
     if !details.is_empty() {
         summary["solver"]["details"] = details
@@ -161,5 +173,6 @@ pub(super) fn finish(
         out_dir: out.to_path_buf(),
         summary,
         final_structure: structure,
+        stopped_early,
     })
 }

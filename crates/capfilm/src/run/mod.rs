@@ -88,6 +88,9 @@ pub struct RunReport {
     pub out_dir: PathBuf,
     pub summary: serde_json::Value,
     pub final_structure: Structure,
+    /// Set when the run ended before `output.t_end_s` (the final outputs
+    /// are at that time).
+    pub stopped_early: Option<EarlyStop>,
 }
 
 /// Output times: linear (every `interval_s`, plus `t_end_s`) or log
@@ -340,6 +343,11 @@ fn drive(
         if sim.t() >= t_out {
             record(&mut sim, &mut w, next_out, stride)?;
             next_out += 1;
+            if let Some(stop) = collapsed(&sim) {
+                out_time += t0.elapsed();
+                let wall = wall_before + start.elapsed();
+                return final_outputs::finish(&mut sim, out, &w, wall, out_time, Some(stop));
+            }
         }
         if sim.t() >= t_ck {
             sim.rebuild()?;
@@ -360,7 +368,34 @@ fn drive(
         out_time += t0.elapsed();
     }
     let wall = wall_before + start.elapsed();
-    final_outputs::finish(&mut sim, out, &w, wall, out_time)
+    final_outputs::finish(&mut sim, out, &w, wall, out_time, None)
+}
+
+/// Why a run ended before `output.t_end_s` (`output.stop_at_overlap`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct EarlyStop {
+    /// The largest overlap over the smaller radius at the stop.
+    pub overlap: f64,
+    /// Its pair (particle ids).
+    pub pair: [u32; 2],
+    /// The limit it passed.
+    pub limit: f64,
+}
+
+/// The early stop of `output.stop_at_overlap`, if on and passed now.
+fn collapsed(sim: &Simulation) -> Option<EarlyStop> {
+    let limit = sim.resolved().scene.output.stop_at_overlap;
+    if limit <= 0.0 {
+        return None;
+    }
+    let p = &sim.system().particles;
+    analysis::largest_overlap(sim.positions(), &p.radius, &sim.system().bbox)
+        .filter(|&(o, _)| o > limit)
+        .map(|(overlap, pair)| EarlyStop {
+            overlap,
+            pair,
+            limit,
+        })
 }
 
 fn write_checkpoint(

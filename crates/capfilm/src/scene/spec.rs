@@ -506,6 +506,12 @@ pub struct OutputSpec {
     /// (`points_per_decade` from `interval_s` to `t_end_s`).
     pub time_grid: TimeGrid,
     pub points_per_decade: usize,
+    /// End the run early, at the first output where a contact overlaps by
+    /// more than this fraction of the smaller radius (R_i + R_j − L >
+    /// f · min(R_i, R_j)): the film has collapsed, beyond the range of the
+    /// spring–dashpot contact. The final outputs are written at that time
+    /// and `summary.json` says why (`stopped_early`). 0 (the default): off.
+    pub stop_at_overlap: f64,
 }
 
 /// Spacing of output times.
@@ -525,6 +531,7 @@ impl Default for OutputSpec {
             checkpoint_interval_s: None,
             time_grid: TimeGrid::Linear,
             points_per_decade: 20,
+            stop_at_overlap: 0.0,
         }
     }
 }

@@ -9,6 +9,10 @@ use crate::scene::{CapillaryModel, DynamicsModel, TimeGrid};
 /// Most output rows (linear time grid) or checkpoints a run may ask for.
 pub const MAX_OUTPUT_ROWS: f64 = 1e7;
 
+/// Largest `output.stop_at_overlap`: an overlap of 2 min(R_i, R_j) puts the
+/// smaller centre past the larger one's.
+pub const MAX_STOP_OVERLAP: f64 = 2.0;
+
 /// A checked scene with its derived values.
 #[derive(Clone, Debug)]
 pub struct Resolved {
@@ -233,6 +237,15 @@ impl Scene {
                     &format!("output.t_end_s / checkpoint_interval_s = {k:.1e} checkpoints is more than {MAX_OUTPUT_ROWS:e}"),
                 ));
             }
+        }
+        if !(0.0..=MAX_STOP_OVERLAP).contains(&o.stop_at_overlap) {
+            return Err(bad(
+                "output.stop_at_overlap",
+                num(o.stop_at_overlap),
+                &format!(
+                    "allowed 0 ≤ fraction ≤ {MAX_STOP_OVERLAP} of the smaller radius (0: off)"
+                ),
+            ));
         }
         if o.points_per_decade == 0 || o.points_per_decade > 10_000 {
             return Err(bad(
