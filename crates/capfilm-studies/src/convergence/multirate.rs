@@ -75,7 +75,12 @@ pub struct MrRun {
     pub f_evals: u64,
     pub partial_f_evals: u64,
     pub accepted: u64,
+    /// Rejected attempts, macro and inner (the solver's counter).
     pub rejected: u64,
+    /// Rejected macro steps alone (multirate: the solver's four `rejected_*`
+    /// details, non-finite, too many refined, slow and fast displacement;
+    /// a single-rate method: all its rejections).
+    pub macro_rejected: u64,
     /// Accepted macro steps whose refined set was not empty.
     pub refined_steps: u64,
     pub inner_steps: u64,
@@ -114,6 +119,20 @@ fn run(r: &Resolved, y0: &[f64], t: f64, m: Method, rtol: f64) -> Result<MrRun> 
         partial_f_evals: detail(&d, "partial_f_evals") as u64,
         accepted: st.accepted,
         rejected: st.rejected,
+        // a single-rate method's steps are all macro steps
+        macro_rejected: if m == Method::Multirate {
+            [
+                "rejected_nonfinite",
+                "rejected_too_many_refined",
+                "rejected_slow_displacement",
+                "rejected_fast_displacement",
+            ]
+            .iter()
+            .map(|k| detail(&d, k) as u64)
+            .sum()
+        } else {
+            st.rejected
+        },
         refined_steps,
         inner_steps: detail(&d, "inner_steps") as u64,
         refined_unknowns: last as u64,

@@ -176,6 +176,7 @@ pub fn multirate(mr: &MrResults) -> Multirate {
                             partial_f_evals: r.partial_f_evals,
                             accepted: r.accepted,
                             rejected: r.rejected,
+                            macro_rejected: r.macro_rejected,
                             refined_steps: r.refined_steps,
                             refined_fraction: ratio(r.refined_steps, r.accepted),
                             inner_steps: r.inner_steps,

@@ -355,7 +355,10 @@ pub struct MultirateRow {
     /// Evaluations of the refined unknowns' right-hand side only (multirate).
     pub partial_f_evals: u64,
     pub accepted: u64,
+    /// Rejected attempts, macro and inner.
     pub rejected: u64,
+    /// Rejected macro steps alone.
+    pub macro_rejected: u64,
     /// Accepted macro steps whose refined set was not empty, and their share.
     pub refined_steps: u64,
     pub refined_fraction: f64,
