@@ -395,3 +395,52 @@ fn a_checkpoint_scene_that_is_not_toml_names_its_line_and_column() {
         "a refused resume must not touch the outputs"
     );
 }
+
+/// An ensemble job whose folder holds a scheduled checkpoint of its scene
+/// (a run stopped after it) resumes from it: its outputs equal the same
+/// job run uninterrupted, byte for byte.
+#[test]
+fn an_interrupted_ensemble_job_resumes_from_its_checkpoint() {
+    use capfilm::ensemble::{run_jobs, Job};
+    let d = common::tmp();
+    let scene = scene_args("rosenbrock", "overdamped", &[]);
+    let sets: Vec<&str> = scene
+        .iter()
+        .filter(|a| *a != "--set")
+        .map(|s| s.as_str())
+        .collect();
+    let r = common::resolved("", &sets);
+    let job = |name: &str| Job {
+        group: "g".into(),
+        resolved: r.clone(),
+        dir: d.path().join(name),
+    };
+    // stopped right after its 2nd checkpoint, then run as an ensemble job
+    let o = run_into(
+        &d.path().join("stopped"),
+        &scene,
+        &[(STOP_AFTER_CHECKPOINTS_ENV, "2")],
+    );
+    assert_eq!(o.status.code(), Some(STOP_EXIT_CODE));
+    assert!(!d.path().join("stopped/final.csv").exists());
+    let jobs = [job("stopped"), job("whole")];
+    // the stopped job resumes (not run again from t = 0); the other starts
+    assert!(capfilm::ensemble::resumable(&jobs[0]));
+    assert!(!capfilm::ensemble::resumable(&jobs[1]));
+    // a checkpoint of another scene (another seed) is not resumed
+    let mut other = job("stopped");
+    other.resolved.scene.seed += 1;
+    assert!(!capfilm::ensemble::resumable(&other));
+    let runs = run_jobs(&jobs, false, &|_| {}).unwrap();
+    assert_eq!(runs.len(), 2);
+    assert_same_files(
+        "ensemble resume",
+        &d.path().join("stopped"),
+        &d.path().join("whole"),
+        &["final.csv", "timeseries.csv", "trajectory.xyz", "rdf.csv"],
+    );
+    assert_eq!(
+        counters(&d.path().join("stopped")),
+        counters(&d.path().join("whole"))
+    );
+}

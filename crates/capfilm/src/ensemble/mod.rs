@@ -84,6 +84,18 @@ fn reusable(job: &Job) -> bool {
         && crate::scene::same_scene(&toml, &job.resolved.scene.to_toml())
 }
 
+/// Whether the job's folder holds a scheduled checkpoint of its scene (a
+/// run stopped or killed after it): the job then resumes from it, which
+/// gives the same outputs as running it from the start (`run --resume` is
+/// bit-identical), so an interrupted ensemble continues where it stopped.
+pub fn resumable(job: &Job) -> bool {
+    let p = job.dir.join(crate::run::CHECKPOINT);
+    p.exists()
+        && crate::output::checkpoint::read(&p).is_ok_and(|(meta, _)| {
+            crate::scene::same_scene(&meta.scene_toml, &job.resolved.scene.to_toml())
+        })
+}
+
 fn load(job: &Job, reused: bool) -> Result<SeedRun> {
     let (header, rows) = read_table(&job.dir.join("timeseries.csv"))?;
     let (positions, _) = read_positions(&job.dir.join("final.csv"))?;
@@ -154,7 +166,12 @@ pub fn run_jobs(
                 load(job, true)
             } else {
                 let mut cb = |p: crate::run::Progress| report(k, p.t / p.t_end, false);
-                crate::run::run(&job.resolved, &job.dir, &mut cb).and_then(|_| load(job, false))
+                let done = if resumable(job) {
+                    crate::run::resume(&job.dir, &mut cb)
+                } else {
+                    crate::run::run(&job.resolved, &job.dir, &mut cb)
+                };
+                done.and_then(|_| load(job, false))
             };
             report(k, 1.0, true);
             res.map_err(|e| {
