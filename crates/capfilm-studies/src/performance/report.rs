@@ -71,7 +71,13 @@ fn adaptive_target(
         .iter()
         .find(|r| r.seed == 1 && r.label == best.label && r.value == best.rtol)?;
     let bw = b.wall_s?;
-    let attempts = (b.accepted + b.rejected).max(1) as f64;
+    // multirate: macro attempts (its inner rejections apart)
+    let rejected = b.macro_rejected.unwrap_or(b.rejected);
+    let attempts = (b.accepted + rejected).max(1) as f64;
+    let inner_rejected_pct = b.macro_rejected.zip(b.inner_steps).map(|(m, inner)| {
+        let r = b.rejected.saturating_sub(m);
+        100.0 * r as f64 / (inner + r).max(1) as f64
+    });
     Some(AdaptiveTarget {
         label: b.label.clone(),
         rtol: b.value,
@@ -81,7 +87,8 @@ fn adaptive_target(
         cost_per_attempt: (bw / attempts) / (i.ref_wall / ref_steps),
         f_evals_per_attempt: b.f_evals as f64 / attempts,
         factorizations: b.factorizations,
-        rejected_pct: 100.0 * b.rejected as f64 / attempts,
+        rejected_pct: 100.0 * rejected as f64 / attempts,
+        inner_rejected_pct,
         regime_changes: i
             .diags
             .iter()

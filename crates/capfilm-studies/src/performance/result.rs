@@ -159,8 +159,10 @@ pub struct AdaptiveTarget {
     pub cost_per_attempt: f64,
     pub f_evals_per_attempt: f64,
     pub factorizations: u64,
-    /// Rejected attempts, percent.
+    /// Rejected attempts, percent (multirate: macro attempts).
     pub rejected_pct: f64,
+    /// Multirate: rejected inner attempts, percent of its inner attempts.
+    pub inner_rejected_pct: Option<f64>,
     /// Pairs changing regime per accepted step, per diagnosed candidate.
     pub regime_changes: Vec<(String, f64)>,
 }
