@@ -77,9 +77,10 @@ pub struct MrRun {
     pub accepted: u64,
     /// Rejected attempts, macro and inner (the solver's counter).
     pub rejected: u64,
-    /// Rejected macro steps alone (multirate: the solver's four `rejected_*`
-    /// details, non-finite, too many refined, slow and fast displacement;
-    /// a single-rate method: all its rejections).
+    /// Rejected macro steps alone (multirate: the solver's `rejected_macro`
+    /// detail, the sum of its non-finite, too-many-refined, slow- and
+    /// fast-displacement rejections; a single-rate method: all its
+    /// rejections).
     pub macro_rejected: u64,
     /// Accepted macro steps whose refined set was not empty.
     pub refined_steps: u64,
@@ -121,15 +122,7 @@ fn run(r: &Resolved, y0: &[f64], t: f64, m: Method, rtol: f64) -> Result<MrRun> 
         rejected: st.rejected,
         // a single-rate method's steps are all macro steps
         macro_rejected: if m == Method::Multirate {
-            [
-                "rejected_nonfinite",
-                "rejected_too_many_refined",
-                "rejected_slow_displacement",
-                "rejected_fast_displacement",
-            ]
-            .iter()
-            .map(|k| detail(&d, k) as u64)
-            .sum()
+            detail(&d, "rejected_macro") as u64
         } else {
             st.rejected
         },

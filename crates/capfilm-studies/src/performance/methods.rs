@@ -174,7 +174,7 @@ pub struct RunResult {
     pub accepted: u64,
     /// Rejected attempts (multirate: macro and inner).
     pub rejected: u64,
-    /// Multirate only: the rejected macro steps (its four `rejected_*`
+    /// Multirate only: the rejected macro steps (its `rejected_macro`
     /// details) and its inner steps.
     pub macro_rejected: Option<u64>,
     pub inner_steps: Option<u64>,
@@ -253,17 +253,7 @@ pub fn timed_run(r: &Resolved, label: &str, knob: &str, value: f64, scratch: &Pa
             let d = &s["solver"]["details"];
             if d["inner_steps"].is_number() {
                 res.inner_steps = d["inner_steps"].as_f64().map(|v| v as u64);
-                res.macro_rejected = Some(
-                    [
-                        "rejected_nonfinite",
-                        "rejected_too_many_refined",
-                        "rejected_slow_displacement",
-                        "rejected_fast_displacement",
-                    ]
-                    .iter()
-                    .map(|k| d[*k].as_f64().unwrap_or(0.0) as u64)
-                    .sum(),
-                );
+                res.macro_rejected = d["rejected_macro"].as_f64().map(|v| v as u64);
             }
             res.f_evals = s["solver"]["f_evals"].as_u64().unwrap_or(0);
             res.jac_evals = s["solver"]["jac_evals"].as_u64().unwrap_or(0);

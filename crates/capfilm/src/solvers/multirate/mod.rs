@@ -512,6 +512,9 @@ impl Solver for Multirate {
             ("rejected_too_many_refined", self.rejections[1] as f64),
             ("rejected_slow_displacement", self.rejections[2] as f64),
             ("rejected_fast_displacement", self.rejections[3] as f64),
+            // the four above: the macro rejections (the solver's `rejected`
+            // counter adds the inner ones)
+            ("rejected_macro", self.rejections.iter().sum::<u64>() as f64),
         ]
     }
 
