@@ -1,7 +1,7 @@
 //! Not a criterion benchmark: a fixed-work driver for instruction counts
 //! under `valgrind --tool=callgrind` (repeatable where wall times on a shared
 //! machine are not). `cargo bench --bench probe` runs a tiny default; set
-//! `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise|scaling`, `PROBE_N`
+//! `PROBE_SETS` (scene overrides, ';'-separated), `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise|scaling`, `PROBE_N`
 //! (`scaling`: `PROBE_NS`, comma-separated)
 //! and `PROBE_ITERS`, and run the built binary under callgrind, e.g.
 //!
@@ -76,8 +76,25 @@ fn main() {
         );
         return;
     }
+    // PROBE_SETS: scene overrides for the clustered state, ';'-separated
+    // (e.g. "capillary.neighbors=cutoff;capillary.cutoff_m=5e-6")
+    let sets: Vec<String> = std::env::var("PROBE_SETS")
+        .map(|s| {
+            s.split(';')
+                .filter(|t| !t.is_empty())
+                .map(String::from)
+                .collect()
+        })
+        .unwrap_or_default();
     let mut sim =
-        capfilm::init::clustered::clustered_simulation(n, 1, &[]).expect("clustered state");
+        capfilm::init::clustered::clustered_simulation(n, 1, &sets).expect("clustered state");
+    if let Some(o) = sim.system().pairs.occluders.as_ref() {
+        eprintln!(
+            "{} pairs, {} occluder candidates",
+            sim.system().pairs.pairs.len(),
+            o.total()
+        );
+    }
     let y = sim.y().to_vec();
     let p = 2 * n;
     let mut dy = vec![0.0; y.len()];

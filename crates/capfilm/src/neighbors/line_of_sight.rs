@@ -320,28 +320,55 @@ fn within_reach(p: [f64; 2], d: [f64; 2], l: f64, reach: f64, lo2: f64, hi2: f64
     segment_distance(p, d, l) <= reach
 }
 
+/// min(a, b) for finite values: one `minsd` (`f64::min` adds NaN handling;
+/// on finite inputs the two agree, up to the sign of a zero result, which
+/// cannot change w: such a zero only enters as 1 − (±0) = 1 or 0 · x).
+#[inline(always)]
+fn mn(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// max(a, b) for finite values (see [`mn`]).
+#[inline(always)]
+fn mx(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
 #[inline(always)]
 fn clamp01(x: f64) -> f64 {
-    x.clamp(0.0, 1.0)
+    mn(mx(x, 0.0), 1.0)
 }
 
 /// The blocked fraction b_k of one occluder (module doc): `a`, `c` its
 /// along and perpendicular coordinates, `rho` its radius, `h` the band's
 /// half-width, `qi`, `qj` the contact-line radii of the pair, `l` = L.
-#[inline]
+///
+/// Branch-free (it runs once per candidate occluder at every right-hand
+/// side, most of a line-of-sight force evaluation on a cut-off): where the
+/// occluder misses the band's width (width = 0) f is exactly 0 and f g = 0
+/// for the finite g, as the early return of the branching form gave;
+/// ρ ≤ 0 or h ≤ 0 blocks nothing. Equal to that form bit for bit on finite
+/// inputs (test `branch_free_blocked_matches_the_branching_form`).
+#[inline(always)]
 pub fn blocked(a: f64, c: f64, rho: f64, h: f64, qi: f64, qj: f64, l: f64) -> f64 {
-    if rho <= 0.0 || h <= 0.0 {
-        return 0.0;
-    }
     let c = c.abs();
-    let width = ((c + rho).min(h) - (c - rho).max(-h)).max(0.0);
-    if width == 0.0 {
-        return 0.0;
-    }
-    let f = (width / (2.0 * h)).min(1.0);
+    let width = mx(mn(c + rho, h) - mx(c - rho, -h), 0.0);
+    let f = mn(width / (2.0 * h), 1.0);
     let inv = 0.5 / rho;
     let g = clamp01((a - qi + rho) * inv) * clamp01((l - qj + rho - a) * inv);
-    f * g
+    if rho > 0.0 && h > 0.0 {
+        f * g
+    } else {
+        0.0
+    }
 }
 
 /// w_ij of the pair (i, j) with candidate occluders `occ` at positions `x`
@@ -443,6 +470,64 @@ mod tests {
 
     // Units: R = 1, φ = 30° → Q = R sin φ = 0.5.
     const Q: f64 = 0.5;
+
+    /// The branching form of [`blocked`] as first written (early returns,
+    /// `f64::min`/`max`/`clamp`): the reference of the branch-free one.
+    fn blocked_branching(a: f64, c: f64, rho: f64, h: f64, qi: f64, qj: f64, l: f64) -> f64 {
+        if rho <= 0.0 || h <= 0.0 {
+            return 0.0;
+        }
+        let c = c.abs();
+        let width = ((c + rho).min(h) - (c - rho).max(-h)).max(0.0);
+        if width == 0.0 {
+            return 0.0;
+        }
+        let f = (width / (2.0 * h)).min(1.0);
+        let inv = 0.5 / rho;
+        let g =
+            (((a - qi + rho) * inv).clamp(0.0, 1.0)) * (((l - qj + rho - a) * inv).clamp(0.0, 1.0));
+        f * g
+    }
+
+    #[test]
+    fn branch_free_blocked_matches_the_branching_form() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut cases = 0;
+        for k in 0..200_000 {
+            let (qi, qj) = (rng.random_range(0.2..1.5), rng.random_range(0.2..1.5));
+            let h = if k % 97 == 0 { 0.0 } else { f64::min(qi, qj) };
+            let rho = match k % 89 {
+                0 => 0.0,
+                1 => -0.3,
+                _ => rng.random_range(0.1..1.6),
+            };
+            let l = rng.random_range(0.5..12.0);
+            // exact edges too: the band's side and the contact-line ramps
+            let c = match k % 5 {
+                0 => h + rho,
+                1 => -(h + rho),
+                2 => 0.0,
+                _ => rng.random_range(-4.0..4.0),
+            };
+            let a = match k % 7 {
+                0 => qi - rho,
+                1 => l - qj + rho,
+                _ => rng.random_range(-3.0..l + 3.0),
+            };
+            let (x, y) = (
+                1.0 - blocked(a, c, rho, h, qi, qj, l),
+                1.0 - blocked_branching(a, c, rho, h, qi, qj, l),
+            );
+            assert_eq!(
+                x.to_bits(),
+                y.to_bits(),
+                "a {a} c {c} rho {rho} h {h} qi {qi} qj {qj} l {l}"
+            );
+            cases += (y != 1.0) as usize;
+        }
+        assert!(cases > 10_000, "only {cases} blocking cases");
+    }
 
     #[test]
     fn no_occluder_gives_one() {
