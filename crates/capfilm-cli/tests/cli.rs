@@ -289,6 +289,9 @@ fn basic_bad_input_is_one_sentence() {
             "particles.fractions",
         ),
         ("[solver]\ndt_s = 0.0\n", "solver.dt_s"),
+        ("[solver]\nfac_max = 1.0\n", "solver.fac_max"),
+        ("[solver]\nsafety = 1.5\n", "solver.safety"),
+        ("[solver]\ncontroller = \"pid\"\n", "solver.controller"),
     ] {
         std::fs::write(&bad, text).unwrap();
         let out = path(&d, "never");

@@ -16,9 +16,10 @@ use crate::forces::{
 use crate::init::initial_positions;
 use crate::neighbors::Screening;
 use crate::scene::{
-    CandidatesSpec, CapillaryModel, DynamicsModel, ErrorEstimateChoice, JacobianChoice, Method,
-    Resolved, ScreeningSpec,
+    CandidatesSpec, CapillaryModel, ControllerChoice, DynamicsModel, ErrorEstimateChoice,
+    JacobianChoice, Method, Resolved, ScreeningSpec,
 };
+use crate::solvers::controller::ControlOptions;
 use crate::solvers::erk::Erk;
 use crate::solvers::multirate::Multirate;
 use crate::solvers::rosenbrock::{Rosenbrock, Scheme};
@@ -409,14 +410,27 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
     let s = &r.scene.solver;
     let m = effective_method(s.method, r.scene.dynamics.model);
     let h_max = s.h_max_s.unwrap_or(f64::INFINITY);
+    let control = ControlOptions {
+        pi: match s.controller {
+            ControllerChoice::Auto => None,
+            ControllerChoice::I => Some(false),
+            ControllerChoice::Pi => Some(true),
+        },
+        fac_max: s.fac_max,
+        safety: s.safety,
+    };
     Ok(match m {
         Method::Euler => Box::new(Erk::fixed(EULER, s.dt_s)),
         Method::Heun => Box::new(Erk::fixed(HEUN, s.dt_s)),
         Method::Rk4 => Box::new(Erk::fixed(RK4, s.dt_s)),
         Method::Verlet => Box::new(Verlet::new(s.dt_s, true)),
         Method::VerletExplicit => Box::new(Verlet::new(s.dt_s, false)),
-        Method::Dopri5 => Box::new(Erk::adaptive(DOPRI5, s.rtol, h_max, s.h_min_s, s.h_init_s)),
-        Method::Dop853 => Box::new(Erk::adaptive(DOP853, s.rtol, h_max, s.h_min_s, s.h_init_s)),
+        Method::Dopri5 => Box::new(
+            Erk::adaptive(DOPRI5, s.rtol, h_max, s.h_min_s, s.h_init_s).with_control(&control),
+        ),
+        Method::Dop853 => Box::new(
+            Erk::adaptive(DOP853, s.rtol, h_max, s.h_min_s, s.h_init_s).with_control(&control),
+        ),
         Method::Multirate => {
             // the displacement bound per macro step: half the short-range
             // skin, so the frozen pair lists stay valid over the step
@@ -428,7 +442,8 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
                     .with_macro_options(
                         s.jacobian == JacobianChoice::Exact,
                         s.error_estimate == ErrorEstimateChoice::Filtered,
-                    ),
+                    )
+                    .with_control(&control),
             )
         }
         Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 => {
@@ -438,7 +453,8 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
                 _ => Scheme::Ros34pw2,
             };
             let ros = Rosenbrock::new(scheme, s.rtol, h_max, s.h_min_s, s.h_init_s)
-                .with_error_filter(s.error_estimate == ErrorEstimateChoice::Filtered);
+                .with_error_filter(s.error_estimate == ErrorEstimateChoice::Filtered)
+                .with_control(&control);
             // auto: the exact Jacobian (LU) for small systems, where it costs
             // nothing and keeps the error within 10·rtol on the stiff contact
             // case E (the SPD approximation gave 12–16·rtol there at

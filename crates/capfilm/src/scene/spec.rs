@@ -397,9 +397,28 @@ pub struct SolverSpec {
     /// damps the stiff components that an embedded formula which is not
     /// L-stable overestimates; docs/DESIGN.md §17).
     pub error_estimate: ErrorEstimateChoice,
+    /// Step-size controller of the adaptive methods (docs/DESIGN.md §17):
+    /// `auto` (I control for estimators of order ≤ 2 — ROS34PW2, ROS3P,
+    /// the multirate steps —, Hairer's PI with β = 0.04 above), `i`, or
+    /// `pi` (Gustafsson's PI: α = 0.7/k, β = 0.4/k).
+    pub controller: ControllerChoice,
+    /// Largest growth of the step after an accepted one (1 < fac_max ≤ 100).
+    pub fac_max: f64,
+    /// Safety factor of every step proposal (0.5 ≤ safety ≤ 1).
+    pub safety: f64,
     /// A particle faster than this in a step stops the run as diverged
     /// (physical speeds here are ≲ 10 m/s).
     pub max_speed_m_s: f64,
+}
+
+/// The step-size controller of the adaptive methods.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerChoice {
+    #[default]
+    Auto,
+    I,
+    Pi,
 }
 
 /// The error estimate of the Rosenbrock schemes.
@@ -432,6 +451,9 @@ impl Default for SolverSpec {
             h_min_s: 1.0e-18,
             jacobian: JacobianChoice::Auto,
             error_estimate: ErrorEstimateChoice::Plain,
+            controller: ControllerChoice::Auto,
+            fac_max: crate::solvers::controller::FAC_MAX,
+            safety: crate::solvers::controller::SAFETY,
             max_speed_m_s: 1.0e3,
         }
     }

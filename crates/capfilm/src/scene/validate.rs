@@ -163,6 +163,13 @@ impl Scene {
         let s = &self.solver;
         positive("solver.dt_s", s.dt_s, "s")?;
         in_range("solver.rtol", s.rtol, 1e-14, 0.1, "1e-14 ≤ rtol ≤ 0.1")?;
+        if !(s.fac_max > 1.0 && s.fac_max <= 100.0) {
+            return Err(Error::Scene(format!(
+                "solver.fac_max = {} is out of range: must be 1 < fac_max ≤ 100",
+                s.fac_max
+            )));
+        }
+        in_range("solver.safety", s.safety, 0.5, 1.0, "0.5 ≤ safety ≤ 1")?;
         if let Some(h) = s.h_max_s {
             positive("solver.h_max_s", h, "s")?;
         }

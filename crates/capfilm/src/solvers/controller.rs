@@ -16,6 +16,35 @@
 //! re-triangulation every second step. The maximum holds every particle to
 //! its tolerance whatever N.
 
+/// Default safety factor of the step proposals (`solver.safety`).
+pub const SAFETY: f64 = 0.9;
+
+/// Default largest growth of the step after an accepted one
+/// (`solver.fac_max`).
+pub const FAC_MAX: f64 = 10.0;
+
+/// The scene's controller settings (`solver.controller`, `fac_max`,
+/// `safety`); the default leaves every controller as [`Controller::new`]
+/// makes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlOptions {
+    /// `None`: the method's own choice; `Some(false)`: I control;
+    /// `Some(true)`: Gustafsson's PI, β = 0.4/k.
+    pub pi: Option<bool>,
+    pub fac_max: f64,
+    pub safety: f64,
+}
+
+impl Default for ControlOptions {
+    fn default() -> Self {
+        ControlOptions {
+            pi: None,
+            fac_max: FAC_MAX,
+            safety: SAFETY,
+        }
+    }
+}
+
 /// PI step-size controller.
 #[derive(Clone, Debug)]
 pub struct Controller {
@@ -36,12 +65,24 @@ impl Controller {
         Controller {
             k: k as f64,
             beta: if k >= 4 { 0.04 } else { 0.0 },
-            safety: 0.9,
+            safety: SAFETY,
             fac_min: 0.2,
-            fac_max: 10.0,
+            fac_max: FAC_MAX,
             h_max,
             h_min,
         }
+    }
+
+    /// This controller with the scene's settings `o`: PI memory exponent
+    /// β = 0.4/k (Gustafsson; α = 1/k − 0.75 β = 0.7/k) or 0 (I control)
+    /// when `o.pi` says so, and `o`'s growth limit and safety factor.
+    pub fn configured(mut self, o: &ControlOptions) -> Self {
+        if let Some(pi) = o.pi {
+            self.beta = if pi { 0.4 / self.k } else { 0.0 };
+        }
+        self.fac_max = o.fac_max;
+        self.safety = o.safety;
+        self
     }
 
     /// Next step after an accepted step of size `h` with error `err` ≤ 1.
@@ -220,6 +261,29 @@ mod tests {
         assert!(c.rejected(1e-3, 10.0) < 1e-3);
         assert_eq!(c.rejected(1e-3, f64::NAN), 2e-4);
         assert!(c.accepted(0.9, 1e-8, 1e-8, false) <= 1.0, "h_max");
+    }
+
+    #[test]
+    fn scene_settings_configure_the_controller() {
+        let c = Controller::new(3, 1.0, 1e-20);
+        // the default options leave the controller as it was
+        let d = c.clone().configured(&ControlOptions::default());
+        assert_eq!((d.beta, d.fac_max, d.safety), (c.beta, c.fac_max, c.safety));
+        let o = ControlOptions {
+            pi: Some(true),
+            fac_max: 5.0,
+            safety: 0.8,
+        };
+        let p = c.clone().configured(&o);
+        assert_eq!((p.beta, p.fac_max, p.safety), (0.4 / 3.0, 5.0, 0.8));
+        // α = 1/k − 0.75 β = 0.7/k: err 0.5, previous error 1 → 0.8 · 0.5^(−0.7/3)
+        let h = p.accepted(1.0, 0.5, 1.0, false);
+        assert!((h - 0.8 * 0.5f64.powf(-0.7 / 3.0)).abs() < 1e-12, "{h}");
+        let i = Controller::new(5, 1.0, 1e-20).configured(&ControlOptions {
+            pi: Some(false),
+            ..ControlOptions::default()
+        });
+        assert_eq!(i.beta, 0.0);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! FSAL and native dense output; DOP853 with its 5/3 error estimate).
 
 use super::adaptive::{self, Engine, StartBuffers, StepControl, Trial};
-use super::controller::{error_norm, Controller};
+use super::controller::{error_norm, ControlOptions, Controller};
 use super::tableau::{ErrorEstimate, Tableau, DOP853_BHH, DOP853_E, DOPRI5_D};
 use super::{hermite, Attempt, OdeSystem, Solver, SolverState, StepInfo, StepStats};
 use crate::error::Result;
@@ -42,6 +42,13 @@ impl Erk {
     /// An adaptive solver (the tableau must carry an error estimate).
     pub fn adaptive(tab: Tableau, rtol: f64, h_max: f64, h_min: f64, h_init: Option<f64>) -> Self {
         Self::new(tab, rtol, h_max, h_min, h_init)
+    }
+
+    /// The scene's step-size controller settings (`solver.controller`,
+    /// `fac_max`, `safety`).
+    pub fn with_control(mut self, o: &ControlOptions) -> Self {
+        self.sc.ctrl = self.sc.ctrl.clone().configured(o);
+        self
     }
 
     fn new(tab: Tableau, rtol: f64, h_max: f64, h_min: f64, h_init: Option<f64>) -> Self {

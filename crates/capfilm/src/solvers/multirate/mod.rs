@@ -47,7 +47,7 @@ mod subsystem;
 
 use self::subsystem::{restrict, Macro, SubSystem};
 use super::adaptive::{clip_to_stop, start_step, Engine};
-use super::controller::{weighted_error, Controller, StepMemory};
+use super::controller::{weighted_error, ControlOptions, Controller, StepMemory};
 use super::rosenbrock::{Rosenbrock, Scheme};
 use super::{hermite, Attempt, Jacobian, OdeSystem, Solver, SolverState, StepInfo, StepStats};
 use crate::error::{Error, Result};
@@ -66,6 +66,8 @@ pub struct Multirate {
     h_min: f64,
     /// Next inner step (saved in checkpoints: `SolverState::aux[0]`).
     h_inner: f64,
+    /// The scene's controller settings, for the macro and the inner steps.
+    control: ControlOptions,
     /// Largest change of any unknown in one macro step.
     max_change: f64,
     y0: Vec<f64>,
@@ -114,6 +116,7 @@ impl Multirate {
             h_init,
             h_min,
             h_inner: 0.0,
+            control: ControlOptions::default(),
             max_change,
             y0: Vec::new(),
             f0: Vec::new(),
@@ -138,6 +141,16 @@ impl Multirate {
             partial_f_evals: 0,
             rejections: [0; 4],
         }
+    }
+
+    /// The scene's step-size controller settings (`solver.controller`,
+    /// `fac_max`, `safety`) for the macro steps, the macro attempt's
+    /// Rosenbrock and the inner steps.
+    pub fn with_control(mut self, o: &ControlOptions) -> Self {
+        self.ctrl = self.ctrl.clone().configured(o);
+        self.ros = self.ros.with_control(o);
+        self.control = *o;
+        self
     }
 
     /// The macro engine: with the exact Jacobian and LU (`exact`), and the
@@ -356,7 +369,8 @@ impl Solver for Multirate {
                     h / 4.0
                 };
                 let mut inner =
-                    Rosenbrock::new(Scheme::Ros34pw2, self.rtol, h, self.h_min, Some(h_in));
+                    Rosenbrock::new(Scheme::Ros34pw2, self.rtol, h, self.h_min, Some(h_in))
+                        .with_control(&self.control);
                 let partial = sys.prepare_subset(&self.comps);
                 self.yf.clear();
                 self.yf.extend(self.comps.iter().map(|&q| y[q]));

@@ -62,7 +62,7 @@ mod stages;
 use self::coeffs::Coeffs;
 use self::linsolve::StageSolver;
 use super::adaptive::{self, Engine, StartBuffers, StepControl, Trial};
-use super::controller::{error_argmax, error_norm, Controller};
+use super::controller::{error_argmax, error_norm, ControlOptions, Controller};
 use super::{
     hermite, Attempt, Jacobian, JacobianKind, OdeSystem, Solver, SolverState, StepInfo, StepStats,
 };
@@ -204,6 +204,13 @@ impl Rosenbrock {
     /// transient (ROS34PW2's embedded method has R̂(∞) ≠ 0).
     pub fn with_error_filter(mut self, on: bool) -> Self {
         self.filter = on;
+        self
+    }
+
+    /// The scene's step-size controller settings (`solver.controller`,
+    /// `fac_max`, `safety`).
+    pub fn with_control(mut self, o: &ControlOptions) -> Self {
+        self.sc.ctrl = self.sc.ctrl.clone().configured(o);
         self
     }
 
