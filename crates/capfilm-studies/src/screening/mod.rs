@@ -85,10 +85,13 @@ pub const RULES: [Rule; 6] = [
     Rule {
         name: "line-of-sight-cutoff-5um",
         label: "line-of-sight on a 5 µm cut-off",
+        // its seeds take hours (≈ 10⁵ occluder candidates): a checkpoint
+        // every 5 µs lets an interrupted study resume them (bit-identically)
         sets: &[
             "capillary.screening=\"line-of-sight\"",
             "capillary.neighbors=\"cutoff\"",
             "capillary.cutoff_m=5e-6",
+            "output.checkpoint_interval_s=5e-6",
         ],
         words_rank: 2,
         stop_on_collapse: false,
