@@ -167,6 +167,16 @@ impl Occluders {
         }
         // squared-distance bounds of the reach test (`within_reach`)
         let (lo2, hi2) = (reach * reach * (1.0 - 1e-12), reach * reach * (1.0 + 1e-12));
+        // the minimum image as `SimBox::delta` computes it (the same
+        // arithmetic, the inverse side hoisted out of the loop)
+        let (side, inv_side) = (bbox.side, 1.0 / bbox.side);
+        let image = |a: [f64; 2], b: [f64; 2]| -> [f64; 2] {
+            if per {
+                delta::<true>(side, inv_side, a, b)
+            } else {
+                delta::<false>(side, inv_side, a, b)
+            }
+        };
         let mut cand: Vec<u32> = Vec::new();
         for (k, &[i, j]) in pairs.iter().enumerate() {
             if is_cap(k) {
@@ -174,6 +184,7 @@ impl Occluders {
                 let pi = if per { bbox.wrap(x[iu]) } else { x[iu] };
                 let d = bbox.delta(pi, x[ju]);
                 let l = d[0].hypot(d[1]);
+                let l2 = l * l;
                 cand.clear();
                 if finite(&pi) && l.is_finite() {
                     let range = |a: usize| {
@@ -244,7 +255,17 @@ impl Occluders {
                                 if o == i || o == j {
                                     continue;
                                 }
-                                let p = bbox.delta(pi, x[o as usize]);
+                                let p = image(pi, x[o as usize]);
+                                // most visited centres lie far beside the
+                                // segment's line: beyond twice the reach
+                                // from it (a factor-2 margin, far above any
+                                // rounding) they are beyond the reach from
+                                // the segment too, and the exact test below
+                                // would reject them
+                                let cross = p[0] * d[1] - p[1] * d[0];
+                                if cross * cross > 4.0 * hi2 * l2 {
+                                    continue;
+                                }
                                 if within_reach(p, d, l, reach, lo2, hi2) {
                                     cand.push(o);
                                 }
