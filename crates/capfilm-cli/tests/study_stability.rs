@@ -5,13 +5,16 @@ mod common;
 
 use capfilm::scene::Method;
 use capfilm_studies::stability::limits::{
-    MAP_AGREEMENT, PINNED_BAND, QUICK_REL_WIDTH, QUICK_STEPS, ROSENBROCK_FEVAL_GAIN,
-    ROSENBROCK_STEP_GAIN, TRACE_END_QUICK, TRACE_RTOL,
+    MAP_AGREEMENT, OVERDAMPED_END_QUICK, OVERDAMPED_REST_START, OVERDAMPED_STEP_GAIN, PINNED_BAND,
+    QUICK_REL_WIDTH, QUICK_STEPS, ROSENBROCK_FEVAL_GAIN, ROSENBROCK_STEP_GAIN, TRACE_END_QUICK,
+    TRACE_RTOL,
 };
 use capfilm_studies::stability::linear as lin;
 use capfilm_studies::stability::measure::{median_in, resting_pair, resting_pair_with, step_trace};
-use capfilm_studies::stability::{METHODS, PAPER_DMIN, PAPER_DT, PAPER_KP, REST};
-use capfilm_studies::work_precision::problems::case_e_scene;
+use capfilm_studies::stability::{
+    METHODS, OVERDAMPED_METHODS, PAPER_DMIN, PAPER_DT, PAPER_KP, REST,
+};
+use capfilm_studies::work_precision::problems::{case_e_overdamped_scene, case_e_scene};
 use capfilm_studies::StudyOptions;
 
 fn opts() -> StudyOptions {
@@ -156,6 +159,45 @@ fn dopri5_is_pinned_at_its_limit_and_rosenbrock_is_not() {
 /// The quick study through the CLI: its `--json` figures, the typed result
 /// it writes (`stability.json`, the same figures and every map cell) and the
 /// numbers its REPORT.md renders from that result.
+/// The overdamped model: DOPRI5 is held at x_R/|λ| of the overdamped pair
+/// mode, λ = −(∂s/∂L)(1/ζ_0 + 1/ζ_1) ≈ −(1 N/m)(2/(6πμR)) ≈ −1.06e9 /s, i.e.
+/// 3.31/1.06e9 ≈ 3.1 ns; ROS34PW2 and the multirate method (L-stable macro
+/// step) take median steps at rest at least `OVERDAMPED_STEP_GAIN` (10×)
+/// that limit, with fewer f-evaluations.
+#[test]
+fn overdamped_dopri5_is_pinned_and_the_l_stable_methods_are_not() {
+    let r = case_e_overdamped_scene(&opts()).unwrap();
+    let t_end = OVERDAMPED_END_QUICK;
+    let mu = 1e-3;
+    let zeta = 6.0 * std::f64::consts::PI * mu * 100e-9;
+    let x_r = lin::real_limit(lin::tableau_of(Method::Dopri5).unwrap());
+    // the spring alone; vdW (floored in overlap) and the capillary softening
+    // change ∂s/∂L by a few per cent
+    let expect = x_r / (1.0 * 2.0 / zeta);
+    let traces: Vec<_> = OVERDAMPED_METHODS
+        .iter()
+        .map(|&m| step_trace(&r, m, TRACE_RTOL, t_end).unwrap())
+        .collect();
+    let (h, limit) = median_in(&traces[0], OVERDAMPED_REST_START, t_end).unwrap();
+    assert!(
+        (limit / expect - 1.0).abs() < 0.1,
+        "limit {limit:e} against {expect:e}"
+    );
+    assert!(
+        (PINNED_BAND.0..PINNED_BAND.1).contains(&(h / limit)),
+        "dopri5 median h {h:e} vs limit {limit:e}"
+    );
+    for tr in &traces[1..] {
+        let (hl, _) = median_in(tr, OVERDAMPED_REST_START, t_end).unwrap();
+        assert!(
+            hl > OVERDAMPED_STEP_GAIN * limit,
+            "{}: median h at rest {hl:e} against the limit {limit:e}",
+            tr.method
+        );
+        assert!(tr.f_evals < traces[0].f_evals, "{}", tr.method);
+    }
+}
+
 #[test]
 fn quick_study_writes_its_result_and_report() {
     let dir = common::tmp();

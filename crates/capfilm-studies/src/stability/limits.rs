@@ -55,3 +55,11 @@ pub const PINNED_BAND: (f64, f64) = (0.5, 2.0);
 /// DOPRI5 limit.
 pub const ROSENBROCK_FEVAL_GAIN: f64 = 10.0;
 pub const ROSENBROCK_STEP_GAIN: f64 = 100.0;
+/// Overdamped case E (the methods of the overdamped model, multirate among
+/// them): end time (quick, full) and the resting phase's start (s).
+pub const OVERDAMPED_END_QUICK: f64 = 3e-6;
+pub const OVERDAMPED_END_FULL: f64 = 4e-6;
+pub const OVERDAMPED_REST_START: f64 = 2e-6;
+/// The L-stable methods there (ROS34PW2, multirate): a median step at rest
+/// at least this many times DOPRI5's linear-stability limit.
+pub const OVERDAMPED_STEP_GAIN: f64 = 10.0;

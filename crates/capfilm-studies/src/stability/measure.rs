@@ -20,7 +20,7 @@ use crate::stability::linear::{self as lin};
 use crate::StudyOptions;
 use capfilm::error::{Error, Result};
 use capfilm::forces::PairTerm;
-use capfilm::scene::{Method, Resolved};
+use capfilm::scene::{DynamicsModel, Method, Resolved};
 use capfilm::simulation::Simulation;
 
 /// A pair resting in contact and its linearisation.
@@ -347,7 +347,9 @@ pub struct StepTrace {
 
 /// Run `r` with `method` at `rtol` to `t_end` recording accepted steps and
 /// the local linear-stability limit of DOPRI5, x_R / |λ_max| from the pair's
-/// (a, b) at the start of each step.
+/// (a, b) at the start of each step (inertial), or from the overdamped pair
+/// mode λ = −(∂s/∂L)(1/ζ_0 + 1/ζ_1) (`dynamics.model = "overdamped"`: the
+/// separation obeys u' = λ u; the viscous terms vanish without velocities).
 pub fn step_trace(r: &Resolved, method: Method, rtol: f64, t_end: f64) -> Result<StepTrace> {
     let mut r = r.clone();
     r.scene.solver.method = method;
@@ -368,6 +370,8 @@ pub fn step_trace(r: &Resolved, method: Method, rtol: f64, t_end: f64) -> Result
     } else {
         0.0
     };
+    let overdamped = r.scene.dynamics.model == DynamicsModel::Overdamped;
+    let mobility = 1.0 / p.zeta[0] + 1.0 / p.zeta[1];
     let mut tr = StepTrace {
         method: method.name().into(),
         ..StepTrace::default()
@@ -376,10 +380,15 @@ pub fn step_trace(r: &Resolved, method: Method, rtol: f64, t_end: f64) -> Result
         let y = sim.y();
         let d = [y[2] - y[0], y[3] - y[1]];
         let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
-        let vn = ((y[6] - y[4]) * d[0] + (y[7] - y[5]) * d[1]) / l;
-        let t = pair_term(&sim, l, vn)?;
-        let eig = lin::eigenvalues(t.ds_dl / m_red, t.ds_dvn / m_red + drag);
-        let limit = lin::erk_limit(tab, x_real, &eig);
+        let limit = if overdamped {
+            let t = pair_term(&sim, l, 0.0)?;
+            lin::erk_limit(tab, x_real, &[lin::C::new(-t.ds_dl * mobility, 0.0)])
+        } else {
+            let vn = ((y[6] - y[4]) * d[0] + (y[7] - y[5]) * d[1]) / l;
+            let t = pair_term(&sim, l, vn)?;
+            let eig = lin::eigenvalues(t.ds_dl / m_red, t.ds_dvn / m_red + drag);
+            lin::erk_limit(tab, x_real, &eig)
+        };
         let info = sim.step(t_end)?;
         tr.steps.push((sim.t(), info.h, limit));
     }

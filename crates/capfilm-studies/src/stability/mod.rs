@@ -8,6 +8,9 @@
 //! 2. The adaptive explicit method pinned at its stability limit: DOPRI5's
 //!    accepted steps on the stiffer case E variant against the local limit
 //!    x_R/|λ_max| (x_R ≈ 3.31), next to the Rosenbrock method's.
+//! 3. The same on the overdamped model, where the multirate method runs
+//!    too: DOPRI5, ROS34PW2 and multirate on case E with ζ r' = ΣF, against
+//!    DOPRI5's limit from the overdamped pair mode.
 
 pub mod limits;
 pub mod linear;
@@ -22,11 +25,12 @@ pub use paper::{PAPER_DMIN, PAPER_DT, PAPER_KP};
 pub use result::StabilityResult;
 
 use crate::stability::limits::{
-    THIN_CHANGE, THIN_EVERY, TRACE_END_FULL, TRACE_END_QUICK, TRACE_RTOL,
+    OVERDAMPED_END_FULL, OVERDAMPED_END_QUICK, OVERDAMPED_REST_START, THIN_CHANGE, THIN_EVERY,
+    TRACE_END_FULL, TRACE_END_QUICK, TRACE_RTOL,
 };
 use crate::stability::map::{axes, map, run_length, Cell};
 use crate::stability::measure::{resting_pair, resting_pair_with, step_trace, StepTrace};
-use crate::work_precision::problems::case_e_scene;
+use crate::work_precision::problems::{case_e_overdamped_scene, case_e_scene};
 use crate::StudyOptions;
 use capfilm::error::Result;
 use capfilm::output::csv_out::write_table;
@@ -37,6 +41,10 @@ use std::time::Instant;
 
 /// Resting phase of the stiff case E (settled after contact at ≈ 0.5 µs).
 pub const REST: (f64, f64) = (1e-6, 2e-6);
+
+/// The methods of part 3 (overdamped case E), in `method_index` order of
+/// `overdamped_steps.csv`: DOPRI5 first (its limit is the reference).
+pub const OVERDAMPED_METHODS: [Method; 3] = [Method::Dopri5, Method::Rosenbrock, Method::Multirate];
 
 fn map_chart(out: &Path, cells: &[Cell], kps: &[f64]) -> Result<()> {
     let mut figs: Vec<Panel> = Vec::new();
@@ -218,6 +226,30 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<StabilityResult> {
         &trace_rows,
     )?;
     trace_chart(out, &traces)?;
+
+    // the overdamped model: DOPRI5 against the L-stable methods, multirate among them
+    let od_scene = case_e_overdamped_scene(opts)?;
+    let od_end = if opts.quick {
+        OVERDAMPED_END_QUICK
+    } else {
+        OVERDAMPED_END_FULL
+    };
+    let od_rest = (OVERDAMPED_REST_START, od_end);
+    let mut od = Vec::new();
+    for m in OVERDAMPED_METHODS {
+        od.push(step_trace(&od_scene, m, TRACE_RTOL, od_end)?);
+    }
+    let mut od_rows = Vec::new();
+    for (k, tr) in od.iter().enumerate() {
+        for s in &thin(&tr.steps) {
+            od_rows.push(vec![k as f64, s.0, s.1, s.2]);
+        }
+    }
+    write_table(
+        &out.join("overdamped_steps.csv"),
+        &["method_index", "t_s", "h_s", "dopri5_limit_s"],
+        &od_rows,
+    )?;
     let total = start.elapsed().as_secs_f64();
     let res = crate::stability::report::result(
         opts,
@@ -231,6 +263,8 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<StabilityResult> {
             dop: &dop,
             ros: ros.as_ref().map_err(|e| e.to_string()),
             rest,
+            od: &od,
+            od_rest,
             steps,
             rel,
             map_s,

@@ -8,8 +8,8 @@ use crate::stability::map::{Cell, METHODS};
 use crate::stability::measure::{resting_medians, RestingPair, StepTrace};
 use crate::stability::paper::PAPER_DT;
 use crate::stability::result::{
-    Adaptive, CellRow, DefaultPoint, Eigen, Limits, PairRow, PaperPoint, SmallGap, StabilityResult,
-    Summary, TraceRow, Verdict,
+    Adaptive, CellRow, DefaultPoint, Eigen, Limits, Overdamped, PairRow, PaperPoint, SmallGap,
+    StabilityResult, Summary, TraceRow, Verdict,
 };
 use crate::StudyOptions;
 use capfilm::error::{Error, Result};
@@ -34,6 +34,9 @@ pub struct Inputs<'a> {
     pub default_verdicts: &'a [(Method, f64, bool)],
     pub dop: &'a StepTrace,
     pub ros: std::result::Result<&'a StepTrace, String>,
+    /// Part 3: the overdamped traces, DOPRI5 first, and their resting phase.
+    pub od: &'a [StepTrace],
+    pub od_rest: (f64, f64),
     pub rest: (f64, f64),
     pub steps: usize,
     pub rel: f64,
@@ -53,6 +56,14 @@ fn eigen(rp: &RestingPair) -> [Eigen; 2] {
             im: e[1].im,
         },
     ]
+}
+
+/// Accepted steps of `tr` that end in `rest`.
+fn rest_steps(tr: &StepTrace, rest: (f64, f64)) -> usize {
+    tr.steps
+        .iter()
+        .filter(|s| s.0 >= rest.0 && s.0 <= rest.1)
+        .count()
 }
 
 fn verdicts(v: &[(Method, f64, bool)]) -> Vec<Verdict> {
@@ -180,6 +191,7 @@ pub fn result(opts: &StudyOptions, i: &Inputs) -> Result<StabilityResult> {
         f_evals: i.dop.f_evals,
         accepted: i.dop.accepted,
         rejected: i.dop.rejected,
+        rest_steps: rest_steps(i.dop, i.rest),
         median_h_s: dh,
         h_over_limit: dh / dl,
     };
@@ -191,6 +203,7 @@ pub fn result(opts: &StudyOptions, i: &Inputs) -> Result<StabilityResult> {
                 f_evals: r.f_evals,
                 accepted: r.accepted,
                 rejected: r.rejected,
+                rest_steps: rest_steps(r, i.rest),
                 median_h_s: rh,
                 h_over_limit: rh / dl,
             };
@@ -199,6 +212,26 @@ pub fn result(opts: &StudyOptions, i: &Inputs) -> Result<StabilityResult> {
         }
         Err(e) => (None, Some(e.clone()), f64::NAN),
     };
+    // part 3: every overdamped method's resting median against DOPRI5's limit
+    let od_limit =
+        i.od.first()
+            .and_then(|d| resting_medians(d, i.od_rest))
+            .map_or(f64::NAN, |m| m.1);
+    let od_rows: Vec<TraceRow> =
+        i.od.iter()
+            .map(|tr| {
+                let h = resting_medians(tr, i.od_rest).map_or(f64::NAN, |m| m.0);
+                TraceRow {
+                    method: tr.method.clone(),
+                    f_evals: tr.f_evals,
+                    accepted: tr.accepted,
+                    rejected: tr.rejected,
+                    rest_steps: rest_steps(tr, i.od_rest),
+                    median_h_s: h,
+                    h_over_limit: h / od_limit,
+                }
+            })
+            .collect();
     let mut res = StabilityResult {
         summary: Summary {
             headline: String::new(),
@@ -236,6 +269,11 @@ pub fn result(opts: &StudyOptions, i: &Inputs) -> Result<StabilityResult> {
             dopri5,
             rosenbrock,
             rosenbrock_error,
+        },
+        overdamped: Overdamped {
+            rest: i.od_rest,
+            median_limit_s: od_limit,
+            rows: od_rows,
         },
     };
     res.summary.headline = crate::template::render("headline.txt.j2", HEADLINE, &res)?

@@ -53,6 +53,7 @@ pub struct StabilityResult {
     pub paper_default: DefaultPoint,
     pub small_gap: SmallGap,
     pub adaptive: Adaptive,
+    pub overdamped: Overdamped,
 }
 
 impl StabilityResult {
@@ -89,6 +90,7 @@ pub struct Limits {
     pub pinned_band: (f64, f64),
     pub rosenbrock_feval_gain: f64,
     pub rosenbrock_step_gain: f64,
+    pub overdamped_step_gain: f64,
 }
 
 impl Limits {
@@ -115,6 +117,7 @@ impl Limits {
             pinned_band: lim::PINNED_BAND,
             rosenbrock_feval_gain: lim::ROSENBROCK_FEVAL_GAIN,
             rosenbrock_step_gain: lim::ROSENBROCK_STEP_GAIN,
+            overdamped_step_gain: lim::OVERDAMPED_STEP_GAIN,
         }
     }
 }
@@ -216,6 +219,8 @@ pub struct TraceRow {
     pub f_evals: u64,
     pub accepted: u64,
     pub rejected: u64,
+    /// Accepted steps that end in the resting phase.
+    pub rest_steps: usize,
     /// Median accepted step at rest (s) and over the median DOPRI5 limit.
     pub median_h_s: f64,
     pub h_over_limit: f64,
@@ -233,4 +238,16 @@ pub struct Adaptive {
     pub rosenbrock: Option<TraceRow>,
     /// Why the Rosenbrock run is missing, when it is.
     pub rosenbrock_error: Option<String>,
+}
+
+/// Part 3: the adaptive methods of the overdamped model on case E, against
+/// DOPRI5's linear-stability limit of the overdamped pair mode.
+#[derive(Clone, Debug, Serialize)]
+pub struct Overdamped {
+    /// Resting phase [t0, t1] (s); t1 is the end of the runs.
+    pub rest: (f64, f64),
+    /// DOPRI5's median limit x_R/|λ| in the resting phase (s).
+    pub median_limit_s: f64,
+    /// dopri5, rosenbrock, multirate (`stability::OVERDAMPED_METHODS`).
+    pub rows: Vec<TraceRow>,
 }

@@ -274,6 +274,14 @@ pub fn case_e_scene(stiff: bool, opts: &StudyOptions) -> Result<Resolved> {
     two_particle_scene(&case_e_sets(stiff), opts, 1e-6)
 }
 
+/// Case E on the overdamped model (ζ r' = ΣF: the viscous pair terms
+/// vanish without velocities, so the through-contact variant is the same).
+pub fn case_e_overdamped_scene(opts: &StudyOptions) -> Result<Resolved> {
+    let mut sets = case_e_sets(false);
+    sets[0] = "dynamics.model=overdamped";
+    two_particle_scene(&sets, opts, 1e-6)
+}
+
 fn case_e_common(
     key: &'static str,
     title: &str,
