@@ -400,16 +400,15 @@ pub fn step_trace(r: &Resolved, method: Method, rtol: f64, t_end: f64) -> Result
     Ok(tr)
 }
 
+/// The accepted steps (t, h, limit) of `tr` that end in [t0, t1].
+pub fn steps_in(tr: &StepTrace, t0: f64, t1: f64) -> impl Iterator<Item = &(f64, f64, f64)> {
+    tr.steps.iter().filter(move |s| s.0 >= t0 && s.0 <= t1)
+}
+
 /// Median of the accepted steps and of their limits with t in [t0, t1].
 pub fn median_in(tr: &StepTrace, t0: f64, t1: f64) -> Option<(f64, f64)> {
-    let mut h: Vec<f64> = Vec::new();
-    let mut lim: Vec<f64> = Vec::new();
-    for &(t, hh, l) in &tr.steps {
-        if t >= t0 && t <= t1 {
-            h.push(hh);
-            lim.push(l);
-        }
-    }
+    let (mut h, mut lim): (Vec<f64>, Vec<f64>) =
+        steps_in(tr, t0, t1).map(|&(_, hh, l)| (hh, l)).unzip();
     if h.is_empty() {
         return None;
     }

@@ -209,22 +209,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<StabilityResult> {
     if let Ok(r) = &ros {
         traces.push(r.clone());
     }
-    // the CSV and the chart keep every step whose h or limit moved by more
-    // than 2 % since the last kept one, every 100th, and the last
-    for tr in traces.iter_mut() {
-        tr.steps = thin(&tr.steps);
-    }
-    let mut trace_rows = Vec::new();
-    for (k, tr) in traces.iter().enumerate() {
-        for s in &tr.steps {
-            trace_rows.push(vec![k as f64, s.0, s.1, s.2]);
-        }
-    }
-    write_table(
-        &out.join("dopri5_steps.csv"),
-        &["method_index", "t_s", "h_s", "dopri5_limit_s"],
-        &trace_rows,
-    )?;
+    let traces = write_thinned(&out.join("dopri5_steps.csv"), &traces)?;
     trace_chart(out, &traces)?;
 
     // the overdamped model: DOPRI5 against the L-stable methods, multirate among them
@@ -239,17 +224,7 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<StabilityResult> {
     for m in OVERDAMPED_METHODS {
         od.push(step_trace(&od_scene, m, TRACE_RTOL, od_end)?);
     }
-    let mut od_rows = Vec::new();
-    for (k, tr) in od.iter().enumerate() {
-        for s in &thin(&tr.steps) {
-            od_rows.push(vec![k as f64, s.0, s.1, s.2]);
-        }
-    }
-    write_table(
-        &out.join("overdamped_steps.csv"),
-        &["method_index", "t_s", "h_s", "dopri5_limit_s"],
-        &od_rows,
-    )?;
+    write_thinned(&out.join("overdamped_steps.csv"), &od)?;
     let total = start.elapsed().as_secs_f64();
     let res = crate::stability::report::result(
         opts,
@@ -273,6 +248,32 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<StabilityResult> {
     )?;
     crate::stability::report::write(out, &res)?;
     Ok(res)
+}
+
+/// Write the steps of `traces` (thinned, [`thin`]: the CSV and the charts
+/// keep every step whose h or limit moved by more than 2 % since the last
+/// kept one, every 100th, and the last) into `path`, `method_index` the
+/// trace's position; returns the thinned traces.
+fn write_thinned(path: &Path, traces: &[StepTrace]) -> Result<Vec<StepTrace>> {
+    let thinned: Vec<StepTrace> = traces
+        .iter()
+        .map(|tr| StepTrace {
+            steps: thin(&tr.steps),
+            ..tr.clone()
+        })
+        .collect();
+    let mut rows = Vec::new();
+    for (k, tr) in thinned.iter().enumerate() {
+        for s in &tr.steps {
+            rows.push(vec![k as f64, s.0, s.1, s.2]);
+        }
+    }
+    write_table(
+        path,
+        &["method_index", "t_s", "h_s", "dopri5_limit_s"],
+        &rows,
+    )?;
+    Ok(thinned)
 }
 
 /// Steps thinned for output: those where h or the limit changed by more than

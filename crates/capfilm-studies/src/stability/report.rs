@@ -5,7 +5,7 @@
 use crate::stability::limits::BRACKET_TOL;
 use crate::stability::linear::{self as lin, dopri5_x_real};
 use crate::stability::map::{Cell, METHODS};
-use crate::stability::measure::{resting_medians, RestingPair, StepTrace};
+use crate::stability::measure::{resting_medians, steps_in, RestingPair, StepTrace};
 use crate::stability::paper::PAPER_DT;
 use crate::stability::result::{
     Adaptive, CellRow, DefaultPoint, Eigen, Limits, Overdamped, PairRow, PaperPoint, SmallGap,
@@ -60,10 +60,7 @@ fn eigen(rp: &RestingPair) -> [Eigen; 2] {
 
 /// Accepted steps of `tr` that end in `rest`.
 fn rest_steps(tr: &StepTrace, rest: (f64, f64)) -> usize {
-    tr.steps
-        .iter()
-        .filter(|s| s.0 >= rest.0 && s.0 <= rest.1)
-        .count()
+    steps_in(tr, rest.0, rest.1).count()
 }
 
 fn verdicts(v: &[(Method, f64, bool)]) -> Vec<Verdict> {
