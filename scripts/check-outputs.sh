@@ -12,17 +12,22 @@ base=${2:-}
 cargo build --release -q
 bin=${CARGO_TARGET_DIR:-target}/release/capfilm
 rm -rf "$out"; mkdir -p "$out"
+# the paper's scheme and the list settings of the defaults before multirate (capfilm::scene::PAPER_SCHEME)
+paper=(--set dynamics.model=inertial --set solver.method=verlet --set solver.rtol=1e-6
+       --set neighbors.skin_fraction=0.2)
+# 0. the default run (multirate overdamped) to 1 µs
+"$bin" run --out "$out/default" --set output.t_end_s=1e-6 >/dev/null
 # 1. the paper scene to 1 µs with the paper's scheme (verlet, 1e-10 s)
-"$bin" run --out "$out/verlet" --set output.t_end_s=1e-6 >/dev/null
+"$bin" run --out "$out/verlet" "${paper[@]}" --set output.t_end_s=1e-6 >/dev/null
 # 2. an adaptive run with rejections (inertial rosenbrock, 300 particles)
-"$bin" run --out "$out/rosenbrock" --set particles.count=300 --set solver.method=rosenbrock \
+"$bin" run --out "$out/rosenbrock" "${paper[@]}" --set particles.count=300 --set solver.method=rosenbrock \
   --set solver.rtol=1e-3 --set output.t_end_s=5e-7 --set output.interval_s=1e-7 >/dev/null
 # 3. dopri5 overdamped (the explicit adaptive engine)
-"$bin" run --out "$out/dopri5" --set particles.count=300 --set solver.method=dopri5 \
+"$bin" run --out "$out/dopri5" "${paper[@]}" --set particles.count=300 --set solver.method=dopri5 \
   --set dynamics.model=overdamped --set solver.rtol=1e-2 --set output.t_end_s=5e-7 >/dev/null
 # 4. a checkpointed run, stopped and resumed
 # (stopped by the test hook CAPFILM_STOP_AFTER_CHECKPOINTS right after its 2nd checkpoint, exit 3)
-CAPFILM_STOP_AFTER_CHECKPOINTS=2 "$bin" run --out "$out/resumed" --set particles.count=300 \
+CAPFILM_STOP_AFTER_CHECKPOINTS=2 "$bin" run --out "$out/resumed" "${paper[@]}" --set particles.count=300 \
   --set solver.method=rosenbrock --set solver.rtol=1e-3 --set output.t_end_s=5e-7 \
   --set output.checkpoint_interval_s=1.5e-7 >/dev/null || [ $? -eq 3 ]
 "$bin" run --resume "$out/resumed" >/dev/null

@@ -91,6 +91,9 @@ enum Cmd {
         /// performance only: run just issue 11's speed targets side by side (writes TARGETS.md).
         #[arg(long)]
         targets: bool,
+        /// performance only: every adaptive method at its default settings against the paper's scheme (writes DEFAULTS.md).
+        #[arg(long)]
+        defaults: bool,
     },
     /// The paper's figures from ensembles of seeds run in parallel (writes CSV + SVG, CLAIMS.md).
     Reproduce {
@@ -378,6 +381,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             lammps,
             step_limits,
             targets,
+            defaults,
         } => {
             let slurm_engine = engine == capfilm::sweep::commands::Engine::Slurm;
             if slurm_engine && name != "timestep" {
@@ -390,6 +394,18 @@ fn dispatch(cli: Cli) -> Result<()> {
                 reuse,
                 variants,
             };
+            if defaults {
+                if name != "performance" {
+                    anyhow::bail!("--defaults applies to the performance study only, not '{name}'");
+                }
+                let v = capfilm_studies::performance::defaults::run(&out, &opts)?;
+                if cli.json {
+                    out!("{v}");
+                } else {
+                    out!("wrote {}", out.join("DEFAULTS.md").display());
+                }
+                return Ok(());
+            }
             if targets {
                 if name != "performance" {
                     anyhow::bail!("--targets applies to the performance study only, not '{name}'");

@@ -341,12 +341,20 @@ fn output_grid_limits() {
         &["output.trajectory_interval_s=-1"],
         &["output.trajectory_interval_s", "≥ 0"],
     );
-    refuse_sets(&["solver.dt_s=1e-30"], &["solver.dt_s", "1e13"]);
+    // the step count of a fixed-step method (the default method is adaptive)
+    refuse_sets(
+        &["solver.method=verlet", "solver.dt_s=1e-30"],
+        &["solver.dt_s", "1e13"],
+    );
     refuse_sets(&["analysis.rdf_bins=0"], &["analysis.rdf_bins"]);
     for bad in ["-0.1", "2.5", "nan"] {
         refuse_sets(
             &[&format!("output.stop_at_overlap={bad}")],
             &["output.stop_at_overlap", "0 ≤ fraction ≤ 2"],
+        );
+        refuse_sets(
+            &[&format!("output.stop_at_largest_cluster={bad}")],
+            &["output.stop_at_largest_cluster", "0 ≤ fraction ≤ 1"],
         );
     }
 }

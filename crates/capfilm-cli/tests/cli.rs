@@ -56,7 +56,14 @@ fn parse_extxyz_header(line: &str) -> HashMap<String, String> {
 
 #[test]
 fn run_writes_every_output() {
-    let (_d, out) = small_run(&[]);
+    // the paper's scheme, whose step count is known (the default method's
+    // outputs: the other tests here)
+    let (_d, out) = small_run(&[
+        "--set",
+        "dynamics.model=inertial",
+        "--set",
+        "solver.method=verlet",
+    ]);
     for f in [
         "scene.resolved.toml",
         "timeseries.csv",

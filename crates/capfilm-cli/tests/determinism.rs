@@ -14,13 +14,14 @@ const PARALLEL_PAIRS: usize = capfilm::forces::PAR_MIN_PAIRS;
 /// 48000 particles without capillary screening: ~3N Delaunay edges plus the
 /// short-range pairs, above the parallel threshold (checked below). 30
 /// verlet steps.
-const BIG: [&str; 6] = [
+const BIG: [&str; 7] = [
     "particles.count=48000",
     "capillary.screening=none",
     "output.t_end_s=3e-9",
     "output.interval_s=1e-9",
     "brownian.enabled=true",
     "solver.method=verlet",
+    "dynamics.model=inertial",
 ];
 
 fn sets(extra: &[&str]) -> Vec<String> {
@@ -81,6 +82,8 @@ fn overdamped_dopri5_is_identical_on_1_2_and_3_threads() {
     ]);
 }
 
+/// The default method (multirate, overdamped, rtol 1e-2, skin 0.8 R; the
+/// short-range W above 50 particles): the overrides only undo BIG's verlet.
 #[test]
 fn overdamped_multirate_is_identical_on_1_2_and_3_threads() {
     same_for_any_thread_count(&[

@@ -14,6 +14,9 @@ fn crowded(sets: &[&str]) -> Simulation {
         "particles.radii_m=[80e-9, 120e-9]",
         "particles.fractions=[0.5, 0.5]",
         "lubrication.through_contact=true",
+        // a method both models take (the default, multirate, is overdamped
+        // only); the forces and Jacobians tested here do not depend on it
+        "solver.method=verlet",
     ];
     all.extend_from_slice(sets);
     let r = common::resolved("", &all);

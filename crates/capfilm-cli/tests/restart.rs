@@ -89,9 +89,23 @@ fn methods() -> Vec<&'static str> {
 /// it completes); compare.
 fn split_equals_uninterrupted(method: &str, model: &str, stop_at: u32, then_every: Option<u32>) {
     let case = format!("{method}/{model} stop {stop_at} then {then_every:?}");
+    let scene = scene_args(method, model, &[]);
+    split_scene_equals_uninterrupted(&case, &scene, stop_at, then_every, 40.0);
+}
+
+/// [`split_equals_uninterrupted`] on the `--set` arguments `scene`; the run
+/// takes at least `min_steps` steps (so the checkpoints fall inside it).
+fn split_scene_equals_uninterrupted(
+    case: &str,
+    scene: &[String],
+    stop_at: u32,
+    then_every: Option<u32>,
+    min_steps: f64,
+) {
+    let case = case.to_string();
     let d = common::tmp();
     let (a, b) = (d.path().join("a"), d.path().join("b"));
-    let scene = scene_args(method, model, &[]);
+    let scene = scene.to_vec();
     assert_success(&case, &run_into(&a, &scene, &[]));
     let k = stop_at.to_string();
     let o = run_into(&b, &scene, &[(STOP_AFTER_CHECKPOINTS_ENV, &k)]);
@@ -131,7 +145,32 @@ fn split_equals_uninterrupted(method: &str, model: &str, stop_at: u32, then_ever
     let rows = common::parse_timeseries(&a.join("timeseries.csv"));
     assert_eq!(rows.len(), 21, "{case}: 0, 2, …, 40 ns");
     let steps = rows.last().unwrap()[7];
-    assert!(steps >= 40.0, "{case}: only {steps} steps");
+    assert!(steps >= min_steps, "{case}: only {steps} steps");
+}
+
+/// The default method (multirate, overdamped, rtol 1e-2, short-range W
+/// above 50 particles) on 60 particles resumes bit-identically, stopped
+/// once or after every checkpoint.
+#[test]
+fn resumed_default_run_is_bit_identical() {
+    let scene = common::default_scene_args(
+        60,
+        &[
+            "brownian.enabled=true",
+            "output.t_end_s=4e-8",
+            "output.interval_s=2e-9",
+            "output.trajectory_interval_s=4e-9",
+            "output.checkpoint_interval_s=7e-9",
+        ],
+    );
+    let d = common::tmp();
+    let dir = d.path().join("probe");
+    assert_success("default probe", &run_into(&dir, &scene, &[]));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["solver"]["method"], "multirate", "{}", s["solver"]);
+    split_scene_equals_uninterrupted("default stop 2", &scene, 2, None, 10.0);
+    split_scene_equals_uninterrupted("default stop 1 then 1", &scene, 1, Some(1), 10.0);
 }
 
 #[test]

@@ -347,3 +347,42 @@ fn targets_quick_compares_every_configuration_on_every_seed() {
         assert_eq!(f(&o["z"]), 0.0, "{o}");
     }
 }
+
+/// `study performance --defaults --quick`: every adaptive method on both
+/// models ran at the default tolerance, the speed-ups are the ratios of the
+/// recorded median walls, and the "held at its stability limit" line is
+/// printed for exactly the explicit methods on the inertial model.
+#[test]
+fn defaults_quick_runs_every_method_and_flags_exactly_the_pinned_ones() {
+    use capfilm_studies::performance::defaults::configs;
+    let d = common::tmp();
+    let out = d.path().join("perf");
+    let o = common::run(&[
+        "study",
+        "performance",
+        "--defaults",
+        "--quick",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    common::assert_success("study performance --defaults --quick", &o);
+    assert!(out.join("DEFAULTS.md").is_file() && out.join("defaults.json").is_file());
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("defaults.json")).unwrap()).unwrap();
+    let cfgs = r["configs"].as_array().unwrap();
+    assert_eq!(cfgs.len(), configs().len());
+    let paper = f(&cfgs[0]["median_wall_s"]);
+    for (c, def) in cfgs.iter().zip(configs()) {
+        assert_eq!(c["label"], def.label.as_str());
+        assert_eq!(c["seeds_done"], 1, "{}", c["label"]);
+        let wall = f(&c["median_wall_s"]);
+        assert!(wall > 0.0);
+        assert_eq!(f(&c["speedup_vs_paper"]), paper / wall);
+        if def.method != "verlet" {
+            assert_eq!(f(&c["rtol"]), capfilm::setup::LOOSEST_MATCHING_RTOL);
+        }
+        let pinned = def.model == "inertial" && matches!(def.method.as_str(), "dopri5" | "dop853");
+        assert_eq!(c["pinned_advice"], pinned, "{}", c["label"]);
+    }
+}

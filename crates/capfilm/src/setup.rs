@@ -183,11 +183,16 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             0.5 * s.neighbors.skin_fraction * r_min,
             s.neighbors.skin_fraction,
             100.0 * crate::solvers::multirate::REFINE_TARGET,
-            if s.solver.jacobian == JacobianChoice::ShortRange { "of the short-range pairs only" } else { "of every pair" }
+            if short_range_w(r) { "of the short-range pairs only" } else { "of every pair" }
+        ));
+        notes.push(format!(
+            "solver.method = multirate on the {} model is the default: the fastest method whose final IOF, NBL and g(r) contact peak match the paper's scheme over 4 seeds on the paper scene (validation/performance/TARGETS.md); the paper's scheme is --set {}",
+            if model == DynamicsModel::Overdamped { "overdamped" } else { "inertial" },
+            crate::scene::PAPER_SCHEME[..2].join(" --set ")
         ));
     }
     let mut sys = ParticleSystem::new(particles, bbox, ff, model);
-    sys.jacobian_short_range_only = s.solver.jacobian == JacobianChoice::ShortRange;
+    sys.jacobian_short_range_only = short_range_w(r);
     Ok((
         sys,
         ModelChoices {
@@ -399,6 +404,22 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
         ));
     }
     out
+}
+
+/// Whether the W-matrix holds the short-range pair blocks only
+/// (`solver.jacobian = "short-range"`, docs/DESIGN.md §17): set so, or
+/// `auto` for the multirate method above [`SMALL_SYSTEM`] particles (the
+/// default method's configuration in `validation/performance/TARGETS.md`;
+/// at or below it, and for every other method, `auto` keeps every pair).
+pub fn short_range_w(r: &Resolved) -> bool {
+    match r.scene.solver.jacobian {
+        JacobianChoice::ShortRange => true,
+        JacobianChoice::Auto => {
+            effective_method(r.scene.solver.method, r.scene.dynamics.model) == Method::Multirate
+                && r.n > SMALL_SYSTEM
+        }
+        _ => false,
+    }
 }
 
 /// Largest particle count for which `solver.jacobian = "auto"` picks the

@@ -44,17 +44,39 @@ pub fn run_env(args: &[&str], env: &[(&str, &str)]) -> Output {
 
 /// `--set` arguments for a small, fast scene (20–60 particles, t_end of a
 /// few tens of ns), followed by `extra` overrides.
+///
+/// Under the paper's scheme and the old list and tolerance defaults
+/// (`capfilm::scene::PAPER_SCHEME`), which these tests were written for;
+/// [`default_scene_args`] keeps the default method.
 pub fn small_scene_args(n: usize, extra: &[&str]) -> Vec<String> {
-    let mut v: Vec<String> = vec![
-        format!("particles.count={n}"),
-        "particles.coverage=0.3".into(),
-        "output.t_end_s=2e-8".into(),
-        "output.interval_s=2e-9".into(),
-    ];
+    let mut v: Vec<String> = capfilm::scene::PAPER_SCHEME
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    v.extend(small_sets(n));
     v.extend(extra.iter().map(|s| s.to_string()));
     v.into_iter()
         .flat_map(|s| ["--set".to_string(), s])
         .collect()
+}
+
+/// `--set` arguments for the small scene of [`small_scene_args`] under the
+/// default method (multirate, overdamped, rtol 1e-2), then `extra`.
+pub fn default_scene_args(n: usize, extra: &[&str]) -> Vec<String> {
+    let mut v = small_sets(n);
+    v.extend(extra.iter().map(|s| s.to_string()));
+    v.into_iter()
+        .flat_map(|s| ["--set".to_string(), s])
+        .collect()
+}
+
+fn small_sets(n: usize) -> Vec<String> {
+    vec![
+        format!("particles.count={n}"),
+        "particles.coverage=0.3".into(),
+        "output.t_end_s=2e-8".into(),
+        "output.interval_s=2e-9".into(),
+    ]
 }
 
 /// Assert a failed command reported one clean error line: non-zero exit,

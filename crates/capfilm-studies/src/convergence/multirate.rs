@@ -44,13 +44,14 @@ pub struct MrProblem {
 
 /// The `--set`s of the problem: `n` particles, overdamped, Brownian off.
 pub fn problem_sets(n: usize, t: f64) -> Vec<String> {
-    vec![
+    // on the list settings it was made with (`capfilm::scene::PAPER_SCHEME`)
+    capfilm::scene::paper_scheme_with(&[
         format!("particles.count={n}"),
         "dynamics.model=overdamped".into(),
         "brownian.enabled=false".into(),
         format!("output.t_end_s={t:e}"),
         "name=\"convergence-multirate\"".into(),
-    ]
+    ])
 }
 
 /// Particles and end time of the quick and the full variant.

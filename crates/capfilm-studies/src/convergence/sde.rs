@@ -217,7 +217,7 @@ fn free_scene(
     sets: &[String],
 ) -> Result<Resolved> {
     let text = format!(
-        "name = \"free-diffusion\"\nseed = {seed}\n[particles]\ncount = {n}\ncoverage = 0.05\nradii_m = [{radius:e}]\n[liquid]\ntemperature_K = {temperature:e}\nviscosity_Pa_s = {viscosity:e}\n[capillary]\nenabled = false\n[contact]\nenabled = false\n[vdw]\nenabled = false\n[lubrication]\nenabled = false\n[brownian]\nenabled = true\n[dynamics]\nmodel = \"{}\"\n",
+        "name = \"free-diffusion\"\nseed = {seed}\n[particles]\ncount = {n}\ncoverage = 0.05\nradii_m = [{radius:e}]\n[liquid]\ntemperature_K = {temperature:e}\nviscosity_Pa_s = {viscosity:e}\n[capillary]\nenabled = false\n[contact]\nenabled = false\n[vdw]\nenabled = false\n[lubrication]\nenabled = false\n[brownian]\nenabled = true\n[dynamics]\nmodel = \"{}\"\n[solver]\nmethod = \"verlet\"\nrtol = 1e-6\n[neighbors]\nskin_fraction = 0.2\n",
         if inertial { "inertial" } else { "overdamped" }
     );
     Scene::from_toml_with_sets(&text, "the free-diffusion scene", sets)?.resolve()

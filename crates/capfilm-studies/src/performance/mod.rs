@@ -16,6 +16,7 @@
 //! rendered into REPORT.md from `REPORT.md.j2` (docs/DESIGN.md §13); the
 //! targets and thresholds are in `limits`.
 
+pub mod defaults;
 pub mod floor;
 pub mod lammps;
 pub mod limits;

@@ -31,7 +31,10 @@ pub const PROTOCOL: [&str; 8] = [
 /// The resolved scene of `sys` for seed `seed` under the protocol and the
 /// options.
 pub fn scene_for(sys: &SystemDef, seed: u64, opts: &ReproduceOptions) -> Result<Resolved> {
-    let mut sets: Vec<String> = PROTOCOL.iter().map(|s| s.to_string()).collect();
+    // the protocol on top of the paper's scheme's list settings (the
+    // defaults it was made under: `capfilm::scene::PAPER_SCHEME`)
+    let protocol: Vec<String> = PROTOCOL.iter().map(|s| s.to_string()).collect();
+    let mut sets = capfilm::scene::paper_scheme_with(&protocol);
     if let Some(n) = opts.particles {
         sets.push(format!("particles.count={n}"));
     }

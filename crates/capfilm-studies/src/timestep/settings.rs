@@ -135,7 +135,11 @@ pub fn variants(quick: bool) -> Vec<Variant> {
 
 /// The resolved scene of a variant and seed.
 pub fn scene(variant: &Variant, size: Size, seed: u64, user: &[String]) -> Result<Resolved> {
-    let mut sets = vec![
+    // the study was made under the paper's scheme's list and tolerance
+    // settings (the defaults until issue 11's switch); its variants choose
+    // the methods
+    let mut sets = capfilm::scene::paper_scheme_with(&[]);
+    sets.extend([
         format!("particles.count={}", size.particles),
         format!("output.t_end_s={:e}", size.t_end_s),
         "output.time_grid=\"log\"".into(),
@@ -143,7 +147,7 @@ pub fn scene(variant: &Variant, size: Size, seed: u64, user: &[String]) -> Resul
         "output.points_per_decade=10".into(),
         "output.trajectory_interval_s=0".into(),
         "dynamics.model=\"inertial\"".into(),
-    ];
+    ]);
     sets.extend(user.iter().cloned());
     sets.extend(variant.sets.iter().cloned());
     sets.push(format!("seed={seed}"));

@@ -369,7 +369,21 @@ pub fn with_method(r: &Resolved, m: Method, rtol: f64) -> Resolved {
     r.scene.solver.method = m;
     r.scene.solver.rtol = rtol;
     r.scene.solver.h_init_s = None;
+    keep_every_pair_w(&mut r);
     r
+}
+
+/// The multirate W-matrix of every pair, as these studies measured it: the
+/// default `solver.jacobian = "auto"` takes the short-range blocks alone
+/// for multirate above 50 particles (`capfilm::setup::short_range_w`),
+/// which the convergence and work–precision problems (60–150 particles)
+/// were not made with.
+pub fn keep_every_pair_w(r: &mut Resolved) {
+    if r.scene.solver.method == Method::Multirate
+        && r.scene.solver.jacobian == capfilm::scene::JacobianChoice::Auto
+    {
+        r.scene.solver.jacobian = capfilm::scene::JacobianChoice::SpdApprox;
+    }
 }
 
 /// The stiffer case E variant: reference from the tightest in-code run.
@@ -404,13 +418,15 @@ pub fn case_e_stiff(opts: &StudyOptions) -> Result<Problem> {
 
 /// The `--set`s of the many-particle problem.
 pub fn many_sets(n: usize, t_end: f64) -> Vec<String> {
-    vec![
+    // the paper's model and the list settings the study was made with
+    // (`capfilm::scene::PAPER_SCHEME`); the runs choose the methods
+    capfilm::scene::paper_scheme_with(&[
         format!("particles.count={n}"),
         "brownian.enabled=false".into(),
         format!("output.t_end_s={t_end:e}"),
         "name=\"wp-many\"".into(),
         H_MIN_SET.into(),
-    ]
+    ])
 }
 
 /// The many-particle problem: `n` particles of the default scene.

@@ -119,10 +119,11 @@ pub fn clustered_positions(
     Ok(pos)
 }
 
-/// The paper scene (embedded default, mono 100 nm, coverage 0.05) with `n`
-/// particles and the `--set` overrides `sets`, resolved.
+/// The paper scene (embedded default, mono 100 nm, coverage 0.05) under the
+/// paper's scheme (`scene::PAPER_SCHEME`) with `n` particles and the
+/// `--set` overrides `sets`, resolved.
 pub fn paper_scene(n: usize, sets: &[String]) -> Result<Resolved> {
-    let mut all = vec![format!("particles.count={n}")];
+    let mut all = crate::scene::paper_scheme_with(&[format!("particles.count={n}")]);
     all.extend(sets.iter().cloned());
     Scene::from_toml_with_sets(DEFAULT_SCENE, "the embedded default scene", &all)?.resolve()
 }

@@ -150,15 +150,9 @@ pub(super) fn finish(
     });
     let mut summary = summary;
     if let Some(stop) = &stopped_early {
-        summary["stopped_early"] = json!({
-            "reason": format!(
-                "a contact overlaps by {:.3} of the smaller radius (particles {} and {}), beyond output.stop_at_overlap = {}",
-                stop.overlap, stop.pair[0], stop.pair[1], stop.limit
-            ),
-            "overlap": stop.overlap,
-            "pair": stop.pair,
-            "limit": stop.limit,
-        });
+        let mut v = serde_json::to_value(stop).unwrap_or_default();
+        v["reason"] = json!(stop.reason());
+        summary["stopped_early"] = v;
     }
     let details = sim.solver().details();
     if !details.is_empty() {

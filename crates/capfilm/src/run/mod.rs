@@ -341,9 +341,9 @@ fn drive(
         }
         let t0 = Instant::now();
         if sim.t() >= t_out {
-            record(&mut sim, &mut w, next_out, stride)?;
+            let s = record(&mut sim, &mut w, next_out, stride)?;
             next_out += 1;
-            if let Some(stop) = collapsed(&sim) {
+            if let Some(stop) = collapsed(&sim).or_else(|| aggregated(&sim, &s)) {
                 out_time += t0.elapsed();
                 let wall = wall_before + start.elapsed();
                 return final_outputs::finish(&mut sim, out, &w, wall, out_time, Some(stop));
@@ -371,15 +371,53 @@ fn drive(
     final_outputs::finish(&mut sim, out, &w, wall, out_time, None)
 }
 
-/// Why a run ended before `output.t_end_s` (`output.stop_at_overlap`).
+/// Why a run ended before `output.t_end_s` (`output.stop_at_overlap`,
+/// `output.stop_at_largest_cluster`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct EarlyStop {
-    /// The largest overlap over the smaller radius at the stop.
-    pub overlap: f64,
-    /// Its pair (particle ids).
-    pub pair: [u32; 2],
-    /// The limit it passed.
-    pub limit: f64,
+#[serde(untagged)]
+pub enum EarlyStop {
+    /// The film collapsed: a contact overlaps beyond the limit.
+    Overlap {
+        /// The largest overlap over the smaller radius at the stop.
+        overlap: f64,
+        /// Its pair (particle ids).
+        pair: [u32; 2],
+        /// The limit it passed.
+        limit: f64,
+    },
+    /// The film aggregated: the largest cluster holds at least the limit's
+    /// share of the particles.
+    Aggregated {
+        /// Particles in the largest cluster at the stop.
+        largest_cluster: usize,
+        /// Its share of all particles.
+        fraction: f64,
+        /// The limit it reached.
+        limit: f64,
+    },
+}
+
+impl EarlyStop {
+    /// One sentence: why the run stopped.
+    pub fn reason(&self) -> String {
+        match self {
+            EarlyStop::Overlap {
+                overlap,
+                pair,
+                limit,
+            } => format!(
+                "a contact overlaps by {overlap:.3} of the smaller radius (particles {} and {}), beyond output.stop_at_overlap = {limit}",
+                pair[0], pair[1]
+            ),
+            EarlyStop::Aggregated {
+                largest_cluster,
+                fraction,
+                limit,
+            } => format!(
+                "the largest cluster holds {largest_cluster} particles ({fraction:.3} of all), at least output.stop_at_largest_cluster = {limit}"
+            ),
+        }
+    }
 }
 
 /// The early stop of `output.stop_at_overlap`, if on and passed now.
@@ -391,11 +429,27 @@ fn collapsed(sim: &Simulation) -> Option<EarlyStop> {
     let p = &sim.system().particles;
     analysis::largest_overlap(sim.positions(), &p.radius, &sim.system().bbox)
         .filter(|&(o, _)| o > limit)
-        .map(|(overlap, pair)| EarlyStop {
+        .map(|(overlap, pair)| EarlyStop::Overlap {
             overlap,
             pair,
             limit,
         })
+}
+
+/// The early stop of `output.stop_at_largest_cluster`, if on and reached by
+/// the output just recorded (`s`, its structure).
+fn aggregated(sim: &Simulation, s: &Structure) -> Option<EarlyStop> {
+    let limit = sim.resolved().scene.output.stop_at_largest_cluster;
+    let n = sim.n();
+    if limit <= 0.0 || n == 0 {
+        return None;
+    }
+    let fraction = s.largest_cluster as f64 / n as f64;
+    (fraction >= limit).then_some(EarlyStop::Aggregated {
+        largest_cluster: s.largest_cluster,
+        fraction,
+        limit,
+    })
 }
 
 fn write_checkpoint(

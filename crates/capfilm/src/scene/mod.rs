@@ -9,6 +9,30 @@ use serde::{Deserialize, Serialize};
 /// The default scene, embedded in the binary (`data/scenes/mono-100nm.toml`).
 pub const DEFAULT_SCENE: &str = include_str!("../../data/scenes/mono-100nm.toml");
 
+/// The scene keys that select the paper's scheme (velocity Verlet with the
+/// exact pairwise damping split on the inertial model at the scene's
+/// `solver.dt_s`, default 1e-10 s) with the list and tolerance settings
+/// that were the defaults until the default became the multirate method
+/// (docs/DESIGN.md §17): `capfilm run --set` each of them reproduces a run
+/// of the old defaults bit for bit, and the studies that measure the
+/// paper's scheme, or that were made under the old defaults, put them
+/// first in their overrides.
+pub const PAPER_SCHEME: [&str; 4] = [
+    "dynamics.model=\"inertial\"",
+    "solver.method=\"verlet\"",
+    "solver.rtol=1e-6",
+    "neighbors.skin_fraction=0.2",
+];
+
+/// `PAPER_SCHEME` followed by `sets`.
+pub fn paper_scheme_with(sets: &[String]) -> Vec<String> {
+    PAPER_SCHEME
+        .iter()
+        .map(|s| s.to_string())
+        .chain(sets.iter().cloned())
+        .collect()
+}
+
 /// Largest coverage random placement accepts. Random sequential addition of
 /// discs jams at 0.547 (Feder 1980; Hinrichsen, Feder & Jøssang 1986) and slows
 /// down sharply well before; 0.5 keeps placement fast and always possible.

@@ -287,7 +287,9 @@ pub struct DynamicsSpec {
 impl Default for DynamicsSpec {
     fn default() -> Self {
         DynamicsSpec {
-            model: DynamicsModel::Inertial,
+            // the default method's model (multirate refuses second-order
+            // systems); the paper's inertial model: `PAPER_SCHEME`
+            model: DynamicsModel::Overdamped,
         }
     }
 }
@@ -443,9 +445,12 @@ pub enum JacobianChoice {
 impl Default for SolverSpec {
     fn default() -> Self {
         SolverSpec {
-            method: Method::Verlet,
+            // the fastest method at matching observables on the paper scene
+            // (docs/DESIGN.md §17, validation/performance/TARGETS.md); the
+            // paper's scheme: `PAPER_SCHEME`
+            method: Method::Multirate,
             dt_s: 1.0e-10,
-            rtol: 1.0e-6,
+            rtol: crate::setup::LOOSEST_MATCHING_RTOL,
             h_max_s: None,
             h_init_s: None,
             h_min_s: 1.0e-18,
@@ -487,7 +492,9 @@ impl Default for NeighborsSpec {
         NeighborsSpec {
             rebuild: RebuildPolicy::Displacement,
             displacement_fraction: 0.25,
-            skin_fraction: 0.2,
+            // the multirate macro step moves at most half the skin
+            // (docs/DESIGN.md §17): the 4× skin of TARGETS.md
+            skin_fraction: 0.8,
         }
     }
 }
@@ -534,6 +541,13 @@ pub struct OutputSpec {
     /// spring–dashpot contact. The final outputs are written at that time
     /// and `summary.json` says why (`stopped_early`). 0 (the default): off.
     pub stop_at_overlap: f64,
+    /// End the run early, at the first output where the largest cluster
+    /// (particles joined by bonds, `analysis.bond_tolerance`) holds at least this fraction of the
+    /// particles: the film has aggregated (issue 11's long runs: "to 10 ms
+    /// or until the largest cluster holds 90 % of the particles"). The final
+    /// outputs are written at that time and `summary.json` says why
+    /// (`stopped_early`). 0 (the default): off.
+    pub stop_at_largest_cluster: f64,
 }
 
 /// Spacing of output times.
@@ -554,6 +568,7 @@ impl Default for OutputSpec {
             time_grid: TimeGrid::Linear,
             points_per_decade: 20,
             stop_at_overlap: 0.0,
+            stop_at_largest_cluster: 0.0,
         }
     }
 }

@@ -254,6 +254,13 @@ impl Scene {
                 ),
             ));
         }
+        if !(0.0..=1.0).contains(&o.stop_at_largest_cluster) {
+            return Err(bad(
+                "output.stop_at_largest_cluster",
+                num(o.stop_at_largest_cluster),
+                "allowed 0 ≤ fraction ≤ 1 of the particles (0: off)",
+            ));
+        }
         if o.points_per_decade == 0 || o.points_per_decade > 10_000 {
             return Err(bad(
                 "output.points_per_decade",
@@ -303,7 +310,7 @@ impl Scene {
         }
         if self.dynamics.model == DynamicsModel::Inertial && s.method == Method::Multirate {
             return Err(Error::Scene(
-                "solver.method = \"multirate\" needs dynamics.model = \"overdamped\" (a first-order system); for the inertial model use rosenbrock".into(),
+                "solver.method = \"multirate\" needs dynamics.model = \"overdamped\" (a first-order system); for the inertial model use solver.method = \"verlet\" (the paper's scheme) or \"rosenbrock\"".into(),
             ));
         }
         if self.dynamics.model == DynamicsModel::Overdamped && s.method == Method::VerletExplicit {

@@ -1,0 +1,276 @@
+//! `capfilm study performance --defaults`: issue 11, item 4's condition on
+//! the default settings. Every adaptive method with its default settings
+//! (`--set solver.method=M` and nothing else, on the default overdamped
+//! model and on the inertial one) on the paper scene to 10 µs, interleaved
+//! seed by seed with the paper's scheme (`capfilm::scene::PAPER_SCHEME`),
+//! and whether it is slower. A method held at its explicit stability limit
+//! (dopri5 / dop853 on the inertial model) may be, if the run says so in
+//! one line (`capfilm::setup::advisories`); every other one must not be.
+//! Speed-ups are ratios of median wall times.
+//!
+//! Writes `DEFAULTS.md` (from `DEFAULTS.md.j2`, docs/DESIGN.md §13) and
+//! `defaults.json` into the study directory.
+
+use crate::StudyOptions;
+use capfilm::ensemble::median;
+use capfilm::error::{Error, Result};
+use capfilm::output::atomic::write_atomic;
+use capfilm::run;
+use capfilm::scene::{paper_scheme_with, Resolved, Scene, DEFAULT_SCENE};
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// DEFAULTS.md's template.
+pub const TEMPLATE: &str = include_str!("DEFAULTS.md.j2");
+/// Seeds per configuration (full study; `--quick`: 1).
+pub const SEEDS: u64 = 2;
+/// The adaptive methods (their scene names), each on both models where it
+/// takes them (multirate: overdamped only).
+pub const ADAPTIVE: [&str; 6] = [
+    "multirate",
+    "rosenbrock",
+    "ros3p",
+    "rodas4",
+    "dopri5",
+    "dop853",
+];
+
+/// A configuration: label, model, method, overrides.
+#[derive(Clone, Debug, Serialize)]
+pub struct ConfigDef {
+    pub label: String,
+    pub model: String,
+    pub method: String,
+    pub sets: Vec<String>,
+}
+
+/// The paper's scheme first, then every adaptive method on each model.
+pub fn configs() -> Vec<ConfigDef> {
+    let mut v = vec![ConfigDef {
+        label: "the paper's scheme (verlet, dt = 1e-10 s, inertial)".into(),
+        model: "inertial".into(),
+        method: "verlet".into(),
+        sets: paper_scheme_with(&[]),
+    }];
+    for model in ["overdamped", "inertial"] {
+        for m in ADAPTIVE {
+            if m == "multirate" && model == "inertial" {
+                continue;
+            }
+            let mut sets = vec![format!("solver.method={m}")];
+            if model == "inertial" {
+                sets.push("dynamics.model=inertial".into());
+            }
+            v.push(ConfigDef {
+                label: format!("{m}, {model}, default settings"),
+                model: model.into(),
+                method: m.into(),
+                sets,
+            });
+        }
+    }
+    v
+}
+
+/// One run.
+#[derive(Clone, Debug, Serialize)]
+pub struct Run {
+    pub config: String,
+    pub seed: u64,
+    pub wall_s: Option<f64>,
+    pub error: Option<String>,
+    pub steps: u64,
+    pub iof: f64,
+    pub nbl: f64,
+    /// The advice lines the run printed (`capfilm::setup::advisories`).
+    pub advice: Vec<String>,
+}
+
+/// A configuration over its seeds.
+#[derive(Clone, Debug, Serialize)]
+pub struct Config {
+    pub label: String,
+    pub sets: Vec<String>,
+    pub rtol: f64,
+    pub seeds_done: usize,
+    pub median_wall_s: f64,
+    /// The paper's scheme's median wall over this one's.
+    pub speedup_vs_paper: f64,
+    /// It printed that it is held at its stability limit.
+    pub pinned_advice: bool,
+    /// Not slower than the paper's scheme, or pinned and saying so.
+    pub ok: bool,
+    pub advice: Vec<String>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct DefaultsResult {
+    pub n: usize,
+    pub t_end_s: f64,
+    pub seeds: u64,
+    pub runs: Vec<Run>,
+    pub configs: Vec<Config>,
+    pub all_ok: bool,
+    pub wall_s: f64,
+    pub load_average_before: String,
+    pub load_average_after: String,
+    pub quick: bool,
+}
+
+fn load3() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
+}
+
+/// The embedded default scene with `common`, the configuration's overrides
+/// and the seed.
+fn scene(c: &ConfigDef, common: &[String], seed: u64) -> Result<Resolved> {
+    let mut sets = c.sets.clone();
+    sets.extend(common.iter().cloned());
+    sets.push(format!("seed={seed}"));
+    Scene::from_toml_with_sets(DEFAULT_SCENE, "the embedded default scene", &sets)?.resolve()
+}
+
+fn one(c: &ConfigDef, common: &[String], seed: u64, scratch: &Path) -> (Run, f64) {
+    let mut out = Run {
+        config: c.label.clone(),
+        seed,
+        wall_s: None,
+        error: None,
+        steps: 0,
+        iof: f64::NAN,
+        nbl: f64::NAN,
+        advice: Vec::new(),
+    };
+    let dir = scratch.join(format!(
+        "{}-seed{seed}",
+        c.label.replace([' ', ',', '=', '\'', '(', ')'], "_")
+    ));
+    let mut rtol = f64::NAN;
+    let res = scene(c, common, seed).and_then(|r| {
+        rtol = r.scene.solver.rtol;
+        let advice = capfilm::setup::advisories(&r);
+        let start = Instant::now();
+        let rep = run::run(&r, &dir, &mut |_| {})?;
+        Ok((start.elapsed().as_secs_f64(), rep, advice))
+    });
+    match res {
+        Ok((wall, rep, advice)) => {
+            out.wall_s = Some(wall);
+            out.steps = rep.summary["steps"].as_u64().unwrap_or(0);
+            out.iof = rep.final_structure.iof;
+            out.nbl = rep.final_structure.nbl;
+            out.advice = advice;
+        }
+        Err(e) => out.error = Some(e.to_string()),
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    (out, rtol)
+}
+
+/// Run the comparison into `out`; returns its typed result.
+pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
+    let started = Instant::now();
+    let load_before = load3();
+    let (n, t_end, interval, seeds) = if opts.quick {
+        (60usize, 1e-7, 1e-8, 1u64)
+    } else {
+        (2000usize, 1e-5, 1e-7, SEEDS)
+    };
+    let mut common = vec![
+        format!("particles.count={n}"),
+        format!("output.t_end_s={t_end:e}"),
+        format!("output.interval_s={interval:e}"),
+    ];
+    if opts.quick {
+        common.push("particles.coverage=0.2".into());
+    }
+    common.extend(opts.sets.iter().cloned());
+    let scratch = out.join(".runs-defaults");
+    std::fs::create_dir_all(&scratch)
+        .map_err(|e| Error::io("create the scratch directory", &scratch, e))?;
+    let cfgs = configs();
+    let mut runs = Vec::new();
+    let mut rtols = vec![f64::NAN; cfgs.len()];
+    for seed in 1..=seeds {
+        for (k, c) in cfgs.iter().enumerate() {
+            let (r, rtol) = one(c, &common, seed, &scratch);
+            rtols[k] = rtol;
+            eprintln!(
+                "study performance --defaults: {} seed {seed}: {} s, {} steps{}",
+                c.label,
+                r.wall_s.map_or("failed".into(), |w| format!("{w:.2}")),
+                r.steps,
+                r.error
+                    .as_deref()
+                    .map_or(String::new(), |e| format!(" ({e})"))
+            );
+            runs.push(r);
+        }
+    }
+    let med_wall = |label: &str| {
+        let mut w: Vec<f64> = runs
+            .iter()
+            .filter(|r| r.config == label)
+            .filter_map(|r| r.wall_s)
+            .collect();
+        if w.is_empty() {
+            f64::NAN
+        } else {
+            median(&mut w)
+        }
+    };
+    let paper_wall = med_wall(&cfgs[0].label);
+    let configs_out: Vec<Config> = cfgs
+        .iter()
+        .zip(&rtols)
+        .map(|(c, &rtol)| {
+            let done: Vec<&Run> = runs
+                .iter()
+                .filter(|r| r.config == c.label && r.wall_s.is_some())
+                .collect();
+            let wall = med_wall(&c.label);
+            let speedup = paper_wall / wall;
+            let advice = done.first().map(|r| r.advice.clone()).unwrap_or_default();
+            let pinned = advice.iter().any(|a| a.contains("stability limit"));
+            Config {
+                label: c.label.clone(),
+                sets: c.sets.clone(),
+                rtol,
+                seeds_done: done.len(),
+                median_wall_s: wall,
+                speedup_vs_paper: speedup,
+                pinned_advice: pinned,
+                ok: done.len() as u64 == seeds && (speedup >= 1.0 || pinned),
+                advice,
+            }
+        })
+        .collect();
+    let res = DefaultsResult {
+        n,
+        t_end_s: t_end,
+        seeds,
+        all_ok: configs_out.iter().skip(1).all(|c| c.ok),
+        runs,
+        configs: configs_out,
+        wall_s: started.elapsed().as_secs_f64(),
+        load_average_before: load_before,
+        load_average_after: load3(),
+        quick: opts.quick,
+    };
+    let json = serde_json::to_string_pretty(&res)
+        .map_err(|e| Error::Input(format!("defaults.json: {e}")))?;
+    write_atomic(&out.join("defaults.json"), json.as_bytes())?;
+    let md = crate::template::render("DEFAULTS.md.j2", TEMPLATE, &res)?;
+    write_atomic(&out.join("DEFAULTS.md"), md.as_bytes())?;
+    let _ = std::fs::remove_dir_all(&scratch);
+    Ok(res)
+}
+
+/// The study's figures as JSON (the CLI prints them).
+pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
+    let r = measure(out, opts)?;
+    serde_json::to_value(&r).map_err(|e| Error::Input(format!("defaults: {e}")))
+}
