@@ -14,7 +14,7 @@ bin=${CARGO_TARGET_DIR:-target}/release/capfilm
 rm -rf "$out"; mkdir -p "$out"
 # the paper's scheme and the list settings of the defaults before multirate (capfilm::scene::PAPER_SCHEME)
 paper=(--set dynamics.model=inertial --set solver.method=verlet --set solver.rtol=1e-6
-       --set neighbors.skin_fraction=0.2)
+       --set solver.jacobian=auto --set neighbors.skin_fraction=0.2)
 # 0. the default run (multirate overdamped) to 1 µs
 "$bin" run --out "$out/default" --set output.t_end_s=1e-6 >/dev/null
 # 1. the paper scene to 1 µs with the paper's scheme (verlet, 1e-10 s)

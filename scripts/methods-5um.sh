@@ -10,7 +10,7 @@ dir=${1:?usage: methods-5um.sh DIR [--table]}
 T=${T:-2e-6}
 bin=${CAPFILM:-target/release/capfilm}
 # the list settings it was made with (the defaults before multirate: capfilm::scene::PAPER_SCHEME)
-scene="--set dynamics.model=inertial --set solver.rtol=1e-6 --set neighbors.skin_fraction=0.2 --set capillary.neighbors=cutoff --set capillary.cutoff_m=5e-6 --set output.t_end_s=$T --set seed=1"
+scene="--set dynamics.model=inertial --set solver.rtol=1e-6 --set solver.jacobian=auto --set neighbors.skin_fraction=0.2 --set capillary.neighbors=cutoff --set capillary.cutoff_m=5e-6 --set output.t_end_s=$T --set seed=1"
 declare -A cfg
 cfg[verlet-1e-10]="--set solver.method=verlet --set solver.dt_s=1e-10"
 cfg[verlet-1e-9]="--set solver.method=verlet --set solver.dt_s=1e-9"

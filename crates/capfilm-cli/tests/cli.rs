@@ -381,6 +381,22 @@ fn run_advises_on_costly_solver_settings() {
         ],
     );
     assert!(a.is_empty(), "{a:?}");
+    // a method that needs the exact Jacobian: one line, naming the W-methods
+    let a = case(
+        "rodas4",
+        &[
+            "dynamics.model=overdamped",
+            "solver.method=rodas4",
+            "solver.rtol=1e-2",
+            "output.t_end_s=2e-9",
+            "output.interval_s=1e-9",
+        ],
+    );
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert!(
+        a[0].contains("rodas4 is not a W-method") && a[0].contains("multirate"),
+        "{a:?}"
+    );
     let a = case("verlet", &[]);
     assert!(a.is_empty(), "{a:?}");
 }

@@ -391,6 +391,22 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
             ));
         }
     }
+    if matches!(m, Method::Rosenbrock | Method::Ros34pw2)
+        && s.dynamics.model == DynamicsModel::Inertial
+        && s.lubrication.enabled
+        && !s.lubrication.through_contact
+    {
+        out.push(format!(
+            "advice: {} on the inertial model meets the jump from lubrication to the contact dashpot at touching (lubrication.through_contact = false) at every contact, and its error control takes tiny steps there: on the paper scene to 10 µs it is ~8× slower than the paper's scheme (validation/performance/DEFAULTS.md; 23× at rtol 1e-1 against 0.85× with lubrication.through_contact = true, validation/performance/REPORT.md); dynamics.model = \"overdamped\" with solver.method = \"multirate\" (the default) avoids it",
+            m.name()
+        ));
+    }
+    if matches!(m, Method::Ros3p | Method::Rodas4) {
+        out.push(format!(
+            "advice: {} is not a W-method: it needs the exact Jacobian of every pair, factorised by sparse LU at every step, which on a many-particle scene costs more than its steps save (the paper scene to 10 µs: slower than the paper's scheme, validation/performance/DEFAULTS.md); solver.method = \"multirate\" or \"rosenbrock\" (W-methods with the short-range W-matrix) is faster there",
+            m.name()
+        ));
+    }
     if matches!(
         m,
         Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 | Method::Multirate
@@ -408,15 +424,18 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
 
 /// Whether the W-matrix holds the short-range pair blocks only
 /// (`solver.jacobian = "short-range"`, docs/DESIGN.md §17): set so, or
-/// `auto` for the multirate method above [`SMALL_SYSTEM`] particles (the
-/// default method's configuration in `validation/performance/TARGETS.md`;
-/// at or below it, and for every other method, `auto` keeps every pair).
+/// `auto-short-range` (the default) for the W-methods (ros34pw2 alias
+/// rosenbrock, multirate) above [`SMALL_SYSTEM`] particles — the default
+/// method's configuration in `validation/performance/TARGETS.md`; at or
+/// below it, for the other methods, and under `auto` every pair is kept.
 pub fn short_range_w(r: &Resolved) -> bool {
     match r.scene.solver.jacobian {
         JacobianChoice::ShortRange => true,
-        JacobianChoice::Auto => {
-            effective_method(r.scene.solver.method, r.scene.dynamics.model) == Method::Multirate
-                && r.n > SMALL_SYSTEM
+        JacobianChoice::AutoShortRange => {
+            matches!(
+                effective_method(r.scene.solver.method, r.scene.dynamics.model),
+                Method::Multirate | Method::Rosenbrock | Method::Ros34pw2
+            ) && r.n > SMALL_SYSTEM
         }
         _ => false,
     }
@@ -484,7 +503,9 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
             let exact = match s.jacobian {
                 JacobianChoice::Exact => true,
                 JacobianChoice::SpdApprox | JacobianChoice::ShortRange => false,
-                JacobianChoice::Auto => scheme != Scheme::Ros34pw2 || r.n <= SMALL_SYSTEM,
+                JacobianChoice::Auto | JacobianChoice::AutoShortRange => {
+                    scheme != Scheme::Ros34pw2 || r.n <= SMALL_SYSTEM
+                }
             };
             Box::new(if exact {
                 ros.with_exact_jacobian()

@@ -369,21 +369,7 @@ pub fn with_method(r: &Resolved, m: Method, rtol: f64) -> Resolved {
     r.scene.solver.method = m;
     r.scene.solver.rtol = rtol;
     r.scene.solver.h_init_s = None;
-    keep_every_pair_w(&mut r);
     r
-}
-
-/// The multirate W-matrix of every pair, as these studies measured it: the
-/// default `solver.jacobian = "auto"` takes the short-range blocks alone
-/// for multirate above 50 particles (`capfilm::setup::short_range_w`),
-/// which the convergence and work–precision problems (60–150 particles)
-/// were not made with.
-pub fn keep_every_pair_w(r: &mut Resolved) {
-    if r.scene.solver.method == Method::Multirate
-        && r.scene.solver.jacobian == capfilm::scene::JacobianChoice::Auto
-    {
-        r.scene.solver.jacobian = capfilm::scene::JacobianChoice::SpdApprox;
-    }
 }
 
 /// The stiffer case E variant: reference from the tightest in-code run.

@@ -35,7 +35,6 @@ fn configured(p: &Problem, m: Method, param: f64) -> Resolved {
     } else {
         r.scene.solver.dt_s = param;
     }
-    super::problems::keep_every_pair_w(&mut r);
     r
 }
 

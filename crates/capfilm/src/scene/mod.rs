@@ -17,10 +17,11 @@ pub const DEFAULT_SCENE: &str = include_str!("../../data/scenes/mono-100nm.toml"
 /// of the old defaults bit for bit, and the studies that measure the
 /// paper's scheme, or that were made under the old defaults, put them
 /// first in their overrides.
-pub const PAPER_SCHEME: [&str; 4] = [
+pub const PAPER_SCHEME: [&str; 5] = [
     "dynamics.model=\"inertial\"",
     "solver.method=\"verlet\"",
     "solver.rtol=1e-6",
+    "solver.jacobian=\"auto\"",
     "neighbors.skin_fraction=0.2",
 ];
 

@@ -386,7 +386,9 @@ pub struct SolverSpec {
     pub h_min_s: f64,
     /// Jacobian of the Rosenbrock schemes: `auto` (ros34pw2: exact with LU
     /// up to 50 particles, the SPD approximation with sparse Cholesky above;
-    /// ros3p, rodas4: exact with LU),
+    /// ros3p, rodas4: exact with LU; multirate: the SPD approximation),
+    /// `auto-short-range` (the default: `auto`, but the W-methods above 50
+    /// particles take `short-range`),
     /// `exact` or `spd-approx` (W-methods only: ros34pw2), or `short-range`
     /// (W-methods only: the SPD approximation of the short-range pair laws
     /// alone, capillary pairs that are not short-range pairs left out, so
@@ -437,6 +439,10 @@ pub enum ErrorEstimateChoice {
 #[serde(rename_all = "kebab-case")]
 pub enum JacobianChoice {
     Auto,
+    /// `auto`, except that the W-methods (ros34pw2 alias rosenbrock,
+    /// multirate) above 50 particles take the short-range W-matrix (the
+    /// default since the multirate default, docs/DESIGN.md §17).
+    AutoShortRange,
     Exact,
     SpdApprox,
     ShortRange,
@@ -454,7 +460,7 @@ impl Default for SolverSpec {
             h_max_s: None,
             h_init_s: None,
             h_min_s: 1.0e-18,
-            jacobian: JacobianChoice::Auto,
+            jacobian: JacobianChoice::AutoShortRange,
             error_estimate: ErrorEstimateChoice::Plain,
             controller: ControllerChoice::Auto,
             fac_max: crate::solvers::controller::FAC_MAX,

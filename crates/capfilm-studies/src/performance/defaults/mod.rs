@@ -23,8 +23,15 @@ use std::time::Instant;
 
 /// DEFAULTS.md's template.
 pub const TEMPLATE: &str = include_str!("DEFAULTS.md.j2");
-/// Seeds per configuration (full study; `--quick`: 1).
-pub const SEEDS: u64 = 2;
+/// Seeds per configuration (full study and `--quick`): one, because the
+/// ratios that decide are far from 1 (DEFAULTS.md) and the slowest
+/// configuration (rosenbrock on the inertial model) takes ~8× the paper's
+/// scheme.
+pub const SEEDS: u64 = 1;
+/// Each run first goes to this fraction of the end time; when that alone
+/// takes longer than the paper's scheme to the end, the method is slower
+/// and the run stops there.
+pub const PROBE_FRACTION: f64 = 0.1;
 /// The adaptive methods (their scene names), each on both models where it
 /// takes them (multirate: overdamped only).
 pub const ADAPTIVE: [&str; 6] = [
@@ -78,7 +85,12 @@ pub fn configs() -> Vec<ConfigDef> {
 pub struct Run {
     pub config: String,
     pub seed: u64,
+    /// Wall time to `t_s`.
     pub wall_s: Option<f64>,
+    /// The time the run reached: the end time, or [`PROBE_FRACTION`] of it
+    /// when that alone took longer than the paper's scheme to the end (a
+    /// lower bound of the wall time to the end, so the method is slower).
+    pub t_s: f64,
     pub error: Option<String>,
     pub steps: u64,
     pub iof: f64,
@@ -94,11 +106,18 @@ pub struct Config {
     pub sets: Vec<String>,
     pub rtol: f64,
     pub seeds_done: usize,
+    /// Median wall time over the seeds, to the end time (`stopped_early`
+    /// false) or to the probe time (true: a lower bound of it).
     pub median_wall_s: f64,
-    /// The paper's scheme's median wall over this one's.
+    /// Some seed stopped at the probe time, already slower there.
+    pub stopped_early: bool,
+    /// The paper's scheme's median wall over this one's (an upper bound
+    /// when `stopped_early`).
     pub speedup_vs_paper: f64,
     /// It printed that it is held at its stability limit.
     pub pinned_advice: bool,
+    /// It printed an advice line (any).
+    pub advised: bool,
     /// Not slower than the paper's scheme, or pinned and saying so.
     pub ok: bool,
     pub advice: Vec<String>,
@@ -108,6 +127,7 @@ pub struct Config {
 pub struct DefaultsResult {
     pub n: usize,
     pub t_end_s: f64,
+    pub probe_fraction: f64,
     pub seeds: u64,
     pub runs: Vec<Run>,
     pub configs: Vec<Config>,
@@ -133,11 +153,21 @@ fn scene(c: &ConfigDef, common: &[String], seed: u64) -> Result<Resolved> {
     Scene::from_toml_with_sets(DEFAULT_SCENE, "the embedded default scene", &sets)?.resolve()
 }
 
-fn one(c: &ConfigDef, common: &[String], seed: u64, scratch: &Path) -> (Run, f64) {
+/// One run of `c`, to the end time unless the probe to [`PROBE_FRACTION`]
+/// of it already took longer than `budget_s`.
+fn one(
+    c: &ConfigDef,
+    common: &[String],
+    seed: u64,
+    t_end: f64,
+    budget_s: f64,
+    scratch: &Path,
+) -> (Run, f64) {
     let mut out = Run {
         config: c.label.clone(),
         seed,
         wall_s: None,
+        t_s: t_end,
         error: None,
         steps: 0,
         iof: f64::NAN,
@@ -152,13 +182,28 @@ fn one(c: &ConfigDef, common: &[String], seed: u64, scratch: &Path) -> (Run, f64
     let res = scene(c, common, seed).and_then(|r| {
         rtol = r.scene.solver.rtol;
         let advice = capfilm::setup::advisories(&r);
+        let mut probe = r.clone();
+        probe.scene.output.t_end_s = PROBE_FRACTION * t_end;
+        probe.scene.output.interval_s = probe
+            .scene
+            .output
+            .interval_s
+            .min(probe.scene.output.t_end_s);
+        let start = Instant::now();
+        let rep = run::run(&probe, &dir, &mut |_| {})?;
+        let wall = start.elapsed().as_secs_f64();
+        if wall > budget_s {
+            return Ok((wall, probe.scene.output.t_end_s, rep, advice));
+        }
+        let _ = std::fs::remove_dir_all(&dir);
         let start = Instant::now();
         let rep = run::run(&r, &dir, &mut |_| {})?;
-        Ok((start.elapsed().as_secs_f64(), rep, advice))
+        Ok((start.elapsed().as_secs_f64(), t_end, rep, advice))
     });
     match res {
-        Ok((wall, rep, advice)) => {
+        Ok((wall, t, rep, advice)) => {
             out.wall_s = Some(wall);
+            out.t_s = t;
             out.steps = rep.summary["steps"].as_u64().unwrap_or(0);
             out.iof = rep.final_structure.iof;
             out.nbl = rep.final_structure.nbl;
@@ -195,13 +240,19 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
     let mut runs = Vec::new();
     let mut rtols = vec![f64::NAN; cfgs.len()];
     for seed in 1..=seeds {
+        // the paper's scheme of this seed sets the budget of the others
+        let mut budget = f64::INFINITY;
         for (k, c) in cfgs.iter().enumerate() {
-            let (r, rtol) = one(c, &common, seed, &scratch);
+            let (r, rtol) = one(c, &common, seed, t_end, budget, &scratch);
+            if k == 0 {
+                budget = r.wall_s.unwrap_or(f64::INFINITY);
+            }
             rtols[k] = rtol;
             eprintln!(
-                "study performance --defaults: {} seed {seed}: {} s, {} steps{}",
+                "study performance --defaults: {} seed {seed}: {} s to {:e} s, {} steps{}",
                 c.label,
                 r.wall_s.map_or("failed".into(), |w| format!("{w:.2}")),
+                r.t_s,
                 r.steps,
                 r.error
                     .as_deref()
@@ -232,6 +283,7 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
                 .filter(|r| r.config == c.label && r.wall_s.is_some())
                 .collect();
             let wall = med_wall(&c.label);
+            let stopped = done.iter().any(|r| r.t_s < t_end);
             let speedup = paper_wall / wall;
             let advice = done.first().map(|r| r.advice.clone()).unwrap_or_default();
             let pinned = advice.iter().any(|a| a.contains("stability limit"));
@@ -241,9 +293,11 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
                 rtol,
                 seeds_done: done.len(),
                 median_wall_s: wall,
+                stopped_early: stopped,
                 speedup_vs_paper: speedup,
                 pinned_advice: pinned,
-                ok: done.len() as u64 == seeds && (speedup >= 1.0 || pinned),
+                advised: !advice.is_empty(),
+                ok: done.len() as u64 == seeds && ((speedup >= 1.0 && !stopped) || pinned),
                 advice,
             }
         })
@@ -251,6 +305,7 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
     let res = DefaultsResult {
         n,
         t_end_s: t_end,
+        probe_fraction: PROBE_FRACTION,
         seeds,
         all_ok: configs_out.iter().skip(1).all(|c| c.ok),
         runs,
