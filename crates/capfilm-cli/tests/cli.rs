@@ -381,6 +381,33 @@ fn run_advises_on_costly_solver_settings() {
         ],
     );
     assert!(a.is_empty(), "{a:?}");
+    // ROS34PW2 on the inertial model with the lubrication-to-dashpot jump:
+    // one line; with lubrication through contact, none
+    let a = case(
+        "ros-inertial",
+        &[
+            "solver.method=rosenbrock",
+            "solver.rtol=1e-2",
+            "output.t_end_s=2e-9",
+            "output.interval_s=1e-9",
+        ],
+    );
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert!(
+        a[0].contains("lubrication to the contact dashpot") && a[0].contains("multirate"),
+        "{a:?}"
+    );
+    let a = case(
+        "ros-inertial-through",
+        &[
+            "solver.method=rosenbrock",
+            "solver.rtol=1e-2",
+            "lubrication.through_contact=true",
+            "output.t_end_s=2e-9",
+            "output.interval_s=1e-9",
+        ],
+    );
+    assert!(a.is_empty(), "{a:?}");
     // a method that needs the exact Jacobian: one line, naming the W-methods
     let a = case(
         "rodas4",
