@@ -11,10 +11,10 @@
 //! Writes `DEFAULTS.md` (from `DEFAULTS.md.j2`, docs/DESIGN.md §13) and
 //! `defaults.json` into the study directory.
 
+use crate::performance::load_average as load3;
 use crate::StudyOptions;
 use capfilm::ensemble::median;
 use capfilm::error::{Error, Result};
-use capfilm::output::atomic::write_atomic;
 use capfilm::run;
 use capfilm::scene::{paper_scheme_with, Resolved, Scene, DEFAULT_SCENE};
 use serde::Serialize;
@@ -138,12 +138,6 @@ pub struct DefaultsResult {
     pub quick: bool,
 }
 
-fn load3() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "unknown".into())
-}
-
 /// The embedded default scene with `common`, the configuration's overrides
 /// and the seed.
 fn scene(c: &ConfigDef, common: &[String], seed: u64) -> Result<Resolved> {
@@ -219,23 +213,10 @@ fn one(
 pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
     let started = Instant::now();
     let load_before = load3();
-    let (n, t_end, interval, seeds) = if opts.quick {
-        (60usize, 1e-7, 1e-8, 1u64)
-    } else {
-        (2000usize, 1e-5, 1e-7, SEEDS)
-    };
-    let mut common = vec![
-        format!("particles.count={n}"),
-        format!("output.t_end_s={t_end:e}"),
-        format!("output.interval_s={interval:e}"),
-    ];
-    if opts.quick {
-        common.push("particles.coverage=0.2".into());
-    }
-    common.extend(opts.sets.iter().cloned());
-    let scratch = out.join(".runs-defaults");
-    std::fs::create_dir_all(&scratch)
-        .map_err(|e| Error::io("create the scratch directory", &scratch, e))?;
+    let seeds = SEEDS;
+    let (n, t_end, mut common, scratch) =
+        crate::performance::targets::side_by_side(out, opts, "defaults")?;
+    common.insert(0, format!("particles.count={n}"));
     let cfgs = configs();
     let mut runs = Vec::new();
     let mut rtols = vec![f64::NAN; cfgs.len()];
@@ -315,12 +296,7 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
         load_average_after: load3(),
         quick: opts.quick,
     };
-    let json = serde_json::to_string_pretty(&res)
-        .map_err(|e| Error::Input(format!("defaults.json: {e}")))?;
-    write_atomic(&out.join("defaults.json"), json.as_bytes())?;
-    let md = crate::template::render("DEFAULTS.md.j2", TEMPLATE, &res)?;
-    write_atomic(&out.join("DEFAULTS.md"), md.as_bytes())?;
-    let _ = std::fs::remove_dir_all(&scratch);
+    crate::performance::targets::write_side_by_side(out, "defaults", TEMPLATE, &res, &scratch)?;
     Ok(res)
 }
 

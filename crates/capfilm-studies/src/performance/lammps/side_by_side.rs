@@ -26,6 +26,7 @@ use crate::performance::lammps::installation::{Lammps, INSTALL_HINT, LAMMPS_WHEE
 use crate::performance::lammps::result::{Anchor, Config, FloorCompare, LammpsResult};
 use crate::performance::limits::{Limits, FLOOR_TARGET, LAMMPS_BEST_TARGET, LAMMPS_TARGET};
 use crate::performance::scaling::scaling_point;
+use crate::performance::{load1, load_average as load3};
 use crate::StudyOptions;
 use capfilm::ensemble::median;
 use capfilm::error::{Error, Result};
@@ -59,19 +60,6 @@ pub struct Timed {
     pub steps: u64,
     pub load1: f64,
     pub error: Option<String>,
-}
-
-fn load1() -> f64 {
-    std::fs::read_to_string("/proc/loadavg")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse().ok())
-        .unwrap_or(f64::NAN)
-}
-
-fn load3() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "unknown".into())
 }
 
 fn progress(msg: &str) {

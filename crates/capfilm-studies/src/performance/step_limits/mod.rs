@@ -23,6 +23,7 @@
 
 pub mod result;
 
+use crate::performance::load_average as load3;
 use crate::StudyOptions;
 pub use result::{PhaseResult, StepLimitsResult, VariantResult};
 
@@ -94,12 +95,6 @@ pub fn variants() -> Vec<(&'static str, Vec<&'static str>)> {
 
 fn progress(msg: &str) {
     eprintln!("study performance --step-limits: {msg}");
-}
-
-fn load3() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "unknown".into())
 }
 
 fn scene(opts: &StudyOptions, extra: &[&str], t_end: f64) -> Result<Resolved> {

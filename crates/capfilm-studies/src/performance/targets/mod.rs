@@ -13,6 +13,7 @@
 //! `targets.json` into the study directory.
 
 use crate::performance::methods::scene_for;
+use crate::performance::{load1, load_average as load3};
 use crate::StudyOptions;
 use capfilm::ensemble::{mean_sd, median};
 use capfilm::error::{Error, Result};
@@ -135,20 +136,6 @@ pub struct TargetsResult {
     pub quick: bool,
 }
 
-fn load3() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "unknown".into())
-}
-
-fn load1() -> f64 {
-    load3()
-        .split_whitespace()
-        .next()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(f64::NAN)
-}
-
 /// The g(r) maximum over [`PEAK_RANGE`] of a run's `rdf.csv`: (r/d, g),
 /// and the bin width.
 fn contact_peak(dir: &Path) -> Result<(f64, f64, f64)> {
@@ -209,14 +196,20 @@ fn one(c: &ConfigDef, common: &[String], n: usize, seed: u64, scratch: &Path) ->
     out
 }
 
-/// Run the comparison into `out`; returns its typed result.
-pub fn measure(out: &Path, opts: &StudyOptions) -> Result<TargetsResult> {
-    let started = Instant::now();
-    let load_before = load3();
-    let (n, t_end, interval, seeds) = if opts.quick {
-        (60usize, 1e-7, 1e-8, 2u64)
+/// The set-up of a side-by-side part (`--targets`, `--defaults`): the paper
+/// scene's N and end time (`--quick`: 60 particles at coverage 0.2 to
+/// 1e-7 s), the `--set`s of the end time, the output interval, the quick
+/// coverage and the user's, and a scratch directory `out/.runs-NAME` of its
+/// own (the other parts of the study clear `.runs`).
+pub(crate) fn side_by_side(
+    out: &Path,
+    opts: &StudyOptions,
+    name: &str,
+) -> Result<(usize, f64, Vec<String>, std::path::PathBuf)> {
+    let (n, t_end, interval) = if opts.quick {
+        (60usize, 1e-7, 1e-8)
     } else {
-        (2000usize, 1e-5, 1e-7, SEEDS)
+        (2000usize, 1e-5, 1e-7)
     };
     let mut common = vec![
         format!("output.t_end_s={t_end:e}"),
@@ -226,10 +219,18 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<TargetsResult> {
         common.push("particles.coverage=0.2".into());
     }
     common.extend(opts.sets.iter().cloned());
-    // its own scratch directory: the other parts of the study clear `.runs`
-    let scratch = out.join(".runs-targets");
+    let scratch = out.join(format!(".runs-{name}"));
     std::fs::create_dir_all(&scratch)
         .map_err(|e| Error::io("create the scratch directory", &scratch, e))?;
+    Ok((n, t_end, common, scratch))
+}
+
+/// Run the comparison into `out`; returns its typed result.
+pub fn measure(out: &Path, opts: &StudyOptions) -> Result<TargetsResult> {
+    let started = Instant::now();
+    let load_before = load3();
+    let seeds = if opts.quick { 2 } else { SEEDS };
+    let (n, t_end, common, scratch) = side_by_side(out, opts, "targets")?;
     let cfgs = configs();
     let mut runs = Vec::new();
     for seed in 1..=seeds {
@@ -343,13 +344,28 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<TargetsResult> {
         load_average_after: load3(),
         quick: opts.quick,
     };
-    let json = serde_json::to_string_pretty(&res)
-        .map_err(|e| Error::Input(format!("targets.json: {e}")))?;
-    write_atomic(&out.join("targets.json"), json.as_bytes())?;
-    let md = crate::template::render("TARGETS.md.j2", TEMPLATE, &res)?;
-    write_atomic(&out.join("TARGETS.md"), md.as_bytes())?;
-    let _ = std::fs::remove_dir_all(&scratch);
+    write_side_by_side(out, "targets", TEMPLATE, &res, &scratch)?;
     Ok(res)
+}
+
+/// Write a side-by-side part's result as `NAME.json` and, through its
+/// template `NAME-in-capitals.md.j2`, `NAME-in-capitals.md`; clear its
+/// scratch directory.
+pub(crate) fn write_side_by_side<T: Serialize>(
+    out: &Path,
+    name: &str,
+    template: &str,
+    res: &T,
+    scratch: &Path,
+) -> Result<()> {
+    let json =
+        serde_json::to_string_pretty(res).map_err(|e| Error::Input(format!("{name}.json: {e}")))?;
+    write_atomic(&out.join(format!("{name}.json")), json.as_bytes())?;
+    let md_name = format!("{}.md", name.to_uppercase());
+    let md = crate::template::render(&format!("{md_name}.j2"), template, res)?;
+    write_atomic(&out.join(md_name), md.as_bytes())?;
+    let _ = std::fs::remove_dir_all(scratch);
+    Ok(())
 }
 
 /// The study's figures as JSON (the CLI prints them).
