@@ -348,3 +348,58 @@ fn a_collapsed_film_ends_the_run_at_its_first_output_past_the_limit() {
     let rows = common::parse_timeseries(&out.join("timeseries.csv"));
     assert_eq!(rows.last().unwrap()[0], t_stop);
 }
+
+/// `output.stop_at_largest_cluster` (default method): the run ends at the
+/// first output where the largest cluster holds at least the fraction, its
+/// rows up to there are the uninterrupted run's (the check leaves the
+/// trajectory alone), and `summary.json` says why with the run's own count.
+#[test]
+fn an_aggregated_film_ends_the_run_at_its_first_output_past_the_limit() {
+    let n = 60;
+    let d = common::tmp();
+    let base = [
+        "particles.coverage=0.3",
+        "output.t_end_s=2e-7",
+        "output.interval_s=1e-8",
+    ];
+    let run_default = |out: &Path, extra: &[&str]| {
+        let mut sets: Vec<&str> = base.to_vec();
+        sets.extend_from_slice(extra);
+        let mut args = vec!["run".to_string(), "--out".into(), out.display().to_string()];
+        args.extend(common::default_scene_args(n, &sets));
+        let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        run(&args)
+    };
+    let full = d.path().join("full");
+    assert_success("uninterrupted", &run_default(&full, &[]));
+    let rows = common::parse_timeseries(&full.join("timeseries.csv"));
+    // column 5: largest_cluster; a limit first reached after the start and
+    // before the end
+    let largest: Vec<f64> = rows.iter().map(|r| r[5]).collect();
+    let target = largest[largest.len() / 2];
+    assert!(
+        target > largest[0] && target <= *largest.last().unwrap(),
+        "the film must grow its largest cluster: {largest:?}"
+    );
+    let k = largest.iter().position(|&l| l >= target).unwrap();
+    let limit = target / n as f64;
+    let stopped = d.path().join("stopped");
+    let set = format!("output.stop_at_largest_cluster={limit}");
+    let o = run_default(&stopped, &[&set]);
+    assert_success("stop at largest cluster", &o);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("stopped early"));
+    let got = common::parse_timeseries(&stopped.join("timeseries.csv"));
+    assert_eq!(got.len(), k + 1, "stops at the first row reaching {target}");
+    assert_eq!(
+        got[..],
+        rows[..=k],
+        "rows up to the stop are the uninterrupted run's"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(stopped.join("summary.json")).unwrap())
+            .unwrap();
+    let stop = &summary["stopped_early"];
+    assert_eq!(stop["largest_cluster"].as_f64(), Some(largest[k]));
+    assert_eq!(stop["limit"].as_f64(), Some(limit));
+    assert_eq!(summary["t_end_s"].as_f64(), Some(rows[k][0]));
+}

@@ -185,10 +185,10 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             100.0 * crate::solvers::multirate::REFINE_TARGET,
             if short_range_w(r) { "of the short-range pairs only" } else { "of every pair" }
         ));
+        // (multirate takes the overdamped model only: validation refuses the other)
         notes.push(format!(
-            "solver.method = multirate on the {} model is the default: the fastest method whose final IOF, NBL and g(r) contact peak match the paper's scheme over 4 seeds on the paper scene (validation/performance/TARGETS.md); the paper's scheme is --set {}",
-            if model == DynamicsModel::Overdamped { "overdamped" } else { "inertial" },
-            crate::scene::PAPER_SCHEME[..2].join(" --set ")
+            "solver.method = multirate on the overdamped model is the default: the fastest method whose final IOF, NBL and g(r) contact peak match the paper's scheme over 4 seeds on the paper scene (validation/performance/TARGETS.md); the paper's scheme is --set {}",
+            crate::scene::PAPER_SCHEME[..crate::scene::PAPER_SCHEME_KEYS].join(" --set ")
         ));
     }
     let mut sys = ParticleSystem::new(particles, bbox, ff, model);
@@ -397,7 +397,7 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
         && !s.lubrication.through_contact
     {
         out.push(format!(
-            "advice: {} on the inertial model meets the jump from lubrication to the contact dashpot at touching (lubrication.through_contact = false) at every contact, and its error control takes tiny steps there: on the paper scene to 10 µs it takes ~10× the paper's scheme's wall time (validation/performance/DEFAULTS.md; 23× at rtol 1e-1, against 0.85× with lubrication.through_contact = true, validation/performance/REPORT.md); dynamics.model = \"overdamped\" with solver.method = \"multirate\" (the default) avoids it",
+            "advice: {} on the inertial model meets the jump from lubrication to the contact dashpot at touching (lubrication.through_contact = false) at every contact, and its error control takes tiny steps there: on the paper scene to 10 µs it takes ~12× the paper's scheme's wall time (validation/performance/DEFAULTS.md; 23× at rtol 1e-1, against 0.85× with lubrication.through_contact = true, validation/performance/REPORT.md); dynamics.model = \"overdamped\" with solver.method = \"multirate\" (the default) avoids it",
             m.name()
         ));
     }

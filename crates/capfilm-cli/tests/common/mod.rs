@@ -49,11 +49,7 @@ pub fn run_env(args: &[&str], env: &[(&str, &str)]) -> Output {
 /// (`capfilm::scene::PAPER_SCHEME`), which these tests were written for;
 /// [`default_scene_args`] keeps the default method.
 pub fn small_scene_args(n: usize, extra: &[&str]) -> Vec<String> {
-    let mut v: Vec<String> = capfilm::scene::PAPER_SCHEME
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    v.extend(small_sets(n));
+    let mut v = capfilm::scene::paper_scheme_with(&small_sets(n));
     v.extend(extra.iter().map(|s| s.to_string()));
     v.into_iter()
         .flat_map(|s| ["--set".to_string(), s])

@@ -16,14 +16,20 @@ pub const DEFAULT_SCENE: &str = include_str!("../../data/scenes/mono-100nm.toml"
 /// (docs/DESIGN.md §17): `capfilm run --set` each of them reproduces a run
 /// of the old defaults bit for bit, and the studies that measure the
 /// paper's scheme, or that were made under the old defaults, put them
-/// first in their overrides.
+/// first in their overrides. The first [`PAPER_SCHEME_KEYS`] are the ones
+/// a Verlet run uses (the 0.2 R skin: its fastest list, 28.2 s against
+/// 38.2 s with the default 0.8 R on the paper scene); the rest only matter
+/// for runs of other methods made under the old defaults.
 pub const PAPER_SCHEME: [&str; 5] = [
     "dynamics.model=\"inertial\"",
     "solver.method=\"verlet\"",
+    "neighbors.skin_fraction=0.2",
     "solver.rtol=1e-6",
     "solver.jacobian=\"auto\"",
-    "neighbors.skin_fraction=0.2",
 ];
+
+/// How many of [`PAPER_SCHEME`]'s keys a run of the paper's scheme uses.
+pub const PAPER_SCHEME_KEYS: usize = 3;
 
 /// `PAPER_SCHEME` followed by `sets`.
 pub fn paper_scheme_with(sets: &[String]) -> Vec<String> {

@@ -25,8 +25,8 @@ use std::time::Instant;
 pub const TEMPLATE: &str = include_str!("DEFAULTS.md.j2");
 /// Seeds per configuration (full study and `--quick`): one, because the
 /// ratios that decide are far from 1 (DEFAULTS.md) and the slowest
-/// configuration (rosenbrock on the inertial model) takes ~8× the paper's
-/// scheme.
+/// configuration that runs to the end (rosenbrock on the inertial model)
+/// takes ~12× the paper's scheme.
 pub const SEEDS: u64 = 1;
 /// Each run first goes to this fraction of the end time; when that alone
 /// takes longer than the paper's scheme to the end, the method is slower
@@ -95,6 +95,8 @@ pub struct Run {
     pub steps: u64,
     pub iof: f64,
     pub nbl: f64,
+    /// The resolved `solver.rtol` (NaN when the scene did not resolve).
+    pub rtol: f64,
     /// The advice lines the run printed (`capfilm::setup::advisories`).
     pub advice: Vec<String>,
 }
@@ -116,8 +118,6 @@ pub struct Config {
     pub speedup_vs_paper: f64,
     /// It printed that it is held at its stability limit.
     pub pinned_advice: bool,
-    /// It printed an advice line (any).
-    pub advised: bool,
     /// Not slower than the paper's scheme, or pinned and saying so.
     pub ok: bool,
     pub advice: Vec<String>,
@@ -148,7 +148,8 @@ fn scene(c: &ConfigDef, common: &[String], seed: u64) -> Result<Resolved> {
 }
 
 /// One run of `c`, to the end time unless the probe to [`PROBE_FRACTION`]
-/// of it already took longer than `budget_s`.
+/// of it already took longer than `budget_s` (no probe when the budget is
+/// unbounded: the reference).
 fn one(
     c: &ConfigDef,
     common: &[String],
@@ -156,7 +157,7 @@ fn one(
     t_end: f64,
     budget_s: f64,
     scratch: &Path,
-) -> (Run, f64) {
+) -> Run {
     let mut out = Run {
         config: c.label.clone(),
         seed,
@@ -166,30 +167,32 @@ fn one(
         steps: 0,
         iof: f64::NAN,
         nbl: f64::NAN,
+        rtol: f64::NAN,
         advice: Vec::new(),
     };
     let dir = scratch.join(format!(
         "{}-seed{seed}",
         c.label.replace([' ', ',', '=', '\'', '(', ')'], "_")
     ));
-    let mut rtol = f64::NAN;
     let res = scene(c, common, seed).and_then(|r| {
-        rtol = r.scene.solver.rtol;
+        out.rtol = r.scene.solver.rtol;
         let advice = capfilm::setup::advisories(&r);
-        let mut probe = r.clone();
-        probe.scene.output.t_end_s = PROBE_FRACTION * t_end;
-        probe.scene.output.interval_s = probe
-            .scene
-            .output
-            .interval_s
-            .min(probe.scene.output.t_end_s);
-        let start = Instant::now();
-        let rep = run::run(&probe, &dir, &mut |_| {})?;
-        let wall = start.elapsed().as_secs_f64();
-        if wall > budget_s {
-            return Ok((wall, probe.scene.output.t_end_s, rep, advice));
+        if budget_s.is_finite() {
+            let mut probe = r.clone();
+            probe.scene.output.t_end_s = PROBE_FRACTION * t_end;
+            probe.scene.output.interval_s = probe
+                .scene
+                .output
+                .interval_s
+                .min(probe.scene.output.t_end_s);
+            let start = Instant::now();
+            let rep = run::run(&probe, &dir, &mut |_| {})?;
+            let wall = start.elapsed().as_secs_f64();
+            if wall > budget_s {
+                return Ok((wall, probe.scene.output.t_end_s, rep, advice));
+            }
+            let _ = std::fs::remove_dir_all(&dir);
         }
-        let _ = std::fs::remove_dir_all(&dir);
         let start = Instant::now();
         let rep = run::run(&r, &dir, &mut |_| {})?;
         Ok((start.elapsed().as_secs_f64(), t_end, rep, advice))
@@ -206,7 +209,7 @@ fn one(
         Err(e) => out.error = Some(e.to_string()),
     }
     let _ = std::fs::remove_dir_all(&dir);
-    (out, rtol)
+    out
 }
 
 /// Run the comparison into `out`; returns its typed result.
@@ -219,16 +222,14 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
     common.insert(0, format!("particles.count={n}"));
     let cfgs = configs();
     let mut runs = Vec::new();
-    let mut rtols = vec![f64::NAN; cfgs.len()];
     for seed in 1..=seeds {
         // the paper's scheme of this seed sets the budget of the others
         let mut budget = f64::INFINITY;
         for (k, c) in cfgs.iter().enumerate() {
-            let (r, rtol) = one(c, &common, seed, t_end, budget, &scratch);
+            let r = one(c, &common, seed, t_end, budget, &scratch);
             if k == 0 {
                 budget = r.wall_s.unwrap_or(f64::INFINITY);
             }
-            rtols[k] = rtol;
             eprintln!(
                 "study performance --defaults: {} seed {seed}: {} s to {:e} s, {} steps{}",
                 c.label,
@@ -257,8 +258,7 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
     let paper_wall = med_wall(&cfgs[0].label);
     let configs_out: Vec<Config> = cfgs
         .iter()
-        .zip(&rtols)
-        .map(|(c, &rtol)| {
+        .map(|c| {
             let done: Vec<&Run> = runs
                 .iter()
                 .filter(|r| r.config == c.label && r.wall_s.is_some())
@@ -267,6 +267,7 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
             let stopped = done.iter().any(|r| r.t_s < t_end);
             let speedup = paper_wall / wall;
             let advice = done.first().map(|r| r.advice.clone()).unwrap_or_default();
+            let rtol = done.first().map_or(f64::NAN, |r| r.rtol);
             let pinned = advice.iter().any(|a| a.contains("stability limit"));
             Config {
                 label: c.label.clone(),
@@ -277,7 +278,6 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
                 stopped_early: stopped,
                 speedup_vs_paper: speedup,
                 pinned_advice: pinned,
-                advised: !advice.is_empty(),
                 ok: done.len() as u64 == seeds && ((speedup >= 1.0 && !stopped) || pinned),
                 advice,
             }
