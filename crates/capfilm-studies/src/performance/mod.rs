@@ -20,6 +20,7 @@ pub mod defaults;
 pub mod floor;
 pub mod lammps;
 pub mod limits;
+pub mod load;
 pub mod methods;
 pub mod neighbors;
 pub mod outputs;
@@ -32,6 +33,7 @@ pub mod targets;
 pub use result::PerformanceResult;
 
 use crate::performance::limits::{DT_REF, GIVE_UP, SD_FLOOR, SEED_AGREE_SES};
+use crate::performance::load::load_average;
 use crate::performance::methods::{
     adaptive_diagnostics, candidates, scene_for, timed_run, walk_ladder, AdaptiveDiagnostics,
     Reference, RunResult,
@@ -48,23 +50,6 @@ use std::path::Path;
 
 /// Seeds of the reference run (and of the fastest method's validation).
 pub const REFERENCE_SEEDS: u64 = 4;
-
-/// The 1-, 5- and 15-minute load averages as `/proc/loadavg` gives them
-/// ("unknown" where it cannot be read): every part of the study states the
-/// load its wall times were measured under.
-pub(crate) fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "unknown".into())
-}
-
-/// The 1-minute load average (NaN where it cannot be read).
-pub(crate) fn load1() -> f64 {
-    std::fs::read_to_string("/proc/loadavg")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse().ok())
-        .unwrap_or(f64::NAN)
-}
 
 fn progress(msg: &str) {
     eprintln!("study performance: {msg}");

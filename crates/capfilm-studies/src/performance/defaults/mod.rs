@@ -11,7 +11,7 @@
 //! Writes `DEFAULTS.md` (from `DEFAULTS.md.j2`, docs/DESIGN.md §13) and
 //! `defaults.json` into the study directory.
 
-use crate::performance::load_average as load3;
+use crate::performance::load::load_average as load3;
 use crate::StudyOptions;
 use capfilm::ensemble::median;
 use capfilm::error::{Error, Result};

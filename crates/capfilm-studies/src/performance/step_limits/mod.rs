@@ -23,7 +23,7 @@
 
 pub mod result;
 
-use crate::performance::load_average as load3;
+use crate::performance::load::load_average as load3;
 use crate::StudyOptions;
 pub use result::{PhaseResult, StepLimitsResult, VariantResult};
 

@@ -12,8 +12,8 @@
 //! Writes `TARGETS.md` (from `TARGETS.md.j2`, docs/DESIGN.md §13) and
 //! `targets.json` into the study directory.
 
+use crate::performance::load::{load1, load_average as load3};
 use crate::performance::methods::scene_for;
-use crate::performance::{load1, load_average as load3};
 use crate::StudyOptions;
 use capfilm::ensemble::{mean_sd, median};
 use capfilm::error::{Error, Result};
