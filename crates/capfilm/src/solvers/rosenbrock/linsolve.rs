@@ -33,11 +33,13 @@ use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky, simplicial, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
+    SymmetricOrdering,
 };
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::linalg::LuError;
-use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
+use faer::sparse::utils::permute_self_adjoint_to_unsorted;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 
 /// Which factorisation to use.
@@ -65,8 +67,24 @@ struct Pattern {
     csc: SymbolicSparseColMat<usize>,
     /// CSC value index of each triplet.
     slot: Vec<usize>,
-    /// Row of each diagonal triplet, else usize::MAX.
-    diag_row: Vec<usize>,
+    /// The diagonal triplets (index, row), in triplet order.
+    diag: Vec<(usize, usize)>,
+}
+
+/// A simplicial Cholesky analysis's permuted matrix, assembled directly:
+/// faer's numeric factorisation with an ordering first permutes A into the
+/// upper triangle of P A Pᵀ (`permute_self_adjoint_to_unsorted`) and then
+/// runs the simplicial factorisation on it; here that permutation is done
+/// once per analysis on the positions, and each factorisation assembles the
+/// triplets straight into the permuted values and calls the same simplicial
+/// factorisation on the same matrix, entry order included (so the factor is
+/// the same bit for bit; test `direct_assembly_matches_the_permuting_path`).
+struct Permuted {
+    csc: SymbolicSparseColMat<usize>,
+    /// Position in the permuted values of each triplet, or usize::MAX for a
+    /// triplet of the strict upper triangle of A (which faer does not read).
+    slot: Vec<usize>,
+    vals: Vec<f64>,
 }
 
 /// Stage-matrix factorisation and solves; see the module doc.
@@ -75,6 +93,12 @@ pub struct StageSolver {
     pat: Option<Pattern>,
     llt: Option<(SymbolicCholesky<usize>, MemBuffer)>,
     llt_vals: Vec<f64>,
+    /// The direct assembly of a simplicial analysis (None: supernodal, or no
+    /// ordering; faer then permutes at each factorisation).
+    permuted: Option<Permuted>,
+    /// Tests: factorise through faer's permuting path only.
+    #[cfg(test)]
+    permuting_only: bool,
     lu: Option<(SymbolicLu<usize>, MemBuffer)>,
     lu_num: NumericLu<usize, f64>,
     vals: Vec<f64>,
@@ -115,6 +139,7 @@ impl StageSolver {
     fn drop_symbolic(&mut self) {
         self.pat = None;
         self.llt = None;
+        self.permuted = None;
         self.lu = None;
         self.current = None;
     }
@@ -146,28 +171,18 @@ impl StageSolver {
                 self.order_hint = None;
             }
             self.drop_symbolic();
-            let mut pairs = Vec::with_capacity(nt);
             for &(r, c) in &jac.idx {
                 if r as usize >= m || c as usize >= m {
                     return Err(setup_err(&format!(
                         "Jacobian entry ({r}, {c}) lies outside the {m}×{m} matrix"
                     )));
                 }
-                pairs.push(Pair::new(r as usize, c as usize));
             }
-            let (csc, _) = SymbolicSparseColMat::<usize>::try_new_from_indices(m, m, &pairs)
-                .map_err(|e| setup_err(&format!("cannot build the sparse pattern ({e:?})")))?;
-            let mut slot = Vec::with_capacity(nt);
-            let mut diag_row = Vec::with_capacity(nt);
-            for &(r, c) in &jac.idx {
-                let (r, c) = (r as usize, c as usize);
-                let (lo, hi) = (csc.col_ptr()[c], csc.col_ptr()[c + 1]);
-                match csc.row_idx()[lo..hi].binary_search(&r) {
-                    Ok(p) => slot.push(lo + p),
-                    Err(_) => return Err(setup_err("sparse pattern lost an entry")),
-                }
-                diag_row.push(if r == c { r } else { usize::MAX });
-            }
+            let (csc, slot) = compress(m, &jac.idx);
+            let diag = (jac.idx.iter().enumerate())
+                .filter(|(_, &(r, c))| r == c)
+                .map(|(t, &(r, _))| (t, r as usize))
+                .collect();
             self.vals = vec![0.0; csc.row_idx().len()];
             self.mdiag = vec![0.0; m];
             self.work = vec![0.0; m];
@@ -175,15 +190,13 @@ impl StageSolver {
                 key,
                 csc,
                 slot,
-                diag_row,
+                diag,
             });
         }
         let pat = self.pat.as_ref().ok_or_else(|| setup_err("no pattern"))?;
         self.mdiag.iter_mut().for_each(|v| *v = 0.0);
-        for (t, &r) in pat.diag_row.iter().enumerate() {
-            if r != usize::MAX {
-                self.mdiag[r] += jac.mass[t];
-            }
+        for &(t, r) in &pat.diag {
+            self.mdiag[r] += jac.mass[t];
         }
         if let Some(i) = self.mdiag.iter().position(|v| !(*v > 0.0 && v.is_finite())) {
             return Err(setup_err(&format!(
@@ -194,23 +207,126 @@ impl StageSolver {
         Ok(())
     }
 
+    /// The Cholesky analysis of the current pattern (AMD, or the reused
+    /// ordering), its workspace and, for a simplicial analysis with an
+    /// ordering, the direct assembly (`Permuted`).
+    fn analyse_llt(&mut self, m: usize) -> Result<(), LinError> {
+        let Some(pat) = self.pat.as_ref() else {
+            return Err(setup_err("no pattern"));
+        };
+        let par = Par::Seq;
+        let analyse = |ordering: SymmetricOrdering<'_, usize>| {
+            factorize_symbolic_cholesky(pat.csc.as_ref(), Side::Lower, ordering, Default::default())
+                .map_err(|e| setup_err(&format!("Cholesky analysis failed ({e:?})")))
+        };
+        // reuse the last ordering while the factor stays within
+        // HINT_MAX_GROWTH of the last fresh one (the symbolic analysis is
+        // then ~4× cheaper than with AMD)
+        let mut sym = None;
+        if let Some((fwd, inv)) = &self.order_hint {
+            if self.hint_uses < HINT_MAX_USES && fwd.len() == m {
+                let perm = PermRef::new_checked(fwd, inv, m);
+                let s = analyse(SymmetricOrdering::Custom(perm))?;
+                if (s.len_val() as f64) <= HINT_MAX_GROWTH * self.amd_len_val as f64 {
+                    sym = Some(s);
+                }
+            }
+        }
+        let sym = match sym {
+            Some(s) => {
+                self.hint_uses += 1;
+                self.reordered_analyses += 1;
+                s
+            }
+            None => {
+                let s = analyse(SymmetricOrdering::Amd)?;
+                self.amd_len_val = s.len_val();
+                self.hint_uses = 0;
+                self.amd_analyses += 1;
+                self.order_hint = s.perm().map(|p| {
+                    let (f, i) = p.arrays();
+                    (f.to_vec(), i.to_vec())
+                });
+                s
+            }
+        };
+        let req = StackReq::any_of(&[
+            sym.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+            sym.solve_in_place_scratch::<f64>(1, par),
+        ]);
+        let buf = MemBuffer::try_new(req)
+            .map_err(|_| setup_err("out of memory for the Cholesky workspace"))?;
+        self.permuted = match (sym.raw(), sym.perm()) {
+            (SymbolicCholeskyRaw::Simplicial(_), Some(perm)) => Some(permuted(pat, perm)?),
+            _ => None,
+        };
+        #[cfg(test)]
+        if self.permuting_only {
+            self.permuted = None;
+        }
+        self.llt_vals = vec![0.0; sym.len_val()];
+        self.llt = Some((sym, buf));
+        Ok(())
+    }
+
     /// Assemble A for `hg` = hγ and factorise it.
     pub fn factor(&mut self, jac: &Jacobian, hg: f64, kind: Factorization) -> Result<(), LinError> {
         self.current = None;
         self.prepare(jac)?;
+        if kind == Factorization::Llt && self.llt.is_none() {
+            self.analyse_llt(jac.m)?;
+        }
         let Some(pat) = self.pat.as_ref() else {
             return Err(setup_err("no pattern"));
         };
+        let hg2 = hg * hg;
+        let value = |t: usize| -> f64 {
+            if jac.second_order {
+                jac.mass[t] - hg * jac.kv[t] - hg2 * jac.kx[t]
+            } else {
+                jac.mass[t] - hg * jac.kx[t]
+            }
+        };
+        if let (Factorization::Llt, Some(pm), Some((sym, buf))) =
+            (kind, self.permuted.as_mut(), self.llt.as_mut())
+        {
+            // the direct assembly: the same sums, in the same triplet order,
+            // as the CSC assembly below followed by faer's permutation
+            pm.vals.iter_mut().for_each(|v| *v = 0.0);
+            let mut finite = true;
+            for (t, &p) in pm.slot.iter().enumerate() {
+                let v = value(t);
+                if p == usize::MAX {
+                    finite &= v.is_finite();
+                } else {
+                    pm.vals[p] += v;
+                }
+            }
+            if !finite || pm.vals.iter().any(|v| !v.is_finite()) {
+                return Err(setup_err("the stage matrix has a non-finite entry"));
+            }
+            let SymbolicCholeskyRaw::Simplicial(simp) = sym.raw() else {
+                return Err(setup_err("no simplicial analysis"));
+            };
+            let a = SparseColMatRef::new(pm.csc.as_ref(), &pm.vals);
+            return match simplicial::factorize_simplicial_numeric_llt::<usize, f64>(
+                &mut self.llt_vals,
+                a,
+                LltRegularization::default(),
+                simp,
+                MemStack::new(buf),
+            ) {
+                Ok(_) => {
+                    self.current = Some((hg, kind));
+                    Ok(())
+                }
+                // the only numeric failure is a non-positive pivot
+                Err(_) => Err(LinError::NotPositiveDefinite),
+            };
+        }
         self.vals.iter_mut().for_each(|v| *v = 0.0);
-        if jac.second_order {
-            let hg2 = hg * hg;
-            for (t, &p) in pat.slot.iter().enumerate() {
-                self.vals[p] += jac.mass[t] - hg * jac.kv[t] - hg2 * jac.kx[t];
-            }
-        } else {
-            for (t, &p) in pat.slot.iter().enumerate() {
-                self.vals[p] += jac.mass[t] - hg * jac.kx[t];
-            }
+        for (t, &p) in pat.slot.iter().enumerate() {
+            self.vals[p] += value(t);
         }
         if self.vals.iter().any(|v| !v.is_finite()) {
             return Err(setup_err("the stage matrix has a non-finite entry"));
@@ -219,56 +335,6 @@ impl StageSolver {
         let par = Par::Seq;
         match kind {
             Factorization::Llt => {
-                if self.llt.is_none() {
-                    let analyse = |ordering: SymmetricOrdering<'_, usize>| {
-                        factorize_symbolic_cholesky(
-                            pat.csc.as_ref(),
-                            Side::Lower,
-                            ordering,
-                            Default::default(),
-                        )
-                        .map_err(|e| setup_err(&format!("Cholesky analysis failed ({e:?})")))
-                    };
-                    // reuse the last ordering while the factor stays within
-                    // HINT_MAX_GROWTH of the last fresh one (the symbolic
-                    // analysis is then ~4× cheaper than with AMD)
-                    let mut sym = None;
-                    if let Some((fwd, inv)) = &self.order_hint {
-                        if self.hint_uses < HINT_MAX_USES && fwd.len() == jac.m {
-                            let perm = PermRef::new_checked(fwd, inv, jac.m);
-                            let s = analyse(SymmetricOrdering::Custom(perm))?;
-                            if (s.len_val() as f64) <= HINT_MAX_GROWTH * self.amd_len_val as f64 {
-                                sym = Some(s);
-                            }
-                        }
-                    }
-                    let sym = match sym {
-                        Some(s) => {
-                            self.hint_uses += 1;
-                            self.reordered_analyses += 1;
-                            s
-                        }
-                        None => {
-                            let s = analyse(SymmetricOrdering::Amd)?;
-                            self.amd_len_val = s.len_val();
-                            self.hint_uses = 0;
-                            self.amd_analyses += 1;
-                            self.order_hint = s.perm().map(|p| {
-                                let (f, i) = p.arrays();
-                                (f.to_vec(), i.to_vec())
-                            });
-                            s
-                        }
-                    };
-                    let req = StackReq::any_of(&[
-                        sym.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
-                        sym.solve_in_place_scratch::<f64>(1, par),
-                    ]);
-                    let buf = MemBuffer::try_new(req)
-                        .map_err(|_| setup_err("out of memory for the Cholesky workspace"))?;
-                    self.llt_vals = vec![0.0; sym.len_val()];
-                    self.llt = Some((sym, buf));
-                }
                 let Some((sym, buf)) = self.llt.as_mut() else {
                     return Err(setup_err("no Cholesky analysis"));
                 };
@@ -373,5 +439,232 @@ impl StageSolver {
         } else {
             u[..m].copy_from_slice(&self.work);
         }
+    }
+}
+
+/// The compressed-column pattern of the triplet positions `idx` of an m×m
+/// matrix (rows sorted, duplicates merged: the pattern faer's
+/// `try_new_from_indices` builds) and the value position of each triplet; by
+/// a counting sort on the columns and a sort of each (short) column.
+fn compress(m: usize, idx: &[(u32, u32)]) -> (SymbolicSparseColMat<usize>, Vec<usize>) {
+    let mut start = vec![0usize; m + 1];
+    for &(_, c) in idx {
+        start[c as usize + 1] += 1;
+    }
+    for c in 0..m {
+        start[c + 1] += start[c];
+    }
+    // (row, triplet) of each column, columns in order
+    let mut fill = start.clone();
+    let mut by_col = vec![(0u32, 0u32); idx.len()];
+    for (t, &(r, c)) in idx.iter().enumerate() {
+        by_col[fill[c as usize]] = (r, t as u32);
+        fill[c as usize] += 1;
+    }
+    let mut col_ptr = Vec::with_capacity(m + 1);
+    let mut row_idx = Vec::with_capacity(idx.len());
+    let mut slot = vec![0usize; idx.len()];
+    col_ptr.push(0);
+    for c in 0..m {
+        let col = &mut by_col[start[c]..start[c + 1]];
+        col.sort_unstable();
+        let mut last = None;
+        for &(r, t) in col.iter() {
+            if last != Some(r) {
+                row_idx.push(r as usize);
+                last = Some(r);
+            }
+            slot[t as usize] = row_idx.len() - 1;
+        }
+        col_ptr.push(row_idx.len());
+    }
+    let csc = SymbolicSparseColMat::<usize>::new_checked(m, m, col_ptr, None, row_idx);
+    (csc, slot)
+}
+
+/// The direct assembly of P A Pᵀ (upper triangle, faer's entry order) for the
+/// pattern `pat` and ordering `perm` (see [`Permuted`]): faer's own
+/// permutation applied once to the positions of A's values.
+fn permuted(pat: &Pattern, perm: PermRef<'_, usize>) -> Result<Permuted, LinError> {
+    let m = pat.csc.ncols();
+    let nnz = pat.csc.row_idx().len();
+    // positions below 2^53 are exact in f64
+    let pos: Vec<f64> = (0..nnz).map(|p| p as f64).collect();
+    let mut new_val = vec![0.0f64; nnz];
+    let mut col_ptr = vec![0usize; m + 1];
+    let mut row_idx = vec![0usize; nnz];
+    let mut buf = MemBuffer::try_new(StackReq::new::<usize>(m))
+        .map_err(|_| setup_err("out of memory for the permutation"))?;
+    let out = permute_self_adjoint_to_unsorted(
+        &mut new_val,
+        &mut col_ptr,
+        &mut row_idx,
+        SparseColMatRef::new(pat.csc.as_ref(), &pos),
+        perm,
+        Side::Lower,
+        Side::Upper,
+        MemStack::new(&mut buf),
+    );
+    let used = out.symbolic().col_ptr()[m];
+    let mut dst = vec![usize::MAX; nnz];
+    for (p, &src) in new_val[..used].iter().enumerate() {
+        dst[src as usize] = p;
+    }
+    row_idx.truncate(used);
+    let csc = SymbolicSparseColMat::<usize>::new_unsorted_checked(m, m, col_ptr, None, row_idx);
+    Ok(Permuted {
+        csc,
+        slot: pat.slot.iter().map(|&p| dst[p]).collect(),
+        vals: vec![0.0; used],
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_pcg::Pcg64;
+
+    /// A particle-shaped stage Jacobian (the layout of
+    /// `ParticleSystem::assemble_jacobian`): n particles, 2×2 blocks, random
+    /// pairs with a stiffness block k n nᵀ (M − hγ Kx is SPD for Kx the
+    /// negative of a sum of such Laplacian blocks), first or second order.
+    fn jacobian(n: usize, pairs: usize, second_order: bool, rng: &mut Pcg64) -> Jacobian {
+        let mut list: Vec<[u32; 2]> = (0..pairs)
+            .map(|_| {
+                let i = rng.random_range(0..n as u32);
+                let j = (i + rng.random_range(1..n as u32)) % n as u32;
+                [i.min(j), i.max(j)]
+            })
+            .collect();
+        list.sort_unstable();
+        list.dedup();
+        let mut jac = Jacobian {
+            second_order,
+            m: 2 * n,
+            pattern: 1,
+            ..Default::default()
+        };
+        let mut diag = vec![[0.0f64; 4]; n];
+        let mut off = Vec::new();
+        for &[i, j] in &list {
+            let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            let k = rng.random_range(0.1..10.0);
+            let (c, s) = (a.cos(), a.sin());
+            let b = [k * c * c, k * c * s, k * c * s, k * s * s];
+            for q in 0..4 {
+                diag[i as usize][q] -= b[q];
+                diag[j as usize][q] -= b[q];
+            }
+            off.push(b);
+        }
+        let push = |jac: &mut Jacobian, r: u32, c: u32, mass: f64, kx: f64, kv: f64| {
+            jac.idx.push((r, c));
+            jac.mass.push(mass);
+            jac.kx.push(kx);
+            jac.kv.push(kv);
+        };
+        for (i, d) in diag.iter().enumerate() {
+            let zeta = rng.random_range(0.5..2.0);
+            for (q, (a, b)) in [(0, 0), (0, 1), (1, 0), (1, 1)].into_iter().enumerate() {
+                let m = if a == b { zeta } else { 0.0 };
+                let kv = if a == b { -0.3 * zeta } else { 0.0 };
+                push(&mut jac, 2 * i as u32 + a, 2 * i as u32 + b, m, d[q], kv);
+            }
+        }
+        for (&[i, j], b) in list.iter().zip(&off) {
+            for (r, c) in [(i, j), (j, i)] {
+                for (q, (a, e)) in [(0, 0), (0, 1), (1, 0), (1, 1)].into_iter().enumerate() {
+                    push(&mut jac, 2 * r + a, 2 * c + e, 0.0, -b[q], 0.0);
+                }
+            }
+        }
+        jac
+    }
+
+    /// `compress` builds faer's pattern (`try_new_from_indices`) and finds
+    /// each triplet where a search of that pattern does, duplicates included.
+    #[test]
+    fn compress_matches_faers_pattern() {
+        use faer::sparse::Pair;
+        let mut rng = Pcg64::seed_from_u64(5);
+        for n in [2, 7, 300] {
+            let mut jac = jacobian(n, 2 * n, false, &mut rng);
+            // duplicates and an unsorted tail
+            for _ in 0..n {
+                let t = rng.random_range(0..jac.idx.len());
+                jac.idx.push(jac.idx[t]);
+            }
+            let m = jac.m;
+            let (csc, slot) = compress(m, &jac.idx);
+            let pairs: Vec<_> = jac
+                .idx
+                .iter()
+                .map(|&(r, c)| Pair::new(r as usize, c as usize))
+                .collect();
+            let (faer, _) =
+                SymbolicSparseColMat::<usize>::try_new_from_indices(m, m, &pairs).unwrap();
+            assert_eq!(csc.col_ptr(), faer.col_ptr());
+            assert_eq!(csc.row_idx(), faer.row_idx());
+            for (t, &(r, c)) in jac.idx.iter().enumerate() {
+                let (lo, hi) = (faer.col_ptr()[c as usize], faer.col_ptr()[c as usize + 1]);
+                let p = lo + faer.row_idx()[lo..hi].binary_search(&(r as usize)).unwrap();
+                assert_eq!(slot[t], p);
+            }
+        }
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    /// The direct assembly into faer's permuted matrix gives the factor and
+    /// the solutions of faer's own permuting path bit for bit: fresh AMD
+    /// analyses, reused orderings after a pattern change, first and second
+    /// order, sparse and denser patterns.
+    #[test]
+    fn direct_assembly_matches_the_permuting_path() {
+        let mut rng = Pcg64::seed_from_u64(17);
+        let mut direct_used = 0;
+        for case in 0..24 {
+            let n = [3, 40, 400][case % 3];
+            let pairs = n * [1, 3][(case / 3) % 2];
+            let second = case % 4 >= 2;
+            let mut jac = jacobian(n, pairs, second, &mut rng);
+            let mut direct = StageSolver::default();
+            let mut permuting = StageSolver {
+                permuting_only: true,
+                ..Default::default()
+            };
+            let dim = if second { 4 * n } else { 2 * n };
+            let r: Vec<f64> = (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+            for round in 0..3 {
+                let hg = rng.random_range(1e-3..1.0);
+                if round == 2 {
+                    // a new pattern id: the analysis reuses the ordering
+                    jac.pattern += 1;
+                }
+                direct.factor(&jac, hg, Factorization::Llt).unwrap();
+                permuting.factor(&jac, hg, Factorization::Llt).unwrap();
+                direct_used += usize::from(direct.permuted.is_some());
+                assert!(permuting.permuted.is_none());
+                assert_eq!(
+                    bits(&direct.llt_vals),
+                    bits(&permuting.llt_vals),
+                    "case {case}"
+                );
+                let (mut u1, mut u2) = (vec![0.0; r.len()], vec![0.0; r.len()]);
+                direct.solve(&jac, &r, &mut u1);
+                permuting.solve(&jac, &r, &mut u2);
+                assert_eq!(bits(&u1), bits(&u2), "case {case} round {round}");
+                assert!(u1.iter().all(|v| v.is_finite()));
+            }
+        }
+        // the comparison is not vacuous: most analyses are simplicial with
+        // an ordering (a supernodal one falls back to faer's path)
+        assert!(
+            direct_used >= 36,
+            "direct path used {direct_used} of 72 times"
+        );
     }
 }
