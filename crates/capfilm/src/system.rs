@@ -96,6 +96,27 @@ pub fn round_even(x: f64) -> f64 {
     }
 }
 
+/// `x.floor()`, bit for bit (the sign of a zero included), by [`round_even`]
+/// for |x| < 2^51: branch-light and inlined, where `f64::floor` is a libm
+/// call on the baseline x86-64 target (1.2 % of a default run's
+/// instructions, in the cell and occluder grids).
+#[inline(always)]
+pub fn floor_exact(x: f64) -> f64 {
+    if x.abs() < 2.0e15 {
+        let r = round_even(x);
+        if r > x {
+            r - 1.0
+        } else if r == 0.0 {
+            // +0.0 for x in [0, 0.5], −0.0 for x = −0.0
+            x * 0.0
+        } else {
+            r
+        }
+    } else {
+        x.floor()
+    }
+}
+
 /// Per-particle properties, structure of arrays.
 #[derive(Clone, Debug)]
 pub struct Particles {
@@ -211,6 +232,47 @@ mod tests {
             assert!((r - x).abs() <= 0.5, "{x} -> {r}");
             assert_eq!(r, r.round_ties_even());
         }
+    }
+
+    #[test]
+    fn floor_exact_is_floor_bit_for_bit() {
+        let mut v = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            1e-300,
+            -1e-300,
+            4503599627370495.5,
+            2.0e15,
+            -2.0e15,
+            1.9999e15 + 0.5,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        for _ in 0..200_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let u = (s >> 11) as f64 / (1u64 << 53) as f64;
+            let e = ((s & 0xff) as i32 - 128) as f64 / 8.0;
+            v.push((u - 0.5) * 2f64.powf(e));
+        }
+        for x in v {
+            assert_eq!(floor_exact(x).to_bits(), x.floor().to_bits(), "{x:e}");
+        }
+        assert!(floor_exact(f64::NAN).is_nan());
     }
 
     #[test]

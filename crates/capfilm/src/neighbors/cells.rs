@@ -13,7 +13,7 @@
 //! grid the bounding box of the points (which may lie anywhere). The number
 //! of cells is capped at ~N (cells then exceed r_c, which stays correct).
 
-use crate::system::SimBox;
+use crate::system::{floor_exact, SimBox};
 
 /// A reusable cell list of a point set for pairs closer than a cut-off.
 #[derive(Clone, Debug)]
@@ -85,7 +85,7 @@ impl CellList {
             // any representative in [0, s) serves: pairs use minimum images
             let (s, inv) = (self.bbox.side, 1.0 / self.bbox.side);
             let w = |x: f64| {
-                let y = x - s * (x * inv).floor();
+                let y = x - s * floor_exact(x * inv);
                 if y >= s {
                     y - s
                 } else if y < 0.0 {
@@ -138,7 +138,7 @@ impl CellList {
         let (origin, cell, dims) = (self.origin, self.cell, self.dims);
         self.cell_of.extend(self.pos.iter().map(|p| {
             let c = |a: usize| {
-                let f = ((p[a] - origin[a]) / cell).floor();
+                let f = floor_exact((p[a] - origin[a]) / cell);
                 // NaN → 0 (such a point never pairs); clamp rounding at the top.
                 if f >= 0.0 {
                     (f as usize).min(dims[a] - 1)

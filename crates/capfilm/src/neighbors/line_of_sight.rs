@@ -78,7 +78,7 @@
 //! rtol 1e-2 are not (their large rejected attempts move particles past
 //! either reach).
 
-use crate::system::{round_even, SimBox};
+use crate::system::{floor_exact, round_even, SimBox};
 
 /// Candidate occluders of each capillary pair of a pair list, CSR by pair
 /// index (pairs without the capillary flag have none).
@@ -138,7 +138,7 @@ impl Occluders {
             let ny = ((hi[1] - lo[1]) / cell).floor() as i64 + 1;
             (cell, lo, [nx, ny])
         };
-        let coord = |v: f64, a: usize| -> i64 { ((v - origin[a]) / cell).floor() as i64 };
+        let coord = |v: f64, a: usize| -> i64 { floor_exact((v - origin[a]) / cell) as i64 };
         let slot = |p: [f64; 2]| -> Option<usize> {
             if !finite(&p) {
                 return None;
