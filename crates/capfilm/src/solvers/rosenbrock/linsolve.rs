@@ -14,6 +14,17 @@
 //! are kept while the pattern is unchanged; everything runs with
 //! `Par::Seq`, so results do not depend on the thread count.
 //!
+//! The compressed pattern is built by a counting sort of the triplets on
+//! their columns (`compress`: the pattern of faer's `try_new_from_indices`,
+//! without its global sort and a search per triplet). For a simplicial
+//! Cholesky analysis with an ordering (the particle scenes' case), the
+//! triplets are assembled straight into the permuted matrix that faer's
+//! numeric factorisation would otherwise build from A at every call
+//! (`Permuted`): faer's permutation is applied once per analysis to the value
+//! positions, and the same simplicial factorisation then runs on the same
+//! matrix in the same entry order, so the factor is unchanged bit for bit
+//! (docs/DESIGN.md §17; `validation/performance/PROFILE.md`).
+//!
 //! When the pattern changes (a neighbour rebuild that the Jacobian's
 //! superset pattern no longer covers, `ParticleSystem::update_pairs`), the
 //! Cholesky analysis reuses the previous fill-reducing ordering instead of a
