@@ -14,14 +14,14 @@ use capfilm_studies::two_particle::measure::{
 };
 use capfilm_studies::two_particle::overrides::run_override;
 
-/// Case A and C contact times with the default stiff solver and dopri5 at
-/// rtol 1e-10 to ≤ 10·rtol relative (a tolerance-proportional method over a
+/// Case A and C (overdamped) contact times with the stiff solver, the
+/// default method (multirate) and dopri5 at rtol 1e-10 to ≤ 10·rtol relative (a tolerance-proportional method over a
 /// few hundred steps keeps its global error within a small multiple of
 /// rtol; measured: ≤ 4.1e-10).
 #[test]
 fn case_a_and_c_contact_times_within_ten_rtol() {
     for case in ['A', 'C'] {
-        for m in [Method::Rosenbrock, Method::Dopri5] {
+        for m in [Method::Rosenbrock, Method::Multirate, Method::Dopri5] {
             let run = run_case(case, m, &[]).expect("case runs");
             assert!(
                 run.rel_error <= 10.0 * RTOL,
@@ -42,7 +42,8 @@ fn case_a_and_c_contact_times_within_ten_rtol() {
 }
 
 /// Case E (contact, vdW, lubrication; jump at d = 0): contact time, the
-/// gap = d_min time, the settled overlap at 2 µs and the trajectory.
+/// gap = d_min time, the settled overlap at 2 µs and the trajectory (an
+/// inertial case: the multirate method, first order only, does not apply).
 #[test]
 fn case_e_events_and_settled_overlap() {
     for m in [Method::Rosenbrock, Method::Dopri5] {
@@ -332,5 +333,48 @@ fn quick_study_writes_its_result_and_report() {
         format!("{VERIFY_CRITERION:e}"),
     ] {
         assert!(report.contains(&number), "{number} not in REPORT.md");
+    }
+}
+
+/// `verify` with the default method (multirate on the overdamped model) at
+/// rtol 1e-10 stays within `VERIFY_CRITERION` (1e-8) of the references on
+/// the embedded two-particle scene and its overdamped overrides (issue 11:
+/// the default method still meets the two-particle references).
+#[test]
+fn default_method_verifies_within_1e_8() {
+    use capfilm::verify::two_particle::{load_scene, verify};
+    let cases: [(&str, &[&str], Option<f64>); 5] = [
+        ("embedded scene", &[], None),
+        (
+            "radii 80 + 120",
+            &["particles.radii_m=[8e-8, 1.2e-7]"],
+            None,
+        ),
+        ("filling 60°", &["capillary.filling_angle_deg=60"], None),
+        ("L0 0.4 µm", &[], Some(4e-7)),
+        (
+            "bessel q = 1e6",
+            &[
+                "capillary.model=\"bessel\"",
+                "capillary.inverse_capillary_length_per_m=1e6",
+            ],
+            None,
+        ),
+    ];
+    for (label, sets, l0) in cases {
+        let mut all = vec![
+            "output.t_end_s=1e-4".to_string(),
+            "solver.method=\"multirate\"".to_string(),
+            format!("solver.rtol={RTOL:e}"),
+        ];
+        all.extend(sets.iter().map(|s| s.to_string()));
+        let r = load_scene(None, &all, l0).unwrap();
+        assert_eq!(r.scene.solver.method, Method::Multirate);
+        let v = verify(&r).unwrap();
+        assert!(
+            v.rel_error <= VERIFY_CRITERION,
+            "{label}: relative error {:e}",
+            v.rel_error
+        );
     }
 }
