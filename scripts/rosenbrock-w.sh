@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The W-matrix of ROS34PW2 at its default settings on the paper scene (docs/DESIGN.md §17, "The
-# default method"): the paper's scheme, rosenbrock with `solver.jacobian=auto` (every pair, one
-# global Cholesky) and with the default `auto-short-range`, to 10 µs, seed 1, ROUNDS interleaved
+# Two choices of the defaults, side by side on the paper scene (docs/DESIGN.md §17, "The default
+# method"): the paper's scheme with its own 0.2 R list skin (capfilm::scene::PAPER_SCHEME) and
+# with the multirate default's 0.8 R; rosenbrock with `solver.jacobian=auto` (every pair, one
+# global Cholesky) and with the default `auto-short-range`. To 10 µs, seed 1, ROUNDS interleaved
 # rounds (default 2), one thread each; prints the wall times and the medians.
 #   scripts/rosenbrock-w.sh DIR
 set -euo pipefail
@@ -10,9 +11,10 @@ rounds=${ROUNDS:-2}
 bin=${CAPFILM:-target/release/capfilm}
 declare -A cfg
 cfg[paper]="--set dynamics.model=inertial --set solver.method=verlet --set neighbors.skin_fraction=0.2"
+cfg[paper-skin08]="--set dynamics.model=inertial --set solver.method=verlet"
 cfg[ros-auto]="--set solver.method=rosenbrock --set solver.jacobian=auto"
 cfg[ros-default]="--set solver.method=rosenbrock"
-order="paper ros-auto ros-default"
+order="paper paper-skin08 ros-auto ros-default"
 declare -A walls
 for r in $(seq 1 "$rounds"); do
   for k in $order; do

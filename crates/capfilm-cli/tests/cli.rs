@@ -354,7 +354,9 @@ fn run_advises_on_costly_solver_settings() {
     );
     assert_eq!(a.len(), 1, "{a:?}");
     assert!(
-        a[0].contains("dopri5 on the inertial model") && a[0].contains("rosenbrock"),
+        a[0].contains("dopri5 on the inertial model")
+            && a[0].contains(capfilm::setup::PINNED_ADVICE)
+            && a[0].contains("rosenbrock"),
         "{a:?}"
     );
     let a = case(

@@ -368,6 +368,11 @@ pub fn stiffest_pair_law(r: &Resolved) -> (f64, f64, f64) {
     (k, 0.5 * m, zeta)
 }
 
+/// The words of the advice line of an explicit method held at its stability
+/// limit ([`advisories`]); `capfilm study performance --defaults` reads a
+/// run's advice for them.
+pub const PINNED_ADVICE: &str = "is held at its explicit stability limit";
+
 /// One-line advice on a many-particle scene's solver settings (also in the
 /// model notes; `capfilm run` prints them first): an explicit adaptive
 /// method on the inertial model is held at its stability limit, and a
@@ -385,7 +390,7 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
         if k > 0.0 {
             let omega = (k / m_red).sqrt();
             out.push(format!(
-                "advice: {} on the inertial model is held at its explicit stability limit by the stiffest pair law (k = {k:.3} N/m, ω = √(k/m_ij) = {omega:.3e} /s: steps of order 1/ω = {:.2e} s whatever solver.rtol); solver.method = \"rosenbrock\" (implicit) or dynamics.model = \"overdamped\" avoids it",
+                "advice: {} on the inertial model {PINNED_ADVICE} by the stiffest pair law (k = {k:.3} N/m, ω = √(k/m_ij) = {omega:.3e} /s: steps of order 1/ω = {:.2e} s whatever solver.rtol); solver.method = \"rosenbrock\" (implicit) or dynamics.model = \"overdamped\" avoids it",
                 m.name(),
                 1.0 / omega
             ));

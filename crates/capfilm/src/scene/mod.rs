@@ -17,8 +17,9 @@ pub const DEFAULT_SCENE: &str = include_str!("../../data/scenes/mono-100nm.toml"
 /// of the old defaults bit for bit, and the studies that measure the
 /// paper's scheme, or that were made under the old defaults, put them
 /// first in their overrides. The first [`PAPER_SCHEME_KEYS`] are the ones
-/// a Verlet run uses (the 0.2 R skin: its fastest list, 28.2 s against
-/// 38.2 s with the default 0.8 R on the paper scene); the rest only matter
+/// a Verlet run uses (the 0.2 R skin: its fastest list, 33.8 s against
+/// 43.9 s with the default 0.8 R on the paper scene, `scripts/rosenbrock-w.sh`);
+/// the rest only matter
 /// for runs of other methods made under the old defaults.
 pub const PAPER_SCHEME: [&str; 5] = [
     "dynamics.model=\"inertial\"",

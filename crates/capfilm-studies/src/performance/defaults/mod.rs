@@ -268,7 +268,9 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
             let speedup = paper_wall / wall;
             let advice = done.first().map(|r| r.advice.clone()).unwrap_or_default();
             let rtol = done.first().map_or(f64::NAN, |r| r.rtol);
-            let pinned = advice.iter().any(|a| a.contains("stability limit"));
+            let pinned = advice
+                .iter()
+                .any(|a| a.contains(capfilm::setup::PINNED_ADVICE));
             Config {
                 label: c.label.clone(),
                 sets: c.sets.clone(),

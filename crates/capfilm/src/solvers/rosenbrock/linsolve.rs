@@ -194,7 +194,6 @@ impl StageSolver {
                 .filter(|(_, &(r, c))| r == c)
                 .map(|(t, &(r, _))| (t, r as usize))
                 .collect();
-            self.vals = vec![0.0; csc.row_idx().len()];
             self.mdiag = vec![0.0; m];
             self.work = vec![0.0; m];
             self.pat = Some(Pattern {
@@ -335,7 +334,9 @@ impl StageSolver {
                 Err(_) => Err(LinError::NotPositiveDefinite),
             };
         }
-        self.vals.iter_mut().for_each(|v| *v = 0.0);
+        // A's values (sized here: the direct path above does not use them)
+        self.vals.clear();
+        self.vals.resize(pat.csc.row_idx().len(), 0.0);
         for (t, &p) in pat.slot.iter().enumerate() {
             self.vals[p] += value(t);
         }
