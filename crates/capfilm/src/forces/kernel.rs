@@ -124,10 +124,34 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
 ) -> [f64; 2] {
     let r = delta::<PER>(side, inv, x[i], x[j]);
     let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
+    pair_vector_at::<PER, BES, VEL>(law, side, inv, c, flags, i, j, x, v, los, k, r, l, 1.0 / l)
+}
+
+/// [`pair_vector`] with the pair's geometry given: `r` = x_j − x_i (minimum
+/// image), `l` = |r| and `inv_l` = 1/l, computed as [`pair_vector`] does
+/// (so the result is the same bit for bit; the fused pass computes them a
+/// block of pairs at a time, [`GEOMETRY_BLOCK`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pair_vector_at<const PER: bool, const BES: bool, const VEL: bool>(
+    law: &Law<BES>,
+    side: f64,
+    inv: f64,
+    c: &PairConst,
+    flags: u8,
+    i: usize,
+    j: usize,
+    x: &[[f64; 2]],
+    v: &[[f64; 2]],
+    los: Los,
+    k: usize,
+    r: [f64; 2],
+    l: f64,
+    inv_l: f64,
+) -> [f64; 2] {
     if l == 0.0 {
         return [0.0; 2];
     }
-    let inv_l = 1.0 / l;
     let n = [r[0] * inv_l, r[1] * inv_l];
     // the line-of-sight weight along this L and n (1.0 without it)
     let w = match los {
@@ -224,25 +248,61 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
     let n = out.len();
     let mut cur = usize::MAX;
     let mut acc = [0.0; 2];
-    for (k, ((&[i, j], c), &flags)) in pl.pairs.iter().zip(consts).zip(&pl.flags).enumerate() {
-        let (i, j) = (i as usize, j as usize);
-        if i != cur {
-            if cur < n {
-                out[cur] = acc;
-            }
-            cur = i;
-            acc = out[i];
+    let m = pl.pairs.len().min(consts.len()).min(pl.flags.len());
+    let mut rs = [[0.0f64; 2]; GEOMETRY_BLOCK];
+    let mut ls = [0.0f64; GEOMETRY_BLOCK];
+    let mut ils = [0.0f64; GEOMETRY_BLOCK];
+    let mut start = 0;
+    while start < m {
+        let end = (start + GEOMETRY_BLOCK).min(m);
+        let b = end - start;
+        // the geometry of the block first: its square roots and divisions
+        // are independent, so they pipeline (and vectorise) instead of each
+        // pair's waiting on its own
+        for ((r, l2), &[i, j]) in rs.iter_mut().zip(&mut ls).zip(&pl.pairs[start..end]) {
+            *r = delta::<PER>(side, inv, x[i as usize], x[j as usize]);
+            *l2 = r[0] * r[0] + r[1] * r[1];
         }
-        let f = pair_vector::<PER, BES, VEL>(law, side, inv, c, flags, i, j, x, v, los, k);
-        acc[0] += f[0];
-        acc[1] += f[1];
-        out[j][0] -= f[0];
-        out[j][1] -= f[1];
+        for l in &mut ls[..b] {
+            *l = l.sqrt();
+        }
+        for (il, &l) in ils[..b].iter_mut().zip(&ls[..b]) {
+            *il = 1.0 / l;
+        }
+        for t in 0..b {
+            let k = start + t;
+            let [i, j] = pl.pairs[k];
+            let (i, j) = (i as usize, j as usize);
+            if i != cur {
+                if cur < n {
+                    out[cur] = acc;
+                }
+                cur = i;
+                acc = out[i];
+            }
+            let (c, flags) = (&consts[k], pl.flags[k]);
+            let f = pair_vector_at::<PER, BES, VEL>(
+                law, side, inv, c, flags, i, j, x, v, los, k, rs[t], ls[t], ils[t],
+            );
+            acc[0] += f[0];
+            acc[1] += f[1];
+            out[j][0] -= f[0];
+            out[j][1] -= f[1];
+        }
+        start = end;
     }
     if cur < n {
         out[cur] = acc;
     }
 }
+
+/// Pairs whose geometry (minimum image, L, 1/L) the serial fused pass
+/// computes together before their laws: the square roots and divisions of a
+/// block are independent and pipeline, where one pair at a time waited on
+/// its own (about a quarter of the pass in `perf annotate`, stop 18). The
+/// same operations on the same values, so the forces are the same bit for
+/// bit (test `serial_and_parallel_paths_are_bit_identical`).
+pub const GEOMETRY_BLOCK: usize = 32;
 
 /// The pair pass of the two-pass evaluation into `buf`, monomorphised.
 #[allow(clippy::too_many_arguments)]
