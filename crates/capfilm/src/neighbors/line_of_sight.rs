@@ -214,7 +214,12 @@ impl Occluders {
                     // box. Periodic, not when the rows or columns wrapped (a
                     // segment about as long as the box): then every row
                     // takes the bounding box.
-                    let restrict = !per || ((a0, a1) == cols && (b0, b1) == rows);
+                    // (A band over at most two rows and three columns of
+                    // cells — most Delaunay edges — takes its whole bounding
+                    // box: a superset again, cheaper than the per-row
+                    // arithmetic.)
+                    let small = b1 - b0 <= 1 && a1 - a0 <= 2;
+                    let restrict = !small && (!per || ((a0, a1) == cols && (b0, b1) == rows));
                     let columns = |b: i64| -> Option<(i64, i64)> {
                         if !restrict {
                             return Some((a0, a1));
@@ -244,12 +249,12 @@ impl Occluders {
                     // the visited cells are distinct, so every particle is
                     // met once (the dedup only guards that)
                     for b in b0..=b1 {
-                        let bb = b.rem_euclid(dims[1]);
+                        let bb = wrap_index(b, dims[1]);
                         let Some((a0, a1)) = columns(b) else {
                             continue;
                         };
                         for a in a0..=a1 {
-                            let aa = a.rem_euclid(dims[0]);
+                            let aa = wrap_index(a, dims[0]);
                             let c = (bb * dims[0] + aa) as usize;
                             for &o in &ids[cstart[c] as usize..cstart[c + 1] as usize] {
                                 if o == i || o == j {
@@ -272,8 +277,10 @@ impl Occluders {
                             }
                         }
                     }
-                    cand.sort_unstable();
-                    cand.dedup();
+                    if cand.len() > 1 {
+                        cand.sort_unstable();
+                        cand.dedup();
+                    }
                 }
                 occ.extend_from_slice(&cand);
             }
@@ -300,6 +307,17 @@ impl Occluders {
             start.push(occ.len() as u32);
         }
         Occluders { start, occ }
+    }
+}
+
+/// `a.rem_euclid(n)` without the integer division where `a` is in the
+/// grid already (most visits; `n` > 0).
+#[inline(always)]
+fn wrap_index(a: i64, n: i64) -> i64 {
+    if (0..n).contains(&a) {
+        a
+    } else {
+        a.rem_euclid(n)
     }
 }
 
@@ -648,6 +666,21 @@ mod tests {
             x.extend([[2.0, 5.0], [9.5, 5.0], [5.0, 2.0], [5.0, 11.0]]);
             // (index 60 is not capillary: k % 3 == 0)
             pairs.extend([[300, 301], [300, 301], [302, 303]]);
+            // and short ones (each particle's nearest neighbour: bands over
+            // one or two cells, which take their whole bounding box)
+            for a in 200..260u32 {
+                let near = (0..300u32)
+                    .filter(|&b| b != a)
+                    .min_by(|&b, &c| {
+                        let e = |o: u32| {
+                            let d = bbox.delta(x[a as usize], x[o as usize]);
+                            d[0].hypot(d[1])
+                        };
+                        e(b).total_cmp(&e(c))
+                    })
+                    .unwrap();
+                pairs.push([a.min(near), a.max(near)]);
+            }
             let n = x.len() as u32;
             // a coarse grid (cells of 1.3: 15 per side) and a fine one
             // (cells of 0.3: long segments cross ~50 rows, where each row
