@@ -105,8 +105,31 @@ pub(super) fn delta<const PER: bool>(side: f64, inv: f64, a: [f64; 2], b: [f64; 
     [dx, dy]
 }
 
-/// s n of pair (i, j); `PER`: periodic box, `BES`: Bessel capillary form,
-/// `VEL`: velocities given (`v` is then `Some`).
+/// The geometry of a pair: `r` = x_j − x_i (minimum image), `l` = |r| and
+/// `inv_l` = 1/l. The fused pass computes it a block of pairs at a time
+/// ([`GEOMETRY_BLOCK`]) with the same operations, so the same bits.
+#[derive(Clone, Copy)]
+struct Geometry {
+    r: [f64; 2],
+    l: f64,
+    inv_l: f64,
+}
+
+impl Geometry {
+    #[inline(always)]
+    fn of<const PER: bool>(side: f64, inv: f64, a: [f64; 2], b: [f64; 2]) -> Self {
+        let r = delta::<PER>(side, inv, a, b);
+        let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
+        Geometry {
+            r,
+            l,
+            inv_l: 1.0 / l,
+        }
+    }
+}
+
+/// s n of pair (i, j) of geometry `g`; `PER`: periodic box, `BES`: Bessel
+/// capillary form, `VEL`: velocities given (`v` is then `Some`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
@@ -121,34 +144,9 @@ fn pair_vector<const PER: bool, const BES: bool, const VEL: bool>(
     v: &[[f64; 2]],
     los: Los,
     k: usize,
+    g: Geometry,
 ) -> [f64; 2] {
-    let r = delta::<PER>(side, inv, x[i], x[j]);
-    let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
-    pair_vector_at::<PER, BES, VEL>(law, side, inv, c, flags, i, j, x, v, los, k, r, l, 1.0 / l)
-}
-
-/// [`pair_vector`] with the pair's geometry given: `r` = x_j − x_i (minimum
-/// image), `l` = |r| and `inv_l` = 1/l, computed as [`pair_vector`] does
-/// (so the result is the same bit for bit; the fused pass computes them a
-/// block of pairs at a time, [`GEOMETRY_BLOCK`]).
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn pair_vector_at<const PER: bool, const BES: bool, const VEL: bool>(
-    law: &Law<BES>,
-    side: f64,
-    inv: f64,
-    c: &PairConst,
-    flags: u8,
-    i: usize,
-    j: usize,
-    x: &[[f64; 2]],
-    v: &[[f64; 2]],
-    los: Los,
-    k: usize,
-    r: [f64; 2],
-    l: f64,
-    inv_l: f64,
-) -> [f64; 2] {
+    let Geometry { r, l, inv_l } = g;
     if l == 0.0 {
         return [0.0; 2];
     }
@@ -281,9 +279,12 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
                 acc = out[i];
             }
             let (c, flags) = (&consts[k], pl.flags[k]);
-            let f = pair_vector_at::<PER, BES, VEL>(
-                law, side, inv, c, flags, i, j, x, v, los, k, rs[t], ls[t], ils[t],
-            );
+            let g = Geometry {
+                r: rs[t],
+                l: ls[t],
+                inv_l: ils[t],
+            };
+            let f = pair_vector::<PER, BES, VEL>(law, side, inv, c, flags, i, j, x, v, los, k, g);
             acc[0] += f[0];
             acc[1] += f[1];
             out[j][0] -= f[0];
@@ -322,7 +323,9 @@ fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
     let pair = |k: usize, slot: &mut [f64; 2]| {
         let [i, j] = pl.pairs[k];
         let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
-        *slot = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k);
+        let g = Geometry::of::<PER>(side, inv, x[i], x[j]);
+        *slot =
+            pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k, g);
     };
     if parallel {
         buf.par_iter_mut()
@@ -359,7 +362,9 @@ fn subset_pass<const PER: bool, const BES: bool, const VEL: bool>(
         let k = k as usize;
         let [i, j] = pl.pairs[k];
         let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
-        let f = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k);
+        let g = Geometry::of::<PER>(side, inv, x[i], x[j]);
+        let f =
+            pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k, g);
         out[i][0] += f[0];
         out[i][1] += f[1];
         out[j][0] -= f[0];
