@@ -2,7 +2,7 @@
 //! under `valgrind --tool=callgrind` (repeatable where wall times on a shared
 //! machine are not). `cargo bench --bench probe` runs a tiny default; set
 //! `PROBE_SETS` (scene overrides, ';'-separated), `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise|scaling`, `PROBE_N`
-//! (`scaling`: `PROBE_NS`, comma-separated)
+//! (`scaling`: `PROBE_NS`, comma-separated, and `PROBE_ORDER=morton` for Morton-sorted ids)
 //! and `PROBE_ITERS`, and run the built binary under callgrind, e.g.
 //!
 //! ```sh
@@ -35,8 +35,15 @@ fn main() {
             .collect();
         let mut pts = Vec::new();
         for &m in &ns {
-            let p =
-                capfilm_studies::performance::scaling::scaling_point(m, iters as u64, &[]).unwrap();
+            // PROBE_ORDER=morton: the ids renumbered along a Morton curve first
+            let morton = std::env::var("PROBE_ORDER").is_ok_and(|o| o == "morton");
+            let p = capfilm_studies::performance::scaling::scaling_point_ordered(
+                m,
+                iters as u64,
+                &[],
+                morton,
+            )
+            .unwrap();
             eprintln!(
                 "scaling N = {m}: {:.1} µs/step, {:.1} ns/particle-step ({} steps, {} pairs, {} triangulations)",
                 p.us_per_step, p.ns_per_particle_step, p.steps, p.pairs, p.triangulations

@@ -84,22 +84,10 @@ fn locality(c: &mut Criterion) {
     let mut g = c.benchmark_group("locality");
     for n in bench_sizes().into_iter().filter(|&n| n >= 32000) {
         let (r, y) = clustered_state(n, 1, &[]).unwrap();
-        let side = r.side;
-        let morton = |p: &[f64]| -> u64 {
-            let q = |v: f64| (((v.rem_euclid(side)) / side * 65535.0) as u64).min(65535);
-            let (mut x, mut yy) = (q(p[0]), q(p[1]));
-            let mut m = 0u64;
-            for b in 0..16 {
-                m |= ((x & 1) << (2 * b)) | ((yy & 1) << (2 * b + 1));
-                x >>= 1;
-                yy >>= 1;
-            }
-            m
-        };
         let mut shuffled: Vec<usize> = (0..n).collect();
         shuffled.shuffle(&mut rand_pcg::Pcg64::seed_from_u64(3));
-        let mut by_morton: Vec<usize> = (0..n).collect();
-        by_morton.sort_by_key(|&i| morton(&y[2 * i..2 * i + 2]));
+        let by_morton =
+            capfilm::init::morton_permutation(capfilm::system::as_points(&y[..2 * n]), r.side);
         g.throughput(Throughput::Elements(n as u64));
         for (name, perm) in [
             ("as_placed", (0..n).collect::<Vec<_>>()),

@@ -49,8 +49,34 @@ pub fn vm_hwm_kb() -> Option<u64> {
 
 /// Time `steps` Verlet steps of the clustered paper scene with `n` particles.
 pub fn scaling_point(n: usize, steps: u64, sets: &[String]) -> Result<ScalingPoint> {
+    scaling_point_ordered(n, steps, sets, false)
+}
+
+/// [`scaling_point`], with the particle ids of the clustered state first
+/// renumbered along a Morton curve when `morton` (mono-disperse: every
+/// particle the same but for its position and velocity): what a spatial
+/// ordering would buy (the probe's `PROBE=scaling PROBE_ORDER=morton`,
+/// docs/DESIGN.md §16).
+pub fn scaling_point_ordered(
+    n: usize,
+    steps: u64,
+    sets: &[String],
+    morton: bool,
+) -> Result<ScalingPoint> {
     let t0 = Instant::now();
-    let (r, y) = clustered_state(n, 1, sets)?;
+    let (r, mut y) = clustered_state(n, 1, sets)?;
+    if morton && n > 0 {
+        let perm =
+            capfilm::init::morton_permutation(capfilm::system::as_points(&y[..2 * n]), r.side);
+        let old = y.clone();
+        // each block of 2n unknowns (positions, then velocities if any)
+        for (blk, src) in y.chunks_mut(2 * n).zip(old.chunks(2 * n)) {
+            for (new, &o) in perm.iter().enumerate() {
+                blk[2 * new] = src[2 * o];
+                blk[2 * new + 1] = src[2 * o + 1];
+            }
+        }
+    }
     let mut sim = Simulation::with_state(&r, 0.0, y)?;
     sim.rebuild()?;
     // the first step evaluates the initial acceleration

@@ -96,9 +96,59 @@ pub fn random_placement(radii: &[f64], bbox: &SimBox, seed: u64) -> Result<Vec<[
     Ok(pos)
 }
 
+/// The particle ids sorted along a Morton (Z-order) curve of their positions
+/// in the box of side `side` (16 bits per axis; ties keep id order): the
+/// spatial ordering that the performance study measures against placement
+/// order at large N (docs/DESIGN.md §16). `perm[new] = old`. Not applied to
+/// any run: renumbering changes the summation and noise order, so every
+/// seeded output would move.
+pub fn morton_permutation(x: &[[f64; 2]], side: f64) -> Vec<usize> {
+    let q = |v: f64| -> u64 {
+        let t = v.rem_euclid(side) / side * 65535.0;
+        if t.is_finite() {
+            (t as u64).min(65535)
+        } else {
+            0
+        }
+    };
+    let key = |p: &[f64; 2]| -> u64 {
+        let (mut a, mut b) = (q(p[0]), q(p[1]));
+        let mut m = 0u64;
+        for bit in 0..16 {
+            m |= ((a & 1) << (2 * bit)) | ((b & 1) << (2 * bit + 1));
+            a >>= 1;
+            b >>= 1;
+        }
+        m
+    };
+    let mut perm: Vec<usize> = (0..x.len()).collect();
+    perm.sort_by_key(|&i| key(&x[i]));
+    perm
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn morton_permutation_orders_quadrants_and_cells() {
+        // the four quadrants of the box in Z order (x bit below y bit):
+        // (0,0), (1,0), (0,1), (1,1); within a quadrant, the same again
+        let side = 4.0;
+        let x = [
+            [3.5, 3.5],
+            [0.5, 0.5],
+            [2.5, 0.5],
+            [0.5, 2.5],
+            [1.5, 0.5],
+            [0.5, 1.5],
+        ];
+        let p = morton_permutation(&x, side);
+        assert_eq!(p, vec![1, 4, 5, 2, 3, 0]);
+        // a permutation of the ids, and ties keep id order
+        let same = [[1.0, 1.0]; 5];
+        assert_eq!(morton_permutation(&same, side), vec![0, 1, 2, 3, 4]);
+    }
 
     #[test]
     fn placement_has_no_overlap_and_is_seeded() {
