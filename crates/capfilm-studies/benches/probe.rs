@@ -23,6 +23,16 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(10);
+    // PROBE_SETS: scene overrides for the clustered state, ';'-separated
+    // (e.g. "capillary.neighbors=cutoff;capillary.cutoff_m=5e-6")
+    let sets: Vec<String> = std::env::var("PROBE_SETS")
+        .map(|s| {
+            s.split(';')
+                .filter(|t| !t.is_empty())
+                .map(String::from)
+                .collect()
+        })
+        .unwrap_or_default();
     if what == "scaling" {
         // the performance study's scaling part (`scaling_point`: the
         // clustered paper scene, PROBE_ITERS Verlet steps after the first,
@@ -40,7 +50,7 @@ fn main() {
             let p = capfilm_studies::performance::scaling::scaling_point_ordered(
                 m,
                 iters as u64,
-                &[],
+                &sets,
                 morton,
             )
             .unwrap();
@@ -83,16 +93,6 @@ fn main() {
         );
         return;
     }
-    // PROBE_SETS: scene overrides for the clustered state, ';'-separated
-    // (e.g. "capillary.neighbors=cutoff;capillary.cutoff_m=5e-6")
-    let sets: Vec<String> = std::env::var("PROBE_SETS")
-        .map(|s| {
-            s.split(';')
-                .filter(|t| !t.is_empty())
-                .map(String::from)
-                .collect()
-        })
-        .unwrap_or_default();
     let mut sim =
         capfilm::init::clustered::clustered_simulation(n, 1, &sets).expect("clustered state");
     if let Some(o) = sim.system().pairs.occluders.as_ref() {
