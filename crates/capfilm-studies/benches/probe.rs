@@ -43,10 +43,10 @@ fn main() {
             .split(',')
             .map(|s| s.trim().parse().expect("PROBE_NS: comma-separated counts"))
             .collect();
+        // PROBE_ORDER=morton: the ids renumbered along a Morton curve first
+        let morton = std::env::var("PROBE_ORDER").is_ok_and(|o| o == "morton");
         let mut pts = Vec::new();
         for &m in &ns {
-            // PROBE_ORDER=morton: the ids renumbered along a Morton curve first
-            let morton = std::env::var("PROBE_ORDER").is_ok_and(|o| o == "morton");
             let p = capfilm_studies::performance::scaling::scaling_point_ordered(
                 m,
                 iters as u64,

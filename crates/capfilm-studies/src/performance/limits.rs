@@ -40,7 +40,7 @@ pub const STABILITY_MARGIN: f64 = 1.5;
 
 /// Growth exponent of µs/step against N that N log N gives over the
 /// scaling range, and the exponent above which the report calls the growth
-/// steeper than N log N (and names the likely cause).
+/// steeper than N log N (and points to the causes measured with the probe).
 pub const NLOGN_EXPONENT: f64 = 1.1;
 pub const STEEPER_THAN_NLOGN: f64 = 1.15;
 

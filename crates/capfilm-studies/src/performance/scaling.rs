@@ -9,6 +9,7 @@
 
 use capfilm::error::Result;
 use capfilm::init::clustered::clustered_state;
+use capfilm::scene::Resolved;
 use capfilm::simulation::Simulation;
 use serde::Serialize;
 use std::time::Instant;
@@ -47,27 +48,16 @@ pub fn vm_hwm_kb() -> Option<u64> {
         .ok()
 }
 
-/// Time `steps` Verlet steps of the clustered paper scene with `n` particles.
-pub fn scaling_point(n: usize, steps: u64, sets: &[String]) -> Result<ScalingPoint> {
-    scaling_point_ordered(n, steps, sets, false)
-}
-
-/// [`scaling_point`], with the particle ids of the clustered state first
-/// renumbered along a Morton curve when `morton` (mono-disperse: every
-/// particle the same but for its position and velocity): what a spatial
-/// ordering would buy (the probe's `PROBE=scaling PROBE_ORDER=morton`,
-/// docs/DESIGN.md §16).
-pub fn scaling_point_ordered(
-    n: usize,
-    steps: u64,
-    sets: &[String],
-    morton: bool,
-) -> Result<ScalingPoint> {
-    let t0 = Instant::now();
-    let (r, mut y) = clustered_state(n, 1, sets)?;
+/// The clustered state of the scaling part (seed 1), its particles
+/// renumbered along a Morton curve when `morton`: positions, velocities,
+/// radii and species alike, `new` taking what was particle `perm[new]`.
+pub fn ordered_state(n: usize, sets: &[String], morton: bool) -> Result<(Resolved, Vec<f64>)> {
+    let (mut r, mut y) = clustered_state(n, 1, sets)?;
     if morton && n > 0 {
         let perm =
             capfilm::init::morton_permutation(capfilm::system::as_points(&y[..2 * n]), r.side);
+        r.radii = perm.iter().map(|&o| r.radii[o]).collect();
+        r.species = perm.iter().map(|&o| r.species[o]).collect();
         let old = y.clone();
         // each block of 2n unknowns (positions, then velocities if any)
         for (blk, src) in y.chunks_mut(2 * n).zip(old.chunks(2 * n)) {
@@ -77,6 +67,26 @@ pub fn scaling_point_ordered(
             }
         }
     }
+    Ok((r, y))
+}
+
+/// Time `steps` Verlet steps of the clustered paper scene with `n` particles.
+pub fn scaling_point(n: usize, steps: u64, sets: &[String]) -> Result<ScalingPoint> {
+    scaling_point_ordered(n, steps, sets, false)
+}
+
+/// [`scaling_point`], with the particle ids of the clustered state first
+/// renumbered along a Morton curve when `morton` (positions, velocities,
+/// radii and species alike): what a spatial ordering would buy (the probe's
+/// `PROBE=scaling PROBE_ORDER=morton`, docs/DESIGN.md §16).
+pub fn scaling_point_ordered(
+    n: usize,
+    steps: u64,
+    sets: &[String],
+    morton: bool,
+) -> Result<ScalingPoint> {
+    let t0 = Instant::now();
+    let (r, y) = ordered_state(n, sets, morton)?;
     let mut sim = Simulation::with_state(&r, 0.0, y)?;
     sim.rebuild()?;
     // the first step evaluates the initial acceleration
@@ -111,4 +121,32 @@ pub fn scaling_point_ordered(
         noise_s: (sim.timers().noise - tm0.noise).as_secs_f64(),
         vm_hwm_kb: vm_hwm_kb(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    /// Renumbering is a relabelling: on a binary clustered state every
+    /// particle of the Morton order sits where a particle of the placement
+    /// order with the same radius and species sat, and the ids really move.
+    #[test]
+    fn morton_order_relabels_a_binary_state() {
+        let sets = [
+            "particles.radii_m=[80e-9, 120e-9]".to_string(),
+            "particles.fractions=[0.5, 0.5]".to_string(),
+        ];
+        let n = 400;
+        let (rp, yp) = super::ordered_state(n, &sets, false).unwrap();
+        let (rm, ym) = super::ordered_state(n, &sets, true).unwrap();
+        assert!(rp.radii.iter().any(|&a| a != rp.radii[0]), "binary");
+        let key = |y: &[f64], i: usize| (y[2 * i].to_bits(), y[2 * i + 1].to_bits());
+        let at: std::collections::HashMap<_, usize> = (0..n).map(|i| (key(&yp, i), i)).collect();
+        let mut moved = 0;
+        for k in 0..n {
+            let o = at[&key(&ym, k)];
+            assert_eq!(rm.radii[k], rp.radii[o], "particle {k}");
+            assert_eq!(rm.species[k], rp.species[o], "particle {k}");
+            moved += (o != k) as usize;
+        }
+        assert!(moved > n / 2, "{moved}");
+    }
 }
