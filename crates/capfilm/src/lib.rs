@@ -13,6 +13,7 @@ pub mod dynamics;
 pub mod ensemble;
 pub mod error;
 pub mod forces;
+pub mod helper;
 pub mod init;
 pub mod neighbors;
 pub mod output;

@@ -9,11 +9,12 @@
 use crate::dynamics::ParticleSystem;
 use crate::error::{Error, Result};
 use crate::forces::brownian::{Brownian, K_B};
+use crate::helper::Lane;
 use crate::neighbors::rebuild::Rebuilder;
 use crate::output::checkpoint::{CheckpointMeta, StepSizeStats};
 use crate::scene::{DynamicsModel, Resolved};
 use crate::setup::{build_solver, build_system, initial_state, screening, ModelChoices};
-use crate::solvers::noise::NoiseSource;
+use crate::solvers::noise::{NoiseSource, Variates};
 use crate::solvers::{Solver, StepInfo, StepStats};
 use std::time::{Duration, Instant};
 
@@ -23,6 +24,8 @@ pub struct Timers {
     pub rebuild: Duration,
     pub step: Duration,
     pub noise: Duration,
+    /// Steps whose Brownian variates were drawn on the helper thread.
+    pub noise_helped: u64,
 }
 
 /// Brownian forcing: source and per-component amplitudes.
@@ -32,6 +35,8 @@ pub struct Noise {
     /// kick in the overdamped one).
     pub brownian: Brownian,
     dw: Vec<f64>,
+    /// The variates drawn ahead on the helper thread, once it is used.
+    lane: Option<Lane<Variates>>,
 }
 
 /// A running simulation: state, system, solver, neighbours and noise.
@@ -94,6 +99,7 @@ impl Simulation {
                 source,
                 brownian,
                 dw: vec![0.0; 2 * r.n],
+                lane: None,
             })
         } else {
             None
@@ -287,6 +293,18 @@ impl Simulation {
             self.rebuild_lists(true)?;
         }
         let t0 = self.t;
+        // the step's Brownian variates are drawn beside it on the helper
+        // thread when there is one (crate::helper; the same variates)
+        let pairs = self.sys.pairs.len();
+        let ahead = self.noise.as_mut().is_some_and(|noise| {
+            let (Some(helper), len) = (crate::helper::available(pairs), noise.dw.len()) else {
+                return false;
+            };
+            let lane = noise
+                .lane
+                .get_or_insert_with(|| Lane::new(Variates::default()));
+            noise.source.draw_ahead(lane, helper, len)
+        });
         self.y_prev.clear();
         self.y_prev.extend_from_slice(&self.y);
         let start = Instant::now();
@@ -307,7 +325,17 @@ impl Simulation {
         if let Some(noise) = &mut self.noise {
             let start = Instant::now();
             let n = self.resolved.n;
-            noise.source.increments(t0, info.h, &mut noise.dw);
+            match (ahead, &mut noise.lane) {
+                (true, Some(lane)) => {
+                    if noise
+                        .source
+                        .increments_ahead(lane, t0, info.h, &mut noise.dw)
+                    {
+                        self.timers.noise_helped += 1;
+                    }
+                }
+                _ => noise.source.increments(t0, info.h, &mut noise.dw),
+            }
             let (off, velocities) = match self.sys.model {
                 DynamicsModel::Inertial => (2 * n, true),
                 DynamicsModel::Overdamped => (0, false),
@@ -388,5 +416,41 @@ impl Simulation {
             if rest % 2 == 0 { "x" } else { "y" },
             parts.join(", ")
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scene::paper_scheme_with;
+
+    /// The paper's scheme with noise over `steps` steps in a pool of
+    /// `threads`: final state bits, variates and damping preparations done on
+    /// the helper thread.
+    fn verlet_run(threads: usize, steps: usize) -> (Vec<u64>, u64, u64) {
+        let sets = paper_scheme_with(&["solver.dt_s=1e-10".into()]);
+        let r = crate::init::clustered::paper_scene(500, &sets).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = super::Simulation::new(&r).unwrap();
+            for _ in 0..steps {
+                sim.step(1.0).unwrap();
+            }
+            let bits = sim.y().iter().map(|v| v.to_bits()).collect();
+            let helped = sim.system().timing.damp_helped;
+            (bits, sim.timers().noise_helped, helped)
+        })
+    }
+
+    #[test]
+    fn helper_thread_gives_the_same_bits() {
+        let (one, noise1, damp1) = verlet_run(1, 300);
+        let (two, noise2, damp2) = verlet_run(2, 300);
+        assert_eq!((noise1, damp1), (0, 0));
+        // every step's variates and closing damped pairs on the helper
+        assert_eq!((noise2, damp2), (300, 300));
+        assert!(one == two, "1 and 2 threads differ");
     }
 }

@@ -181,7 +181,9 @@ pub fn run_rules(out: &Path, opts: &StudyOptions, rules: &[Rule]) -> Result<Scre
             |r: &std::result::Result<SeedRun, String>| matches!(r, Err(e) if e == NOT_RUN);
         let selected = opts.variants.is_empty() || opts.variants.iter().any(|v| v == rule.name);
         let runs: Vec<std::result::Result<SeedRun, String>> = if selected {
-            jobs.par_iter().map(|j| run_seed(j, opts.reuse)).collect()
+            jobs.par_iter()
+                .map(|j| capfilm::helper::without(|| run_seed(j, opts.reuse)))
+                .collect()
         } else {
             jobs.iter().map(read_seed).collect()
         };

@@ -17,12 +17,15 @@
 mod jacobian;
 
 use crate::forces::{
-    damped_pairs, sweep, DampConst, DampedPair, ForceField, PairBlocks, PairConst,
+    damped_pairs, damped_pairs_with, sweep, Contact, DampConst, DampedPair, ForceField,
+    Lubrication, PairBlocks, PairConst,
 };
+use crate::helper::{Lane, Task};
 use crate::neighbors::pairlist::PairList;
 use crate::scene::DynamicsModel;
 use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
 use crate::system::{as_points, as_points_mut, Particles, SimBox};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Wall time spent evaluating forces and Jacobians.
@@ -30,6 +33,8 @@ use std::time::{Duration, Instant};
 pub struct SysTiming {
     pub rhs: Duration,
     pub jacobian: Duration,
+    /// Damping-split preparations done on the helper thread.
+    pub damp_helped: u64,
 }
 
 /// The damped pairs of the last positions and τ the damping split saw. The
@@ -79,7 +84,7 @@ pub struct ParticleSystem {
     /// Constants of each pair of `pairs`.
     consts: Vec<PairConst>,
     /// Damping-split constants of the short-range pairs, in sweep order.
-    damp_consts: Vec<DampConst>,
+    damp_consts: Arc<Vec<DampConst>>,
     /// 1/m and 1/ζ per particle.
     inv_mass: Vec<f64>,
     inv_zeta: Vec<f64>,
@@ -88,6 +93,11 @@ pub struct ParticleSystem {
     /// exp(−ζ τ / m) per particle for the last τ of `damp`.
     drag_factor: (f64, Vec<f64>),
     damp_cache: DampCache,
+    /// The damped pairs prepared on the helper thread beside the force pass
+    /// (`crate::helper`), once the helper is used, and the pair pattern of
+    /// the preparation out.
+    damp_lane: Option<Lane<DampTask>>,
+    damp_lane_pattern: u64,
     blocks: Vec<PairBlocks>,
 }
 
@@ -119,13 +129,15 @@ impl ParticleSystem {
             damp_stale: false,
             timing: SysTiming::default(),
             consts: Vec::new(),
-            damp_consts: Vec::new(),
+            damp_consts: Arc::new(Vec::new()),
             inv_mass,
             inv_zeta,
             pair_buf: Vec::new(),
             force: vec![[0.0; 2]; n],
             drag_factor: (f64::NAN, Vec::new()),
             damp_cache: DampCache::default(),
+            damp_lane: None,
+            damp_lane_pattern: 0,
             blocks: Vec::new(),
         }
     }
@@ -235,6 +247,74 @@ impl ParticleSystem {
             }
         }
         v0
+    }
+}
+
+impl ParticleSystem {
+    /// The damping-split constants of the current pairs.
+    fn refresh_damp_consts(&mut self) {
+        if self.damp_stale {
+            self.damp_consts = Arc::new(self.forces.damping_consts(&self.particles, &self.pairs));
+            self.damp_stale = false;
+        }
+    }
+
+    /// The damped pairs prepared on the helper, if they are out, waited for
+    /// and moved into the damping cache (whose check then decides whether
+    /// they are used).
+    fn collect_damp_job(&mut self) {
+        let Some(lane) = &mut self.damp_lane else {
+            return;
+        };
+        if !lane.is_out() {
+            return;
+        }
+        let bbox = self.bbox;
+        if let Some(t) = lane.wait(|| DampTask::new(bbox)) {
+            let c = &mut self.damp_cache;
+            std::mem::swap(&mut c.x, &mut t.x);
+            std::mem::swap(&mut c.pairs, &mut t.pairs);
+            c.pattern = self.damp_lane_pattern;
+            c.tau = t.tau;
+            self.timing.damp_helped += 1;
+        }
+    }
+}
+
+/// The damped pairs at positions `x` ([`damped_pairs_with`]), prepared on
+/// the helper thread.
+struct DampTask {
+    consts: Arc<Vec<DampConst>>,
+    bbox: SimBox,
+    laws: (Option<Contact>, Option<Lubrication>),
+    tau: f64,
+    x: Vec<f64>,
+    pairs: Vec<DampedPair>,
+}
+
+impl DampTask {
+    fn new(bbox: SimBox) -> Self {
+        DampTask {
+            consts: Arc::new(Vec::new()),
+            bbox,
+            laws: (None, None),
+            tau: f64::NAN,
+            x: Vec::new(),
+            pairs: Vec::new(),
+        }
+    }
+}
+
+impl Task for DampTask {
+    fn run(&mut self) {
+        damped_pairs_with(
+            &self.consts,
+            &self.bbox,
+            as_points(&self.x),
+            self.tau,
+            self.laws,
+            &mut self.pairs,
+        );
     }
 }
 
@@ -352,6 +432,33 @@ impl OdeSystem for ParticleSystem {
         true
     }
 
+    fn prepare_damp(&mut self, x: &[f64], tau: f64) {
+        let laws = self.forces.damping_laws();
+        if laws.0.is_none() && laws.1.is_none() {
+            return;
+        }
+        let Some(helper) = crate::helper::available(self.pairs.len()) else {
+            return;
+        };
+        self.collect_damp_job();
+        self.refresh_damp_consts();
+        let bbox = self.bbox;
+        let lane = self
+            .damp_lane
+            .get_or_insert_with(|| Lane::new(DampTask::new(bbox)));
+        let Some(t) = lane.task() else {
+            return;
+        };
+        t.consts = Arc::clone(&self.damp_consts);
+        t.bbox = bbox;
+        t.laws = laws;
+        t.tau = tau;
+        t.x.clear();
+        t.x.extend_from_slice(x);
+        self.damp_lane_pattern = self.pattern;
+        lane.send(helper);
+    }
+
     fn damp(&mut self, x: &[f64], v: &mut [f64], tau: f64, reverse: bool) -> bool {
         let n = self.n();
         if self.drag_factor.0 != tau {
@@ -362,10 +469,8 @@ impl OdeSystem for ParticleSystem {
                 .1
                 .extend((0..n).map(|i| (-p.zeta[i] * tau / p.mass[i]).exp()));
         }
-        if self.damp_stale {
-            self.damp_consts = self.forces.damping_consts(&self.particles, &self.pairs);
-            self.damp_stale = false;
-        }
+        self.collect_damp_job();
+        self.refresh_damp_consts();
         let c = &mut self.damp_cache;
         if c.pattern != self.pattern || c.tau != tau || c.x.as_slice() != x {
             c.pattern = self.pattern;

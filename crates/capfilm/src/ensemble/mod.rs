@@ -166,11 +166,14 @@ pub fn run_jobs(
                 load(job, true)
             } else {
                 let mut cb = |p: crate::run::Progress| report(k, p.t / p.t_end, false);
-                let done = if resumable(job) {
-                    crate::run::resume(&job.dir, &mut cb)
-                } else {
-                    crate::run::run(&job.resolved, &job.dir, &mut cb)
-                };
+                // the runs go on in parallel, a core each: no helper thread
+                let done = crate::helper::without(|| {
+                    if resumable(job) {
+                        crate::run::resume(&job.dir, &mut cb)
+                    } else {
+                        crate::run::run(&job.resolved, &job.dir, &mut cb)
+                    }
+                });
                 done.and_then(|_| load(job, false))
             };
             report(k, 1.0, true);

@@ -146,8 +146,20 @@ pub fn damped_pairs(
     forces: &ForceField,
     out: &mut Vec<DampedPair>,
 ) {
+    damped_pairs_with(consts, bbox, x, tau, forces.damping_laws(), out);
+}
+
+/// [`damped_pairs`] with the laws given ([`ForceField::damping_laws`]): what
+/// the damping helper thread computes (`dynamics/helper.rs`).
+pub fn damped_pairs_with(
+    consts: &[DampConst],
+    bbox: &SimBox,
+    x: &[[f64; 2]],
+    tau: f64,
+    (dash, lub): (Option<Contact>, Option<Lubrication>),
+    out: &mut Vec<DampedPair>,
+) {
     out.clear();
-    let (dash, lub) = forces.damping_laws();
     if bbox.is_periodic() {
         damped_pairs_in::<true, _, _>(consts, bbox, x, tau, (dash, lub), out);
     } else {

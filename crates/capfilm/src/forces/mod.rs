@@ -36,7 +36,7 @@ use rayon::prelude::*;
 pub use brownian::Brownian;
 pub use capillary::{Capillary, CapillaryForm};
 pub use contact::Contact;
-pub use damping_split::{damped_pairs, sweep, DampConst, DampedPair};
+pub use damping_split::{damped_pairs, damped_pairs_with, sweep, DampConst, DampedPair};
 pub use kernel::PAR_MIN_PAIRS;
 pub use law::{At, Pair, PairLaw};
 pub use lubrication::{LubConst, Lubrication};

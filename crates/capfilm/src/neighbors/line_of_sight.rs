@@ -78,7 +78,9 @@
 //! rtol 1e-2 are not (their large rejected attempts move particles past
 //! either reach).
 
+use crate::helper::{Lane, Task};
 use crate::system::{floor_exact, round_even, SimBox};
+use std::sync::Arc;
 
 /// Candidate occluders of each capillary pair of a pair list, CSR by pair
 /// index (pairs without the capillary flag have none).
@@ -117,6 +119,85 @@ impl Occluders {
             start.resize(pairs.len() + 1, 0);
             return Occluders { start, occ };
         }
+        Grid::new(x, bbox, reach).walk(x, pairs, &is_cap, &mut start, &mut occ);
+        Occluders { start, occ }
+    }
+
+    /// [`build`](Self::build) for every pair of `pairs`, the second half of
+    /// them walked on the helper thread (`crate::helper`) when there is one:
+    /// the same lists, bit for bit (each pair's list depends on the pair
+    /// alone; the halves are joined in order).
+    pub fn build_all(x: &[[f64; 2]], bbox: &SimBox, pairs: &[[u32; 2]], reach: f64) -> Self {
+        let all = |_: usize| true;
+        let helper = crate::helper::available(pairs.len());
+        let (Some(helper), false) = (helper, x.is_empty() || reach <= 0.0 || !reach.is_finite())
+        else {
+            return Self::build(x, bbox, pairs, all, reach);
+        };
+        let grid = Arc::new(Grid::new(x, bbox, reach));
+        let half = pairs.len() / 2;
+        let mut lane = Lane::new(Walk {
+            grid: Arc::clone(&grid),
+            x: x.to_vec(),
+            pairs: pairs[half..].to_vec(),
+            start: Vec::with_capacity(pairs.len() - half),
+            occ: Vec::new(),
+        });
+        let sent = lane.send(helper);
+        let mut start = Vec::with_capacity(pairs.len() + 1);
+        let mut occ = Vec::new();
+        start.push(0u32);
+        grid.walk(x, &pairs[..half], &all, &mut start, &mut occ);
+        let fresh = || Walk {
+            grid: Arc::clone(&grid),
+            x: Vec::new(),
+            pairs: Vec::new(),
+            start: Vec::new(),
+            occ: Vec::new(),
+        };
+        match lane.wait(fresh) {
+            Some(w) if sent => {
+                let off = occ.len() as u32;
+                start.extend(w.start.iter().map(|s| s + off));
+                occ.extend_from_slice(&w.occ);
+            }
+            _ => grid.walk(x, &pairs[half..], &all, &mut start, &mut occ),
+        }
+        Occluders { start, occ }
+    }
+}
+
+/// The walk of some pairs over a grid, on the helper thread.
+struct Walk {
+    grid: Arc<Grid>,
+    x: Vec<[f64; 2]>,
+    pairs: Vec<[u32; 2]>,
+    start: Vec<u32>,
+    occ: Vec<u32>,
+}
+
+impl Task for Walk {
+    fn run(&mut self) {
+        let all = |_: usize| true;
+        self.grid
+            .walk(&self.x, &self.pairs, &all, &mut self.start, &mut self.occ);
+    }
+}
+
+/// The grid of cells the pairs' walk visits (see [`Occluders::build`]).
+struct Grid {
+    bbox: SimBox,
+    reach: f64,
+    cell: f64,
+    origin: [f64; 2],
+    dims: [i64; 2],
+    /// Particles by cell, CSR.
+    cstart: Vec<u32>,
+    ids: Vec<u32>,
+}
+
+impl Grid {
+    fn new(x: &[[f64; 2]], bbox: &SimBox, reach: f64) -> Self {
         let per = bbox.is_periodic();
         // A flat grid of cells of side ≥ reach and ≥ the mean spacing
         // √(area / N) (about one particle a cell: finer cells are mostly
@@ -165,6 +246,40 @@ impl Occluders {
                 fill[*c] += 1;
             }
         }
+        Grid {
+            bbox: *bbox,
+            reach,
+            cell,
+            origin,
+            dims,
+            cstart,
+            ids,
+        }
+    }
+
+    /// The candidates of each of `pairs` (those with `is_cap[k]`, k the
+    /// index in `pairs`), appended to `occ`, each pair's end to `start`.
+    fn walk(
+        &self,
+        x: &[[f64; 2]],
+        pairs: &[[u32; 2]],
+        is_cap: &dyn Fn(usize) -> bool,
+        start: &mut Vec<u32>,
+        occ: &mut Vec<u32>,
+    ) {
+        let Grid {
+            bbox,
+            reach,
+            cell,
+            origin,
+            dims,
+            ref cstart,
+            ref ids,
+        } = *self;
+        let bbox = &bbox;
+        let per = bbox.is_periodic();
+        let finite = |p: &[f64; 2]| p[0].is_finite() && p[1].is_finite();
+        let coord = |v: f64, a: usize| -> i64 { floor_exact((v - origin[a]) / cell) as i64 };
         // squared-distance bounds of the reach test (`within_reach`)
         let (lo2, hi2) = (reach * reach * (1.0 - 1e-12), reach * reach * (1.0 + 1e-12));
         // the minimum image as `SimBox::delta` computes it (the same
@@ -286,7 +401,6 @@ impl Occluders {
             }
             start.push(occ.len() as u32);
         }
-        Occluders { start, occ }
     }
 }
 
@@ -708,6 +822,48 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// The lists built with the second half of the pairs on the helper
+    /// thread equal the serial build's, in an open and a periodic box.
+    #[test]
+    fn build_on_two_threads_equals_the_serial_build() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+        let (side, n) = (12.0, 400);
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        for boundary in [Boundary::Open, Boundary::Periodic] {
+            let bbox = SimBox::new(side, boundary);
+            let x: Vec<[f64; 2]> = (0..n)
+                .map(|_| [side * rng.random::<f64>(), side * rng.random::<f64>()])
+                .collect();
+            let pairs: Vec<[u32; 2]> = (0..n as u32)
+                .flat_map(|i| (i + 1..n as u32).map(move |j| [i, j]))
+                .filter(|&[i, j]| {
+                    let d = bbox.delta(x[i as usize], x[j as usize]);
+                    d[0].hypot(d[1]) < 2.0
+                })
+                .take(301)
+                .collect();
+            let reach = occluder_reach(0.6, 0.2);
+            let serial = Occluders::build(&x, &bbox, &pairs, |_| true, reach);
+            assert!(
+                serial.total() > pairs.len(),
+                "{} candidates",
+                serial.total()
+            );
+            assert!(
+                crate::helper::available(pairs.len()).is_none() || rayon::current_num_threads() > 1
+            );
+            let split = two.install(|| {
+                assert!(crate::helper::available(pairs.len()).is_some());
+                Occluders::build_all(&x, &bbox, &pairs, reach)
+            });
+            assert_eq!(serial, split, "{boundary:?}");
         }
     }
 

@@ -246,7 +246,7 @@ impl Rebuilder {
             // (complete until the next triangulation, line_of_sight.rs).
             self.cap_occ = (self.screening == Screening::LineOfSight).then(|| {
                 let reach = occluder_reach(ranges.occluder_radius, self.threshold);
-                Occluders::build(x, bbox, &self.cap, |_| true, reach)
+                Occluders::build_all(x, bbox, &self.cap, reach)
             });
             self.ref_tri.clear();
             self.ref_tri.extend_from_slice(x);

@@ -85,6 +85,12 @@ pub trait OdeSystem {
         false
     }
 
+    /// A hint: the next [`OdeSystem::damp`] will see positions `x` and
+    /// `tau`, and the caller evaluates the forces first. A system may start
+    /// the damping's preparation now, on another thread; it must give the
+    /// same result as without the hint.
+    fn prepare_damp(&mut self, _x: &[f64], _tau: f64) {}
+
     /// Fill `jac` at (t, y). Returns false when the problem has no Jacobian.
     fn jacobian(&mut self, _t: f64, _y: &[f64], _kind: JacobianKind, _jac: &mut Jacobian) -> bool {
         false

@@ -14,6 +14,7 @@
 //!   the same path, which makes pathwise (strong) errors measurable across
 //!   step sizes and tolerances.
 
+use crate::helper::{Helper, Lane, Task};
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
@@ -174,6 +175,30 @@ pub enum NoiseSource {
     Path(BrownianPath),
 }
 
+/// Standard normal variates of a copy of a stream, drawn on the helper
+/// thread ([`NoiseSource::draw_ahead`]).
+pub struct Variates {
+    rng: Pcg64,
+    z: Vec<f64>,
+}
+
+impl Default for Variates {
+    fn default() -> Self {
+        Variates {
+            rng: Pcg64::seed_from_u64(0),
+            z: Vec::new(),
+        }
+    }
+}
+
+impl Task for Variates {
+    fn run(&mut self) {
+        for o in self.z.iter_mut() {
+            *o = StandardNormal.sample(&mut self.rng);
+        }
+    }
+}
+
 /// Saved state of a noise source (checkpoints).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub enum NoiseState {
@@ -214,6 +239,52 @@ impl NoiseSource {
                 }
             }
             NoiseSource::Path(p) => p.increment(t0, t0 + h, out),
+        }
+    }
+
+    /// Start drawing the standard normal variates of the next
+    /// [`increments`](Self::increments) (`len` of them) on the helper thread
+    /// (`crate::helper`), from a copy of the stream: a stream source only
+    /// (false for a path, or when the helper has gone). The source itself is
+    /// not advanced until [`increments_ahead`](Self::increments_ahead) takes
+    /// the variates, so a step that fails leaves it as it was.
+    pub fn draw_ahead(&self, lane: &mut Lane<Variates>, helper: &Helper, len: usize) -> bool {
+        let NoiseSource::Stream(rng) = self else {
+            return false;
+        };
+        // a draw left out by a failed step is dropped
+        let Some(t) = lane.wait(Variates::default) else {
+            return false;
+        };
+        t.rng.clone_from(rng);
+        t.z.resize(len, 0.0);
+        lane.send(helper)
+    }
+
+    /// [`increments`](Self::increments) from the variates of
+    /// [`draw_ahead`](Self::draw_ahead): the same values (s·z with the same z
+    /// in the same order) and the stream advanced alike. False when the
+    /// helper did not deliver them and they were drawn here.
+    pub fn increments_ahead(
+        &mut self,
+        lane: &mut Lane<Variates>,
+        t0: f64,
+        h: f64,
+        out: &mut [f64],
+    ) -> bool {
+        match (lane.wait(Variates::default), &mut *self) {
+            (Some(t), NoiseSource::Stream(own)) if t.z.len() == out.len() => {
+                own.clone_from(&t.rng);
+                let s = h.sqrt();
+                for (o, z) in out.iter_mut().zip(&t.z) {
+                    *o = s * z;
+                }
+                true
+            }
+            _ => {
+                self.increments(t0, h, out);
+                false
+            }
         }
     }
 

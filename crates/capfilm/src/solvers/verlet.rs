@@ -133,6 +133,11 @@ impl Solver for Verlet {
             v[q] += 0.5 * h * self.a[q];
             x[q] += h * v[q];
         }
+        if self.split_damping {
+            // the closing half sweep's pairs depend on x alone: they may be
+            // prepared beside the force pass (dynamics/helper.rs)
+            sys.prepare_damp(x, 0.5 * h);
+        }
         self.accel(sys, *t + h, x, v)?;
         for q in 0..p {
             v[q] += 0.5 * h * self.a[q];

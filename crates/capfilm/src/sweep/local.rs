@@ -75,7 +75,8 @@ pub fn run(
         .par_iter()
         .map(|r| {
             let dir = out.join("runs").join(&r.id);
-            let res = one(&dir, &r.scene_toml);
+            // the runs go on in parallel, a core each: no helper thread
+            let res = crate::helper::without(|| one(&dir, &r.scene_toml));
             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress(k, total);
             match res {

@@ -1,0 +1,259 @@
+//! The second core on the serial path (docs/DESIGN.md §16): one helper
+//! thread that runs independent pieces of a step while the caller goes on.
+//!
+//! Below [`PAR_MIN_PAIRS`] pairs the force pass is serial: at the paper's
+//! N = 2000 a rayon fork–join per step costs more than it saves, because the
+//! pool's worker falls asleep between steps and each join wakes it (measured
+//! in `validation/performance/PROFILE.md`, stop 18). The helper instead stays
+//! awake between steps: after a job it polls for the next one for about
+//! [`SPINS`] polls (≈ 0.3 ms, longer than a step at N = 2000) and only then
+//! blocks, so a paused run does not hold a core.
+//!
+//! A task owns its inputs and outputs; it travels to the helper in a box
+//! and comes back in the same box through its caller's [`Lane`], so nothing
+//! is shared, nothing is `unsafe`, and a step allocates nothing (the tests
+//! that steps between rebuilds do not allocate hold with the helper on). A
+//! task computes exactly what the caller would have computed, the same
+//! operations in the same order: results are bit-identical whatever the
+//! thread count. The tasks: the damped pairs of the Verlet step's closing
+//! half sweep beside its force pass (`dynamics/`), a step's Brownian
+//! variates beside the step (`solvers/noise.rs`, `simulation.rs`), and half
+//! of the occluder lists of a re-triangulation
+//! (`neighbors/line_of_sight.rs`).
+//!
+//! The helper is used only when more than one thread is available
+//! (`rayon::current_num_threads()`, i.e. `RAYON_NUM_THREADS` or the pool a
+//! run is installed in), the force pass is serial, and the caller is not one
+//! of several runs going on in parallel ([`without`]: ensembles and sweeps
+//! run their jobs inside it, and each of their runs has a core already).
+
+use crate::forces::PAR_MIN_PAIRS;
+use std::any::Any;
+use std::cell::Cell;
+use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError, TrySendError};
+use std::sync::{Mutex, OnceLock};
+
+/// Polls of a channel before a wait blocks (≈ 0.3 ms).
+pub const SPINS: u32 = 20_000;
+
+/// Work the helper can do: inputs and outputs in the value itself.
+pub trait Task: Send + 'static {
+    fn run(&mut self);
+}
+
+/// A task with the way back to its lane.
+struct Carried<T> {
+    task: T,
+    reply: SyncSender<Box<Carried<T>>>,
+}
+
+/// What the helper's inbox holds: any carried task.
+trait Job: Send {
+    fn run_and_return(self: Box<Self>);
+    fn into_any(self: Box<Self>) -> Box<dyn Any>;
+}
+
+impl<T: Task> Job for Carried<T> {
+    fn run_and_return(mut self: Box<Self>) {
+        self.task.run();
+        let reply = self.reply.clone();
+        // the lane may have gone (its owner dropped mid-step): then the
+        // task goes with it
+        let _ = reply.send(self);
+    }
+
+    fn into_any(self: Box<Self>) -> Box<dyn Any> {
+        self
+    }
+}
+
+/// The process's helper thread.
+pub struct Helper {
+    jobs: SyncSender<Box<dyn Job>>,
+}
+
+/// The next message of `rx`, polled [`SPINS`] times, then polled between
+/// yields of the thread (`block`: then blocking instead); `None` when the
+/// other side has gone. A caller waiting for its task does not block: a
+/// blocking receive allocates its waker on first use, and a step must not
+/// allocate.
+fn spin_recv<T>(rx: &Receiver<T>, block: bool) -> Option<T> {
+    let mut polls = 0u32;
+    loop {
+        match rx.try_recv() {
+            Ok(m) => return Some(m),
+            Err(TryRecvError::Disconnected) => return None,
+            Err(TryRecvError::Empty) if polls < SPINS => {
+                polls += 1;
+                std::hint::spin_loop();
+            }
+            Err(TryRecvError::Empty) if block => return rx.recv().ok(),
+            Err(TryRecvError::Empty) => std::thread::yield_now(),
+        }
+    }
+}
+
+impl Helper {
+    fn spawn() -> Option<Self> {
+        // room for the tasks of one step (noise, damped pairs) and of other
+        // callers without blocking
+        let (jobs, inbox) = mpsc::sync_channel::<Box<dyn Job>>(8);
+        std::thread::Builder::new()
+            .name("capfilm-helper".into())
+            .spawn(move || {
+                while let Some(job) = spin_recv(&inbox, true) {
+                    job.run_and_return();
+                }
+            })
+            .ok()?;
+        Some(Helper { jobs })
+    }
+}
+
+/// One caller's task and its way to the helper and back: the task is either
+/// here (to fill and read) or out on the helper.
+pub struct Lane<T: Task> {
+    here: Option<Box<Carried<T>>>,
+    out: bool,
+    // in a mutex so that an owner holding a lane stays `Sync`; the only
+    // sender is the one the task carries, so a task lost on the helper
+    // disconnects the channel instead of leaving its caller waiting
+    back: Mutex<Receiver<Box<Carried<T>>>>,
+}
+
+impl<T: Task> Lane<T> {
+    pub fn new(task: T) -> Self {
+        let (reply, back) = mpsc::sync_channel(1);
+        Lane {
+            here: Some(Box::new(Carried { task, reply })),
+            out: false,
+            back: Mutex::new(back),
+        }
+    }
+
+    /// The task, when it is here (not out on the helper).
+    pub fn task(&mut self) -> Option<&mut T> {
+        self.here.as_mut().map(|c| &mut c.task)
+    }
+
+    /// Whether the task is out on the helper.
+    pub fn is_out(&self) -> bool {
+        self.out
+    }
+
+    /// Hand the task to `helper`; false (the task stays here) when it is
+    /// out already, the helper's inbox is full or the helper has gone.
+    pub fn send(&mut self, helper: &Helper) -> bool {
+        let Some(c) = self.here.take() else {
+            return false;
+        };
+        // a full inbox (other callers' tasks queued) or a helper gone: the
+        // caller does it itself rather than wait
+        match helper.jobs.try_send(c) {
+            Ok(()) => {
+                self.out = true;
+                true
+            }
+            Err(TrySendError::Full(c) | TrySendError::Disconnected(c)) => {
+                self.here = c.into_any().downcast().ok();
+                false
+            }
+        }
+    }
+
+    /// Wait for the task to come back (when it is out) and give it; `None`
+    /// when it never came back (the helper has gone), and the lane takes a
+    /// task from `fresh` for the next time.
+    pub fn wait(&mut self, fresh: impl FnOnce() -> T) -> Option<&mut T> {
+        if std::mem::take(&mut self.out) {
+            self.here = self.back.get_mut().ok().and_then(|rx| spin_recv(rx, false));
+        }
+        if self.here.is_none() {
+            *self = Lane::new(fresh());
+            return None;
+        }
+        self.task()
+    }
+}
+
+thread_local! {
+    static DISABLED: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Run `f` with the helper off on this thread: for each of several runs
+/// going on in parallel (ensembles, sweeps), which have a core each already.
+pub fn without<R>(f: impl FnOnce() -> R) -> R {
+    let before = DISABLED.with(|d| d.replace(true));
+    let r = f();
+    DISABLED.with(|d| d.set(before));
+    r
+}
+
+/// The helper, when it pays for a step over `pairs` pairs: more than one
+/// thread is available, the force pass is serial (from [`PAR_MIN_PAIRS`]
+/// pairs on, the pool has both cores), and the caller is not inside
+/// [`without`].
+pub fn available(pairs: usize) -> Option<&'static Helper> {
+    static HELPER: OnceLock<Option<Helper>> = OnceLock::new();
+    if pairs >= PAR_MIN_PAIRS || rayon::current_num_threads() < 2 || DISABLED.with(|d| d.get()) {
+        return None;
+    }
+    HELPER.get_or_init(Helper::spawn).as_ref()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Sum {
+        upto: u64,
+        total: u64,
+    }
+
+    impl Task for Sum {
+        fn run(&mut self) {
+            self.total = (0..=self.upto).sum();
+        }
+    }
+
+    #[test]
+    fn tasks_come_back_with_their_results_through_their_own_lanes() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let h = available(10).expect("a helper with two threads");
+            let fresh = || Sum { upto: 0, total: 0 };
+            let (mut a, mut b) = (Lane::new(fresh()), Lane::new(fresh()));
+            for round in 1..4u64 {
+                a.task().unwrap().upto = 1000 * round;
+                b.task().unwrap().upto = 10 * round;
+                assert!(a.send(h) && b.send(h));
+                assert!(a.is_out() && a.task().is_none() && !a.send(h));
+                let tb = b.wait(fresh).unwrap().total;
+                let ta = a.wait(fresh).unwrap().total;
+                let n = |k: u64| k * (k + 1) / 2;
+                assert_eq!((ta, tb), (n(1000 * round), n(10 * round)));
+            }
+        });
+    }
+
+    #[test]
+    fn no_helper_with_one_thread_inside_without_or_on_the_parallel_path() {
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        assert!(one.install(|| available(10)).is_none());
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        two.install(|| {
+            assert!(available(PAR_MIN_PAIRS).is_none());
+            assert!(without(|| available(10)).is_none());
+            assert!(available(10).is_some());
+        });
+    }
+}
