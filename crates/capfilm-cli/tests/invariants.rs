@@ -114,7 +114,7 @@ fn drift(sim: &mut Simulation, steps: usize) -> (f64, f64, f64) {
 fn momentum_is_conserved_without_drag_and_noise() {
     for method in ["verlet", "verlet-explicit", "rk4", "dopri5"] {
         let mut sim = moving(method);
-        sim.system_mut().forces.drag = false;
+        std::sync::Arc::make_mut(&mut sim.system_mut().forces).drag = false;
         let p0 = momentum(&sim);
         let (mv0, _, _) = scales(&sim);
         let (worst, bound, fmax) = drift(&mut sim, 1500);

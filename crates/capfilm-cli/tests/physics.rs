@@ -39,7 +39,7 @@ fn crowded(sets: &[&str]) -> Simulation {
 fn pair_forces_sum_to_zero() {
     for model in ["inertial", "overdamped"] {
         let mut sim = crowded(&[&format!("dynamics.model={model}")]);
-        sim.system_mut().forces.drag = false;
+        std::sync::Arc::make_mut(&mut sim.system_mut().forces).drag = false;
         let y = sim.y().to_vec();
         let f = sim.system_mut().total_force(&y).to_vec();
         let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0f64);

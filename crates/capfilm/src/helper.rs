@@ -141,6 +141,22 @@ impl<T: Task> Lane<T> {
         self.out
     }
 
+    /// Whether the task is back from the helper (or was never out),
+    /// without waiting.
+    pub fn is_back(&mut self) -> bool {
+        if !self.out {
+            return true;
+        }
+        match self.back.get_mut().map(|rx| rx.try_recv()) {
+            Ok(Ok(c)) => {
+                self.here = Some(c);
+                self.out = false;
+                true
+            }
+            _ => false,
+        }
+    }
+
     /// Hand the task to `helper`; false (the task stays here) when it is
     /// out already, the helper's inbox is full or the helper has gone.
     pub fn send(&mut self, helper: &Helper) -> bool {

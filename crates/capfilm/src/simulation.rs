@@ -424,9 +424,9 @@ mod tests {
     use crate::scene::paper_scheme_with;
 
     /// The paper's scheme with noise over `steps` steps in a pool of
-    /// `threads`: final state bits, variates and damping preparations done on
-    /// the helper thread.
-    fn verlet_run(threads: usize, steps: usize) -> (Vec<u64>, u64, u64) {
+    /// `threads`: final state bits, and the variates, damping preparations
+    /// and force-pass tails done on the helper thread.
+    fn verlet_run(threads: usize, steps: usize) -> (Vec<u64>, [u64; 3]) {
         let sets = paper_scheme_with(&["solver.dt_s=1e-10".into()]);
         let r = crate::init::clustered::paper_scene(500, &sets).unwrap();
         let pool = rayon::ThreadPoolBuilder::new()
@@ -439,18 +439,23 @@ mod tests {
                 sim.step(1.0).unwrap();
             }
             let bits = sim.y().iter().map(|v| v.to_bits()).collect();
-            let helped = sim.system().timing.damp_helped;
-            (bits, sim.timers().noise_helped, helped)
+            let t = sim.system().timing;
+            (
+                bits,
+                [sim.timers().noise_helped, t.damp_helped, t.force_helped],
+            )
         })
     }
 
     #[test]
     fn helper_thread_gives_the_same_bits() {
-        let (one, noise1, damp1) = verlet_run(1, 300);
-        let (two, noise2, damp2) = verlet_run(2, 300);
-        assert_eq!((noise1, damp1), (0, 0));
-        // every step's variates and closing damped pairs on the helper
-        assert_eq!((noise2, damp2), (300, 300));
+        let (one, helped1) = verlet_run(1, 300);
+        let (two, helped2) = verlet_run(2, 300);
+        assert_eq!(helped1, [0, 0, 0]);
+        // every step's variates, closing damped pairs and force-pass tail on
+        // the helper (the force passes after rebuilds too: at least 300)
+        assert_eq!(helped2[..2], [300, 300]);
+        assert!(helped2[2] >= 300, "{helped2:?}");
         assert!(one == two, "1 and 2 threads differ");
     }
 }

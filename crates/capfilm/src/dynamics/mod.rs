@@ -35,6 +35,8 @@ pub struct SysTiming {
     pub jacobian: Duration,
     /// Damping-split preparations done on the helper thread.
     pub damp_helped: u64,
+    /// Conservative force passes whose tail ran on the helper thread.
+    pub force_helped: u64,
 }
 
 /// The damped pairs of the last positions and τ the damping split saw. The
@@ -53,7 +55,10 @@ struct DampCache {
 pub struct ParticleSystem {
     pub particles: Particles,
     pub bbox: SimBox,
-    pub forces: ForceField,
+    /// The force law, shared with the helper thread's copy of the force
+    /// pass (change it through `Arc::make_mut`: the helper then sees the new
+    /// one).
+    pub forces: Arc<ForceField>,
     pub model: DynamicsModel,
     pub pairs: PairList,
     /// Incremented whenever `pairs` is replaced.
@@ -98,6 +103,10 @@ pub struct ParticleSystem {
     /// the preparation out.
     damp_lane: Option<Lane<DampTask>>,
     damp_lane_pattern: u64,
+    /// The tail of the force pass computed on the helper thread, once the
+    /// helper is used, and the share of the pairs it takes.
+    force_lane: Option<Lane<ForceTask>>,
+    force_share: f64,
     blocks: Vec<PairBlocks>,
 }
 
@@ -114,7 +123,7 @@ impl ParticleSystem {
         ParticleSystem {
             particles,
             bbox,
-            forces,
+            forces: Arc::new(forces),
             model,
             pairs: PairList::from_sets(n, &[], &[]),
             pattern: 0,
@@ -138,6 +147,8 @@ impl ParticleSystem {
             damp_cache: DampCache::default(),
             damp_lane: None,
             damp_lane_pattern: 0,
+            force_lane: None,
+            force_share: FORCE_SHARE_START,
             blocks: Vec::new(),
         }
     }
@@ -259,6 +270,72 @@ impl ParticleSystem {
         }
     }
 
+    /// The conservative forces at `x` into `self.force` with the tail of
+    /// the pairs on the helper thread (`crate::helper`): the same bits as
+    /// the serial pass (`ForceField::eval_split`). False when there is no
+    /// helper or too few pairs; the caller then evaluates alone.
+    fn split_force_pass(&mut self, x: &[[f64; 2]]) -> bool {
+        let m = self.pairs.len();
+        let Some(helper) = crate::helper::available(m) else {
+            return false;
+        };
+        if m < FORCE_SPLIT_MIN_PAIRS {
+            return false;
+        }
+        // (the damped pairs of the step, sent before, are computed first on
+        // the helper: the balance below counts them in)
+        let (bbox, pattern) = (self.bbox, self.pattern);
+        let lane = self
+            .force_lane
+            .get_or_insert_with(|| Lane::new(ForceTask::new(bbox)));
+        let Some(t) = lane.task() else {
+            return false;
+        };
+        if t.pattern != pattern {
+            t.pl.clone_from(&self.pairs);
+            t.consts.clone_from(&self.consts);
+            t.pattern = pattern;
+        }
+        if !Arc::ptr_eq(&t.ff, &self.forces) {
+            t.ff = Arc::clone(&self.forces);
+        }
+        t.bbox = bbox;
+        let split = m - ((m as f64 * self.force_share) as usize).min(m);
+        t.from = split;
+        t.x.clear();
+        t.x.extend_from_slice(x);
+        if !lane.send(helper) {
+            return false;
+        }
+        // the head here, over the same pairs (the pattern cannot change
+        // while the tail is out: both are this call's)
+        let ff = &self.forces;
+        ff.eval_head(
+            &self.bbox,
+            &self.pairs,
+            &self.consts,
+            x,
+            split,
+            &mut self.force,
+        );
+        let early = lane.is_back();
+        let Some(t) = lane.wait(|| ForceTask::new(bbox)) else {
+            // the helper has gone: the whole pass here
+            return false;
+        };
+        ff.finish_split(&self.bbox, &self.pairs, x, split, &t.buf, &mut self.force);
+        self.timing.force_helped += 1;
+        // balance: the helper's share grows while its tail is back before
+        // the head is done, and shrinks while the caller waits for it
+        let step = if early {
+            FORCE_SHARE_STEP
+        } else {
+            -FORCE_SHARE_STEP
+        };
+        self.force_share = (self.force_share + step).clamp(0.05, 0.95);
+        true
+    }
+
     /// The damped pairs prepared on the helper, if they are out, waited for
     /// and moved into the damping cache (whose check then decides whether
     /// they are used).
@@ -314,6 +391,58 @@ impl Task for DampTask {
             self.tau,
             self.laws,
             &mut self.pairs,
+        );
+    }
+}
+
+/// Pairs from which the conservative force pass is split with the helper
+/// thread (below, the hand-over costs more than half a pass).
+pub const FORCE_SPLIT_MIN_PAIRS: usize = 1024;
+
+/// The helper's first share of the pairs of a split force pass, and the
+/// step by which it follows the balance (`split_force_pass`). The share only
+/// moves work between the threads: the forces are the same bits at any.
+pub const FORCE_SHARE_START: f64 = 0.3;
+pub const FORCE_SHARE_STEP: f64 = 0.01;
+
+/// The tail of a split conservative force pass, on the helper thread: its
+/// own copies of the pair list and constants (refreshed when the pattern
+/// changes) and of the positions (every pass).
+struct ForceTask {
+    ff: Arc<ForceField>,
+    bbox: SimBox,
+    pl: PairList,
+    consts: Vec<PairConst>,
+    pattern: u64,
+    from: usize,
+    x: Vec<[f64; 2]>,
+    buf: Vec<[f64; 2]>,
+}
+
+impl ForceTask {
+    fn new(bbox: SimBox) -> Self {
+        ForceTask {
+            ff: Arc::new(ForceField::default()),
+            bbox,
+            pl: PairList::default(),
+            consts: Vec::new(),
+            pattern: u64::MAX,
+            from: 0,
+            x: Vec::new(),
+            buf: Vec::new(),
+        }
+    }
+}
+
+impl Task for ForceTask {
+    fn run(&mut self) {
+        self.ff.tail_values(
+            &self.bbox,
+            &self.pl,
+            &self.consts,
+            &self.x,
+            self.from,
+            &mut self.buf,
         );
     }
 }
@@ -411,16 +540,18 @@ impl OdeSystem for ParticleSystem {
     fn conservative_accel(&mut self, x: &[f64], a: &mut [f64]) -> bool {
         let start = Instant::now();
         let n = self.n();
-        self.forces.eval(
-            &self.particles,
-            &self.bbox,
-            &self.pairs,
-            &self.consts,
-            as_points(x),
-            None,
-            &mut self.force,
-            &mut self.pair_buf,
-        );
+        if !self.split_force_pass(as_points(x)) {
+            self.forces.eval(
+                &self.particles,
+                &self.bbox,
+                &self.pairs,
+                &self.consts,
+                as_points(x),
+                None,
+                &mut self.force,
+                &mut self.pair_buf,
+            );
+        }
         for ((a, f), inv) in as_points_mut(&mut a[..2 * n])
             .iter_mut()
             .zip(&self.force)

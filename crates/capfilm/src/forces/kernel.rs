@@ -239,6 +239,7 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
     v: &[[f64; 2]],
     out: &mut [[f64; 2]],
     los: Los,
+    split: usize,
 ) {
     let law = &Law::<BES>::of(ff);
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
@@ -246,7 +247,8 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
     let n = out.len();
     let mut cur = usize::MAX;
     let mut acc = [0.0; 2];
-    let m = pl.pairs.len().min(consts.len()).min(pl.flags.len());
+    let all = pl.pairs.len().min(consts.len()).min(pl.flags.len());
+    let m = all.min(split);
     let mut rs = [[0.0f64; 2]; GEOMETRY_BLOCK];
     let mut ls = [0.0f64; GEOMETRY_BLOCK];
     let mut ils = [0.0f64; GEOMETRY_BLOCK];
@@ -294,6 +296,44 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
     }
     if cur < n {
         out[cur] = acc;
+    }
+}
+
+/// The conservative s n of the pairs from `from` on into `buf`,
+/// monomorphised (the tail of a split fused pass).
+#[allow(clippy::too_many_arguments)]
+fn tail_pass<const PER: bool, const BES: bool, const VEL: bool>(
+    ff: &ForceField,
+    bbox: &SimBox,
+    pl: &PairList,
+    consts: &[PairConst],
+    x: &[[f64; 2]],
+    from: usize,
+    buf: &mut Vec<[f64; 2]>,
+    los: Los,
+) {
+    let law = &Law::<BES>::of(ff);
+    let (side, inv) = (bbox.side, 1.0 / bbox.side);
+    let all = pl.pairs.len().min(consts.len()).min(pl.flags.len());
+    buf.clear();
+    for k in from.min(all)..all {
+        let [i, j] = pl.pairs[k];
+        let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
+        let g = Geometry::of::<PER>(side, inv, x[i], x[j]);
+        buf.push(pair_vector::<PER, BES, false>(
+            law,
+            side,
+            inv,
+            &consts[k],
+            flags,
+            i,
+            j,
+            x,
+            &[],
+            los,
+            k,
+            g,
+        ));
     }
 }
 
@@ -505,6 +545,87 @@ impl ForceField {
         self.fused_with(p, bbox, pl, consts, x, v, out, self.los(pl));
     }
 
+    /// The conservative forces (no velocities, no drag) of the pairs
+    /// before `split` as the serial fused pass computes them: the head of a
+    /// split pass, whose tail ([`Self::tail_values`], computed on the helper
+    /// thread) [`Self::finish_split`] adds. Head and tail give the same bits
+    /// as [`Self::eval`] (test `split_pass_is_bit_identical`).
+    pub fn eval_head(
+        &self,
+        bbox: &SimBox,
+        pl: &PairList,
+        consts: &[PairConst],
+        x: &[[f64; 2]],
+        split: usize,
+        out: &mut [[f64; 2]],
+    ) {
+        dispatch!(
+            fused,
+            bbox.is_periodic(),
+            self.bessel(),
+            false,
+            self,
+            bbox,
+            pl,
+            consts,
+            x,
+            &[],
+            out,
+            self.los(pl),
+            split
+        );
+    }
+
+    /// The tail's pair vectors (pairs `split`.. of `pl`) added in order to
+    /// the head's forces, then the far field: what the whole pass adds after
+    /// the head, in its order.
+    pub fn finish_split(
+        &self,
+        bbox: &SimBox,
+        pl: &PairList,
+        x: &[[f64; 2]],
+        split: usize,
+        tail: &[[f64; 2]],
+        out: &mut [[f64; 2]],
+    ) {
+        let from = split.min(pl.pairs.len());
+        for (&[i, j], f) in pl.pairs[from..].iter().zip(tail) {
+            let (i, j) = (i as usize, j as usize);
+            out[i][0] += f[0];
+            out[i][1] += f[1];
+            out[j][0] -= f[0];
+            out[j][1] -= f[1];
+        }
+        self.add_far_field(bbox, x, out);
+    }
+
+    /// The conservative pair vectors s n of the pairs from `from` on, in
+    /// order, into `buf`: the tail of [`Self::eval_split`].
+    pub fn tail_values(
+        &self,
+        bbox: &SimBox,
+        pl: &PairList,
+        consts: &[PairConst],
+        x: &[[f64; 2]],
+        from: usize,
+        buf: &mut Vec<[f64; 2]>,
+    ) {
+        dispatch!(
+            tail_pass,
+            bbox.is_periodic(),
+            self.bessel(),
+            false,
+            self,
+            bbox,
+            pl,
+            consts,
+            x,
+            from,
+            buf,
+            self.los(pl)
+        );
+    }
+
     /// [`Self::eval_fused`] with the line-of-sight data `los`.
     #[allow(clippy::too_many_arguments)]
     fn fused_with(
@@ -531,7 +652,8 @@ impl ForceField {
             x,
             vs,
             out,
-            los
+            los,
+            usize::MAX
         );
         if let (true, Some(v)) = (self.drag, v) {
             for ((f, &z), vi) in out.iter_mut().zip(&p.zeta).zip(v) {

@@ -121,3 +121,45 @@ fn parallel_weight_pass_is_bit_identical() {
         assert_eq!(buf.len() == sys.pairs.len(), threads > 1);
     }
 }
+
+/// The fused pass split at any pair, its tail computed apart
+/// (`ForceField::tail_values`, what the helper thread does), gives the
+/// whole pass's conservative forces bit for bit, in the clustered film and
+/// at the random start (line-of-sight occluders on).
+#[test]
+fn split_pass_is_bit_identical() {
+    let bits = |f: &[[f64; 2]]| -> Vec<u64> { f.iter().flatten().map(|v| v.to_bits()).collect() };
+    let (r, y) = clustered_state(1000, 3, &[]).unwrap();
+    let mut clustered = crate::simulation::Simulation::with_state(&r, 0.0, y).unwrap();
+    let scene = crate::init::clustered::paper_scene(1000, &[]).unwrap();
+    let mut random = crate::simulation::Simulation::new(&scene).unwrap();
+    for sim in [&mut clustered, &mut random] {
+        sim.rebuild().unwrap();
+        let n = sim.n();
+        let sys = sim.system();
+        assert!(sys.pairs.occluders.as_ref().is_some_and(|o| o.total() > 0));
+        let x = crate::system::as_points(&sim.y()[..2 * n]);
+        let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
+        let f = &sys.forces;
+        let mut whole = vec![[0.0; 2]; n];
+        f.eval_fused(
+            &sys.particles,
+            &sys.bbox,
+            &sys.pairs,
+            &consts,
+            x,
+            None,
+            &mut whole,
+        );
+        let m = sys.pairs.len();
+        for split in [0, 1, m / 3, m / 2 + 7, m - 1, m, m + 5] {
+            let mut tail = Vec::new();
+            f.tail_values(&sys.bbox, &sys.pairs, &consts, x, split, &mut tail);
+            assert_eq!(tail.len(), m - split.min(m));
+            let mut out = vec![[3.0; 2]; n];
+            f.eval_head(&sys.bbox, &sys.pairs, &consts, x, split, &mut out);
+            f.finish_split(&sys.bbox, &sys.pairs, x, split, &tail, &mut out);
+            assert_eq!(bits(&whole), bits(&out), "split at {split} of {m}");
+        }
+    }
+}
