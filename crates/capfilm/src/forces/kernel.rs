@@ -19,6 +19,13 @@
 //! then the pairs (i, j) (added) — starting from 0.0, with drag added last.
 //! (Test `serial_and_parallel_paths_are_bit_identical`.)
 //!
+//! With the helper thread of the serial path (`crate::helper`) the fused
+//! pass is split at a pair: the helper computes the pair vectors of the tail
+//! ([`ForceField::tail_values`]), the caller runs the fused pass over the
+//! head ([`ForceField::eval_head`]) and then adds the tail's vectors in pair
+//! order ([`ForceField::finish_split`]): each particle again gets the same
+//! terms in the same order. (Test `split_pass_is_bit_identical`.)
+//!
 //! Under line-of-sight screening the weight w_ij of each capillary pair
 //! (`neighbors/line_of_sight.rs`) is the costly part of a pair. In the
 //! serial fused pass it is computed pair by pair in the loop, or — at or
@@ -600,7 +607,7 @@ impl ForceField {
     }
 
     /// The conservative pair vectors s n of the pairs from `from` on, in
-    /// order, into `buf`: the tail of [`Self::eval_split`].
+    /// order, into `buf`: the tail that [`Self::finish_split`] adds.
     pub fn tail_values(
         &self,
         bbox: &SimBox,
