@@ -214,16 +214,20 @@ impl ParticleSystem {
             DynamicsModel::Inertial => Some(as_points(&y[2 * n..])),
             DynamicsModel::Overdamped => None,
         };
-        self.forces.eval(
-            &self.particles,
-            &self.bbox,
-            &self.pairs,
-            &self.consts,
-            x,
-            v,
-            &mut self.force,
-            &mut self.pair_buf,
-        );
+        // without velocities the total force is the conservative one, which
+        // the helper thread can share (the same bits)
+        if v.is_some() || !self.split_force_pass(x) {
+            self.forces.eval(
+                &self.particles,
+                &self.bbox,
+                &self.pairs,
+                &self.consts,
+                x,
+                v,
+                &mut self.force,
+                &mut self.pair_buf,
+            );
+        }
         &self.force
     }
 
