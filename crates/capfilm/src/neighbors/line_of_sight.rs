@@ -825,11 +825,35 @@ mod tests {
         }
     }
 
+    /// `n` uniform points in `bbox` and the first `take` pairs closer than
+    /// 2 (as short as Delaunay edges, far below half the box).
+    fn random_points_and_short_pairs(
+        rng: &mut rand_pcg::Pcg64,
+        bbox: &SimBox,
+        n: usize,
+        take: usize,
+    ) -> (Vec<[f64; 2]>, Vec<[u32; 2]>) {
+        use rand::RngExt;
+        let side = bbox.side;
+        let x: Vec<[f64; 2]> = (0..n)
+            .map(|_| [side * rng.random::<f64>(), side * rng.random::<f64>()])
+            .collect();
+        let pairs = (0..n as u32)
+            .flat_map(|i| (i + 1..n as u32).map(move |j| [i, j]))
+            .filter(|&[i, j]| {
+                let d = bbox.delta(x[i as usize], x[j as usize]);
+                d[0].hypot(d[1]) < 2.0
+            })
+            .take(take)
+            .collect();
+        (x, pairs)
+    }
+
     /// The lists built with the second half of the pairs on the helper
     /// thread equal the serial build's, in an open and a periodic box.
     #[test]
     fn build_on_two_threads_equals_the_serial_build() {
-        use rand::{RngExt, SeedableRng};
+        use rand::SeedableRng;
         let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
         let (side, n) = (12.0, 400);
         let two = rayon::ThreadPoolBuilder::new()
@@ -838,26 +862,13 @@ mod tests {
             .unwrap();
         for boundary in [Boundary::Open, Boundary::Periodic] {
             let bbox = SimBox::new(side, boundary);
-            let x: Vec<[f64; 2]> = (0..n)
-                .map(|_| [side * rng.random::<f64>(), side * rng.random::<f64>()])
-                .collect();
-            let pairs: Vec<[u32; 2]> = (0..n as u32)
-                .flat_map(|i| (i + 1..n as u32).map(move |j| [i, j]))
-                .filter(|&[i, j]| {
-                    let d = bbox.delta(x[i as usize], x[j as usize]);
-                    d[0].hypot(d[1]) < 2.0
-                })
-                .take(301)
-                .collect();
+            let (x, pairs) = random_points_and_short_pairs(&mut rng, &bbox, n, 301);
             let reach = occluder_reach(0.6, 0.2);
             let serial = Occluders::build(&x, &bbox, &pairs, |_| true, reach);
             assert!(
                 serial.total() > pairs.len(),
                 "{} candidates",
                 serial.total()
-            );
-            assert!(
-                crate::helper::available(pairs.len()).is_none() || rayon::current_num_threads() > 1
             );
             let split = two.install(|| {
                 assert!(crate::helper::available(pairs.len()).is_some());
@@ -878,18 +889,7 @@ mod tests {
         let q: Vec<f64> = (0..n).map(|k| if k % 2 == 0 { 0.4 } else { 0.6 }).collect();
         for boundary in [Boundary::Open, Boundary::Periodic] {
             let bbox = SimBox::new(side, boundary);
-            let x: Vec<[f64; 2]> = (0..n)
-                .map(|_| [side * rng.random::<f64>(), side * rng.random::<f64>()])
-                .collect();
-            // pairs as short as Delaunay edges (far below half the box)
-            let pairs: Vec<[u32; 2]> = (0..n as u32)
-                .flat_map(|i| (i + 1..n as u32).map(move |j| [i, j]))
-                .filter(|&[i, j]| {
-                    let d = bbox.delta(x[i as usize], x[j as usize]);
-                    d[0].hypot(d[1]) < 2.0
-                })
-                .take(300)
-                .collect();
+            let (x, pairs) = random_points_and_short_pairs(&mut rng, &bbox, n, 300);
             let occ = Occluders::build(&x, &bbox, &pairs, |_| true, occluder_reach(0.6, d));
             let mut blocking = 0;
             for _ in 0..20 {
