@@ -5,9 +5,9 @@
 //! N = 2000 a rayon fork–join per step costs more than it saves, because the
 //! pool's worker falls asleep between steps and each join wakes it (measured
 //! in `validation/performance/PROFILE.md`, stop 18). The helper instead stays
-//! awake between steps: after a job it polls for the next one for about
-//! [`SPINS`] polls (≈ 0.3 ms, longer than a step at N = 2000) and only then
-//! blocks, so a paused run does not hold a core.
+//! awake between steps: after a job it polls for the next one [`SPINS`]
+//! times (≈ 0.6 ms on the 2-core test machine, longer than a step at
+//! N = 2000) and only then blocks, so a paused run does not hold a core.
 //!
 //! A task owns its inputs and outputs; it travels to the helper in a box
 //! and comes back in the same box through its caller's [`Lane`], so nothing
@@ -33,7 +33,8 @@ use std::cell::Cell;
 use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Mutex, OnceLock};
 
-/// Polls of a channel before a wait blocks (≈ 0.3 ms).
+/// Polls of a channel before a wait blocks (0.55–0.61 ms on the 2-core
+/// test machine, measured).
 pub const SPINS: u32 = 20_000;
 
 /// Work the helper can do: inputs and outputs in the value itself.

@@ -276,8 +276,9 @@ impl ParticleSystem {
 
     /// The conservative forces at `x` into `self.force` with the tail of
     /// the pairs on the helper thread (`crate::helper`): the same bits as
-    /// the serial pass (`ForceField::eval_head`, `finish_split`). False when there is no
-    /// helper or too few pairs; the caller then evaluates alone.
+    /// the serial pass (`ForceField::eval_head`, `finish_split`). False
+    /// when there is no helper or too few pairs; the caller then evaluates
+    /// alone.
     fn split_force_pass(&mut self, x: &[[f64; 2]]) -> bool {
         let m = self.pairs.len();
         let Some(helper) = crate::helper::available(m) else {
