@@ -5,8 +5,9 @@
 //! with the line-of-sight weight over each capillary pair's occluder list,
 //! the pairwise damping split, 2N normal variates with the kick–drift
 //! update — each alone and together, next to one step of the
-//! scheme itself (`verlet_step`, as in `benches/steps.rs`) on the same
-//! configuration. `capfilm study performance --lammps` times the same loops
+//! scheme itself (`verlet_step`, as in `benches/steps.rs`; and
+//! `verlet_step_threads/1`, `/2`: in pools of 1 and 2 threads, the second
+//! with the helper thread) on the same configuration. `capfilm study performance --lammps` times the same loops
 //! in its own run and prints "paper step / floor".
 
 use capfilm_studies::performance::floor::{Floor, FLOOR_N};
@@ -43,6 +44,22 @@ fn floor(c: &mut Criterion) {
     g.bench_with_input(BenchmarkId::new("verlet_step", n), &n, |b, _| {
         b.iter(|| sim.step(f64::INFINITY).unwrap())
     });
+    // the same step in a pool of 1 and of 2 threads: with 2, the helper
+    // thread (`capfilm::helper`) takes the force pass's tail, the damped
+    // pairs and the variates beside it (the same bits)
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("rayon pool");
+        let mut sim =
+            capfilm::init::clustered::clustered_simulation(n, 1, &[]).expect("clustered state");
+        g.bench_with_input(
+            BenchmarkId::new("verlet_step_threads", threads),
+            &n,
+            |b, _| pool.install(|| b.iter(|| sim.step(f64::INFINITY).unwrap())),
+        );
+    }
     g.finish();
 }
 
