@@ -316,6 +316,7 @@ impl ParticleSystem {
         // while the tail is out: both are this call's)
         let ff = &self.forces;
         ff.eval_head(
+            &self.particles,
             &self.bbox,
             &self.pairs,
             &self.consts,

@@ -306,44 +306,6 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
     }
 }
 
-/// The conservative s n of the pairs from `from` on into `buf`,
-/// monomorphised (the tail of a split fused pass).
-#[allow(clippy::too_many_arguments)]
-fn tail_pass<const PER: bool, const BES: bool, const VEL: bool>(
-    ff: &ForceField,
-    bbox: &SimBox,
-    pl: &PairList,
-    consts: &[PairConst],
-    x: &[[f64; 2]],
-    from: usize,
-    buf: &mut Vec<[f64; 2]>,
-    los: Los,
-) {
-    let law = &Law::<BES>::of(ff);
-    let (side, inv) = (bbox.side, 1.0 / bbox.side);
-    let all = pl.pairs.len().min(consts.len()).min(pl.flags.len());
-    buf.clear();
-    for k in from.min(all)..all {
-        let [i, j] = pl.pairs[k];
-        let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
-        let g = Geometry::of::<PER>(side, inv, x[i], x[j]);
-        buf.push(pair_vector::<PER, BES, false>(
-            law,
-            side,
-            inv,
-            &consts[k],
-            flags,
-            i,
-            j,
-            x,
-            &[],
-            los,
-            k,
-            g,
-        ));
-    }
-}
-
 /// Pairs whose geometry (minimum image, L, 1/L) the serial fused pass
 /// computes together before their laws: the square roots and divisions of a
 /// block are independent and pipeline, where one pair at a time waited on
@@ -352,7 +314,10 @@ fn tail_pass<const PER: bool, const BES: bool, const VEL: bool>(
 /// bit (test `serial_and_parallel_paths_are_bit_identical`).
 pub const GEOMETRY_BLOCK: usize = 32;
 
-/// The pair pass of the two-pass evaluation into `buf`, monomorphised.
+/// The pair vectors of pairs `from`, `from` + 1, … into `buf` (one slot
+/// each), monomorphised: the pair pass of the two-pass evaluation (`from`
+/// = 0, every pair) and the tail of a split fused pass
+/// ([`ForceField::tail_values`]).
 #[allow(clippy::too_many_arguments)]
 fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
     ff: &ForceField,
@@ -361,13 +326,14 @@ fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
     consts: &[PairConst],
     x: &[[f64; 2]],
     v: &[[f64; 2]],
-    buf: &mut [[f64; 2]],
+    (from, buf): (usize, &mut [[f64; 2]]),
     parallel: bool,
     los: Los,
 ) {
     let law = &Law::<BES>::of(ff);
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
-    let pair = |k: usize, slot: &mut [f64; 2]| {
+    let pair = |t: usize, slot: &mut [f64; 2]| {
+        let k = from + t;
         let [i, j] = pl.pairs[k];
         let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
         let g = Geometry::of::<PER>(side, inv, x[i], x[j]);
@@ -482,7 +448,7 @@ impl ForceField {
                     los = Los::Given(buf);
                 }
             }
-            self.fused_with(p, bbox, pl, consts, x, v, out, los);
+            self.fused_with(p, bbox, pl, consts, x, v, out, los, usize::MAX);
         }
         self.add_far_field(bbox, x, out);
     }
@@ -549,7 +515,7 @@ impl ForceField {
         v: Option<&[[f64; 2]]>,
         out: &mut [[f64; 2]],
     ) {
-        self.fused_with(p, bbox, pl, consts, x, v, out, self.los(pl));
+        self.fused_with(p, bbox, pl, consts, x, v, out, self.los(pl), usize::MAX);
     }
 
     /// The conservative forces (no velocities, no drag) of the pairs
@@ -557,8 +523,10 @@ impl ForceField {
     /// split pass, whose tail ([`Self::tail_values`], computed on the helper
     /// thread) [`Self::finish_split`] adds. Head and tail give the same bits
     /// as [`Self::eval`] (test `split_pass_is_bit_identical`).
+    #[allow(clippy::too_many_arguments)]
     pub fn eval_head(
         &self,
+        p: &Particles,
         bbox: &SimBox,
         pl: &PairList,
         consts: &[PairConst],
@@ -566,21 +534,7 @@ impl ForceField {
         split: usize,
         out: &mut [[f64; 2]],
     ) {
-        dispatch!(
-            fused,
-            bbox.is_periodic(),
-            self.bessel(),
-            false,
-            self,
-            bbox,
-            pl,
-            consts,
-            x,
-            &[],
-            out,
-            self.los(pl),
-            split
-        );
+        self.fused_with(p, bbox, pl, consts, x, None, out, self.los(pl), split);
     }
 
     /// The tail's pair vectors (pairs `split`.. of `pl`) added in order to
@@ -617,8 +571,11 @@ impl ForceField {
         from: usize,
         buf: &mut Vec<[f64; 2]>,
     ) {
+        let all = pl.pairs.len().min(consts.len()).min(pl.flags.len());
+        let from = from.min(all);
+        buf.resize(all - from, [0.0; 2]);
         dispatch!(
-            tail_pass,
+            pair_pass,
             bbox.is_periodic(),
             self.bessel(),
             false,
@@ -627,13 +584,15 @@ impl ForceField {
             pl,
             consts,
             x,
-            from,
-            buf,
+            &[],
+            (from, buf.as_mut_slice()),
+            false,
             self.los(pl)
         );
     }
 
-    /// [`Self::eval_fused`] with the line-of-sight data `los`.
+    /// [`Self::eval_fused`] with the line-of-sight data `los`, over the
+    /// pairs before `split` (`usize::MAX`: all).
     #[allow(clippy::too_many_arguments)]
     fn fused_with(
         &self,
@@ -645,6 +604,7 @@ impl ForceField {
         v: Option<&[[f64; 2]]>,
         out: &mut [[f64; 2]],
         los: Los,
+        split: usize,
     ) {
         let vs = v.unwrap_or(&[]);
         dispatch!(
@@ -660,7 +620,7 @@ impl ForceField {
             vs,
             out,
             los,
-            usize::MAX
+            split
         );
         if let (true, Some(v)) = (self.drag, v) {
             for ((f, &z), vi) in out.iter_mut().zip(&p.zeta).zip(v) {
@@ -699,7 +659,7 @@ impl ForceField {
             consts,
             x,
             vs,
-            buf,
+            (0, buf.as_mut_slice()),
             parallel,
             self.los(pl)
         );

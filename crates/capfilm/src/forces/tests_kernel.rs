@@ -3,6 +3,11 @@
 
 use crate::init::clustered::clustered_state;
 
+/// The bits of a force field, to compare two evaluations exactly.
+fn bits(f: &[[f64; 2]]) -> Vec<u64> {
+    f.iter().flatten().map(|v| v.to_bits()).collect()
+}
+
 #[test]
 fn serial_and_parallel_paths_are_bit_identical() {
     // above the parallel two-pass's own chunk sizes (4096 pairs, 2048
@@ -56,8 +61,6 @@ fn serial_and_parallel_paths_are_bit_identical() {
             &mut buf,
             false,
         );
-        let bits =
-            |f: &[[f64; 2]]| -> Vec<u64> { f.iter().flatten().map(|v| v.to_bits()).collect() };
         assert_eq!(bits(&a), bits(&b));
         assert_eq!(bits(&a), bits(&c));
         assert!(a.iter().any(|f| f[0] != 0.0));
@@ -96,7 +99,6 @@ fn parallel_weight_pass_is_bit_identical() {
         None,
         &mut serial,
     );
-    let bits = |f: &[[f64; 2]]| -> Vec<u64> { f.iter().flatten().map(|v| v.to_bits()).collect() };
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -128,7 +130,6 @@ fn parallel_weight_pass_is_bit_identical() {
 /// at the random start (line-of-sight occluders on).
 #[test]
 fn split_pass_is_bit_identical() {
-    let bits = |f: &[[f64; 2]]| -> Vec<u64> { f.iter().flatten().map(|v| v.to_bits()).collect() };
     let (r, y) = clustered_state(1000, 3, &[]).unwrap();
     let mut clustered = crate::simulation::Simulation::with_state(&r, 0.0, y).unwrap();
     let scene = crate::init::clustered::paper_scene(1000, &[]).unwrap();
@@ -157,7 +158,15 @@ fn split_pass_is_bit_identical() {
             f.tail_values(&sys.bbox, &sys.pairs, &consts, x, split, &mut tail);
             assert_eq!(tail.len(), m - split.min(m));
             let mut out = vec![[3.0; 2]; n];
-            f.eval_head(&sys.bbox, &sys.pairs, &consts, x, split, &mut out);
+            f.eval_head(
+                &sys.particles,
+                &sys.bbox,
+                &sys.pairs,
+                &consts,
+                x,
+                split,
+                &mut out,
+            );
             f.finish_split(&sys.bbox, &sys.pairs, x, split, &tail, &mut out);
             assert_eq!(bits(&whole), bits(&out), "split at {split} of {m}");
         }
