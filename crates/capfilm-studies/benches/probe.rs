@@ -2,7 +2,8 @@
 //! under `valgrind --tool=callgrind` (repeatable where wall times on a shared
 //! machine are not). `cargo bench --bench probe` runs a tiny default; set
 //! `PROBE_SETS` (scene overrides, ';'-separated), `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise|scaling`, `PROBE_N`
-//! (`scaling`: `PROBE_NS`, comma-separated, and `PROBE_ORDER=morton` for Morton-sorted ids)
+//! (`PROBE_START=random`: the random start instead of the clustered state;
+//! `scaling`: `PROBE_NS`, comma-separated, and `PROBE_ORDER=morton` for Morton-sorted ids)
 //! and `PROBE_ITERS`, and run the built binary under callgrind, e.g.
 //!
 //! ```sh
@@ -93,8 +94,16 @@ fn main() {
         );
         return;
     }
-    let mut sim =
-        capfilm::init::clustered::clustered_simulation(n, 1, &sets).expect("clustered state");
+    // PROBE_START=random: the paper scene's random start (seed 1) instead
+    // of the clustered state
+    let mut sim = if std::env::var("PROBE_START").is_ok_and(|s| s == "random") {
+        let r = capfilm::init::clustered::paper_scene(n, &sets).expect("paper scene");
+        let mut sim = capfilm::simulation::Simulation::new(&r).expect("random start");
+        sim.rebuild().expect("pair list");
+        sim
+    } else {
+        capfilm::init::clustered::clustered_simulation(n, 1, &sets).expect("clustered state")
+    };
     if let Some(o) = sim.system().pairs.occluders.as_ref() {
         eprintln!(
             "{} pairs, {} occluder candidates",

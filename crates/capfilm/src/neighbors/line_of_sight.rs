@@ -194,6 +194,9 @@ struct Grid {
     /// Particles by cell, CSR.
     cstart: Vec<u32>,
     ids: Vec<u32>,
+    /// The positions folded into the box (`SimBox::wrap`; as given when
+    /// open), once per grid rather than once per pair.
+    xw: Vec<[f64; 2]>,
 }
 
 impl Grid {
@@ -220,18 +223,23 @@ impl Grid {
             (cell, lo, [nx, ny])
         };
         let coord = |v: f64, a: usize| -> i64 { floor_exact((v - origin[a]) / cell) as i64 };
-        let slot = |p: [f64; 2]| -> Option<usize> {
-            if !finite(&p) {
+        let xw: Vec<[f64; 2]> = if per {
+            x.iter().map(|&p| bbox.wrap(p)).collect()
+        } else {
+            x.to_vec()
+        };
+        let slot = |(p, w): (&[f64; 2], &[f64; 2])| -> Option<usize> {
+            if !finite(p) {
                 return None;
             }
-            let p = if per { bbox.wrap(p) } else { p };
+            let p = *w;
             let a = coord(p[0], 0).clamp(0, dims[0] - 1);
             let b = coord(p[1], 1).clamp(0, dims[1] - 1);
             Some((b * dims[0] + a) as usize)
         };
         let ncells = (dims[0] * dims[1]) as usize;
         let mut cstart = vec![0u32; ncells + 1];
-        let slots: Vec<Option<usize>> = x.iter().map(|&p| slot(p)).collect();
+        let slots: Vec<Option<usize>> = x.iter().zip(&xw).map(slot).collect();
         for c in slots.iter().flatten() {
             cstart[c + 1] += 1;
         }
@@ -254,6 +262,7 @@ impl Grid {
             dims,
             cstart,
             ids,
+            xw,
         }
     }
 
@@ -275,6 +284,7 @@ impl Grid {
             dims,
             ref cstart,
             ref ids,
+            ref xw,
         } = *self;
         let bbox = &bbox;
         let per = bbox.is_periodic();
@@ -296,9 +306,11 @@ impl Grid {
         for (k, &[i, j]) in pairs.iter().enumerate() {
             if is_cap(k) {
                 let (iu, ju) = (i as usize, j as usize);
-                let pi = if per { bbox.wrap(x[iu]) } else { x[iu] };
+                let pi = xw[iu];
                 let d = bbox.delta(pi, x[ju]);
-                let l = d[0].hypot(d[1]);
+                // (a square root, not `hypot`: l only places the band, whose
+                // candidates the exact test below decides with a margin)
+                let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
                 let l2 = l * l;
                 cand.clear();
                 if finite(&pi) && l.is_finite() {

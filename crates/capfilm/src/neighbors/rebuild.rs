@@ -195,9 +195,35 @@ impl Rebuilder {
         self.policy == RebuildPolicy::EveryStep || two_largest_exceed(x, &self.ref_short, self.skin)
     }
 
-    /// Whether the pair list must be rebuilt before the next step.
+    /// Whether the pair list must be rebuilt before the next step:
+    /// `tri_stale(x) || short_stale(x)`, in one pass over the positions.
     pub fn needs_rebuild(&self, x: &[[f64; 2]]) -> bool {
-        self.tri_stale(x) || self.short_stale(x)
+        if self.policy == RebuildPolicy::EveryStep
+            || self.ref_tri.len() != x.len()
+            || self.ref_short.len() != x.len()
+        {
+            return self.tri_stale(x) || self.short_stale(x);
+        }
+        let d2 = self.threshold * self.threshold;
+        let (mut m1, mut m2) = (0.0f64, 0.0f64);
+        for ((a, t), s) in x.iter().zip(&self.ref_tri).zip(&self.ref_short) {
+            let (tx, ty) = (a[0] - t[0], a[1] - t[1]);
+            let (sx, sy) = (a[0] - s[0], a[1] - s[1]);
+            let (dt2, ds2) = (tx * tx + ty * ty, sx * sx + sy * sy);
+            // moved_more_than's test, and two_largest_exceed's NaN rule
+            if dt2 > d2 || ds2.is_nan() {
+                return true;
+            }
+            if ds2 > m2 {
+                if ds2 > m1 {
+                    m2 = m1;
+                    m1 = ds2;
+                } else {
+                    m2 = ds2;
+                }
+            }
+        }
+        m1.sqrt() + m2.sqrt() > self.skin
     }
 
     /// Rebuild the stale parts (both after `reset`) at positions `x` (state
@@ -282,5 +308,55 @@ impl Rebuilder {
         self.ref_tri.clear();
         self.ref_short.clear();
         self.mesh = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_pcg::Pcg64;
+
+    /// The one-pass trigger is the two tests it replaces, on small and large
+    /// moves, one fast particle, and NaN positions.
+    #[test]
+    fn one_pass_trigger_equals_the_two_tests() {
+        let mut rng = Pcg64::seed_from_u64(7);
+        let mut rb = Rebuilder::new(
+            RebuildPolicy::Displacement,
+            1.0e-9,
+            2.0e-9,
+            Screening::None,
+            PairRanges::default(),
+        );
+        let n = 200;
+        let mut decided = [0usize; 2];
+        for round in 0..400 {
+            let base: Vec<[f64; 2]> = (0..n)
+                .map(|_| [rng.random::<f64>() * 1e-6, rng.random::<f64>() * 1e-6])
+                .collect();
+            let shift = |rng: &mut Pcg64, s: f64| -> Vec<[f64; 2]> {
+                base.iter()
+                    .map(|p| {
+                        let e = [rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5];
+                        [p[0] + s * e[0], p[1] + s * e[1]]
+                    })
+                    .collect()
+            };
+            rb.ref_tri = shift(&mut rng, 0.4e-9);
+            rb.ref_short = shift(&mut rng, 0.4e-9);
+            let mut x = shift(&mut rng, 0.5e-9 * (round % 5) as f64);
+            match round % 7 {
+                0 => x[round % n][0] += 3.0e-9,
+                1 => x[round % n][1] = f64::NAN,
+                2 => rb.ref_tri[round % n][0] = f64::NAN,
+                _ => {}
+            }
+            let two = rb.tri_stale(&x) || rb.short_stale(&x);
+            assert_eq!(rb.needs_rebuild(&x), two, "round {round}");
+            decided[usize::from(two)] += 1;
+        }
+        // both answers occur
+        assert!(decided[0] > 20 && decided[1] > 20, "{decided:?}");
     }
 }
