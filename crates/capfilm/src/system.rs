@@ -117,6 +117,15 @@ pub fn floor_exact(x: f64) -> f64 {
     }
 }
 
+/// `floor_exact(x) as i64` for every `x` (NaN → 0, saturating), without a
+/// branch on the value: truncate, then step down where that rounded up
+/// (negative non-integers). For the cell indices of the grids.
+#[inline(always)]
+pub fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t.saturating_sub(i64::from(t as f64 > x))
+}
+
 /// Per-particle properties, structure of arrays.
 #[derive(Clone, Debug)]
 pub struct Particles {
@@ -269,10 +278,15 @@ mod tests {
             let e = ((s & 0xff) as i32 - 128) as f64 / 8.0;
             v.push((u - 0.5) * 2f64.powf(e));
         }
-        for x in v {
+        for &x in &v {
             assert_eq!(floor_exact(x).to_bits(), x.floor().to_bits(), "{x:e}");
         }
         assert!(floor_exact(f64::NAN).is_nan());
+        // the integer floor of the grids is the same function
+        v.extend([f64::NAN, 9.3e18, -9.3e18, 0.999_999_999_999_999_9, -1e-300]);
+        for x in v {
+            assert_eq!(floor_i64(x), floor_exact(x) as i64, "{x:e}");
+        }
     }
 
     #[test]

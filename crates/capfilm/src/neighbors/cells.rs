@@ -261,19 +261,17 @@ impl CellList {
     /// ≤ the list's cut-off (pairs beyond the cut-off are not seen).
     /// Only the first `min(points, radii)` particles are meaningful.
     pub fn pairs_within(&self, radii: &[f64], extra_gap: f64, out: &mut Vec<[u32; 2]>) {
-        // sorted as packed u64 keys (several times faster than sorting arrays)
-        let mut keys: Vec<u64> = Vec::new();
+        let mut found: Vec<[u32; 2]> = Vec::new();
         self.for_each_pair(|i, j, _, r2| {
             let (Some(&ri), Some(&rj)) = (radii.get(i as usize), radii.get(j as usize)) else {
                 return;
             };
             let c = ri + rj + extra_gap;
             if c > 0.0 && r2 < c * c {
-                keys.push((u64::from(i) << 32) | u64::from(j));
+                found.push([i, j]);
             }
         });
-        keys.sort_unstable();
-        out.extend(keys.iter().map(|&k| [(k >> 32) as u32, k as u32]));
+        out.extend(super::pairlist::sort_pairs(&found));
     }
 }
 

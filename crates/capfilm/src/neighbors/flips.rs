@@ -190,18 +190,24 @@ impl FlipMesh {
             })
             .collect();
         sort_triples(&mut triangles);
-        let mut keys: Vec<u64> = Vec::with_capacity(3 * self.tri.len() / 2);
+        Triangulation {
+            edges: self.edges(),
+            triangles,
+        }
+    }
+
+    /// The edges of [`Self::triangulation`] alone (sorted, each once).
+    pub fn edges(&self) -> Vec<[u32; 2]> {
+        let mut e: Vec<[u32; 2]> = Vec::with_capacity(3 * self.tri.len() / 2);
         for v in &self.tri {
             for k in 0..3 {
                 let (a, b) = (v[(k + 1) % 3], v[(k + 2) % 3]);
                 if a < b {
-                    keys.push((u64::from(a) << 32) | u64::from(b));
+                    e.push([a, b]);
                 }
             }
         }
-        keys.sort_unstable();
-        let edges = keys.iter().map(|&k| [(k >> 32) as u32, k as u32]).collect();
-        Triangulation { edges, triangles }
+        super::pairlist::sort_pairs(&e)
     }
 }
 

@@ -79,7 +79,7 @@
 //! either reach).
 
 use crate::helper::{Lane, Task};
-use crate::system::{floor_exact, round_even, SimBox};
+use crate::system::{floor_i64, round_even, SimBox};
 use std::sync::Arc;
 
 /// Candidate occluders of each capillary pair of a pair list, CSR by pair
@@ -222,7 +222,7 @@ impl Grid {
             let ny = ((hi[1] - lo[1]) / cell).floor() as i64 + 1;
             (cell, lo, [nx, ny])
         };
-        let coord = |v: f64, a: usize| -> i64 { floor_exact((v - origin[a]) / cell) as i64 };
+        let coord = |v: f64, a: usize| -> i64 { floor_i64((v - origin[a]) / cell) };
         let xw: Vec<[f64; 2]> = if per {
             x.iter().map(|&p| bbox.wrap(p)).collect()
         } else {
@@ -289,7 +289,7 @@ impl Grid {
         let bbox = &bbox;
         let per = bbox.is_periodic();
         let finite = |p: &[f64; 2]| p[0].is_finite() && p[1].is_finite();
-        let coord = |v: f64, a: usize| -> i64 { floor_exact((v - origin[a]) / cell) as i64 };
+        let coord = |v: f64, a: usize| -> i64 { floor_i64((v - origin[a]) / cell) };
         // squared-distance bounds of the reach test (`within_reach`)
         let (lo2, hi2) = (reach * reach * (1.0 - 1e-12), reach * reach * (1.0 + 1e-12));
         // the minimum image as `SimBox::delta` computes it (the same
@@ -316,7 +316,7 @@ impl Grid {
                 if finite(&pi) && l.is_finite() {
                     let range = |a: usize| {
                         let (u, v) = (pi[a], pi[a] + d[a]);
-                        (coord(u.min(v) - reach, a), coord(u.max(v) + reach, a))
+                        (coord(mn(u, v) - reach, a), coord(mx(u, v) + reach, a))
                     };
                     // at most one sweep of the grid per axis, whatever the
                     // segment's length (a diverging state can make it huge)
@@ -358,7 +358,7 @@ impl Grid {
                         );
                         let (t0, t1) = if d[1] != 0.0 {
                             let (u, v) = ((y0 - pi[1]) / d[1], (y1 - pi[1]) / d[1]);
-                            (u.min(v).max(0.0), u.max(v).min(1.0))
+                            (mx(mn(u, v), 0.0), mn(mx(u, v), 1.0))
                         } else if pi[1] >= y0 && pi[1] <= y1 {
                             (0.0, 1.0)
                         } else {
@@ -368,8 +368,8 @@ impl Grid {
                             return None;
                         }
                         let (u, v) = (pi[0] + t0 * d[0], pi[0] + t1 * d[0]);
-                        let lo = coord(u.min(v) - reach, 0) - 1;
-                        let hi = coord(u.max(v) + reach, 0) + 1;
+                        let lo = coord(mn(u, v) - reach, 0) - 1;
+                        let hi = coord(mx(u, v) + reach, 0) + 1;
                         Some(bound((lo.max(a0), hi.min(a1)), dims[0]))
                     };
                     // the reach test first, then sort the (fewer) kept ones;
@@ -472,7 +472,9 @@ fn segment_distance(p: [f64; 2], d: [f64; 2], l: f64) -> f64 {
 #[inline(always)]
 fn within_reach(p: [f64; 2], d: [f64; 2], l: f64, reach: f64, lo2: f64, hi2: f64) -> bool {
     if l != 0.0 {
-        let t = ((p[0] * d[0] + p[1] * d[1]) / (l * l)).clamp(0.0, 1.0);
+        // (clamp01: the same t for finite values, which these are, the sign
+        // of a zero aside, which p − t d does not see)
+        let t = clamp01((p[0] * d[0] + p[1] * d[1]) / (l * l));
         let e = [p[0] - t * d[0], p[1] - t * d[1]];
         let s2 = e[0] * e[0] + e[1] * e[1];
         if s2 < lo2 {

@@ -13,6 +13,37 @@ pub const SHORT: u8 = 2;
 /// Jacobian (docs/DESIGN.md §15). Never set for Delaunay candidates.
 pub const JACOBIAN_SKIP: u8 = 4;
 
+/// `pairs` sorted lexicographically, as `sort_unstable` sorts them: a
+/// counting sort on the first index, then each first index's few second
+/// indices sorted. Linear in the pairs and the largest index, where a
+/// comparison sort of the packed keys was ~1.1 M instructions of a
+/// re-triangulation at N = 2000 (the Delaunay edges and the short-range
+/// pairs; stop 20, validation/performance/PROFILE.md).
+pub fn sort_pairs(pairs: &[[u32; 2]]) -> Vec<[u32; 2]> {
+    let n = pairs.iter().map(|p| p[0] as usize + 1).max().unwrap_or(0);
+    let mut start = vec![0u32; n + 1];
+    for p in pairs {
+        start[p[0] as usize + 1] += 1;
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start[..n].to_vec();
+    let mut out = vec![[0u32; 2]; pairs.len()];
+    for p in pairs {
+        let f = &mut fill[p[0] as usize];
+        out[*f as usize] = *p;
+        *f += 1;
+    }
+    for w in start.windows(2) {
+        let run = &mut out[w[0] as usize..w[1] as usize];
+        if run.len() > 1 {
+            run.sort_unstable_by_key(|p| p[1]);
+        }
+    }
+    out
+}
+
 /// Pairs (i < j, sorted), their flags and the incidence index.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PairList {
@@ -140,6 +171,26 @@ impl PairList {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The counting sort gives what `sort_unstable` gives, duplicates and
+    /// empty input included.
+    #[test]
+    fn counting_sort_of_pairs_is_the_sort() {
+        let mut s = 0x2545_F491_4F6C_DD1Du64;
+        for len in [0usize, 1, 2, 7, 100, 5000] {
+            let pairs: Vec<[u32; 2]> = (0..len)
+                .map(|_| {
+                    s ^= s << 13;
+                    s ^= s >> 7;
+                    s ^= s << 17;
+                    [(s % 97) as u32, ((s >> 20) % 1000) as u32]
+                })
+                .collect();
+            let mut expect = pairs.clone();
+            expect.sort_unstable();
+            assert_eq!(sort_pairs(&pairs), expect, "{len} pairs");
+        }
+    }
 
     #[test]
     fn merge_and_incidence() {

@@ -247,14 +247,22 @@ impl Rebuilder {
                 self.cap_far = far;
                 cap
             } else {
-                let repaired = self
-                    .mesh
-                    .as_mut()
-                    .and_then(|m| m.repair(x, bbox).map(|_| m.triangulation()));
-                let tri = match repaired {
-                    Some(t) => {
+                // the repaired mesh's triangles are sorted out only for the
+                // screening that reads them (Gabriel); the other rules take
+                // the edges as they are
+                let screening = self.screening;
+                let repaired = self.mesh.as_mut().and_then(|m| {
+                    m.repair(x, bbox).map(|_| match screening {
+                        Screening::Gabriel => {
+                            capillary_edges(&m.triangulation(), x, bbox, screening)
+                        }
+                        Screening::None | Screening::LineOfSight => m.edges(),
+                    })
+                });
+                match repaired {
+                    Some(edges) => {
                         self.flip_builds += 1;
-                        t
+                        edges
                     }
                     None => {
                         let (t, info) = delaunay_with_info(x, bbox)?;
@@ -263,10 +271,9 @@ impl Rebuilder {
                         } else {
                             None
                         };
-                        t
+                        capillary_edges(&t, x, bbox, screening)
                     }
-                };
-                capillary_edges(&tri, x, bbox, self.screening)
+                }
             };
             // Line-of-sight: occluders within 2 Q_max + 2 d of each segment
             // (complete until the next triangulation, line_of_sight.rs).
