@@ -380,10 +380,17 @@ impl Grid {
                         let Some((a0, a1)) = columns(b) else {
                             continue;
                         };
-                        for a in a0..=a1 {
+                        // the row's cells a0..=a1 in at most two runs of
+                        // consecutive cells (two when periodic and wrapped),
+                        // each one slice of `ids`: no per-cell overhead
+                        let mut a = a0;
+                        while a <= a1 {
                             let aa = wrap_index(a, dims[0]);
+                            let run = (a1 - a + 1).min(dims[0] - aa);
+                            a += run;
                             let c = (bb * dims[0] + aa) as usize;
-                            for &o in &ids[cstart[c] as usize..cstart[c + 1] as usize] {
+                            let e = c + run as usize;
+                            for &o in &ids[cstart[c] as usize..cstart[e] as usize] {
                                 if o == i || o == j {
                                     continue;
                                 }
