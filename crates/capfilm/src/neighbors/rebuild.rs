@@ -29,7 +29,9 @@
 use super::line_of_sight::occluder_reach;
 use super::line_of_sight::Occluders;
 use super::pairlist::{PairList, CAPILLARY};
-use super::{capillary_edges, delaunay_with_info, pairs_within, CellList, FlipMesh, Screening};
+use super::{
+    capillary_edges, delaunay_with_info, pairs_within, CellList, FlipMesh, Screening, Triangulation,
+};
 use crate::error::Result;
 use crate::scene::RebuildPolicy;
 use crate::system::{Particles, SimBox};
@@ -306,6 +308,19 @@ impl Rebuilder {
             pl.occluders = Some(o.remap(&pl.flags, CAPILLARY));
         }
         Ok(pl)
+    }
+
+    /// The Delaunay triangulation of `x` by flips from a copy of the last
+    /// triangulation's mesh (the lists and the mesh are untouched), or
+    /// `None` without a mesh (open box, before the first build) or when the
+    /// repair gives up. It equals `delaunay(x, bbox)` except where four
+    /// centres are cocircular within a relative 1e-10 (flips.rs), at a
+    /// fraction of spade's cost: the structure measures at each output use
+    /// it (`run::observe`; test `observed_triangulation_equals_spades`).
+    pub fn triangulation_at(&self, x: &[[f64; 2]], bbox: &SimBox) -> Option<Triangulation> {
+        let mut mesh = self.mesh.clone()?;
+        mesh.repair(x, bbox)?;
+        Some(mesh.triangulation())
     }
 
     /// Forget the reference positions and the flip mesh: the next build

@@ -141,7 +141,13 @@ fn checkpoint_time(o: &OutputSpec, k: u64) -> f64 {
 /// Structure measures of the current configuration.
 pub fn observe(sim: &Simulation) -> Result<Structure> {
     let x = sim.positions();
-    let tri = delaunay(x, &sim.system().bbox)?;
+    let bbox = &sim.system().bbox;
+    // the last re-triangulation's mesh repaired to x where there is one
+    // (the same triangulation as spade's, far cheaper), else spade
+    let tri = match sim.rebuilder().triangulation_at(x, bbox) {
+        Some(t) => t,
+        None => delaunay(x, bbox)?,
+    };
     let p = &sim.system().particles;
     analysis::measure(
         x,
@@ -540,4 +546,34 @@ fn stopped(sim: &Simulation, out: &Path, next_ckpt: u64) -> Error {
         out.display(),
         sim.t()
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::neighbors::delaunay;
+    use crate::scene::paper_scheme_with;
+
+    /// The structure measures' triangulation (the last mesh repaired to the
+    /// current positions) is spade's, at the random start and as the film
+    /// moves, before and after re-triangulations.
+    #[test]
+    fn observed_triangulation_equals_spades() {
+        let sets = paper_scheme_with(&["solver.dt_s=1e-10".into()]);
+        let r = crate::init::clustered::paper_scene(500, &sets).unwrap();
+        let mut sim = crate::simulation::Simulation::new(&r).unwrap();
+        sim.rebuild().unwrap();
+        let mut compared = 0;
+        for step in 0..400 {
+            if step % 40 == 0 {
+                let (x, bbox) = (sim.positions(), &sim.system().bbox);
+                let repaired = sim.rebuilder().triangulation_at(x, bbox);
+                let fresh = delaunay(x, bbox).unwrap();
+                assert_eq!(repaired.as_ref(), Some(&fresh), "step {step}");
+                compared += 1;
+            }
+            sim.step(1.0).unwrap();
+        }
+        assert_eq!(compared, 10);
+        assert!(sim.rebuilder().builds > 2, "{}", sim.rebuilder().builds);
+    }
 }
