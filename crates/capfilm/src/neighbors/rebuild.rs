@@ -106,7 +106,7 @@ fn two_largest_exceed(x: &[[f64; 2]], reference: &[[f64; 2]], skin: f64) -> bool
     if reference.len() != x.len() {
         return true;
     }
-    let (mut m1, mut m2) = (0.0f64, 0.0f64);
+    let mut m = [0.0f64; 2];
     for (a, b) in x.iter().zip(reference) {
         let dx = a[0] - b[0];
         let dy = a[1] - b[1];
@@ -115,16 +115,22 @@ fn two_largest_exceed(x: &[[f64; 2]], reference: &[[f64; 2]], skin: f64) -> bool
         if d2.is_nan() {
             return true;
         }
-        if d2 > m2 {
-            if d2 > m1 {
-                m2 = m1;
-                m1 = d2;
-            } else {
-                m2 = d2;
-            }
+        keep_two_largest(&mut m, d2);
+    }
+    m[0].sqrt() + m[1].sqrt() > skin
+}
+
+/// `m` = the two largest of `m[0] ≥ m[1]` and `d2` (in that order).
+#[inline(always)]
+fn keep_two_largest(m: &mut [f64; 2], d2: f64) {
+    if d2 > m[1] {
+        if d2 > m[0] {
+            m[1] = m[0];
+            m[0] = d2;
+        } else {
+            m[1] = d2;
         }
     }
-    m1.sqrt() + m2.sqrt() > skin
 }
 
 /// Every pair i < j with centre distance < `reach` (cell list, minimum
@@ -207,7 +213,7 @@ impl Rebuilder {
             return self.tri_stale(x) || self.short_stale(x);
         }
         let d2 = self.threshold * self.threshold;
-        let (mut m1, mut m2) = (0.0f64, 0.0f64);
+        let mut m = [0.0f64; 2];
         for ((a, t), s) in x.iter().zip(&self.ref_tri).zip(&self.ref_short) {
             let (tx, ty) = (a[0] - t[0], a[1] - t[1]);
             let (sx, sy) = (a[0] - s[0], a[1] - s[1]);
@@ -216,16 +222,9 @@ impl Rebuilder {
             if dt2 > d2 || ds2.is_nan() {
                 return true;
             }
-            if ds2 > m2 {
-                if ds2 > m1 {
-                    m2 = m1;
-                    m1 = ds2;
-                } else {
-                    m2 = ds2;
-                }
-            }
+            keep_two_largest(&mut m, ds2);
         }
-        m1.sqrt() + m2.sqrt() > self.skin
+        m[0].sqrt() + m[1].sqrt() > self.skin
     }
 
     /// Rebuild the stale parts (both after `reset`) at positions `x` (state
