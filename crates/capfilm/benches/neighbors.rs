@@ -1,12 +1,16 @@
 //! Neighbour lists: periodic Delaunay triangulation (spade, ghosts,
 //! canonical edges), Gabriel screening, the short-range cell-list pairs and
-//! the full pair-list rebuild, N = 2000 and 32000, clustered configuration.
+//! the full pair-list rebuild, N = 2000 and 32000, clustered configuration;
+//! and the re-triangulation of a run (both lists rebuilt after a small move:
+//! flip repair, occluder lists, cell list, merge; the probe's `PROBE=retri`)
+//! at N = 2000 in the clustered film and at the random start.
 //! Throughput is per particle.
 
 mod common;
 
 use capfilm::neighbors::rebuild::Rebuilder;
 use capfilm::neighbors::{capillary_edges, delaunay, pairs_within, Screening};
+use capfilm::scene::RebuildPolicy;
 use capfilm::system::as_points;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
@@ -34,6 +38,30 @@ fn neighbors(c: &mut Criterion) {
             b.iter(|| {
                 rb.reset();
                 rb.build(&x, p, &bbox).unwrap()
+            })
+        });
+    }
+    for (state, sim) in [
+        ("clustered", common::clustered_sim(2000, &[])),
+        ("random", common::random_sim(2000)),
+    ] {
+        let n = sim.n();
+        let xp = as_points(&sim.y()[..2 * n]).to_vec();
+        let mut xm = xp.clone();
+        let (p, bbox) = (&sim.system().particles, sim.system().bbox);
+        let mut rb: Rebuilder = sim.rebuilder().clone();
+        rb.policy = RebuildPolicy::EveryStep;
+        rb.build(&xm, p, &bbox).unwrap();
+        let mut k = 0usize;
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_with_input(BenchmarkId::new("retriangulation", state), &n, |b, _| {
+            b.iter(|| {
+                k += 1;
+                for (q, (a, b)) in xm.iter_mut().zip(&xp).enumerate() {
+                    let s = 1e-9 * (((q * 7 + k * 13) % 11) as f64 / 5.0 - 1.0);
+                    *a = [b[0] + s, b[1] - s];
+                }
+                rb.build(&xm, p, &bbox).unwrap()
             })
         });
     }

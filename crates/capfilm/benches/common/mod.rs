@@ -22,6 +22,15 @@ pub fn clustered_sim(n: usize, sets: &[&str]) -> Simulation {
     sim
 }
 
+/// A simulation of the paper scene with `n` particles at its random start
+/// (seed 1), lists built.
+pub fn random_sim(n: usize) -> Simulation {
+    let r = capfilm::init::clustered::paper_scene(n, &[]).expect("paper scene");
+    let mut sim = Simulation::new(&r).expect("random start");
+    sim.rebuild().expect("pair list");
+    sim
+}
+
 /// Criterion with a modest measurement time (the machine is shared).
 pub fn config() -> Criterion {
     Criterion::default()
