@@ -208,14 +208,15 @@ impl ParticleSystem {
     /// Total force on every particle at state y (drag included in the
     /// inertial model).
     pub fn total_force(&mut self, y: &[f64]) -> &[[f64; 2]] {
-        let n = self.n();
-        let x = as_points(&y[..2 * n]);
-        let v = match self.model {
-            DynamicsModel::Inertial => Some(as_points(&y[2 * n..])),
-            DynamicsModel::Overdamped => None,
-        };
-        // without velocities the total force is the conservative one, which
-        // the helper thread can share (the same bits)
+        let x = as_points(&y[..2 * self.n()]);
+        self.force_pass(x, self.velocities(y));
+        &self.force
+    }
+
+    /// The force pass at `x` (and `v`) into `self.force`. Without velocities
+    /// the force is the conservative one, whose pass the helper thread can
+    /// share ([`Self::split_force_pass`], the same bits).
+    fn force_pass(&mut self, x: &[[f64; 2]], v: Option<&[[f64; 2]]>) {
         if v.is_some() || !self.split_force_pass(x) {
             self.forces.eval(
                 &self.particles,
@@ -228,7 +229,6 @@ impl ParticleSystem {
                 &mut self.pair_buf,
             );
         }
-        &self.force
     }
 
     /// Per-force magnitudes on particle `i` at state y (fault messages).
@@ -546,18 +546,7 @@ impl OdeSystem for ParticleSystem {
     fn conservative_accel(&mut self, x: &[f64], a: &mut [f64]) -> bool {
         let start = Instant::now();
         let n = self.n();
-        if !self.split_force_pass(as_points(x)) {
-            self.forces.eval(
-                &self.particles,
-                &self.bbox,
-                &self.pairs,
-                &self.consts,
-                as_points(x),
-                None,
-                &mut self.force,
-                &mut self.pair_buf,
-            );
-        }
+        self.force_pass(as_points(x), None);
         for ((a, f), inv) in as_points_mut(&mut a[..2 * n])
             .iter_mut()
             .zip(&self.force)

@@ -8,6 +8,25 @@ fn bits(f: &[[f64; 2]]) -> Vec<u64> {
     f.iter().flatten().map(|v| v.to_bits()).collect()
 }
 
+/// The pair constants of `sim`'s list and the serial fused pass's
+/// conservative forces at its positions: the reference of the tests below.
+fn fused_reference(sim: &crate::simulation::Simulation) -> (Vec<super::PairConst>, Vec<[f64; 2]>) {
+    let (n, sys) = (sim.n(), sim.system());
+    let x = crate::system::as_points(&sim.y()[..2 * n]);
+    let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
+    let mut out = vec![[0.0; 2]; n];
+    sys.forces.eval_fused(
+        &sys.particles,
+        &sys.bbox,
+        &sys.pairs,
+        &consts,
+        x,
+        None,
+        &mut out,
+    );
+    (consts, out)
+}
+
 #[test]
 fn serial_and_parallel_paths_are_bit_identical() {
     // above the parallel two-pass's own chunk sizes (4096 pairs, 2048
@@ -87,18 +106,8 @@ fn parallel_weight_pass_is_bit_identical() {
     let total = sys.pairs.occluders.as_ref().map_or(0, |o| o.total());
     assert!(total >= super::kernel::LOS_PAR_MIN_OCCLUDERS, "{total}");
     let x = crate::system::as_points(&sim.y()[..2 * n]);
-    let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
+    let (consts, serial) = fused_reference(&sim);
     let f = &sys.forces;
-    let mut serial = vec![[0.0; 2]; n];
-    f.eval_fused(
-        &sys.particles,
-        &sys.bbox,
-        &sys.pairs,
-        &consts,
-        x,
-        None,
-        &mut serial,
-    );
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -140,18 +149,8 @@ fn split_pass_is_bit_identical() {
         let sys = sim.system();
         assert!(sys.pairs.occluders.as_ref().is_some_and(|o| o.total() > 0));
         let x = crate::system::as_points(&sim.y()[..2 * n]);
-        let consts = sys.forces.pair_consts(&sys.particles, &sys.pairs);
+        let (consts, whole) = fused_reference(sim);
         let f = &sys.forces;
-        let mut whole = vec![[0.0; 2]; n];
-        f.eval_fused(
-            &sys.particles,
-            &sys.bbox,
-            &sys.pairs,
-            &consts,
-            x,
-            None,
-            &mut whole,
-        );
         let m = sys.pairs.len();
         for split in [0, 1, m / 3, m / 2 + 7, m - 1, m, m + 5] {
             let mut tail = Vec::new();

@@ -28,7 +28,7 @@
 
 use super::line_of_sight::occluder_reach;
 use super::line_of_sight::Occluders;
-use super::pairlist::{PairList, CAPILLARY};
+use super::pairlist::{sort_pairs, PairList, CAPILLARY};
 use super::{
     capillary_edges, delaunay_with_info, pairs_within, CellList, FlipMesh, Screening, Triangulation,
 };
@@ -142,18 +142,15 @@ fn pairs_closer_than(
     far: f64,
 ) -> (Vec<[u32; 2]>, Vec<[u32; 2]>) {
     let cl = CellList::new(x, bbox, reach);
-    let mut keys: Vec<(u64, bool)> = Vec::new();
+    let (mut all, mut beyond) = (Vec::new(), Vec::new());
     let far2 = far * far;
-    cl.for_each_pair(|i, j, _, r2| keys.push(((u64::from(i) << 32) | u64::from(j), r2 > far2)));
-    keys.sort_unstable();
-    let pair = |k: u64| [(k >> 32) as u32, k as u32];
-    let all = keys.iter().map(|&(k, _)| pair(k)).collect();
-    let beyond = keys
-        .iter()
-        .filter(|&&(_, f)| f)
-        .map(|&(k, _)| pair(k))
-        .collect();
-    (all, beyond)
+    cl.for_each_pair(|i, j, _, r2| {
+        all.push([i, j]);
+        if r2 > far2 {
+            beyond.push([i, j]);
+        }
+    });
+    (sort_pairs(&all), sort_pairs(&beyond))
 }
 
 fn moved_more_than(x: &[[f64; 2]], reference: &[[f64; 2]], d: f64) -> bool {
