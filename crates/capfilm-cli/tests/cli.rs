@@ -298,6 +298,14 @@ fn basic_bad_input_is_one_sentence() {
         ("[solver]\ndt_s = 0.0\n", "solver.dt_s"),
         ("[solver]\nfac_max = 1.0\n", "solver.fac_max"),
         ("[solver]\nsafety = 1.5\n", "solver.safety"),
+        (
+            "[solver]\nrefine_fraction = 0.25\n",
+            "solver.refine_fraction",
+        ),
+        (
+            "[solver]\nrefine_fraction = 0.0\n",
+            "solver.refine_fraction",
+        ),
         ("[solver]\ncontroller = \"pid\"\n", "solver.controller"),
     ] {
         std::fs::write(&bad, text).unwrap();

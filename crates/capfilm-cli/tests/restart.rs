@@ -308,6 +308,7 @@ fn damaged_checkpoints_are_refused_clearly() {
         v[k..k + from.len()].copy_from_slice(to);
         v
     };
+    let reads = format!("reads {}", capfilm::output::checkpoint::VERSION);
     let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
         (
             "garbage",
@@ -322,8 +323,11 @@ fn damaged_checkpoints_are_refused_clearly() {
         ),
         (
             "version field",
-            swap(b"\"version\":2", b"\"version\":7"),
-            vec!["version 7", "reads 2"],
+            swap(
+                format!("\"version\":{}", capfilm::output::checkpoint::VERSION).as_bytes(),
+                b"\"version\":7",
+            ),
+            vec!["version 7", &reads],
         ),
         (
             "truncated",

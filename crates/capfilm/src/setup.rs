@@ -182,7 +182,7 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             "solver: multirate ROS34PW2 (docs/DESIGN.md §17): macro steps bounded to {:.3e} m of motion per unknown (half the short-range skin, neighbors.skin_fraction = {}), {:.0} % of the unknowns refined per macro step aimed at, the refined ones sub-stepped with a partial right-hand side; W-matrix {}",
             0.5 * s.neighbors.skin_fraction * r_min,
             s.neighbors.skin_fraction,
-            100.0 * crate::solvers::multirate::REFINE_TARGET,
+            100.0 * s.solver.refine_fraction,
             if short_range_w(r) { "of the short-range pairs only" } else { "of every pair" }
         ));
         // (multirate takes the overdamped model only: validation refuses the other)
@@ -488,7 +488,8 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
                         s.jacobian == JacobianChoice::Exact,
                         s.error_estimate == ErrorEstimateChoice::Filtered,
                     )
-                    .with_control(&control),
+                    .with_control(&control)
+                    .with_refine_target(s.refine_fraction),
             )
         }
         Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 => {

@@ -410,6 +410,11 @@ pub struct SolverSpec {
     pub fac_max: f64,
     /// Safety factor of every step proposal (0.5 ≤ safety ≤ 1).
     pub safety: f64,
+    /// Multirate: the fraction of the unknowns each macro step is aimed to
+    /// leave for refinement (0 < refine_fraction < `REFINE_MAX` = 0.25): the
+    /// macro controller sees the (1 − refine_fraction) quantile of the
+    /// weighted errors (docs/DESIGN.md §17).
+    pub refine_fraction: f64,
     /// A particle faster than this in a step stops the run as diverged
     /// (physical speeds here are ≲ 10 m/s).
     pub max_speed_m_s: f64,
@@ -465,6 +470,7 @@ impl Default for SolverSpec {
             controller: ControllerChoice::Auto,
             fac_max: crate::solvers::controller::FAC_MAX,
             safety: crate::solvers::controller::SAFETY,
+            refine_fraction: crate::solvers::multirate::REFINE_TARGET,
             max_speed_m_s: 1.0e3,
         }
     }

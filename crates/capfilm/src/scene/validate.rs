@@ -170,6 +170,13 @@ impl Scene {
             )));
         }
         in_range("solver.safety", s.safety, 0.5, 1.0, "0.5 ≤ safety ≤ 1")?;
+        let max = crate::solvers::multirate::REFINE_MAX;
+        if !(s.refine_fraction > 0.0 && s.refine_fraction < max) {
+            return Err(Error::Scene(format!(
+                "solver.refine_fraction = {} is out of range: must be 0 < refine_fraction < {max}",
+                s.refine_fraction
+            )));
+        }
         if let Some(h) = s.h_max_s {
             positive("solver.h_max_s", h, "s")?;
         }

@@ -40,7 +40,10 @@ pub const PEAK_RANGE: (f64, f64) = (0.8, 1.2);
 /// A configuration: label, overrides, and the solver knob and its value.
 pub type ConfigDef = (&'static str, Vec<&'static str>, &'static str, f64);
 
-/// The configurations; the first is the reference, the second Verlet at 1e-9 s.
+/// The configurations; the first is the reference, the second Verlet at 1e-9 s,
+/// the last the default method with its default settings; the rows between
+/// are the list skins and refined shares measured against it (stop 21,
+/// docs/DESIGN.md §17).
 pub fn configs() -> Vec<ConfigDef> {
     let mr = vec![
         "dynamics.model=\"overdamped\"",
@@ -48,6 +51,20 @@ pub fn configs() -> Vec<ConfigDef> {
         "solver.jacobian=\"short-range\"",
         "neighbors.skin_fraction=0.8",
     ];
+    let skin = |v: &'static str| {
+        let mut m = mr.clone();
+        m[3] = v;
+        m
+    };
+    let (mr12, mr16) = (
+        skin("neighbors.skin_fraction=1.2"),
+        skin("neighbors.skin_fraction=1.6"),
+    );
+    let refined = |skin_set: &'static str, refine: &'static str| {
+        let mut m = skin(skin_set);
+        m.push(refine);
+        m
+    };
     vec![
         (
             "verlet, dt = 1e-10 s (the paper's scheme)",
@@ -68,8 +85,38 @@ pub fn configs() -> Vec<ConfigDef> {
             1e-1,
         ),
         (
-            "multirate overdamped, short-range W, skin 0.8 R, rtol 1e-2",
-            mr,
+            "multirate overdamped, short-range W, skin 1.2 R, rtol 1e-2",
+            mr12,
+            "rtol",
+            1e-2,
+        ),
+        (
+            "multirate overdamped, short-range W, skin 1.6 R, rtol 1e-2",
+            mr16,
+            "rtol",
+            1e-2,
+        ),
+        (
+            "multirate overdamped, short-range W, skin 1.6 R, 5 % refined, rtol 1e-2",
+            refined("neighbors.skin_fraction=1.6", "solver.refine_fraction=0.05"),
+            "rtol",
+            1e-2,
+        ),
+        (
+            "multirate overdamped, short-range W, skin 2.4 R, 10 % refined, rtol 1e-2",
+            refined("neighbors.skin_fraction=2.4", "solver.refine_fraction=0.1"),
+            "rtol",
+            1e-2,
+        ),
+        (
+            "multirate overdamped, short-range W, skin 1.6 R, 10 % refined, rtol 1e-2",
+            refined("neighbors.skin_fraction=1.6", "solver.refine_fraction=0.1"),
+            "rtol",
+            1e-2,
+        ),
+        (
+            "multirate overdamped, short-range W, skin 0.8 R, rtol 1e-2 (the default)",
+            mr.clone(),
             "rtol",
             1e-2,
         ),
@@ -372,4 +419,39 @@ pub(crate) fn write_side_by_side<T: Serialize>(
 pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     let r = measure(out, opts)?;
     serde_json::to_value(&r).map_err(|e| Error::Input(format!("targets: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use capfilm::scene::{JacobianChoice, Scene};
+
+    /// The last configuration is `capfilm run` on the embedded scene: the
+    /// same dynamics, solver and neighbour settings as the built-in
+    /// defaults, once the paper scheme's keys it starts from are overridden.
+    #[test]
+    fn the_last_configuration_is_the_default() {
+        let cfgs = configs();
+        let (label, sets, knob, value) = cfgs.last().unwrap();
+        assert!(label.ends_with("(the default)"), "{label}");
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let row = scene_for(2000, &[], &sets, knob, *value, 1).unwrap();
+        let default = Scene::from_toml_with_sets(
+            capfilm::scene::DEFAULT_SCENE,
+            "the embedded default scene",
+            &["seed=1".to_string()],
+        )
+        .unwrap()
+        .resolve()
+        .unwrap();
+        let mut solver = row.scene.solver.clone();
+        // "short-range" is what "auto-short-range" takes above 50 particles
+        assert_eq!(solver.jacobian, JacobianChoice::ShortRange);
+        assert!(capfilm::setup::short_range_w(&default));
+        solver.jacobian = default.scene.solver.jacobian;
+        assert_eq!(solver, default.scene.solver);
+        assert_eq!(row.scene.neighbors, default.scene.neighbors);
+        assert_eq!(row.scene.dynamics, default.scene.dynamics);
+        assert_eq!(row.scene.particles, default.scene.particles);
+    }
 }

@@ -52,7 +52,8 @@ use super::rosenbrock::{Rosenbrock, Scheme};
 use super::{hermite, Attempt, Jacobian, OdeSystem, Solver, SolverState, StepInfo, StepStats};
 use crate::error::{Error, Result};
 
-/// The fraction of unknowns the macro step controller aims to refine.
+/// The fraction of unknowns the macro step controller aims to refine (the
+/// default of `solver.refine_fraction`; docs/DESIGN.md §17).
 pub const REFINE_TARGET: f64 = 0.02;
 /// Above this fraction of refined unknowns the macro step is rejected.
 pub const REFINE_MAX: f64 = 0.25;
@@ -70,6 +71,8 @@ pub struct Multirate {
     control: ControlOptions,
     /// Largest change of any unknown in one macro step.
     max_change: f64,
+    /// The fraction of the unknowns a macro step is aimed to refine.
+    refine_target: f64,
     y0: Vec<f64>,
     f0: Vec<f64>,
     y1: Vec<f64>,
@@ -118,6 +121,7 @@ impl Multirate {
             h_inner: 0.0,
             control: ControlOptions::default(),
             max_change,
+            refine_target: REFINE_TARGET,
             y0: Vec::new(),
             f0: Vec::new(),
             y1: Vec::new(),
@@ -150,6 +154,13 @@ impl Multirate {
         self.ctrl = self.ctrl.clone().configured(o);
         self.ros = self.ros.with_control(o);
         self.control = *o;
+        self
+    }
+
+    /// The fraction of the unknowns each macro step is aimed to leave for
+    /// refinement (`solver.refine_fraction`; default [`REFINE_TARGET`]).
+    pub fn with_refine_target(mut self, fraction: f64) -> Self {
+        self.refine_target = fraction;
         self
     }
 
@@ -316,7 +327,7 @@ impl Solver for Multirate {
             }
             self.mark.copy_from_slice(&self.seed);
             self.sorted.copy_from_slice(&self.ratio);
-            let err_ctrl = quantile(&mut self.sorted, 1.0 - REFINE_TARGET);
+            let err_ctrl = quantile(&mut self.sorted, 1.0 - self.refine_target);
             if refined0 > 0 {
                 for &(r, c) in &self.ros.current_jacobian().idx {
                     if self.seed[r as usize] {
