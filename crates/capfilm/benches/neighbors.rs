@@ -57,9 +57,9 @@ fn neighbors(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("retriangulation", state), &n, |b, _| {
             b.iter(|| {
                 k += 1;
-                for (q, (a, b)) in xm.iter_mut().zip(&xp).enumerate() {
+                for (q, (moved, start)) in xm.iter_mut().zip(&xp).enumerate() {
                     let s = 1e-9 * (((q * 7 + k * 13) % 11) as f64 / 5.0 - 1.0);
-                    *a = [b[0] + s, b[1] - s];
+                    *moved = [start[0] + s, start[1] - s];
                 }
                 rb.build(&xm, p, &bbox).unwrap()
             })

@@ -562,18 +562,23 @@ mod tests {
         let r = crate::init::clustered::paper_scene(500, &sets).unwrap();
         let mut sim = crate::simulation::Simulation::new(&r).unwrap();
         sim.rebuild().unwrap();
-        let mut compared = 0;
+        // comparisons whose mesh came from a re-triangulation since the
+        // previous comparison (not only from the first build)
+        let (mut after_rebuild, mut builds) = (0, sim.rebuilder().builds);
         for step in 0..400 {
             if step % 40 == 0 {
                 let (x, bbox) = (sim.positions(), &sim.system().bbox);
                 let repaired = sim.rebuilder().triangulation_at(x, bbox);
                 let fresh = delaunay(x, bbox).unwrap();
                 assert_eq!(repaired.as_ref(), Some(&fresh), "step {step}");
-                compared += 1;
+                after_rebuild += usize::from(sim.rebuilder().builds > builds);
+                builds = sim.rebuilder().builds;
             }
             sim.step(1.0).unwrap();
         }
-        assert_eq!(compared, 10);
-        assert!(sim.rebuilder().builds > 2, "{}", sim.rebuilder().builds);
+        assert!(
+            after_rebuild >= 3,
+            "{after_rebuild} of 10 comparisons followed a rebuild"
+        );
     }
 }
