@@ -73,6 +73,9 @@ pub struct Multirate {
     max_change: f64,
     /// The fraction of the unknowns a macro step is aimed to refine.
     refine_target: f64,
+    /// The filtered error estimate (`solver.error_estimate`), for the macro
+    /// and the inner steps.
+    filter: bool,
     y0: Vec<f64>,
     f0: Vec<f64>,
     y1: Vec<f64>,
@@ -122,6 +125,7 @@ impl Multirate {
             control: ControlOptions::default(),
             max_change,
             refine_target: REFINE_TARGET,
+            filter: false,
             y0: Vec::new(),
             f0: Vec::new(),
             y1: Vec::new(),
@@ -175,6 +179,7 @@ impl Multirate {
         } else {
             ros
         };
+        self.filter = filter;
         self
     }
 
@@ -381,7 +386,8 @@ impl Solver for Multirate {
                 };
                 let mut inner =
                     Rosenbrock::new(Scheme::Ros34pw2, self.rtol, h, self.h_min, Some(h_in))
-                        .with_control(&self.control);
+                        .with_control(&self.control)
+                        .with_error_filter(self.filter);
                 let partial = sys.prepare_subset(&self.comps);
                 self.yf.clear();
                 self.yf.extend(self.comps.iter().map(|&q| y[q]));
@@ -549,144 +555,4 @@ impl Solver for Multirate {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::solvers::JacobianKind;
-
-    /// K slow linear decays driven weakly by one fast forced component:
-    /// y_k' = −y_k + 0.1 y_f (k < K), y_f' = −50 (y_f − sin(40 τ)), τ' = 1.
-    /// The fast component needs steps ~40× shorter than the slow ones.
-    struct SlowFast {
-        k: usize,
-    }
-
-    impl OdeSystem for SlowFast {
-        fn dim(&self) -> usize {
-            self.k + 2
-        }
-        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
-            let (f, tau) = (self.k, self.k + 1);
-            for q in 0..self.k {
-                dy[q] = -y[q] + 0.1 * y[f];
-            }
-            dy[f] = -50.0 * (y[f] - (40.0 * y[tau]).sin());
-            dy[tau] = 1.0;
-        }
-        fn jacobian(&mut self, _t: f64, y: &[f64], _k: JacobianKind, jac: &mut Jacobian) -> bool {
-            let (f, tau) = (self.k, self.k + 1);
-            jac.second_order = false;
-            jac.m = self.k + 2;
-            jac.pattern = 1;
-            jac.idx.clear();
-            jac.kx.clear();
-            let mut push = |r: usize, c: usize, v: f64| {
-                jac.idx.push((r as u32, c as u32));
-                jac.kx.push(v);
-            };
-            for q in 0..self.k {
-                push(q, q, -1.0);
-                push(q, f, 0.1);
-            }
-            push(f, f, -50.0);
-            push(f, tau, 50.0 * 40.0 * (40.0 * y[tau]).cos());
-            push(tau, tau, 0.0);
-            let nt = jac.idx.len();
-            jac.mass = jac
-                .idx
-                .iter()
-                .map(|&(r, c)| if r == c { 1.0 } else { 0.0 })
-                .collect();
-            jac.kv = vec![0.0; nt];
-            true
-        }
-        fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
-            scale.iter_mut().for_each(|s| *s = 1.0);
-            relative.iter_mut().for_each(|r| *r = 0.0);
-        }
-    }
-
-    fn solve(s: &mut dyn Solver, k: usize, t1: f64) -> (Vec<f64>, u64) {
-        let mut y = vec![1.0; k + 2];
-        y[k] = 0.0;
-        y[k + 1] = 0.0;
-        let mut t = 0.0;
-        while t < t1 {
-            s.step(&mut SlowFast { k }, &mut t, &mut y, t1).unwrap();
-        }
-        (y, s.stats().accepted)
-    }
-
-    #[test]
-    fn refines_the_fast_unknown_and_follows_the_order() {
-        let k = 40;
-        let mut exact = Rosenbrock::new(Scheme::Ros34pw2, 1e-12, f64::INFINITY, 0.0, None)
-            .with_exact_jacobian();
-        let (y_ref, _) = solve(&mut exact, k, 1.0);
-        let (mut errs, mut steps) = (Vec::new(), Vec::new());
-        for rtol in [1e-4, 1e-5, 1e-6, 1e-7] {
-            let mut mr = Multirate::new(rtol, f64::INFINITY, 0.0, None, f64::INFINITY)
-                .with_macro_options(true, false);
-            let (y, macro_steps) = solve(&mut mr, k, 1.0);
-            let err = y
-                .iter()
-                .zip(&y_ref)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            // the macro steps refine a small part: the fast unknown and its
-            // Jacobian neighbours (τ and, through the coupling, nothing else)
-            assert!(
-                mr.inner_steps > macro_steps,
-                "rtol {rtol:e}: {} inner / {macro_steps} macro",
-                mr.inner_steps
-            );
-            assert!(
-                (mr.refined_total as f64) < 0.25 * (k as f64 + 2.0) * macro_steps as f64,
-                "rtol {rtol:e}: {} refined over {macro_steps} steps",
-                mr.refined_total
-            );
-            assert!(err < 50.0 * rtol, "rtol {rtol:e}: error {err:e}");
-            errs.push(err);
-            steps.push(macro_steps as f64 + mr.inner_steps as f64);
-        }
-        // error against total steps: order 3 (±0.6 as for ROS34PW2 itself)
-        let (x, yv): (Vec<f64>, Vec<f64>) = steps
-            .iter()
-            .zip(&errs)
-            .map(|(s, e)| ((1.0 / s).ln(), e.ln()))
-            .unzip();
-        let n = x.len() as f64;
-        let (mx, my) = (x.iter().sum::<f64>() / n, yv.iter().sum::<f64>() / n);
-        let q = x
-            .iter()
-            .zip(&yv)
-            .map(|(a, b)| (a - mx) * (b - my))
-            .sum::<f64>()
-            / x.iter().map(|a| (a - mx) * (a - mx)).sum::<f64>();
-        assert!(
-            (q - 3.0).abs() < 0.6,
-            "error ∝ steps^-{q}: {errs:?} {steps:?}"
-        );
-    }
-
-    #[test]
-    fn the_displacement_bound_holds_for_every_accepted_step() {
-        let k = 4;
-        let bound = 0.02;
-        let mut mr =
-            Multirate::new(1e-4, f64::INFINITY, 0.0, None, bound).with_macro_options(true, false);
-        let mut y = vec![1.0; k + 2];
-        y[k] = 0.0;
-        y[k + 1] = 0.0;
-        let mut t = 0.0;
-        while t < 1.0 {
-            let y0 = y.clone();
-            mr.step(&mut SlowFast { k }, &mut t, &mut y, 1.0).unwrap();
-            // τ moves by h: it is bounded too
-            assert!(
-                y0_change(&y0, &y) <= bound,
-                "t = {t}: change {}",
-                y0_change(&y0, &y)
-            );
-        }
-    }
-}
+mod tests;
