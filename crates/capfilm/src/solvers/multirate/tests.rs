@@ -4,6 +4,28 @@
 use super::*;
 use crate::solvers::JacobianKind;
 
+/// A first-order Jacobian of `m` unknowns from its (row, column, value)
+/// entries, with the identity as mass matrix.
+fn first_order_jacobian(
+    jac: &mut Jacobian,
+    m: usize,
+    entries: impl IntoIterator<Item = (usize, usize, f64)>,
+) {
+    jac.second_order = false;
+    jac.m = m;
+    jac.pattern = 1;
+    jac.idx.clear();
+    jac.kx.clear();
+    for (r, c, v) in entries {
+        jac.idx.push((r as u32, c as u32));
+        jac.kx.push(v);
+    }
+    jac.mass = (jac.idx.iter())
+        .map(|&(r, c)| if r == c { 1.0 } else { 0.0 })
+        .collect();
+    jac.kv = vec![0.0; jac.idx.len()];
+}
+
 /// K slow linear decays driven weakly by one fast forced component:
 /// y_k' = −y_k + 0.1 y_f (k < K), y_f' = −50 (y_f − sin(40 τ)), τ' = 1.
 /// The fast component needs steps ~40× shorter than the slow ones.
@@ -25,29 +47,13 @@ impl OdeSystem for SlowFast {
     }
     fn jacobian(&mut self, _t: f64, y: &[f64], _k: JacobianKind, jac: &mut Jacobian) -> bool {
         let (f, tau) = (self.k, self.k + 1);
-        jac.second_order = false;
-        jac.m = self.k + 2;
-        jac.pattern = 1;
-        jac.idx.clear();
-        jac.kx.clear();
-        let mut push = |r: usize, c: usize, v: f64| {
-            jac.idx.push((r as u32, c as u32));
-            jac.kx.push(v);
-        };
-        for q in 0..self.k {
-            push(q, q, -1.0);
-            push(q, f, 0.1);
-        }
-        push(f, f, -50.0);
-        push(f, tau, 50.0 * 40.0 * (40.0 * y[tau]).cos());
-        push(tau, tau, 0.0);
-        let nt = jac.idx.len();
-        jac.mass = jac
-            .idx
-            .iter()
-            .map(|&(r, c)| if r == c { 1.0 } else { 0.0 })
-            .collect();
-        jac.kv = vec![0.0; nt];
+        let slow = (0..self.k).flat_map(|q| [(q, q, -1.0), (q, f, 0.1)]);
+        let fast = [
+            (f, f, -50.0),
+            (f, tau, 50.0 * 40.0 * (40.0 * y[tau]).cos()),
+            (tau, tau, 0.0),
+        ];
+        first_order_jacobian(jac, self.k + 2, slow.chain(fast));
         true
     }
     fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
@@ -183,28 +189,14 @@ impl OdeSystem for Rotor {
     }
     fn jacobian(&mut self, _t: f64, _y: &[f64], _k: JacobianKind, jac: &mut Jacobian) -> bool {
         let (u, v) = (self.k, self.k + 1);
-        jac.second_order = false;
-        jac.m = self.k + 2;
-        jac.pattern = 1;
-        jac.idx.clear();
-        jac.kx.clear();
-        let mut push = |r: usize, c: usize, x: f64| {
-            jac.idx.push((r as u32, c as u32));
-            jac.kx.push(x);
-        };
-        for q in 0..self.k {
-            push(q, q, -1.0);
-            push(q, u, self.c);
-        }
-        push(u, u, -ROTOR_A);
-        push(u, v, -self.omega);
-        push(v, u, self.omega);
-        push(v, v, -ROTOR_A);
-        let nt = jac.idx.len();
-        jac.mass = (jac.idx.iter())
-            .map(|&(r, c)| if r == c { 1.0 } else { 0.0 })
-            .collect();
-        jac.kv = vec![0.0; nt];
+        let slow = (0..self.k).flat_map(|q| [(q, q, -1.0), (q, u, self.c)]);
+        let fast = [
+            (u, u, -ROTOR_A),
+            (u, v, -self.omega),
+            (v, u, self.omega),
+            (v, v, -ROTOR_A),
+        ];
+        first_order_jacobian(jac, self.k + 2, slow.chain(fast));
         true
     }
     fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
