@@ -44,10 +44,16 @@ pub const TEMPLATE: &str = include_str!("STEP_LIMITS.md.j2");
 pub const HEADLINE: &str = include_str!("headline.txt.j2");
 
 /// Phase starts and window lengths (s) of the full study: the phases of
-/// issue 11 (0–1 µs, 1–10 µs, 10–100 µs), each sampled by one window at its
-/// start. The phase up to 1 ms is not sampled (its state needs a 1 ms run
-/// of the protocol first: about an hour here with line-of-sight).
-pub const PHASES: [(f64, f64); 4] = [(0.0, 1e-6), (1e-6, 1e-6), (1e-5, 2e-6), (1e-4, 3e-6)];
+/// issue 11 (0–1 µs, 1–10 µs, 10–100 µs, up to 1 ms), each sampled by one
+/// window at its start, and the last one also at 500 µs, in the aggregated
+/// film (since stop 22; the protocol run reaches it in a few minutes).
+pub const PHASES: [(f64, f64); 5] = [
+    (0.0, 1e-6),
+    (1e-6, 1e-6),
+    (1e-5, 2e-6),
+    (1e-4, 3e-6),
+    (5e-4, 5e-6),
+];
 /// The same for `--quick` (200 particles).
 pub const QUICK_PHASES: [(f64, f64); 2] = [(0.0, 1e-7), (1e-7, 1e-7)];
 /// Particles of `--quick`.
