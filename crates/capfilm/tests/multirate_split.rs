@@ -81,8 +81,9 @@ const ROUND_OFF: f64 = 1e4 * f64::EPSILON * SIDE;
 
 /// Every pair force is antisymmetric and every drag the same (one radius,
 /// no Brownian motion), so the model keeps the centroid where it is; so
-/// does every single-rate W-method step (1ᵀ(M − hγK) = 1ᵀM when each pair
-/// block is antisymmetric in its two particles). The multirate step does
+/// does every single-rate W-method step (1ᵀ(M − hγK) = 1ᵀM, since every
+/// pair block of K has the form [[B, −B], [−B, B]]: a pair force depends on
+/// the difference of the two positions only). The multirate step does
 /// not: a pair of a refined and a slow particle pushes the refined one along
 /// its sub-steps and the slow one along the macro step. The drift this
 /// leaves is a local error of the split: it must stay within the position
