@@ -43,7 +43,7 @@ pub type ConfigDef = (&'static str, Vec<&'static str>, &'static str, f64);
 /// The configurations; the first is the reference, the second Verlet at 1e-9 s,
 /// the last the default method with its default settings; the rows between
 /// are the list skins and refined shares measured against it (stop 21,
-/// docs/DESIGN.md §17).
+/// docs/DESIGN.md §17) and a looser rtol (stop 22).
 pub fn configs() -> Vec<ConfigDef> {
     let mr = vec![
         "dynamics.model=\"overdamped\"",
@@ -83,6 +83,12 @@ pub fn configs() -> Vec<ConfigDef> {
             mr.clone(),
             "rtol",
             1e-1,
+        ),
+        (
+            "multirate overdamped, short-range W, skin 0.8 R, rtol 3e-2",
+            mr.clone(),
+            "rtol",
+            3e-2,
         ),
         (
             "multirate overdamped, short-range W, skin 1.2 R, rtol 1e-2",
