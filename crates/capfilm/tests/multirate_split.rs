@@ -58,9 +58,9 @@ fn centroid(y: &[f64], n: usize) -> [f64; 2] {
     s
 }
 
-/// The centroid's displacement at `t_end` and the refined unknowns summed
-/// over the macro steps.
-fn centroid_drift(method: &str, rtol: f64, t_end: f64) -> (f64, f64) {
+/// The centroid's displacement at `t_end`, the refined unknowns summed
+/// over the macro steps, and the accepted steps.
+fn centroid_drift(method: &str, rtol: f64, t_end: f64) -> (f64, f64, u64) {
     let r = cluster_scene(method, rtol);
     let mut sim = Simulation::new(&r).unwrap();
     let n = sim.n();
@@ -72,12 +72,16 @@ fn centroid_drift(method: &str, rtol: f64, t_end: f64) -> (f64, f64) {
     let refined = (sim.solver().details().iter())
         .find(|(k, _)| *k == "refined_unknowns")
         .map_or(0.0, |(_, v)| *v);
-    ((c1[0] - c0[0]).hypot(c1[1] - c0[1]), refined)
+    let steps = sim.solver().stats().accepted;
+    ((c1[0] - c0[0]).hypot(c1[1] - c0[1]), refined, steps)
 }
 
-/// Round-off of a centroid of coordinates up to SIDE summed over a few
-/// thousand steps: 10⁴ ulps of the box side (1.8e-17 m; measured ≤ 1e-20 m).
-const ROUND_OFF: f64 = 1e4 * f64::EPSILON * SIDE;
+/// Round-off of the centroid over `steps` steps: each step rounds every
+/// coordinate (≤ SIDE) to within an ulp, ε·SIDE, and the centroid averages
+/// them, so it moves by at most steps · ε · SIDE.
+fn round_off(steps: u64) -> f64 {
+    steps as f64 * f64::EPSILON * SIDE
+}
 
 /// Every pair force is antisymmetric and every drag the same (one radius,
 /// no Brownian motion), so the model keeps the centroid where it is; so
@@ -96,12 +100,12 @@ fn a_pair_split_across_levels_moves_the_centroid_by_less_than_the_tolerance() {
     let mut logs = Vec::new();
     for rtol in rtols {
         let tol = rtol * R;
-        let (single, _) = centroid_drift("rosenbrock", rtol, t_end);
+        let (single, _, steps) = centroid_drift("rosenbrock", rtol, t_end);
         assert!(
-            single < ROUND_OFF,
-            "rosenbrock at rtol {rtol:e}: the centroid moved {single:e} m"
+            single < round_off(steps),
+            "rosenbrock at rtol {rtol:e}: the centroid moved {single:e} m in {steps} steps"
         );
-        let (drift, refined) = centroid_drift("multirate", rtol, t_end);
+        let (drift, refined, _) = centroid_drift("multirate", rtol, t_end);
         assert!(refined > 0.0, "multirate at rtol {rtol:e} refined nothing");
         assert!(
             drift < tol,

@@ -46,7 +46,7 @@ pub const HEADLINE: &str = include_str!("headline.txt.j2");
 /// Phase starts and window lengths (s) of the full study: the phases of
 /// issue 11 (0–1 µs, 1–10 µs, 10–100 µs, up to 1 ms), each sampled by one
 /// window at its start, and the last one also at 500 µs, in the aggregated
-/// film (since stop 22; the protocol run reaches it in a few minutes).
+/// film (since stop 22; the protocol run to all five starts took 820 s here).
 pub const PHASES: [(f64, f64); 5] = [
     (0.0, 1e-6),
     (1e-6, 1e-6),
