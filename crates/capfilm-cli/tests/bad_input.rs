@@ -140,6 +140,14 @@ fn non_positive_or_non_finite_physical_values() {
         &["contact.restitution", "≤ 1"],
     );
     refuse_sets(
+        &["contact.switch_width_m=-1e-10"],
+        &["contact.switch_width_m", "0 ≤ w ≤ 1e-8 m"],
+    );
+    refuse_sets(
+        &["vdw.switch_width_m=1e-9"],
+        &["vdw.switch_width_m", "0 ≤ w ≤ vdw.min_gap_m"],
+    );
+    refuse_sets(
         &["capillary.filling_angle_deg=120"],
         &["capillary.filling_angle_deg", "90"],
     );

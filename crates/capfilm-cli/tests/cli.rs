@@ -437,3 +437,35 @@ fn run_advises_on_costly_solver_settings() {
     let a = case("verlet", &[]);
     assert!(a.is_empty(), "{a:?}");
 }
+
+#[test]
+fn a_c1_switch_width_is_logged_with_the_run() {
+    // a model option (docs/DESIGN.md §2): in scene.resolved.toml and the notes
+    // of summary.json when set, absent from both when off
+    let (_d, out) = small_run(&[
+        "--set",
+        "contact.switch_width_m=2e-10",
+        "--set",
+        "vdw.switch_width_m=1e-10",
+    ]);
+    let scene = |dir: &std::path::Path| -> toml::Table {
+        toml::from_str(&std::fs::read_to_string(dir.join("scene.resolved.toml")).unwrap()).unwrap()
+    };
+    let width =
+        |t: &toml::Table, law: &str| t[law].get("switch_width_m").and_then(|v| v.as_float());
+    let notes = |dir: &std::path::Path| {
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        s["model"]["notes"].to_string()
+    };
+    let t = scene(&out);
+    assert_eq!(width(&t, "contact"), Some(2e-10));
+    assert_eq!(width(&t, "vdw"), Some(1e-10));
+    let n = notes(&out);
+    assert!(n.contains("contact.switch_width_m") && n.contains("vdw.switch_width_m"));
+    let (_d2, sharp) = small_run(&[]);
+    let t2 = scene(&sharp);
+    assert_eq!((width(&t2, "contact"), width(&t2, "vdw")), (None, None));
+    assert!(!notes(&sharp).contains("switch_width_m"));
+}

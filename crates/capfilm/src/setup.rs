@@ -120,24 +120,39 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
     }
     if s.contact.enabled {
         let damped = s.contact.damping && inertial;
-        ff.contact = Some(Contact {
-            spring: s.contact.spring_n_m,
-            beta: if damped {
-                contact::beta_from_restitution(s.contact.restitution)
-            } else {
-                0.0
-            },
-        });
+        let beta = if damped {
+            contact::beta_from_restitution(s.contact.restitution)
+        } else {
+            0.0
+        };
+        ff.contact = Some(Contact::new(
+            s.contact.spring_n_m,
+            beta,
+            s.contact.switch_width_m,
+        ));
+        if s.contact.switch_width_m > 0.0 {
+            notes.push(format!(
+                "contact: the spring's onset bridged C¹ over gaps within ±{:.3e} m (contact.switch_width_m, a model option; the paper's onset is sharp)",
+                s.contact.switch_width_m
+            ));
+        }
         if s.contact.damping && !inertial {
             notes.push("overdamped model: the contact dashpot (a velocity-dependent pair force) is not represented in ζ r' = ΣF and is off".into());
         }
     }
     if s.vdw.enabled && s.vdw.hamaker_j > 0.0 {
-        ff.vdw = Some(Vdw {
-            hamaker: s.vdw.hamaker_j,
-            min_gap: s.vdw.min_gap_m,
-            cutoff_gap: s.vdw.cutoff_gap_m.unwrap_or(particles.min_radius()),
-        });
+        ff.vdw = Some(Vdw::new(
+            s.vdw.hamaker_j,
+            s.vdw.min_gap_m,
+            s.vdw.cutoff_gap_m.unwrap_or(particles.min_radius()),
+            s.vdw.switch_width_m,
+        ));
+        if s.vdw.switch_width_m > 0.0 {
+            notes.push(format!(
+                "vdw: the gap floor bridged C¹ over gaps within ±{:.3e} m of vdw.min_gap_m (vdw.switch_width_m, a model option; the paper's floor is sharp)",
+                s.vdw.switch_width_m
+            ));
+        }
     }
     if s.lubrication.enabled {
         if inertial {

@@ -13,6 +13,7 @@
 //! give bit-identical forces whatever the thread count.
 //! The damped pairs of the damping split are in `damping_split.rs`.
 
+pub mod bridge;
 pub mod brownian;
 pub mod capillary;
 pub mod contact;

@@ -265,6 +265,8 @@ fn schema() -> toml::Table {
     s.bbox.side_m = Some(1.0);
     s.capillary.inverse_capillary_length_per_m = Some(1.0);
     s.vdw.cutoff_gap_m = Some(1.0);
+    s.contact.switch_width_m = 1.0;
+    s.vdw.switch_width_m = 1.0;
     s.solver.h_max_s = Some(1.0);
     s.solver.h_init_s = Some(1.0);
     s.output.trajectory_interval_s = Some(1.0);

@@ -191,6 +191,10 @@ pub struct ContactSpec {
     pub restitution: f64,
     /// The dashpot −2β sqrt(m_ij k_p) v_n in overlap.
     pub damping: bool,
+    /// Half-width of the C¹ bridge of the spring's onset (m; 0: the paper's
+    /// sharp onset; docs/DESIGN.md §2).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub switch_width_m: f64,
 }
 
 impl Default for ContactSpec {
@@ -200,6 +204,7 @@ impl Default for ContactSpec {
             spring_n_m: 1.0,
             restitution: 0.5,
             damping: true,
+            switch_width_m: 0.0,
         }
     }
 }
@@ -214,6 +219,10 @@ pub struct VdwSpec {
     /// Surface gap beyond which the force is cut off (default: the smallest radius).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cutoff_gap_m: Option<f64>,
+    /// Half-width of the C¹ bridge of the gap floor (m; 0: the paper's sharp
+    /// floor; docs/DESIGN.md §2).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub switch_width_m: f64,
 }
 
 impl Default for VdwSpec {
@@ -223,6 +232,7 @@ impl Default for VdwSpec {
             hamaker_j: 1.0e-20,
             min_gap_m: 0.4e-9,
             cutoff_gap_m: None,
+            switch_width_m: 0.0,
         }
     }
 }
@@ -583,4 +593,10 @@ impl Default for OutputSpec {
             stop_at_largest_cluster: 0.0,
         }
     }
+}
+
+/// Whether an optional model width is off (0), so scenes without it
+/// serialise as before.
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }

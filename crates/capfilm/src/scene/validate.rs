@@ -142,6 +142,20 @@ impl Scene {
         let v = &self.vdw;
         in_range("vdw.hamaker_J", v.hamaker_j, 0.0, 1e-15, "0 ≤ A ≤ 1e-15 J")?;
         positive("vdw.min_gap_m", v.min_gap_m, "m")?;
+        in_range(
+            "contact.switch_width_m",
+            ct.switch_width_m,
+            0.0,
+            1e-8,
+            "0 ≤ w ≤ 1e-8 m (0: the sharp onset)",
+        )?;
+        in_range(
+            "vdw.switch_width_m",
+            v.switch_width_m,
+            0.0,
+            v.min_gap_m,
+            "0 ≤ w ≤ vdw.min_gap_m (0: the sharp floor)",
+        )?;
         if let Some(cut) = v.cutoff_gap_m {
             if !(cut.is_finite() && cut > v.min_gap_m) {
                 return Err(bad(
