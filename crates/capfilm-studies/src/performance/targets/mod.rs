@@ -43,7 +43,8 @@ pub type ConfigDef = (&'static str, Vec<&'static str>, &'static str, f64);
 /// The configurations; the first is the reference, the second Verlet at 1e-9 s,
 /// the last the default method with its default settings; the rows between
 /// are the list skins and refined shares measured against it (stop 21,
-/// docs/DESIGN.md §17) and a looser rtol (stop 22).
+/// docs/DESIGN.md §17), a looser rtol (stop 22) and the C¹ switch widths of
+/// the contact onset and the van der Waals floor (stop 23).
 pub fn configs() -> Vec<ConfigDef> {
     let mr = vec![
         "dynamics.model=\"overdamped\"",
@@ -63,6 +64,14 @@ pub fn configs() -> Vec<ConfigDef> {
     let refined = |skin_set: &'static str, refine: &'static str| {
         let mut m = skin(skin_set);
         m.push(refine);
+        m
+    };
+    // the C¹ bridges of the contact onset and the vdW floor (model options:
+    // the half-widths in m)
+    let switches = |contact: &'static str, vdw: &'static str| {
+        let mut m = mr.clone();
+        m.push(contact);
+        m.push(vdw);
         m
     };
     vec![
@@ -117,6 +126,18 @@ pub fn configs() -> Vec<ConfigDef> {
         (
             "multirate overdamped, short-range W, skin 1.6 R, 10 % refined, rtol 1e-2",
             refined("neighbors.skin_fraction=1.6", "solver.refine_fraction=0.1"),
+            "rtol",
+            1e-2,
+        ),
+        (
+            "multirate overdamped, short-range W, skin 0.8 R, C¹ switches 0.2 / 0.2 nm, rtol 1e-2",
+            switches("contact.switch_width_m=2e-10", "vdw.switch_width_m=2e-10"),
+            "rtol",
+            1e-2,
+        ),
+        (
+            "multirate overdamped, short-range W, skin 0.8 R, C¹ switches 5 / 0.4 nm, rtol 1e-2",
+            switches("contact.switch_width_m=5e-9", "vdw.switch_width_m=4e-10"),
             "rtol",
             1e-2,
         ),
