@@ -170,19 +170,23 @@ mod tests {
     use super::*;
     use crate::forces::law::term_of;
 
-    #[test]
-    fn value_floor_and_cutoff() {
-        let v = Vdw::new(1e-20, 1e-9, 1e-7, 0.0);
-        let r = 5e-8;
-        // a pair of reduced radius r: R_i = R_j = 2r
-        let pair = Pair {
+    /// A pair of reduced radius r: R_i = R_j = 2r.
+    fn equal_pair(r: f64) -> Pair {
+        Pair {
             i: 0,
             j: 1,
             ri: 2.0 * r,
             rj: 2.0 * r,
             mi: 1.0,
             mj: 1.0,
-        };
+        }
+    }
+
+    #[test]
+    fn value_floor_and_cutoff() {
+        let v = Vdw::new(1e-20, 1e-9, 1e-7, 0.0);
+        let r = 5e-8;
+        let pair = equal_pair(r);
         let s = |gap: f64| term_of(&Some(v), &pair, &At::new(1.0, gap, 0.0), false).s;
         // A R/(6 d²) at d = 1e-9: 1e-20·5e-8/6e-18 = 8.333e-11 N (reference case E)
         assert!((s(1e-9) - 8.333333333333333e-11).abs() < 1e-24);
@@ -201,14 +205,7 @@ mod tests {
         let (dmin, w, r) = (0.4e-9, 0.2e-9, 5e-8);
         let sharp = Vdw::new(1e-20, dmin, 1e-7, 0.0);
         let v = Vdw::new(1e-20, dmin, 1e-7, w);
-        let pair = Pair {
-            i: 0,
-            j: 1,
-            ri: 2.0 * r,
-            rj: 2.0 * r,
-            mi: 1.0,
-            mj: 1.0,
-        };
+        let pair = equal_pair(r);
         let t = |v: &Vdw, g: f64| term_of(&Some(*v), &pair, &At::new(1.0, g, 0.0), false);
         for g in [-2e-9, dmin - w, dmin + w, 1e-9, 5e-8] {
             assert_eq!(t(&v, g).s, t(&sharp, g).s, "outside the bridge at {g}");
