@@ -23,8 +23,9 @@ pub struct Contact {
     pub spring: f64,
     /// β from the restitution coefficient (0 when the dashpot is off).
     pub beta: f64,
-    /// The C¹ bridge of the onset (None: the paper's sharp onset at gap 0).
-    pub switch: Option<Bridge>,
+    /// The C¹ bridge of the onset (None: the paper's sharp onset at gap 0);
+    /// private with `on` and `lo`, which follow it: built by [`Contact::new`].
+    switch: Option<Bridge>,
     /// The gap below which the law acts (w; 0 when sharp) and above which,
     /// below `on`, the bridge holds (−w; 0 when sharp, so never): the hot
     /// path's sharp law pays one comparison in overlap only.

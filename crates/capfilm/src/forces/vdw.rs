@@ -27,8 +27,9 @@ pub struct Vdw {
     /// Cut-off gap d_cut in m.
     pub cutoff_gap: f64,
     /// The C¹ bridge of the floor for A R_ij / 6 = 1 (None: the paper's sharp
-    /// floor).
-    pub switch: Option<Bridge>,
+    /// floor); private with `lo` and `hi`, which follow it and `min_gap`:
+    /// built by [`Vdw::new`].
+    switch: Option<Bridge>,
     /// The bridge's ends d_min ∓ w (both d_min when sharp, so the bridge
     /// never holds and the floor costs one comparison, as the sharp `max`).
     lo: f64,
