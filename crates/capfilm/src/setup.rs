@@ -417,7 +417,7 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
         && !s.lubrication.through_contact
     {
         out.push(format!(
-            "advice: {} on the inertial model meets the jump from lubrication to the contact dashpot at touching (lubrication.through_contact = false) at every contact, and its error control takes tiny steps there: on the paper scene to 10 µs it takes ~12× the paper's scheme's wall time (validation/performance/DEFAULTS.md; with lubrication.through_contact = true it is faster than the paper's scheme, validation/performance/REPORT.md); dynamics.model = \"overdamped\" with solver.method = \"multirate\" (the default) avoids it",
+            "advice: {} on the inertial model meets the jump from lubrication to the contact dashpot at touching (lubrication.through_contact = false) at every contact, and its error control takes tiny steps there: on the paper scene to 10 µs it takes more than 10× the paper's scheme's wall time (validation/performance/DEFAULTS.md; with lubrication.through_contact = true and rtol 1e-1 it ran at about the paper's scheme's speed, validation/performance/REPORT.md); dynamics.model = \"overdamped\" with solver.method = \"multirate\" (the default) avoids it",
             m.name()
         ));
     }
