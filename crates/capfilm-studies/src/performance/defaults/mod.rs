@@ -26,7 +26,7 @@ pub const TEMPLATE: &str = include_str!("DEFAULTS.md.j2");
 /// Seeds per configuration (full study and `--quick`): one, because the
 /// ratios that decide are far from 1 (DEFAULTS.md) and the slowest
 /// configuration that runs to the end (rosenbrock on the inertial model)
-/// takes more than 10× the paper's scheme (12× at stop 17, 20× at stop 23).
+/// takes more than 10× the paper's scheme (12× at stop 17; 20× and 16× in two runs at stop 23).
 pub const SEEDS: u64 = 1;
 /// Each run first goes to this fraction of the end time; when that alone
 /// takes longer than the paper's scheme to the end, the method is slower
