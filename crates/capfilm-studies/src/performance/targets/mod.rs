@@ -61,19 +61,15 @@ pub fn configs() -> Vec<ConfigDef> {
         skin("neighbors.skin_fraction=1.2"),
         skin("neighbors.skin_fraction=1.6"),
     );
-    let refined = |skin_set: &'static str, refine: &'static str| {
-        let mut m = skin(skin_set);
-        m.push(refine);
+    // the default's overrides plus more (a refined share, the C¹ switch widths)
+    let plus = |mut m: Vec<&'static str>, more: &[&'static str]| {
+        m.extend_from_slice(more);
         m
     };
+    let refined = |skin_set: &'static str, refine: &'static str| plus(skin(skin_set), &[refine]);
     // the C¹ bridges of the contact onset and the vdW floor (model options:
     // the half-widths in m)
-    let switches = |contact: &'static str, vdw: &'static str| {
-        let mut m = mr.clone();
-        m.push(contact);
-        m.push(vdw);
-        m
-    };
+    let switches = |contact: &'static str, vdw: &'static str| plus(mr.clone(), &[contact, vdw]);
     vec![
         (
             "verlet, dt = 1e-10 s (the paper's scheme)",
