@@ -16,13 +16,32 @@
 //! repaired set is tested against spade's (`tests_delaunay.rs`).
 //!
 //! The mesh works on the torus directly (no ghosts): each triangle holds
-//! three particle ids, its geometry is taken by minimum images relative to
-//! one vertex, which is exact when every triangle is small against the box.
-//! [`FlipMesh::new`] therefore accepts only simplicial periodic
-//! triangulations ([`super::DelaunayInfo::is_simplicial`]) and
-//! [`FlipMesh::repair`] gives up — the caller then triangulates afresh — when
-//! a triangle is inverted (a particle crossed an edge), degenerate, or larger
-//! than a quarter of the box side, or when the flips do not converge.
+//! three particle ids and its geometry is taken by minimum images: every
+//! edge's vector is the minimum image of its two ends (the same vector in
+//! both triangles that share it), and a triangle is placed by its edges from
+//! its first vertex. [`FlipMesh::new`] accepts only simplicial periodic
+//! triangulations ([`super::DelaunayInfo::is_simplicial`]: every edge its
+//! minimum image at the build). [`FlipMesh::repair`] first checks that these
+//! vectors still make a triangulation of the torus: each triangle closes
+//! (its third edge is the minimum image of its ends) and is positively
+//! oriented, and the triangles' areas add up to the box's. Edge vectors that
+//! close around every triangle differ from the true ones by a closed
+//! lattice-valued cochain; with every triangle positive, the area sum is the
+//! box area times the covering's degree, and a degree-1 covering of the
+//! torus by positive triangles is a triangulation of it, of the same points
+//! (each vertex at its position modulo the box): Lawson's flips on it reach
+//! the Delaunay triangulation. A flip's new edge must be the minimum image
+//! too (the two-edge path from p to q across the flipped edge). The repair
+//! gives up — the caller then triangulates afresh — when a check fails (a
+//! particle crossed an edge, a sliver, an edge that stopped being its
+//! minimum image) or when the flips do not converge.
+//!
+//! Until 2026-12-24 it also gave up on any triangle with an edge longer
+//! than a quarter of the box side (a margin that kept every minimum image
+//! exact without the checks above). In the aggregated film the
+//! triangles across the voids between clusters are that long: on
+//! mono-100nm (seed 1, default run to 300 µs) 1742 of 1771 repairs failed
+//! for it, and each fell back to spade.
 
 use super::Triangulation;
 use crate::system::SimBox;
@@ -96,22 +115,35 @@ impl FlipMesh {
             return None;
         }
         let n = x.len();
-        let lim2 = (0.25 * bbox.side) * (0.25 * bbox.side);
+        let side = bbox.side;
         let d = |a: u32, b: u32| bbox.delta(x[a as usize], x[b as usize]);
-        // every triangle positively oriented and small against the box
+        // two vectors between the same ends: equal up to rounding, or apart
+        // by a lattice vector (at least a box side in one component)
+        let same = |u: [f64; 2], w: [f64; 2]| {
+            (u[0] - w[0]).abs() < 0.5 * side && (u[1] - w[1]).abs() < 0.5 * side
+        };
+        // every triangle closed by minimum images and positively oriented,
+        // and their areas (twice, `twice_area`) adding up to the box's
+        let mut twice_area = 0.0;
         for v in &self.tri {
             if v.iter().any(|&i| i as usize >= n) {
                 return None;
             }
             let (ab, ac) = (d(v[0], v[1]), d(v[0], v[2]));
             let bc = [ac[0] - ab[0], ac[1] - ab[1]];
-            if dot(ab, ab) > lim2 || dot(ac, ac) > lim2 || dot(bc, bc) > lim2 {
+            if !same(bc, d(v[1], v[2])) {
                 return None;
             }
             // relative to the edge lengths, so that slivers count as degenerate
-            if cross(ab, ac) <= 1e-12 * (dot(ab, ab) + dot(ac, ac)) {
+            let c = cross(ab, ac);
+            if c <= 1e-12 * (dot(ab, ab) + dot(ac, ac)) {
                 return None;
             }
+            twice_area += c;
+        }
+        // a covering of degree k has k times the box's area
+        if (twice_area - 2.0 * side * side).abs() > 1e-6 * side * side {
+            return None;
         }
         self.stack.clear();
         for (t, a) in self.adj.iter().enumerate() {
@@ -132,6 +164,15 @@ impl FlipMesh {
             let (p, u, w) = (vt[k], vt[(k + 1) % 3], vt[(k + 2) % 3]);
             let q = self.tri[t2][k2];
             let (a, b, c) = (d(p, u), d(p, w), d(p, q));
+            // q seen from p along the mesh: the path p → u → q (two edges
+            // of the mesh). The minimum image p–q is that vector unless p
+            // and q lie more than half a box apart across a long edge; the
+            // test then takes the path, and a flip there is refused (its
+            // new edge would not be its minimum image).
+            let uq = d(u, q);
+            let path = [a[0] + uq[0], a[1] + uq[1]];
+            let direct = same(c, path);
+            let c = if direct { c } else { path };
             let (aa, bb, cc) = (dot(a, a), dot(b, b), dot(c, c));
             // incircle determinant: < 0 when q lies inside the circumcircle
             // of the counter-clockwise (p, u, w)
@@ -141,7 +182,7 @@ impl FlipMesh {
                 continue;
             }
             // flip (u, w) → (p, q): t = (p, u, q), t2 = (q, w, p)
-            if cross(a, c) <= 0.0 || cross(c, b) <= 0.0 {
+            if !direct || cross(a, c) <= 0.0 || cross(c, b) <= 0.0 {
                 return None;
             }
             flips += 1;
@@ -267,6 +308,51 @@ mod tests {
             total > 100,
             "{total} flips: the motion should change the triangulation"
         );
+    }
+
+    #[test]
+    fn a_mesh_with_long_triangles_is_repaired() {
+        // an aggregated film: four round clusters in the unit torus, so
+        // the triangles across the voids are longer than a quarter box
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let bbox = SimBox::new(1.0, Boundary::Periodic);
+        let centres = [[0.25, 0.25], [0.75, 0.3], [0.3, 0.75], [0.7, 0.8]];
+        let mut x: Vec<[f64; 2]> = (0..600)
+            .map(|k| {
+                let c = centres[k % 4];
+                let (r, a) = (
+                    0.15 * rng.random::<f64>().sqrt(),
+                    std::f64::consts::TAU * rng.random::<f64>(),
+                );
+                [c[0] + r * a.cos(), c[1] + r * a.sin()]
+            })
+            .collect();
+        let (t0, info) = delaunay_with_info(&x, &bbox).unwrap();
+        assert!(info.is_simplicial());
+        let longest = t0
+            .edges
+            .iter()
+            .map(|&[i, j]| {
+                let d = bbox.delta(x[i as usize], x[j as usize]);
+                dot(d, d).sqrt()
+            })
+            .fold(0.0, f64::max);
+        assert!(longest > 0.3, "longest edge {longest}: no long triangles");
+        let mut mesh = FlipMesh::new(&t0).unwrap();
+        let mut total = 0;
+        for round in 0..10 {
+            for p in x.iter_mut() {
+                p[0] += 5e-4 * (rng.random::<f64>() - 0.5);
+                p[1] += 5e-4 * (rng.random::<f64>() - 0.5);
+            }
+            total += mesh.repair(&x, &bbox).expect("repairable");
+            assert_eq!(
+                mesh.triangulation(),
+                delaunay(&x, &bbox).unwrap(),
+                "round {round}"
+            );
+        }
+        assert!(total > 10, "{total} flips: the motion should flip edges");
     }
 
     #[test]
