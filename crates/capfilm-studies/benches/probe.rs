@@ -2,7 +2,8 @@
 //! under `valgrind --tool=callgrind` (repeatable where wall times on a shared
 //! machine are not). `cargo bench --bench probe` runs a tiny default; set
 //! `PROBE_SETS` (scene overrides, ';'-separated), `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise|scaling`, `PROBE_N`
-//! (`PROBE_START=random`: the random start instead of the clustered state;
+//! (`PROBE_START=random`: the random start instead of the clustered state,
+//! `PROBE_START=FILE.csv`: the positions of a positions file;
 //! `scaling`: `PROBE_NS`, comma-separated, and `PROBE_ORDER=morton` for Morton-sorted ids)
 //! and `PROBE_ITERS`, and run the built binary under callgrind, e.g.
 //!
@@ -95,8 +96,25 @@ fn main() {
         return;
     }
     // PROBE_START=random: the paper scene's random start (seed 1) instead
-    // of the clustered state
-    let mut sim = if std::env::var("PROBE_START").is_ok_and(|s| s == "random") {
+    // of the clustered state; PROBE_START=FILE.csv: the paper scene at the
+    // positions of a positions file (a run's `final.csv`, e.g. the
+    // aggregated film of `validation/performance/long-runs/multirate-1ms/
+    // seed-1/final.csv`; N from the file)
+    let start_file = std::env::var("PROBE_START")
+        .ok()
+        .filter(|s| s.ends_with(".csv"));
+    let mut sim = if let Some(path) = start_file {
+        let (pts, _) = capfilm::output::read_positions(std::path::Path::new(&path))
+            .expect("PROBE_START: a positions file");
+        let r = capfilm::init::clustered::paper_scene(pts.len(), &sets).expect("paper scene");
+        let mut y: Vec<f64> = pts.iter().flatten().copied().collect();
+        if r.scene.dynamics.model == capfilm::scene::DynamicsModel::Inertial {
+            y.extend(std::iter::repeat_n(0.0, 2 * pts.len()));
+        }
+        let mut sim = capfilm::simulation::Simulation::with_state(&r, 0.0, y).expect("state");
+        sim.rebuild().expect("pair list");
+        sim
+    } else if std::env::var("PROBE_START").is_ok_and(|s| s == "random") {
         let r = capfilm::init::clustered::paper_scene(n, &sets).expect("paper scene");
         let mut sim = capfilm::simulation::Simulation::new(&r).expect("random start");
         sim.rebuild().expect("pair list");
@@ -104,6 +122,7 @@ fn main() {
     } else {
         capfilm::init::clustered::clustered_simulation(n, 1, &sets).expect("clustered state")
     };
+    let n = sim.n();
     if let Some(o) = sim.system().pairs.occluders.as_ref() {
         eprintln!(
             "{} pairs, {} occluder candidates",

@@ -3,7 +3,8 @@
 //! the full pair-list rebuild, N = 2000 and 32000, clustered configuration;
 //! and the re-triangulation of a run (both lists rebuilt after a small move:
 //! flip repair, occluder lists, cell list, merge; the probe's `PROBE=retri`)
-//! at N = 2000 in the clustered film and at the random start.
+//! at N = 2000 in the clustered film, at the random start and in the
+//! aggregated film of a 1 ms run (voids wider than a quarter box).
 //! Throughput is per particle.
 
 mod common;
@@ -44,6 +45,7 @@ fn neighbors(c: &mut Criterion) {
     for (state, sim) in [
         ("clustered", common::clustered_sim(2000, &[])),
         ("random", common::random_sim(2000)),
+        ("aggregated", common::film_sim()),
     ] {
         let n = sim.n();
         let xp = as_points(&sim.y()[..2 * n]).to_vec();

@@ -31,6 +31,25 @@ pub fn random_sim(n: usize) -> Simulation {
     sim
 }
 
+/// The aggregated film: the paper scene at the final positions of the
+/// committed 1 ms run of the default method
+/// (`validation/performance/long-runs/multirate-1ms/seed-1/final.csv`: IOF
+/// 0.82, 4 clusters, voids wider than a quarter box), lists built.
+pub fn film_sim() -> Simulation {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../validation/performance/long-runs/multirate-1ms/seed-1/final.csv");
+    let (pts, _) = capfilm::output::read_positions(&path).expect("the film's positions");
+    let n = pts.len();
+    let r = capfilm::init::clustered::paper_scene(n, &[]).expect("paper scene");
+    let mut y: Vec<f64> = pts.iter().flatten().copied().collect();
+    if r.scene.dynamics.model == capfilm::scene::DynamicsModel::Inertial {
+        y.extend(std::iter::repeat_n(0.0, 2 * n));
+    }
+    let mut sim = Simulation::with_state(&r, 0.0, y).expect("the film's state");
+    sim.rebuild().expect("pair list");
+    sim
+}
+
 /// Criterion with a modest measurement time (the machine is shared).
 pub fn config() -> Criterion {
     Criterion::default()

@@ -123,7 +123,12 @@ impl FlipMesh {
             (u[0] - w[0]).abs() < 0.5 * side && (u[1] - w[1]).abs() < 0.5 * side
         };
         // every triangle closed by minimum images and positively oriented,
-        // and their areas (twice, `twice_area`) adding up to the box's
+        // and their areas (twice, `twice_area`) adding up to the box's. A
+        // triangle with every edge within a quarter box closes by itself,
+        // and a flip across its edges has its diagonal within half a box:
+        // while all are that small (`small`), the two checks are skipped.
+        let lim2 = (0.25 * side) * (0.25 * side);
+        let mut small = true;
         let mut twice_area = 0.0;
         for v in &self.tri {
             if v.iter().any(|&i| i as usize >= n) {
@@ -131,8 +136,11 @@ impl FlipMesh {
             }
             let (ab, ac) = (d(v[0], v[1]), d(v[0], v[2]));
             let bc = [ac[0] - ab[0], ac[1] - ab[1]];
-            if !same(bc, d(v[1], v[2])) {
-                return None;
+            if dot(ab, ab) > lim2 || dot(ac, ac) > lim2 || dot(bc, bc) > lim2 {
+                small = false;
+                if !same(bc, d(v[1], v[2])) {
+                    return None;
+                }
             }
             // relative to the edge lengths, so that slivers count as degenerate
             let c = cross(ab, ac);
@@ -169,10 +177,17 @@ impl FlipMesh {
             // and q lie more than half a box apart across a long edge; the
             // test then takes the path, and a flip there is refused (its
             // new edge would not be its minimum image).
-            let uq = d(u, q);
-            let path = [a[0] + uq[0], a[1] + uq[1]];
-            let direct = same(c, path);
-            let c = if direct { c } else { path };
+            let (c, direct) = if small {
+                (c, true)
+            } else {
+                let uq = d(u, q);
+                let path = [a[0] + uq[0], a[1] + uq[1]];
+                if same(c, path) {
+                    (c, true)
+                } else {
+                    (path, false)
+                }
+            };
             let (aa, bb, cc) = (dot(a, a), dot(b, b), dot(c, c));
             // incircle determinant: < 0 when q lies inside the circumcircle
             // of the counter-clockwise (p, u, w)
