@@ -106,14 +106,7 @@ fn main() {
     let mut sim = if let Some(path) = start_file {
         let (pts, _) = capfilm::output::read_positions(std::path::Path::new(&path))
             .expect("PROBE_START: a positions file");
-        let r = capfilm::init::clustered::paper_scene(pts.len(), &sets).expect("paper scene");
-        let mut y: Vec<f64> = pts.iter().flatten().copied().collect();
-        if r.scene.dynamics.model == capfilm::scene::DynamicsModel::Inertial {
-            y.extend(std::iter::repeat_n(0.0, 2 * pts.len()));
-        }
-        let mut sim = capfilm::simulation::Simulation::with_state(&r, 0.0, y).expect("state");
-        sim.rebuild().expect("pair list");
-        sim
+        capfilm::init::clustered::paper_simulation_at(&pts, &sets).expect("the file's state")
     } else if std::env::var("PROBE_START").is_ok_and(|s| s == "random") {
         let r = capfilm::init::clustered::paper_scene(n, &sets).expect("paper scene");
         let mut sim = capfilm::simulation::Simulation::new(&r).expect("random start");

@@ -39,15 +39,7 @@ pub fn film_sim() -> Simulation {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../validation/performance/long-runs/multirate-1ms/seed-1/final.csv");
     let (pts, _) = capfilm::output::read_positions(&path).expect("the film's positions");
-    let n = pts.len();
-    let r = capfilm::init::clustered::paper_scene(n, &[]).expect("paper scene");
-    let mut y: Vec<f64> = pts.iter().flatten().copied().collect();
-    if r.scene.dynamics.model == capfilm::scene::DynamicsModel::Inertial {
-        y.extend(std::iter::repeat_n(0.0, 2 * n));
-    }
-    let mut sim = Simulation::with_state(&r, 0.0, y).expect("the film's state");
-    sim.rebuild().expect("pair list");
-    sim
+    capfilm::init::clustered::paper_simulation_at(&pts, &[]).expect("the film's state")
 }
 
 /// Criterion with a modest measurement time (the machine is shared).

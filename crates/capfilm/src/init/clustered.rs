@@ -155,6 +155,25 @@ pub fn clustered_simulation(
     Ok(sim)
 }
 
+/// A simulation of the paper scene at the given positions (N = their
+/// number; zero velocities for the inertial model) with its pair lists
+/// built: the probes' and benchmarks' aggregated film, from a run's
+/// `final.csv`.
+pub fn paper_simulation_at(
+    points: &[[f64; 2]],
+    sets: &[String],
+) -> Result<crate::simulation::Simulation> {
+    let n = points.len();
+    let r = paper_scene(n, sets)?;
+    let mut y: Vec<f64> = points.iter().flatten().copied().collect();
+    if r.scene.dynamics.model == crate::scene::DynamicsModel::Inertial {
+        y.extend(std::iter::repeat_n(0.0, 2 * n));
+    }
+    let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y)?;
+    sim.rebuild()?;
+    Ok(sim)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
