@@ -126,7 +126,8 @@ impl FlipMesh {
         // and their areas (twice, `twice_area`) adding up to the box's. A
         // triangle with every edge within a quarter box closes by itself,
         // and a flip across its edges has its diagonal within half a box:
-        // while all are that small (`small`), the two checks are skipped.
+        // while every edge of the mesh is that short (`small`, updated as
+        // flips add edges), the two checks are skipped.
         let lim2 = (0.25 * side) * (0.25 * side);
         let mut small = true;
         let mut twice_area = 0.0;
@@ -203,6 +204,11 @@ impl FlipMesh {
             flips += 1;
             if flips > max_flips {
                 return None;
+            }
+            // a new diagonal beyond a quarter box ends the short cut: the
+            // diagonals of later tests across it need the path check
+            if cc > lim2 {
+                small = false;
             }
             let outer_a = self.adj[t][(k + 1) % 3]; // edge (w, p)
             let outer_b = self.adj[t][(k + 2) % 3]; // edge (p, u)
