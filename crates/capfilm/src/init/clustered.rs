@@ -135,11 +135,25 @@ pub fn clustered_state(n: usize, seed: u64, sets: &[String]) -> Result<(Resolved
     let radius = r.radii.iter().cloned().fold(0.0, f64::max);
     let bbox = SimBox::new(r.side, r.scene.bbox.boundary);
     let pos = clustered_positions(n, radius, &bbox, seed)?;
+    let y = state_at(&r, &pos);
+    Ok((r, y))
+}
+
+/// The state y of scene `r` at positions `pos`: zero velocities appended
+/// for the inertial model.
+fn state_at(r: &Resolved, pos: &[[f64; 2]]) -> Vec<f64> {
     let mut y: Vec<f64> = pos.iter().flatten().copied().collect();
     if r.scene.dynamics.model == crate::scene::DynamicsModel::Inertial {
-        y.extend(std::iter::repeat_n(0.0, 2 * n));
+        y.extend(std::iter::repeat_n(0.0, 2 * pos.len()));
     }
-    Ok((r, y))
+    y
+}
+
+/// A simulation of scene `r` at state `y` with its pair lists built.
+fn simulation_with_lists(r: &Resolved, y: Vec<f64>) -> Result<crate::simulation::Simulation> {
+    let mut sim = crate::simulation::Simulation::with_state(r, 0.0, y)?;
+    sim.rebuild()?;
+    Ok(sim)
 }
 
 /// A simulation at the clustered state of [`clustered_state`] with its pair
@@ -150,9 +164,7 @@ pub fn clustered_simulation(
     sets: &[String],
 ) -> Result<crate::simulation::Simulation> {
     let (r, y) = clustered_state(n, seed, sets)?;
-    let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y)?;
-    sim.rebuild()?;
-    Ok(sim)
+    simulation_with_lists(&r, y)
 }
 
 /// A simulation of the paper scene at the given positions (N = their
@@ -163,15 +175,8 @@ pub fn paper_simulation_at(
     points: &[[f64; 2]],
     sets: &[String],
 ) -> Result<crate::simulation::Simulation> {
-    let n = points.len();
-    let r = paper_scene(n, sets)?;
-    let mut y: Vec<f64> = points.iter().flatten().copied().collect();
-    if r.scene.dynamics.model == crate::scene::DynamicsModel::Inertial {
-        y.extend(std::iter::repeat_n(0.0, 2 * n));
-    }
-    let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y)?;
-    sim.rebuild()?;
-    Ok(sim)
+    let r = paper_scene(points.len(), sets)?;
+    simulation_with_lists(&r, state_at(&r, points))
 }
 
 #[cfg(test)]
