@@ -327,6 +327,15 @@ fn unknown_names_and_bad_set_arguments() {
         &["solver.method=verlet-explicit", "dynamics.model=overdamped"],
         &["verlet-explicit", "inertial"],
     );
+    refuse_sets(
+        &[
+            "brownian.coupling=drift",
+            "solver.method=rosenbrock",
+            "dynamics.model=overdamped",
+        ],
+        &["brownian.coupling", "multirate", "split"],
+    );
+    refuse_sets(&["brownian.coupling=kick"], &["brownian.coupling", "drift"]);
 }
 
 #[test]

@@ -95,6 +95,20 @@ fn overdamped_multirate_is_identical_on_1_2_and_3_threads() {
     ]);
 }
 
+/// The same with the split noise (`brownian.coupling = "split"`; the
+/// default `auto` is the drift coupling for multirate).
+#[test]
+fn split_coupled_multirate_is_identical_on_1_2_and_3_threads() {
+    same_for_any_thread_count(&[
+        "dynamics.model=overdamped",
+        "solver.method=multirate",
+        "solver.rtol=1e-2",
+        "brownian.coupling=split",
+        "output.t_end_s=1e-9",
+        "output.interval_s=5e-10",
+    ]);
+}
+
 #[test]
 fn a_different_seed_gives_different_output() {
     let d = common::tmp();

@@ -173,6 +173,28 @@ fn resumed_default_run_is_bit_identical() {
     split_scene_equals_uninterrupted("default stop 1 then 1", &scene, 1, Some(1), 10.0);
 }
 
+/// The drift-coupled noise (`brownian.coupling = "drift"`, the default's
+/// `auto` for multirate: its bridged stream and the values drawn ahead are
+/// in the checkpoint, `resumed_default_run_is_bit_identical`) drawn from
+/// the replayable path instead: the path is a function of the scene.
+#[test]
+fn resumed_drift_coupled_replayable_run_is_bit_identical() {
+    let scene = common::default_scene_args(
+        60,
+        &[
+            "brownian.enabled=true",
+            "brownian.coupling=drift",
+            "brownian.replayable=true",
+            "output.t_end_s=4e-8",
+            "output.interval_s=2e-9",
+            "output.trajectory_interval_s=4e-9",
+            "output.checkpoint_interval_s=7e-9",
+        ],
+    );
+    split_scene_equals_uninterrupted("drift stop 2", &scene, 2, None, 10.0);
+    split_scene_equals_uninterrupted("drift stop 1 then 1", &scene, 1, Some(1), 10.0);
+}
+
 #[test]
 fn resumed_run_is_bit_identical_inertial() {
     for m in methods() {
@@ -180,8 +202,9 @@ fn resumed_run_is_bit_identical_inertial() {
     }
 }
 
-/// The multirate prototype (overdamped only): its macro and inner step
-/// memories are in the checkpoint (`SolverState::aux`).
+/// The multirate method (overdamped only): its macro and inner step
+/// memories are in the checkpoint (`SolverState::aux`), with the default
+/// drift-coupled noise and with the split one.
 #[test]
 fn resumed_multirate_run_is_bit_identical() {
     // the scene refines (inner steps taken), so the inner step memory in
@@ -204,6 +227,9 @@ fn resumed_multirate_run_is_bit_identical() {
     );
     split_equals_uninterrupted("multirate", "overdamped", 2, None);
     split_equals_uninterrupted("multirate", "overdamped", 1, Some(1));
+    // the split coupling (the default `auto` is the drift coupling here)
+    let split = scene_args("multirate", "overdamped", &["brownian.coupling=split"]);
+    split_scene_equals_uninterrupted("multirate split noise", &split, 2, None, 40.0);
 }
 
 #[test]

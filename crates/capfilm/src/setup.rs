@@ -17,7 +17,7 @@ use crate::init::initial_positions;
 use crate::neighbors::Screening;
 use crate::scene::{
     CandidatesSpec, CapillaryModel, ControllerChoice, DynamicsModel, ErrorEstimateChoice,
-    JacobianChoice, Method, Resolved, ScreeningSpec,
+    JacobianChoice, Method, NoiseCoupling, Resolved, ScreeningSpec,
 };
 use crate::solvers::controller::ControlOptions;
 use crate::solvers::erk::Erk;
@@ -200,6 +200,20 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             100.0 * s.solver.refine_fraction,
             if short_range_w(r) { "of the short-range pairs only" } else { "of every pair" }
         ));
+        if s.brownian.enabled {
+            let c = s.brownian.coupling;
+            notes.push(match c.for_method(s.solver.method) {
+                NoiseCoupling::Drift => format!(
+                    "Brownian increments drift-coupled (brownian.coupling = {}{}, docs/DESIGN.md §4): over each attempted macro step ΔW/h of the replayable Brownian path enters the drift as a constant forcing; --set brownian.coupling=split adds them after each step instead (Euler–Maruyama splitting)",
+                    c.name(),
+                    if c == NoiseCoupling::Auto { " → drift" } else { "" }
+                ),
+                _ => format!(
+                    "Brownian increments added after each macro step (brownian.coupling = {}: Euler–Maruyama splitting, docs/DESIGN.md §4)",
+                    c.name()
+                ),
+            });
+        }
         // (multirate takes the overdamped model only: validation refuses the other)
         notes.push(format!(
             "solver.method = multirate on the overdamped model is the default: the fastest method whose final IOF, NBL and g(r) contact peak match the paper's scheme over 4 seeds on the paper scene (validation/performance/TARGETS.md); the paper's scheme is --set {}",

@@ -2,7 +2,9 @@
 //! ODE), the solver and the noise together (rapier's pipeline idea): each
 //! call to [`Simulation::step`] rebuilds the frozen pair list if the policy
 //! asks, takes one accepted deterministic step, then adds the Brownian
-//! increment of that step (Euler–Maruyama splitting, docs/DESIGN.md §4).
+//! increment of that step (Euler–Maruyama splitting, docs/DESIGN.md §4) —
+//! or, with `brownian.coupling = "drift"`, leaves the increment to the
+//! system's forcing, which the solver sets for each attempt.
 //! Observers and outputs sit outside (`run/`, `output/`; the studies are the
 //! `capfilm-studies` crate).
 
@@ -12,9 +14,9 @@ use crate::forces::brownian::{Brownian, K_B};
 use crate::helper::Lane;
 use crate::neighbors::rebuild::Rebuilder;
 use crate::output::checkpoint::{CheckpointMeta, StepSizeStats};
-use crate::scene::{DynamicsModel, Resolved};
+use crate::scene::{DynamicsModel, NoiseCoupling, Resolved};
 use crate::setup::{build_solver, build_system, initial_state, screening, ModelChoices};
-use crate::solvers::noise::{NoiseSource, Variates};
+use crate::solvers::noise::{DriftForcing, NoiseSource, NoiseState, Variates};
 use crate::solvers::{Solver, StepInfo, StepStats};
 use std::time::{Duration, Instant};
 
@@ -72,7 +74,7 @@ impl Simulation {
 
     /// Set up a resolved scene at a given state (resume, studies).
     pub fn with_state(r: &Resolved, t: f64, y: Vec<f64>) -> Result<Self> {
-        let (sys, choices) = build_system(r)?;
+        let (mut sys, choices) = build_system(r)?;
         let solver = build_solver(r)?;
         let s = &r.scene;
         let r_min = sys.particles.min_radius();
@@ -90,17 +92,26 @@ impl Simulation {
                 DynamicsModel::Inertial => Brownian::inertial(kt, &p.zeta, &p.mass),
                 DynamicsModel::Overdamped => Brownian::overdamped(kt, &p.zeta),
             };
-            let source = if s.brownian.replayable {
-                NoiseSource::path(s.seed, s.output.t_end_s, 2 * r.n)
-            } else {
-                NoiseSource::stream(s.seed)
-            };
-            Some(Noise {
-                source,
-                brownian,
-                dw: vec![0.0; 2 * r.n],
-                lane: None,
-            })
+            match s.brownian.coupling.for_method(s.solver.method) {
+                NoiseCoupling::Split | NoiseCoupling::Auto => {
+                    let source = if s.brownian.replayable {
+                        NoiseSource::path(s.seed, s.output.t_end_s, 2 * r.n)
+                    } else {
+                        NoiseSource::stream(s.seed)
+                    };
+                    Some(Noise {
+                        source,
+                        brownian,
+                        dw: vec![0.0; 2 * r.n],
+                        lane: None,
+                    })
+                }
+                NoiseCoupling::Drift => {
+                    let replayable = s.brownian.replayable.then_some(s.output.t_end_s);
+                    sys.drift = Some(DriftForcing::new(s.seed, brownian.amplitude, replayable));
+                    None
+                }
+            }
         } else {
             None
         };
@@ -191,6 +202,16 @@ impl Simulation {
     /// Run without the Brownian forcing (deterministic studies and tests).
     pub fn disable_noise(&mut self) {
         self.noise = None;
+        self.sys.drift = None;
+    }
+
+    /// The checkpointed state of the Brownian forcing, either coupling.
+    pub fn noise_state(&self) -> Option<NoiseState> {
+        match (&self.noise, &self.sys.drift) {
+            (Some(noise), _) => Some(noise.source.state()),
+            (None, Some(drift)) => Some(drift.state()),
+            (None, None) => None,
+        }
     }
 
     /// Current time (s).
@@ -231,8 +252,20 @@ impl Simulation {
     pub(crate) fn restore(&mut self, meta: &CheckpointMeta) -> Result<()> {
         self.steps = meta.steps;
         self.step_sizes = meta.step_sizes.clone();
-        if let (Some(noise), Some(state)) = (&mut self.noise, &meta.noise) {
-            noise.source = NoiseSource::from_state(state);
+        let mismatch = || {
+            Error::Input(
+                "checkpoint: its noise state does not belong to the run's brownian.coupling (the scene and the checkpoint disagree)".into(),
+            )
+        };
+        match (&mut self.noise, &mut self.sys.drift, &meta.noise) {
+            (Some(noise), _, Some(state)) => {
+                noise.source = NoiseSource::from_state(state).ok_or_else(mismatch)?;
+            }
+            (_, Some(drift), Some(state)) => {
+                drift.restore(state).then_some(()).ok_or_else(mismatch)?;
+            }
+            // no noise saved or none to restore (as before the drift coupling)
+            _ => {}
         }
         self.rebuild()?;
         self.solver.restore(&meta.solver);
@@ -351,6 +384,10 @@ impl Simulation {
             }
             self.timers.noise += start.elapsed();
         }
+        if self.sys.drift.is_some() {
+            // as after a kick: the next step starts from fresh f and J
+            self.solver.invalidate();
+        }
         self.steps += 1;
         self.step_sizes.push(info.h);
         Ok(info)
@@ -358,14 +395,19 @@ impl Simulation {
 
     /// Divergence guard: no particle may move faster than
     /// `solver.max_speed_m_s` over the step just taken.
+    /// With the drift-coupled noise the step's Brownian displacement
+    /// amplitude · ΔW is left out, as the split kick is added after this
+    /// check: over a sliver step before an output time it is ~sqrt(h), a
+    /// "speed" without bound.
     fn check_speed(&self, t0: f64, info: StepInfo) -> Result<StepInfo> {
         let max_speed = self.resolved.scene.solver.max_speed_m_s;
         let lim = max_speed * info.h;
         let lim2 = lim * lim;
         let n = self.n();
+        let kick = |q: usize| self.sys.drift.as_ref().map_or(0.0, |d| d.kick(q));
         for i in 0..n {
-            let dx = self.y[2 * i] - self.y_prev[2 * i];
-            let dy = self.y[2 * i + 1] - self.y_prev[2 * i + 1];
+            let dx = self.y[2 * i] - self.y_prev[2 * i] - kick(2 * i);
+            let dy = self.y[2 * i + 1] - self.y_prev[2 * i + 1] - kick(2 * i + 1);
             let d2 = dx * dx + dy * dy;
             if d2 > lim2 {
                 let distance = d2.sqrt();

@@ -23,6 +23,7 @@ use crate::forces::{
 use crate::helper::{Lane, Task};
 use crate::neighbors::pairlist::PairList;
 use crate::scene::DynamicsModel;
+use crate::solvers::noise::DriftForcing;
 use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
 use crate::system::{as_points, as_points_mut, Particles, SimBox};
 use std::sync::Arc;
@@ -60,6 +61,10 @@ pub struct ParticleSystem {
     /// one).
     pub forces: Arc<ForceField>,
     pub model: DynamicsModel,
+    /// Drift-coupled Brownian forcing (`brownian.coupling = "drift"`; the
+    /// overdamped model): added to f, its interval set by the solver
+    /// through `OdeSystem::begin_interval`.
+    pub drift: Option<DriftForcing>,
     pub pairs: PairList,
     /// Incremented whenever `pairs` is replaced.
     pub pattern: u64,
@@ -125,6 +130,7 @@ impl ParticleSystem {
             bbox,
             forces: Arc::new(forces),
             model,
+            drift: None,
             pairs: PairList::from_sets(n, &[], &[]),
             pattern: 0,
             jac_pattern: 0,
@@ -482,9 +488,18 @@ impl OdeSystem for ParticleSystem {
                 {
                     *d = [f[0] * inv, f[1] * inv];
                 }
+                if let Some(drift) = &self.drift {
+                    for (d, b) in dy[..2 * n].iter_mut().zip(drift.forcing()) {
+                        *d += b;
+                    }
+                }
             }
         }
         self.timing.rhs += start.elapsed();
+    }
+
+    fn begin_interval(&mut self, t0: f64, t1: f64) -> bool {
+        self.drift.as_mut().is_some_and(|d| d.set_interval(t0, t1))
     }
 
     /// The overdamped model only, without a far field: the particles of
@@ -531,6 +546,11 @@ impl OdeSystem for ParticleSystem {
             let (f, inv) = (self.force[i], self.inv_zeta[i]);
             dy[2 * i] = f[0] * inv;
             dy[2 * i + 1] = f[1] * inv;
+            if let Some(drift) = &self.drift {
+                let b = drift.forcing();
+                dy[2 * i] += b[2 * i];
+                dy[2 * i + 1] += b[2 * i + 1];
+            }
         }
         self.subset = Some((pattern, parts, pairs));
         self.timing.rhs += start.elapsed();

@@ -476,7 +476,7 @@ fn write_checkpoint(
         t: sim.t(),
         steps: sim.steps(),
         solver: sim.solver().save(),
-        noise: sim.noise().map(|n| n.source.state()),
+        noise: sim.noise_state(),
         rebuilds: sim.rebuilder().builds,
         rows_written: w.ts.rows(),
         frames_written: w.xyz.as_ref().map_or(0, |x| x.frames()),

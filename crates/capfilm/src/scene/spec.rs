@@ -267,6 +267,9 @@ pub struct BrownianSpec {
     /// Draw noise from a replayable Brownian path (same W(t) for any step
     /// sequence) instead of the plain fast stream.
     pub replayable: bool,
+    /// How the increment of a step enters it (docs/DESIGN.md §4): `auto`
+    /// (drift for the multirate method, split otherwise), `split`, `drift`.
+    pub coupling: NoiseCoupling,
 }
 
 impl Default for BrownianSpec {
@@ -274,6 +277,43 @@ impl Default for BrownianSpec {
         BrownianSpec {
             enabled: true,
             replayable: false,
+            coupling: NoiseCoupling::Auto,
+        }
+    }
+}
+
+/// How a step's Brownian increment ΔW enters it (`brownian.coupling`,
+/// docs/DESIGN.md §4).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoiseCoupling {
+    /// `drift` for the multirate method, `split` for every other.
+    Auto,
+    /// Euler–Maruyama splitting: the deterministic step, then the kick
+    /// amplitude · ΔW.
+    Split,
+    /// Drift-coupled: ΔW/h enters the drift as a constant forcing over the
+    /// step, so the implicit stages relax against it (drift-implicit
+    /// Euler–Maruyama); ΔW from the replayable path, queried per attempt.
+    /// The multirate method only.
+    Drift,
+}
+
+impl NoiseCoupling {
+    pub fn name(self) -> &'static str {
+        match self {
+            NoiseCoupling::Auto => "auto",
+            NoiseCoupling::Split => "split",
+            NoiseCoupling::Drift => "drift",
+        }
+    }
+
+    /// The coupling a run with `method` uses: `auto` resolved.
+    pub fn for_method(self, method: Method) -> NoiseCoupling {
+        match (self, method) {
+            (NoiseCoupling::Auto, Method::Multirate) => NoiseCoupling::Drift,
+            (NoiseCoupling::Auto, _) => NoiseCoupling::Split,
+            (c, _) => c,
         }
     }
 }

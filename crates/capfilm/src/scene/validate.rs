@@ -4,7 +4,7 @@
 
 use super::{Method, Scene};
 use crate::error::{Error, Result};
-use crate::scene::{CapillaryModel, DynamicsModel, TimeGrid};
+use crate::scene::{CapillaryModel, DynamicsModel, NoiseCoupling, TimeGrid};
 
 /// Most output rows (linear time grid) or checkpoints a run may ask for.
 pub const MAX_OUTPUT_ROWS: f64 = 1e7;
@@ -333,6 +333,15 @@ impl Scene {
             return Err(Error::Scene(
                 "solver.method = \"multirate\" needs dynamics.model = \"overdamped\" (a first-order system); for the inertial model use solver.method = \"verlet\" (the paper's scheme) or \"rosenbrock\"".into(),
             ));
+        }
+        if self.brownian.enabled
+            && self.brownian.coupling == NoiseCoupling::Drift
+            && s.method != Method::Multirate
+        {
+            return Err(Error::Scene(format!(
+                "brownian.coupling = \"drift\" needs solver.method = \"multirate\" (the method that queries the Brownian path at each attempt); with {} use brownian.coupling = \"split\"",
+                s.method.name()
+            )));
         }
         if self.dynamics.model == DynamicsModel::Overdamped && s.method == Method::VerletExplicit {
             return Err(Error::Scene(

@@ -112,6 +112,14 @@ pub trait OdeSystem {
         self.rhs(t, y, dy)
     }
 
+    /// The solver is about to attempt a step over [t0, t1]: a system
+    /// with drift-coupled noise sets its forcing for that interval
+    /// (`solvers::noise::DriftForcing`). Returns true when f changed, so
+    /// that a cached f(t0, y0) is stale.
+    fn begin_interval(&mut self, _t0: f64, _t1: f64) -> bool {
+        false
+    }
+
     fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
         scale.iter_mut().for_each(|s| *s = 0.0);
         relative.iter_mut().for_each(|r| *r = 1.0);

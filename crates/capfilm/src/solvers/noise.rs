@@ -168,6 +168,238 @@ impl BrownianPath {
     }
 }
 
+/// A Brownian motion drawn forward from a stream and queried over attempted
+/// intervals [now, t1] that a rejection may shorten: the values W(t) − W(now)
+/// already drawn at times after `now` are kept, and a query between two of
+/// them is the Brownian bridge between them (a fresh normal variate scaled by
+/// the bridge's standard deviation), a query past the last one a fresh
+/// increment from it. So no drawn value is ever redrawn or forgotten, and the
+/// increments of the accepted steps are those of one Brownian path, whatever
+/// the step sequence (rejection sampling with memory; the "Brownian tree" of
+/// Gaines & Lyons, SIAM J. Appl. Math. 57 (1997) 1455). Cost: dim normal
+/// variates per query (≈ 6 ns each), where a replayable path descends its
+/// tree (≈ 30 levels of dim variates per query at a µs step).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct BridgedStream {
+    rng: Pcg64,
+    dim: usize,
+    now: f64,
+    /// W(now) − W(0), per component.
+    w_now: Vec<f64>,
+    /// The values drawn after `now`: (t, W(t) − W(now)), ascending in t.
+    known: Vec<(f64, Vec<f64>)>,
+}
+
+impl BridgedStream {
+    /// W(0) = 0 at t = 0, the stream seeded by `seed`.
+    pub fn new(seed: u64, dim: usize) -> Self {
+        BridgedStream {
+            rng: Pcg64::seed_from_u64(seed),
+            dim,
+            now: 0.0,
+            w_now: vec![0.0; dim],
+            known: Vec::new(),
+        }
+    }
+
+    /// The time the increments start from.
+    pub fn now(&self) -> f64 {
+        self.now
+    }
+
+    /// W(now) − W(0).
+    pub fn w_now(&self) -> &[f64] {
+        &self.w_now
+    }
+
+    /// The index of the known value at `t1 > now`, drawn if it is new.
+    fn point(&mut self, t1: f64) -> usize {
+        let k = self.known.partition_point(|(t, _)| *t < t1);
+        if k < self.known.len() && self.known[k].0 == t1 {
+            return k;
+        }
+        let (ta, tb) = (
+            if k == 0 {
+                self.now
+            } else {
+                self.known[k - 1].0
+            },
+            self.known.get(k).map(|(t, _)| *t),
+        );
+        let mut w = vec![0.0; self.dim];
+        match tb {
+            // the bridge between the known values at ta and tb
+            Some(tb) => {
+                let (a, b) = ((t1 - ta) / (tb - ta), (tb - t1) / (tb - ta));
+                let sd = ((t1 - ta) * b).sqrt();
+                let wb = &self.known[k].1;
+                for (q, w) in w.iter_mut().enumerate() {
+                    let wa = if k == 0 { 0.0 } else { self.known[k - 1].1[q] };
+                    let z: f64 = StandardNormal.sample(&mut self.rng);
+                    *w = wa + a * (wb[q] - wa) + sd * z;
+                }
+            }
+            // past every known value: a fresh increment from the last
+            None => {
+                let sd = (t1 - ta).sqrt();
+                for (q, w) in w.iter_mut().enumerate() {
+                    let wa = if k == 0 { 0.0 } else { self.known[k - 1].1[q] };
+                    let z: f64 = StandardNormal.sample(&mut self.rng);
+                    *w = wa + sd * z;
+                }
+            }
+        }
+        self.known.insert(k, (t1, w));
+        k
+    }
+
+    /// Move `now` to `t > now`: W(t) is drawn (or bridged) if it is new, the
+    /// values up to t are dropped and the later ones re-referenced to W(t).
+    pub fn advance(&mut self, t: f64) {
+        if t <= self.now {
+            return;
+        }
+        let k = self.point(t);
+        let (_, w) = self.known.remove(k);
+        self.known.drain(..k);
+        for (_, v) in &mut self.known {
+            for (v, w) in v.iter_mut().zip(&w) {
+                *v -= w;
+            }
+        }
+        for (a, w) in self.w_now.iter_mut().zip(&w) {
+            *a += w;
+        }
+        self.now = t;
+    }
+
+    /// W(t1) − W(t0) into `out`, for t0 ≥ now (a later t0 first advances to
+    /// it: time moves forward only through accepted steps) and t1 > t0.
+    pub fn increment(&mut self, t0: f64, t1: f64, out: &mut [f64]) {
+        self.advance(t0);
+        let k = self.point(t1);
+        out.copy_from_slice(&self.known[k].1);
+    }
+}
+
+/// Drift-coupled Brownian forcing (`brownian.coupling = "drift"`,
+/// docs/DESIGN.md §4): over an attempted step [t0, t1] the increment
+/// ΔW = W(t1) − W(t0) of a [`BridgedStream`] enters the overdamped drift as
+/// the constant forcing amplitude · ΔW / (t1 − t0), so that the step's
+/// implicit stages relax against it. For the backward Euler drift this is
+/// drift-implicit Euler–Maruyama, y1 = y0 + h f(y1) + amplitude · ΔW, where
+/// the splitting adds the kick after the deterministic step. A shorter
+/// retry after a rejection reads the bridge of the values already drawn, so
+/// no attempt's noise is redrawn. With `brownian.replayable = true` the
+/// increments are those of the replayable [`BrownianPath`] instead (slower:
+/// a tree descent per attempt).
+#[derive(Clone, Debug)]
+pub struct DriftForcing {
+    w: DriftSource,
+    /// Amplitude per particle (position kick of the overdamped model).
+    amplitude: Vec<f64>,
+    dw: Vec<f64>,
+    forcing: Vec<f64>,
+    /// The interval (t0, t1) the forcing belongs to.
+    interval: Option<(f64, f64)>,
+}
+
+/// Where the drift forcing's increments come from.
+#[derive(Clone, Debug)]
+pub enum DriftSource {
+    Bridged(BridgedStream),
+    Path(BrownianPath),
+}
+
+impl DriftForcing {
+    /// The forcing of the stream seeded by `seed` with per-particle
+    /// `amplitude` (2 components a particle); `replayable`: of the
+    /// replayable path on [0, horizon] instead.
+    pub fn new(seed: u64, amplitude: Vec<f64>, replayable: Option<f64>) -> Self {
+        let dim = 2 * amplitude.len();
+        DriftForcing {
+            w: match replayable {
+                Some(horizon) => DriftSource::Path(BrownianPath::new(seed, horizon, dim)),
+                None => DriftSource::Bridged(BridgedStream::new(seed, dim)),
+            },
+            amplitude,
+            dw: vec![0.0; dim],
+            forcing: vec![0.0; dim],
+            interval: None,
+        }
+    }
+
+    /// Set the forcing to that of [t0, t1]; true when it changed. A t0
+    /// later than the last interval's start means the steps up to t0 were
+    /// accepted.
+    pub fn set_interval(&mut self, t0: f64, t1: f64) -> bool {
+        if self.interval == Some((t0, t1)) {
+            return false;
+        }
+        self.interval = Some((t0, t1));
+        match &mut self.w {
+            DriftSource::Bridged(w) => {
+                debug_assert!(t0 >= w.now(), "drift forcing: time went back");
+                w.increment(t0, t1, &mut self.dw);
+            }
+            DriftSource::Path(p) => p.increment(t0, t1, &mut self.dw),
+        }
+        let h = t1 - t0;
+        for (q, (b, dw)) in self.forcing.iter_mut().zip(&self.dw).enumerate() {
+            *b = self.amplitude[q / 2] * dw / h;
+        }
+        true
+    }
+
+    /// The constant forcing of the current interval (zero before the first).
+    pub fn forcing(&self) -> &[f64] {
+        &self.forcing
+    }
+
+    /// Component `q`'s Brownian displacement amplitude · ΔW over the current
+    /// interval (what the forcing adds over it).
+    pub fn kick(&self, q: usize) -> f64 {
+        match self.interval {
+            Some(_) => self.amplitude[q / 2] * self.dw[q],
+            None => 0.0,
+        }
+    }
+
+    /// The Brownian motion behind it.
+    pub fn source(&self) -> &DriftSource {
+        &self.w
+    }
+
+    /// The checkpointed state (the forcing of the next attempt is a
+    /// function of it).
+    pub fn state(&self) -> NoiseState {
+        match &self.w {
+            DriftSource::Bridged(w) => NoiseState::Bridged(Box::new(w.clone())),
+            DriftSource::Path(p) => NoiseState::Path {
+                seed: p.seed,
+                horizon: p.horizon,
+                dim: p.dim,
+            },
+        }
+    }
+
+    /// Continue from a checkpoint's state; false when it is not a state of
+    /// this forcing's kind and size.
+    pub fn restore(&mut self, s: &NoiseState) -> bool {
+        let ok = match (&mut self.w, s) {
+            (DriftSource::Bridged(w), NoiseState::Bridged(saved)) if saved.dim == w.dim => {
+                *w = (**saved).clone();
+                true
+            }
+            // the path is a function of its parameters
+            (DriftSource::Path(_), saved @ NoiseState::Path { .. }) => *saved == self.state(),
+            _ => false,
+        };
+        self.interval = None;
+        ok
+    }
+}
+
 /// Where the increments come from.
 #[derive(Clone, Debug)]
 pub enum NoiseSource {
@@ -209,6 +441,8 @@ pub enum NoiseState {
         horizon: f64,
         dim: usize,
     },
+    /// The drift-coupled forcing's stream and the values it drew ahead.
+    Bridged(Box<BridgedStream>),
 }
 
 impl PartialEq for NoiseSource {
@@ -299,10 +533,15 @@ impl NoiseSource {
         }
     }
 
-    pub fn from_state(s: &NoiseState) -> Self {
+    /// The source of a saved state (None for the drift-coupled forcing's
+    /// state, which is no source of kicks: [`DriftForcing::restore`]).
+    pub fn from_state(s: &NoiseState) -> Option<Self> {
         match s {
-            NoiseState::Stream(r) => NoiseSource::Stream(r.clone()),
-            NoiseState::Path { seed, horizon, dim } => NoiseSource::path(*seed, *horizon, *dim),
+            NoiseState::Stream(r) => Some(NoiseSource::Stream(r.clone())),
+            NoiseState::Path { seed, horizon, dim } => {
+                Some(NoiseSource::path(*seed, *horizon, *dim))
+            }
+            NoiseState::Bridged(_) => None,
         }
     }
 }
@@ -316,6 +555,91 @@ pub fn uniform(rng: &mut Pcg64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Components of the bridged-stream tests: their sample moments have
+    /// relative standard errors ~ sqrt(2/DIM) ≈ 0.01.
+    const DIM: usize = 20_000;
+
+    fn moments(a: &[f64], b: &[f64]) -> (f64, f64, f64) {
+        let n = a.len() as f64;
+        let va = a.iter().map(|x| x * x).sum::<f64>() / n;
+        let vb = b.iter().map(|x| x * x).sum::<f64>() / n;
+        let c = a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>() / n;
+        (va, vb, c)
+    }
+
+    /// An attempt over [0, 1] rejected, a retry over [0, 0.25] accepted,
+    /// then [0.25, 1]: the two accepted increments add up to the first
+    /// draw, and they have the variances 0.25 and 0.75 and no covariance of
+    /// independent Brownian increments (5 standard errors: sd of a sample
+    /// variance v·sqrt(2/n), of a sample covariance sqrt(v1·v2/n)).
+    #[test]
+    fn a_shortened_attempt_is_bridged_not_redrawn() {
+        let mut w = BridgedStream::new(7, DIM);
+        let (mut whole, mut first, mut rest) = (vec![0.0; DIM], vec![0.0; DIM], vec![0.0; DIM]);
+        w.increment(0.0, 1.0, &mut whole);
+        w.increment(0.0, 0.25, &mut first);
+        w.increment(0.25, 1.0, &mut rest);
+        for q in 0..DIM {
+            assert!((first[q] + rest[q] - whole[q]).abs() <= 1e-12 * (1.0 + whole[q].abs()));
+        }
+        let n = DIM as f64;
+        let (v1, v2, c) = moments(&first, &rest);
+        assert!(
+            (v1 - 0.25).abs() < 5.0 * 0.25 * (2.0 / n).sqrt(),
+            "var {v1}"
+        );
+        assert!(
+            (v2 - 0.75).abs() < 5.0 * 0.75 * (2.0 / n).sqrt(),
+            "var {v2}"
+        );
+        assert!(c.abs() < 5.0 * (0.25f64 * 0.75 / n).sqrt(), "cov {c}");
+    }
+
+    /// A step past a value drawn ahead: [0, 0.5] rejected, [0, 0.2]
+    /// accepted, then [0.2, 0.8] = the bridge to 0.5 plus a fresh 0.3.
+    #[test]
+    fn a_step_past_a_drawn_value_extends_it() {
+        let mut w = BridgedStream::new(11, DIM);
+        let (mut half, mut a, mut b) = (vec![0.0; DIM], vec![0.0; DIM], vec![0.0; DIM]);
+        w.increment(0.0, 0.5, &mut half);
+        w.increment(0.0, 0.2, &mut a);
+        w.increment(0.2, 0.8, &mut b);
+        let n = DIM as f64;
+        let (va, vb, c) = moments(&a, &b);
+        assert!((va - 0.2).abs() < 5.0 * 0.2 * (2.0 / n).sqrt(), "var {va}");
+        assert!((vb - 0.6).abs() < 5.0 * 0.6 * (2.0 / n).sqrt(), "var {vb}");
+        assert!(c.abs() < 5.0 * (0.2f64 * 0.6 / n).sqrt(), "cov {c}");
+        // W(0.8) − W(0.5) is independent of what was drawn to 0.5
+        let mut w2 = w.clone();
+        let mut tail = vec![0.0; DIM];
+        w2.increment(0.5, 0.8, &mut tail);
+        let (_, vt, ct) = moments(&half, &tail);
+        assert!((vt - 0.3).abs() < 5.0 * 0.3 * (2.0 / n).sqrt(), "var {vt}");
+        assert!(ct.abs() < 5.0 * (0.5f64 * 0.3 / n).sqrt(), "cov {ct}");
+        // the running value: W(0.8) − W(0) = a + b
+        w.advance(0.8);
+        for q in 0..DIM {
+            assert!((w.w_now()[q] - a[q] - b[q]).abs() <= 1e-12 * (1.0 + b[q].abs()));
+        }
+    }
+
+    /// The same queries from a saved copy give the same values (the
+    /// checkpoint's state is the whole state).
+    #[test]
+    fn a_bridged_stream_state_round_trips() {
+        let mut w = BridgedStream::new(3, 8);
+        let mut out = vec![0.0; 8];
+        w.increment(0.0, 1.0, &mut out);
+        w.increment(0.0, 0.3, &mut out);
+        let json = serde_json::to_string(&w).unwrap();
+        let mut v: BridgedStream = serde_json::from_str(&json).unwrap();
+        assert_eq!(v, w);
+        let (mut a, mut b) = (vec![0.0; 8], vec![0.0; 8]);
+        w.increment(0.3, 0.7, &mut a);
+        v.increment(0.3, 0.7, &mut b);
+        assert_eq!(a, b);
+    }
 
     #[test]
     fn path_endpoint_is_independent_of_the_step_sequence() {
@@ -381,7 +705,7 @@ mod tests {
         let mut a = NoiseSource::stream(3);
         let mut buf = [0.0; 5];
         a.increments(0.0, 1.0, &mut buf);
-        let mut b = NoiseSource::from_state(&a.state());
+        let mut b = NoiseSource::from_state(&a.state()).unwrap();
         let (mut x, mut y) = ([0.0; 5], [0.0; 5]);
         a.increments(1.0, 1.0, &mut x);
         b.increments(1.0, 1.0, &mut y);

@@ -41,10 +41,13 @@ pub const PEAK_RANGE: (f64, f64) = (0.8, 1.2);
 pub type ConfigDef = (&'static str, Vec<&'static str>, &'static str, f64);
 
 /// The configurations; the first is the reference, the second Verlet at 1e-9 s,
-/// the last the default method with its default settings; the rows between
-/// are the list skins and refined shares measured against it (stop 21,
-/// docs/DESIGN.md §17), a looser rtol (stop 22) and the C¹ switch widths of
-/// the contact onset and the van der Waals floor (stop 23).
+/// the last the default method with its default settings (multirate with the
+/// drift-coupled noise, `brownian.coupling = "auto"`, docs/DESIGN.md §4, §17);
+/// the rows between are the split coupling (the default until stop 25) at the
+/// default settings and at its fastest matching list skin and refined share
+/// (stop 21), and the drift coupling at that skin and share and at a looser
+/// rtol. The rows of stops 21–23 that are not repeated here (other skins and
+/// shares, rtol 1e-1, the C¹ switch widths) are in docs/DESIGN.md §17.
 pub fn configs() -> Vec<ConfigDef> {
     let mr = vec![
         "dynamics.model=\"overdamped\"",
@@ -52,24 +55,14 @@ pub fn configs() -> Vec<ConfigDef> {
         "solver.jacobian=\"short-range\"",
         "neighbors.skin_fraction=0.8",
     ];
-    let skin = |v: &'static str| {
+    // the default's overrides plus more (a coupling, a skin and refined share)
+    let plus = |more: &[&'static str]| {
         let mut m = mr.clone();
-        m[3] = v;
-        m
-    };
-    let (mr12, mr16) = (
-        skin("neighbors.skin_fraction=1.2"),
-        skin("neighbors.skin_fraction=1.6"),
-    );
-    // the default's overrides plus more (a refined share, the C¹ switch widths)
-    let plus = |mut m: Vec<&'static str>, more: &[&'static str]| {
         m.extend_from_slice(more);
         m
     };
-    let refined = |skin_set: &'static str, refine: &'static str| plus(skin(skin_set), &[refine]);
-    // the C¹ bridges of the contact onset and the vdW floor (model options:
-    // the half-widths in m)
-    let switches = |contact: &'static str, vdw: &'static str| plus(mr.clone(), &[contact, vdw]);
+    let split = "brownian.coupling=\"split\"";
+    let wide = ["neighbors.skin_fraction=1.6", "solver.refine_fraction=0.1"];
     vec![
         (
             "verlet, dt = 1e-10 s (the paper's scheme)",
@@ -84,61 +77,31 @@ pub fn configs() -> Vec<ConfigDef> {
             1e-9,
         ),
         (
-            "multirate overdamped, short-range W, skin 0.8 R, rtol 1e-1",
-            mr.clone(),
+            "multirate overdamped, split noise, short-range W, skin 0.8 R, rtol 1e-2 (the default until stop 25)",
+            plus(&[split]),
             "rtol",
-            1e-1,
+            1e-2,
         ),
         (
-            "multirate overdamped, short-range W, skin 0.8 R, rtol 3e-2",
+            "multirate overdamped, split noise, short-range W, skin 1.6 R, 10 % refined, rtol 1e-2",
+            plus(&[split, wide[0], wide[1]]),
+            "rtol",
+            1e-2,
+        ),
+        (
+            "multirate overdamped, drift-coupled noise, short-range W, skin 1.6 R, 10 % refined, rtol 1e-2",
+            plus(&wide),
+            "rtol",
+            1e-2,
+        ),
+        (
+            "multirate overdamped, drift-coupled noise, short-range W, skin 0.8 R, rtol 3e-2",
             mr.clone(),
             "rtol",
             3e-2,
         ),
         (
-            "multirate overdamped, short-range W, skin 1.2 R, rtol 1e-2",
-            mr12,
-            "rtol",
-            1e-2,
-        ),
-        (
-            "multirate overdamped, short-range W, skin 1.6 R, rtol 1e-2",
-            mr16,
-            "rtol",
-            1e-2,
-        ),
-        (
-            "multirate overdamped, short-range W, skin 1.6 R, 5 % refined, rtol 1e-2",
-            refined("neighbors.skin_fraction=1.6", "solver.refine_fraction=0.05"),
-            "rtol",
-            1e-2,
-        ),
-        (
-            "multirate overdamped, short-range W, skin 2.4 R, 10 % refined, rtol 1e-2",
-            refined("neighbors.skin_fraction=2.4", "solver.refine_fraction=0.1"),
-            "rtol",
-            1e-2,
-        ),
-        (
-            "multirate overdamped, short-range W, skin 1.6 R, 10 % refined, rtol 1e-2",
-            refined("neighbors.skin_fraction=1.6", "solver.refine_fraction=0.1"),
-            "rtol",
-            1e-2,
-        ),
-        (
-            "multirate overdamped, short-range W, skin 0.8 R, C¹ switches 0.2 / 0.2 nm, rtol 1e-2",
-            switches("contact.switch_width_m=2e-10", "vdw.switch_width_m=2e-10"),
-            "rtol",
-            1e-2,
-        ),
-        (
-            "multirate overdamped, short-range W, skin 0.8 R, C¹ switches 5 / 0.4 nm, rtol 1e-2",
-            switches("contact.switch_width_m=5e-9", "vdw.switch_width_m=4e-10"),
-            "rtol",
-            1e-2,
-        ),
-        (
-            "multirate overdamped, short-range W, skin 0.8 R, rtol 1e-2 (the default)",
+            "multirate overdamped, drift-coupled noise, short-range W, skin 0.8 R, rtol 1e-2 (the default)",
             mr.clone(),
             "rtol",
             1e-2,

@@ -36,9 +36,14 @@
 //! with the exact Jacobian); the inner steps are ROS34PW2 on a principal
 //! submatrix. First-order problems only (the overdamped model).
 //!
-//! Noise: the Brownian increments are added by `Simulation::step` after each
-//! macro step, for the macro H (Euler–Maruyama splitting at the macro step;
-//! the sub-steps add none). Counters: `accepted` and `rejected` count macro
+//! Noise: with `brownian.coupling = "split"` the Brownian increments are
+//! added by `Simulation::step` after each macro step, for the macro H
+//! (Euler–Maruyama splitting at the macro step; the sub-steps add none);
+//! with `"drift"` (the default's `auto`) each macro attempt first sets the
+//! system's constant forcing amplitude · ΔW/H for its interval
+//! (`OdeSystem::begin_interval`), which the inner steps keep
+//! (docs/DESIGN.md §4). A macro step whose inner steps reach
+//! [`INNER_MAX_STEPS`] is rejected. Counters: `accepted` and `rejected` count macro
 //! steps; the inner steps' f evaluations, factorisations, solves and
 //! rejections are added to the totals (each inner f is a full evaluation in
 //! this prototype).
@@ -104,8 +109,9 @@ pub struct Multirate {
     /// `StepStats::f_evals`.
     pub partial_f_evals: u64,
     /// Macro rejections: non-finite or singular, too many refined, slow
-    /// unknowns moved too far, fast unknowns moved too far.
-    pub rejections: [u64; 4],
+    /// unknowns moved too far, fast unknowns moved too far, inner steps
+    /// ran out ([`INNER_MAX_STEPS`]).
+    pub rejections: [u64; 5],
 }
 
 impl Multirate {
@@ -147,7 +153,7 @@ impl Multirate {
             refined_total: 0,
             inner_steps: 0,
             partial_f_evals: 0,
-            rejections: [0; 4],
+            rejections: [0; 5],
         }
     }
 
@@ -209,6 +215,21 @@ impl Multirate {
         Ok(())
     }
 
+    /// The inner steps took [`INNER_MAX_STEPS`] without reaching the end of
+    /// the macro step: retry with [`INNER_SHRINK`] of it.
+    fn reject_inner(&mut self, h: f64) -> Result<()> {
+        self.ros.stats_mut().rejected += 1;
+        self.mem.last_rejected = true;
+        self.mem.h = INNER_SHRINK * h;
+        if self.mem.h < self.ctrl.h_min {
+            return Err(Error::Solver(format!(
+                "multirate: macro step collapsed to {:e} s (below solver.h_min_s = {:e} s): {INNER_MAX_STEPS} inner steps did not cross a macro step of {h:e} s",
+                self.mem.h, self.ctrl.h_min
+            )));
+        }
+        Ok(())
+    }
+
     fn record(&mut self, t: f64, h: f64, err: f64, accepted: bool, worst: Option<usize>) {
         if let Some(log) = &mut self.log {
             log.push(Attempt {
@@ -221,6 +242,19 @@ impl Multirate {
         }
     }
 }
+
+/// Inner steps one macro step may take: past them the macro step is
+/// rejected and retried with [`INNER_SHRINK`] of its size. The inner stage
+/// matrix is the macro Jacobian at the macro step's start, restricted; over
+/// a long macro step (drift-coupled noise, µs in the film) a refined group
+/// can change its contacts so far from it that its inner steps fall to
+/// ~1e-12 s (seen once at 306 µs of a seed-1 run: 718 refined unknowns,
+/// a macro step of 1.8 µs). 10 000 lies far above the inner steps of any
+/// macro step of the split runs (a few on average), so it changes none of
+/// them.
+pub const INNER_MAX_STEPS: u32 = 10_000;
+/// The macro step's shrink factor after its inner steps ran out.
+pub const INNER_SHRINK: f64 = 0.25;
 
 /// Fraction of the displacement bound a macro step is aimed at.
 pub const DISPLACEMENT_SAFETY: f64 = 0.9;
@@ -299,6 +333,12 @@ impl Solver for Multirate {
                     "multirate: the step size {h:e} s no longer changes t = {:e} s",
                     *t
                 )));
+            }
+            // drift-coupled noise: the forcing of this attempt's interval
+            // (the inner steps keep it: constant over the macro step)
+            let t_end = if clipped { t_stop } else { *t + h };
+            if sys.begin_interval(*t, t_end) {
+                self.ros.forget_f();
             }
             if !self.ros.single_attempt(sys, *t, y, h)? {
                 self.record(*t, h, f64::INFINITY, false, None);
@@ -411,8 +451,10 @@ impl Solver for Multirate {
                         scale,
                         relative,
                     };
-                    while tau < t1 {
+                    let mut taken = 0;
+                    while tau < t1 && taken < INNER_MAX_STEPS {
                         inner.step(&mut sub, &mut tau, &mut self.yf, t1)?;
+                        taken += 1;
                     }
                 }
                 let mut st = inner.stats();
@@ -424,6 +466,13 @@ impl Solver for Multirate {
                 self.refined_total += self.comps.len() as u64;
                 self.ros.add_stats(st);
                 self.h_inner = inner.save().h;
+                if tau < t1 {
+                    // the inner steps did not get through the macro step
+                    self.rejections[4] += 1;
+                    self.record(*t, h, f64::INFINITY, false, Some(worst.1));
+                    self.reject_inner(h)?;
+                    continue;
+                }
                 let fast_change = self
                     .comps
                     .iter()
@@ -543,7 +592,8 @@ impl Solver for Multirate {
             ("rejected_too_many_refined", self.rejections[1] as f64),
             ("rejected_slow_displacement", self.rejections[2] as f64),
             ("rejected_fast_displacement", self.rejections[3] as f64),
-            // the four above: the macro rejections (the solver's `rejected`
+            ("rejected_inner_steps", self.rejections[4] as f64),
+            // the five above: the macro rejections (the solver's `rejected`
             // counter adds the inner ones)
             ("rejected_macro", self.rejections.iter().sum::<u64>() as f64),
         ]

@@ -353,6 +353,13 @@ impl Rosenbrock {
         self.stats.rejected += s.rejected;
     }
 
+    /// Drop the cached f(y0) (and f(y1)): the system's f changed without a
+    /// change of y (drift-coupled noise, `OdeSystem::begin_interval`).
+    pub(crate) fn forget_f(&mut self) {
+        self.have_f = false;
+        self.f1_valid = false;
+    }
+
     pub(crate) fn stats_mut(&mut self) -> &mut StepStats {
         &mut self.stats
     }
