@@ -249,9 +249,10 @@ impl Multirate {
 /// a long macro step (drift-coupled noise, µs in the film) a refined group
 /// can change its contacts so far from it that its inner steps fall to
 /// ~1e-12 s (seen once at 306 µs of a seed-1 run: 718 refined unknowns,
-/// a macro step of 1.8 µs). 10 000 lies far above the inner steps of any
-/// macro step of the split runs (a few on average), so it changes none of
-/// them.
+/// a macro step of 1.8 µs). 10 000 lies far above the inner steps of a
+/// split-coupled macro step (a few on average): the split runs of
+/// `scripts/check-outputs.sh` are unchanged by it; the committed split long
+/// runs were not rerun.
 pub const INNER_MAX_STEPS: u32 = 10_000;
 /// The macro step's shrink factor after its inner steps ran out.
 pub const INNER_SHRINK: f64 = 0.25;
