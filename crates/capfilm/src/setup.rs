@@ -204,7 +204,7 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             let c = s.brownian.coupling;
             notes.push(match c.for_method(s.solver.method) {
                 NoiseCoupling::Drift => format!(
-                    "Brownian increments drift-coupled (brownian.coupling = {}{}, docs/DESIGN.md §4): over each attempted macro step ΔW/h of the replayable Brownian path enters the drift as a constant forcing; --set brownian.coupling=split adds them after each step instead (Euler–Maruyama splitting)",
+                    "Brownian increments drift-coupled (brownian.coupling = {}{}, docs/DESIGN.md §4): over each attempted macro step ΔW/h of the Brownian motion enters the drift as a constant forcing (a bridged stream, or the replayable path with brownian.replayable = true); --set brownian.coupling=split adds them after each step instead (Euler–Maruyama splitting)",
                     c.name(),
                     if c == NoiseCoupling::Auto { " → drift" } else { "" }
                 ),

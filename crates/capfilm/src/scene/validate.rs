@@ -339,7 +339,7 @@ impl Scene {
             && s.method != Method::Multirate
         {
             return Err(Error::Scene(format!(
-                "brownian.coupling = \"drift\" needs solver.method = \"multirate\" (the method that queries the Brownian path at each attempt); with {} use brownian.coupling = \"split\"",
+                "brownian.coupling = \"drift\" needs solver.method = \"multirate\" (the method that sets the Brownian forcing for each attempt); with {} use brownian.coupling = \"split\"",
                 s.method.name()
             )));
         }
