@@ -1,7 +1,7 @@
 //! Not a criterion benchmark: a fixed-work driver for instruction counts
 //! under `valgrind --tool=callgrind` (repeatable where wall times on a shared
 //! machine are not). `cargo bench --bench probe` runs a tiny default; set
-//! `PROBE_SETS` (scene overrides, ';'-separated), `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise|scaling`, `PROBE_N`
+//! `PROBE_SETS` (scene overrides, ';'-separated), `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise|scaling|film`, `PROBE_N`
 //! (`PROBE_START=random`: the random start instead of the clustered state,
 //! `PROBE_START=FILE.csv`: the positions of a positions file;
 //! `scaling`: `PROBE_NS`, comma-separated, and `PROBE_ORDER=morton` for Morton-sorted ids)
@@ -116,6 +116,32 @@ fn main() {
         capfilm::init::clustered::clustered_simulation(n, 1, &sets).expect("clustered state")
     };
     let n = sim.n();
+    if what == "film" {
+        // the paper scene's state (PROBE_START) stepped to PROBE_T s by the
+        // method of PROBE_SETS (e.g. the multirate default: "dynamics.model=
+        // \"overdamped\";solver.method=\"multirate\";neighbors.skin_fraction=
+        // 0.8;solver.rtol=1e-2;solver.jacobian=\"auto-short-range\"", plus
+        // "brownian.coupling=\"split\"" or "brownian.enabled=false"):
+        // macro steps and wall time (docs/DESIGN.md §4)
+        let t_end: f64 = std::env::var("PROBE_T")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(5e-5);
+        let start = std::time::Instant::now();
+        let mut steps = 0u64;
+        while sim.t() < t_end {
+            sim.step(t_end).expect("film step");
+            steps += 1;
+        }
+        let st = sim.stats();
+        eprintln!(
+            "film to {:.3e} s: {steps} accepted steps ({} rejected, inner included) in {:.2} s",
+            sim.t(),
+            st.rejected,
+            start.elapsed().as_secs_f64()
+        );
+        return;
+    }
     if let Some(o) = sim.system().pairs.occluders.as_ref() {
         eprintln!(
             "{} pairs, {} occluder candidates",

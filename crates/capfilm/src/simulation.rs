@@ -384,10 +384,6 @@ impl Simulation {
             }
             self.timers.noise += start.elapsed();
         }
-        if self.sys.drift.is_some() {
-            // as after a kick: the next step starts from fresh f and J
-            self.solver.invalidate();
-        }
         self.steps += 1;
         self.step_sizes.push(info.h);
         Ok(info)

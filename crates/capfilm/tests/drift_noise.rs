@@ -69,11 +69,14 @@ fn free_particles_move_by(replayable: bool) {
         }
         _ => panic!("replayable = {replayable}: not the drift source asked for"),
     };
-    // tolerance: the round-off of the steps' sums against the rms
-    // displacement sqrt(2 D T) (~2 nm): 1e-6 of it is ~1e3 times the
-    // accumulated rounding of positions ~1e-5 m over the steps taken
     let rms = (amp[0] * amp[0] * T_END).sqrt();
     let bbox = &sim.system().bbox;
+    // tolerance: round-off only. Each step adds its displacement to a
+    // position of size ≤ the box side, rounding by ≤ ε·side per coordinate
+    // (and the expectation once more); 4 ε·side per step and coordinate
+    // pair bounds that (measured: 4.5e-13 of the rms displacement, half
+    // an ulp of a coordinate, against a bound of ~(steps + 1)·2.4e-12)
+    let tol = 4.0 * (steps + 1) as f64 * f64::EPSILON * bbox.side;
     let mut worst: f64 = 0.0;
     for i in 0..N {
         let expect = [
@@ -84,8 +87,8 @@ fn free_particles_move_by(replayable: bool) {
         worst = worst.max(d[0].hypot(d[1]));
     }
     assert!(
-        worst < 1e-6 * rms,
-        "{steps} steps: worst deviation {worst:e} m from amplitude·W(T) (rms displacement {rms:e} m)"
+        worst <= tol,
+        "{steps} steps: worst deviation {worst:e} m from amplitude·W(T), round-off bound {tol:e} m (rms displacement {rms:e} m)"
     );
     // and the forcing did move them: W(T) is not zero
     let moved = (0..N)

@@ -294,8 +294,9 @@ pub enum NoiseCoupling {
     Split,
     /// Drift-coupled: ΔW/h enters the drift as a constant forcing over the
     /// step, so the implicit stages relax against it (drift-implicit
-    /// Euler–Maruyama); ΔW from the replayable path, queried per attempt.
-    /// The multirate method only.
+    /// Euler–Maruyama); ΔW from a bridged stream (the replayable path with
+    /// `brownian.replayable = true`), set per attempt. The multirate method
+    /// only.
     Drift,
 }
 

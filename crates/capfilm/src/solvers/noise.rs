@@ -218,36 +218,29 @@ impl BridgedStream {
         if k < self.known.len() && self.known[k].0 == t1 {
             return k;
         }
-        let (ta, tb) = (
-            if k == 0 {
-                self.now
-            } else {
-                self.known[k - 1].0
-            },
-            self.known.get(k).map(|(t, _)| *t),
-        );
-        let mut w = vec![0.0; self.dim];
-        match tb {
-            // the bridge between the known values at ta and tb
-            Some(tb) => {
+        let ta = if k == 0 {
+            self.now
+        } else {
+            self.known[k - 1].0
+        };
+        let prev = k.checked_sub(1).map(|j| &self.known[j].1);
+        // the bridge between the known values at ta and tb, or past every
+        // known value a fresh increment from the last
+        let (next, sd) = match self.known.get(k) {
+            Some((tb, wb)) => {
                 let (a, b) = ((t1 - ta) / (tb - ta), (tb - t1) / (tb - ta));
-                let sd = ((t1 - ta) * b).sqrt();
-                let wb = &self.known[k].1;
-                for (q, w) in w.iter_mut().enumerate() {
-                    let wa = if k == 0 { 0.0 } else { self.known[k - 1].1[q] };
-                    let z: f64 = StandardNormal.sample(&mut self.rng);
-                    *w = wa + a * (wb[q] - wa) + sd * z;
-                }
+                (Some((a, wb)), ((t1 - ta) * b).sqrt())
             }
-            // past every known value: a fresh increment from the last
-            None => {
-                let sd = (t1 - ta).sqrt();
-                for (q, w) in w.iter_mut().enumerate() {
-                    let wa = if k == 0 { 0.0 } else { self.known[k - 1].1[q] };
-                    let z: f64 = StandardNormal.sample(&mut self.rng);
-                    *w = wa + sd * z;
-                }
-            }
+            None => (None, (t1 - ta).sqrt()),
+        };
+        let mut w = Vec::with_capacity(self.dim);
+        for q in 0..self.dim {
+            let wa = prev.map_or(0.0, |v| v[q]);
+            let z: f64 = StandardNormal.sample(&mut self.rng);
+            w.push(match next {
+                Some((a, wb)) => wa + a * (wb[q] - wa) + sd * z,
+                None => wa + sd * z,
+            });
         }
         self.known.insert(k, (t1, w));
         k

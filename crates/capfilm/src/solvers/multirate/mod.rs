@@ -251,8 +251,8 @@ impl Multirate {
 /// ~1e-12 s (seen once at 306 µs of a seed-1 run: 718 refined unknowns,
 /// a macro step of 1.8 µs). 10 000 lies far above the inner steps of a
 /// split-coupled macro step (a few on average): the split runs of
-/// `scripts/check-outputs.sh` are unchanged by it; the committed split long
-/// runs were not rerun.
+/// `scripts/check-outputs.sh` and the split run of seed 1 to 1 ms are
+/// unchanged by it (docs/DESIGN.md §17).
 pub const INNER_MAX_STEPS: u32 = 10_000;
 /// The macro step's shrink factor after its inner steps ran out.
 pub const INNER_SHRINK: f64 = 0.25;
@@ -337,8 +337,8 @@ impl Solver for Multirate {
             }
             // drift-coupled noise: the forcing of this attempt's interval
             // (the inner steps keep it: constant over the macro step)
-            let t_end = if clipped { t_stop } else { *t + h };
-            if sys.begin_interval(*t, t_end) {
+            let (t0, t1) = (*t, if clipped { t_stop } else { *t + h });
+            if sys.begin_interval(t0, t1) {
                 self.ros.forget_f();
             }
             if !self.ros.single_attempt(sys, *t, y, h)? {
@@ -404,8 +404,6 @@ impl Solver for Multirate {
                 continue;
             }
             self.y1.copy_from_slice(ynew);
-            let t0 = *t;
-            let t1 = if clipped { t_stop } else { t0 + h };
             if !self.comps.is_empty() {
                 // the macro step's end derivative for the interpolant
                 sys.rhs(t1, &self.y1, &mut self.f1);
