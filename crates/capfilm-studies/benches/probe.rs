@@ -140,6 +140,12 @@ fn main() {
             st.rejected,
             start.elapsed().as_secs_f64()
         );
+        eprintln!(
+            "factorizations {} solves {} details {:?}",
+            st.factorizations,
+            st.solves,
+            sim.solver().details()
+        );
         return;
     }
     if let Some(o) = sim.system().pairs.occluders.as_ref() {

@@ -17,7 +17,7 @@ use crate::init::initial_positions;
 use crate::neighbors::Screening;
 use crate::scene::{
     CandidatesSpec, CapillaryModel, ControllerChoice, DynamicsModel, ErrorEstimateChoice,
-    JacobianChoice, Method, NoiseCoupling, Resolved, ScreeningSpec,
+    InnerJacobianChoice, JacobianChoice, Method, NoiseCoupling, Resolved, ScreeningSpec,
 };
 use crate::solvers::controller::ControlOptions;
 use crate::solvers::erk::Erk;
@@ -518,7 +518,8 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
                         s.error_estimate == ErrorEstimateChoice::Filtered,
                     )
                     .with_control(&control)
-                    .with_refine_target(s.refine_fraction),
+                    .with_refine_target(s.refine_fraction)
+                    .with_inner_jacobian(s.inner_jacobian == InnerJacobianChoice::Current),
             )
         }
         Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 => {

@@ -167,6 +167,94 @@ impl ParticleSystem {
     }
 }
 
+impl ParticleSystem {
+    /// The Jacobian at state `y` of the prepared subset's particles alone
+    /// (`OdeSystem::prepare_subset`, both coordinates of each; otherwise
+    /// false): the principal submatrix of [`ParticleSystem::assemble_jacobian`]'s
+    /// at the same state, the particles renumbered in ascending order.
+    /// Triplets: the diagonal blocks, then both blocks of each Jacobian pair
+    /// with both ends in the subset, in pair order. Only the pairs incident
+    /// to the subset are evaluated, and each diagonal block sums them in
+    /// pair order as the full assembly does, so the values are those of the
+    /// full Jacobian bit for bit (test `subset_jacobian_is_the_principal_submatrix`).
+    /// `jac.pattern` is the caller's to set.
+    pub(super) fn assemble_jacobian_subset(
+        &mut self,
+        y: &[f64],
+        kind: JacobianKind,
+        jac: &mut Jacobian,
+    ) -> bool {
+        let Some(sub) = self.subset.take() else {
+            return false;
+        };
+        if sub.pattern != self.pattern || !sub.whole || self.model != DynamicsModel::Overdamped {
+            self.subset = Some(sub);
+            return false;
+        }
+        let start = Instant::now();
+        let n = self.n();
+        let x = as_points(&y[..2 * n]);
+        self.sub_index.clear();
+        self.sub_index.resize(n, u32::MAX);
+        for (a, &i) in sub.parts.iter().enumerate() {
+            self.sub_index[i as usize] = a as u32;
+        }
+        let m = sub.parts.len();
+        jac.second_order = false;
+        jac.m = 2 * m;
+        jac.idx.clear();
+        jac.mass.clear();
+        jac.kx.clear();
+        jac.kv.clear();
+        for (a, &i) in sub.parts.iter().enumerate() {
+            let z = self.particles.zeta[i as usize];
+            let a = a as u32;
+            for (r, c) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                jac.idx.push((2 * a + r, 2 * a + c));
+            }
+            jac.mass.extend_from_slice(&[z, 0.0, 0.0, z]);
+        }
+        jac.kx.resize(4 * m, 0.0);
+        let short_only = self.jacobian_short_range_only;
+        let psd = kind == JacobianKind::SpdApprox;
+        for &k in &sub.pairs {
+            let k = k as usize;
+            let f = self.pairs.flags[k];
+            if f & JACOBIAN_SKIP != 0 || (short_only && f & SHORT == 0) {
+                continue;
+            }
+            let b =
+                self.forces
+                    .pair_block(&self.particles, &self.bbox, &self.pairs, x, None, psd, k);
+            let [i, j] = self.pairs.pairs[k];
+            let (a, c) = (self.sub_index[i as usize], self.sub_index[j as usize]);
+            for end in [a, c] {
+                if end != u32::MAX {
+                    let d = 4 * end as usize;
+                    for q in 0..4 {
+                        jac.kx[d + q] -= b.k[q];
+                    }
+                }
+            }
+            if a != u32::MAX && c != u32::MAX {
+                for (r, cc) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    jac.idx.push((2 * a + r, 2 * c + cc));
+                }
+                for (r, cc) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    jac.idx.push((2 * c + r, 2 * a + cc));
+                }
+                jac.mass.extend_from_slice(&[0.0; 8]);
+                jac.kx.extend_from_slice(&b.k);
+                jac.kx.extend_from_slice(&b.k);
+            }
+        }
+        jac.kv.resize(jac.kx.len(), 0.0);
+        self.subset = Some(sub);
+        self.timing.jacobian += start.elapsed();
+        true
+    }
+}
+
 /// Slot in the sorted `pattern` of each pair of the sorted `pairs` (merge
 /// walk), and the slots no pair fills; false when a pair is not in `pattern`.
 fn map_into(

@@ -52,6 +52,18 @@ struct DampCache {
     pairs: Vec<DampedPair>,
 }
 
+/// A prepared partial evaluation (`OdeSystem::prepare_subset`): the
+/// particles of the unknowns (ascending), whether the unknowns are both
+/// coordinates of each, the pairs incident to them (ascending), and the
+/// pair pattern they belong to.
+#[derive(Clone, Debug)]
+struct Subset {
+    pattern: u64,
+    whole: bool,
+    parts: Vec<u32>,
+    pairs: Vec<u32>,
+}
+
 /// The particle system as an ODE.
 pub struct ParticleSystem {
     pub particles: Particles,
@@ -82,9 +94,11 @@ pub struct ParticleSystem {
     /// Indices of the pairs in the Jacobian when some are flagged
     /// `JACOBIAN_SKIP` (`None`: every pair).
     jac_kept: Option<Vec<u32>>,
-    /// The particles and pairs of the prepared partial evaluation
-    /// (`OdeSystem::prepare_subset`) and the pair pattern they belong to.
-    subset: Option<(u64, Vec<u32>, Vec<u32>)>,
+    /// The prepared partial evaluation (`OdeSystem::prepare_subset`).
+    subset: Option<Subset>,
+    /// Position of each particle in the prepared subset (u32::MAX: not in
+    /// it), while the subset Jacobian is assembled.
+    sub_index: Vec<u32>,
     /// Leave the pairs that are not short-range pairs out of the Jacobian
     /// (`solver.jacobian = "short-range"`, docs/DESIGN.md §17).
     pub jacobian_short_range_only: bool,
@@ -141,6 +155,7 @@ impl ParticleSystem {
             jac_kept: None,
             jacobian_short_range_only: false,
             subset: None,
+            sub_index: Vec::new(),
             damp_stale: false,
             timing: SysTiming::default(),
             consts: Vec::new(),
@@ -517,20 +532,26 @@ impl OdeSystem for ParticleSystem {
             .collect();
         pairs.sort_unstable();
         pairs.dedup();
-        self.subset = Some((self.pattern, parts, pairs));
+        self.subset = Some(Subset {
+            pattern: self.pattern,
+            whole: comps.len() == 2 * parts.len(),
+            parts,
+            pairs,
+        });
         true
     }
 
     fn rhs_subset(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
-        let Some((pattern, parts, pairs)) = self.subset.take() else {
+        let Some(sub) = self.subset.take() else {
             return self.rhs(t, y, dy);
         };
-        if pattern != self.pattern {
+        if sub.pattern != self.pattern {
             return self.rhs(t, y, dy);
         }
+        let (parts, pairs) = (&sub.parts, &sub.pairs);
         let start = Instant::now();
         let x = as_points(&y[..2 * self.n()]);
-        for &i in &parts {
+        for &i in parts {
             self.force[i as usize] = [0.0; 2];
         }
         self.forces.eval_subset(
@@ -539,9 +560,9 @@ impl OdeSystem for ParticleSystem {
             &self.consts,
             x,
             &mut self.force,
-            &pairs,
+            pairs,
         );
-        for &i in &parts {
+        for &i in parts {
             let i = i as usize;
             let (f, inv) = (self.force[i], self.inv_zeta[i]);
             dy[2 * i] = f[0] * inv;
@@ -552,7 +573,7 @@ impl OdeSystem for ParticleSystem {
                 dy[2 * i + 1] += b[2 * i + 1];
             }
         }
-        self.subset = Some((pattern, parts, pairs));
+        self.subset = Some(sub);
         self.timing.rhs += start.elapsed();
     }
 
@@ -653,6 +674,18 @@ impl OdeSystem for ParticleSystem {
 
     fn jacobian(&mut self, _t: f64, y: &[f64], kind: JacobianKind, jac: &mut Jacobian) -> bool {
         self.assemble_jacobian(y, kind, jac)
+    }
+
+    /// The prepared subset's particles when it holds both coordinates of
+    /// each (`ParticleSystem::assemble_jacobian_subset`).
+    fn jacobian_subset(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        kind: JacobianKind,
+        jac: &mut Jacobian,
+    ) -> bool {
+        self.assemble_jacobian_subset(y, kind, jac)
     }
 
     fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {

@@ -190,13 +190,7 @@ impl ForceField {
             .collect()
     }
 
-    /// Jacobian blocks of every pair (see [`PairBlocks`]):
-    /// K = s_L n nᵀ + (s/L)(I − n nᵀ) + (s_v/L) n v_tᵀ, D = s_v n nᵀ,
-    /// where v_t = v_rel − v_n n. Drag adds −ζ I to ∂F_i/∂v_i (not included).
-    /// With `psd`, K is replaced by its positive semi-definite part
-    /// max(s_L, 0) n nᵀ + max(s/L, 0)(I − n nᵀ) (the tangential-velocity term
-    /// dropped), which makes M − hγKv − (hγ)²Kx symmetric positive definite
-    /// (a W-method Jacobian for a Cholesky factorisation).
+    /// Jacobian blocks of every pair (see [`ForceField::pair_block`]).
     #[allow(clippy::too_many_arguments)]
     pub fn pair_blocks(
         &self,
@@ -209,59 +203,7 @@ impl ForceField {
         out: &mut Vec<PairBlocks>,
     ) {
         out.resize(pl.pairs.len(), PairBlocks::default());
-        let block = |k: usize, b: &mut PairBlocks| {
-            if pl.flags[k] & JACOBIAN_SKIP != 0 {
-                *b = PairBlocks::default();
-                return;
-            }
-            let [i, j] = pl.pairs[k];
-            let (i, j) = (i as usize, j as usize);
-            let r = bbox.delta(x[i], x[j]);
-            let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
-            if l == 0.0 {
-                *b = PairBlocks::default();
-                return;
-            }
-            let n = [r[0] / l, r[1] / l];
-            let (vn, vrel) = match v {
-                Some(v) => {
-                    let vr = [v[j][0] - v[i][0], v[j][1] - v[i][1]];
-                    (vr[0] * n[0] + vr[1] * n[1], vr)
-                }
-                None => (0.0, [0.0; 2]),
-            };
-            let mut t = self.pair_term(p, pl.flags[k], i, j, l, v.map(|_| vn));
-            // Line-of-sight: w (frozen) times the capillary term; ∂w/∂x is
-            // left out (a W-method Jacobian, neighbors/line_of_sight.rs).
-            if let (Some(o), Some(c), true) =
-                (&pl.occluders, &self.capillary, pl.flags[k] & CAPILLARY != 0)
-            {
-                let w =
-                    crate::neighbors::line_of_sight::weight_in(bbox, i, j, o.of(k), x, &c.charge);
-                let tc = c.term(i, j, l);
-                t.s -= (1.0 - w) * tc.s;
-                t.ds_dl -= (1.0 - w) * tc.ds_dl;
-            }
-            let (a, b_, c, vt) = if psd {
-                (t.ds_dl.max(0.0), (t.s / l).max(0.0), 0.0, [0.0; 2])
-            } else {
-                (
-                    t.ds_dl,
-                    t.s / l,
-                    t.ds_dvn / l,
-                    [vrel[0] - vn * n[0], vrel[1] - vn * n[1]],
-                )
-            };
-            let nn = [n[0] * n[0], n[0] * n[1], n[1] * n[0], n[1] * n[1]];
-            b.k = [
-                a * nn[0] + b_ * (1.0 - nn[0]) + c * n[0] * vt[0],
-                a * nn[1] - b_ * nn[1] + c * n[0] * vt[1],
-                a * nn[2] - b_ * nn[2] + c * n[1] * vt[0],
-                a * nn[3] + b_ * (1.0 - nn[3]) + c * n[1] * vt[1],
-            ];
-            let sv = t.ds_dvn.max(0.0);
-            b.d = [sv * nn[0], sv * nn[1], sv * nn[2], sv * nn[3]];
-        };
+        let block = |k: usize, b: &mut PairBlocks| *b = self.pair_block(p, bbox, pl, x, v, psd, k);
         if pl.pairs.len() >= PAR_MIN_PAIRS {
             out.par_iter_mut()
                 .enumerate()
@@ -269,6 +211,76 @@ impl ForceField {
                 .for_each(|(k, b)| block(k, b));
         } else {
             out.iter_mut().enumerate().for_each(|(k, b)| block(k, b));
+        }
+    }
+
+    /// Jacobian blocks of pair `k` of `pl` (see [`PairBlocks`]):
+    /// K = s_L n nᵀ + (s/L)(I − n nᵀ) + (s_v/L) n v_tᵀ, D = s_v n nᵀ,
+    /// where v_t = v_rel − v_n n. Drag adds −ζ I to ∂F_i/∂v_i (not included).
+    /// With `psd`, K is replaced by its positive semi-definite part
+    /// max(s_L, 0) n nᵀ + max(s/L, 0)(I − n nᵀ) (the tangential-velocity term
+    /// dropped), which makes M − hγKv − (hγ)²Kx symmetric positive definite
+    /// (a W-method Jacobian for a Cholesky factorisation).
+    #[allow(clippy::too_many_arguments)]
+    pub fn pair_block(
+        &self,
+        p: &Particles,
+        bbox: &SimBox,
+        pl: &PairList,
+        x: &[[f64; 2]],
+        v: Option<&[[f64; 2]]>,
+        psd: bool,
+        k: usize,
+    ) -> PairBlocks {
+        if pl.flags[k] & JACOBIAN_SKIP != 0 {
+            return PairBlocks::default();
+        }
+        let [i, j] = pl.pairs[k];
+        let (i, j) = (i as usize, j as usize);
+        let r = bbox.delta(x[i], x[j]);
+        let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
+        if l == 0.0 {
+            return PairBlocks::default();
+        }
+        let n = [r[0] / l, r[1] / l];
+        let (vn, vrel) = match v {
+            Some(v) => {
+                let vr = [v[j][0] - v[i][0], v[j][1] - v[i][1]];
+                (vr[0] * n[0] + vr[1] * n[1], vr)
+            }
+            None => (0.0, [0.0; 2]),
+        };
+        let mut t = self.pair_term(p, pl.flags[k], i, j, l, v.map(|_| vn));
+        // Line-of-sight: w (frozen) times the capillary term; ∂w/∂x is
+        // left out (a W-method Jacobian, neighbors/line_of_sight.rs).
+        if let (Some(o), Some(c), true) =
+            (&pl.occluders, &self.capillary, pl.flags[k] & CAPILLARY != 0)
+        {
+            let w = crate::neighbors::line_of_sight::weight_in(bbox, i, j, o.of(k), x, &c.charge);
+            let tc = c.term(i, j, l);
+            t.s -= (1.0 - w) * tc.s;
+            t.ds_dl -= (1.0 - w) * tc.ds_dl;
+        }
+        let (a, b_, c, vt) = if psd {
+            (t.ds_dl.max(0.0), (t.s / l).max(0.0), 0.0, [0.0; 2])
+        } else {
+            (
+                t.ds_dl,
+                t.s / l,
+                t.ds_dvn / l,
+                [vrel[0] - vn * n[0], vrel[1] - vn * n[1]],
+            )
+        };
+        let nn = [n[0] * n[0], n[0] * n[1], n[1] * n[0], n[1] * n[1]];
+        let sv = t.ds_dvn.max(0.0);
+        PairBlocks {
+            k: [
+                a * nn[0] + b_ * (1.0 - nn[0]) + c * n[0] * vt[0],
+                a * nn[1] - b_ * nn[1] + c * n[0] * vt[1],
+                a * nn[2] - b_ * nn[2] + c * n[1] * vt[0],
+                a * nn[3] + b_ * (1.0 - nn[3]) + c * n[1] * vt[1],
+            ],
+            d: [sv * nn[0], sv * nn[1], sv * nn[2], sv * nn[3]],
         }
     }
 

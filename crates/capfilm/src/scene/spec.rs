@@ -466,9 +466,24 @@ pub struct SolverSpec {
     /// macro controller sees the (1 − refine_fraction) quantile of the
     /// weighted errors (docs/DESIGN.md §17).
     pub refine_fraction: f64,
+    /// Multirate: the W-matrix of the inner steps: `current` (the default:
+    /// the Jacobian of the refined unknowns at each inner step's state, the
+    /// slow ones on the macro interpolant) or `macro` (the macro step's
+    /// Jacobian at its start, restricted to them; the scheme before stop 26,
+    /// docs/DESIGN.md §17).
+    pub inner_jacobian: InnerJacobianChoice,
     /// A particle faster than this in a step stops the run as diverged
     /// (physical speeds here are ≲ 10 m/s).
     pub max_speed_m_s: f64,
+}
+
+/// The W-matrix of the multirate method's inner steps.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum InnerJacobianChoice {
+    #[default]
+    Current,
+    Macro,
 }
 
 /// The step-size controller of the adaptive methods.
@@ -522,6 +537,7 @@ impl Default for SolverSpec {
             fac_max: crate::solvers::controller::FAC_MAX,
             safety: crate::solvers::controller::SAFETY,
             refine_fraction: crate::solvers::multirate::REFINE_TARGET,
+            inner_jacobian: InnerJacobianChoice::Current,
             max_speed_m_s: 1.0e3,
         }
     }

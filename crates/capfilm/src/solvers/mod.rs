@@ -112,6 +112,23 @@ pub trait OdeSystem {
         self.rhs(t, y, dy)
     }
 
+    /// The Jacobian at (t, y) of the unknowns prepared by
+    /// [`OdeSystem::prepare_subset`] alone, at the cost of those unknowns: the
+    /// principal submatrix of [`OdeSystem::jacobian`]'s at the same state,
+    /// the unknowns renumbered in the order of `comps`, the triplets in an
+    /// order of the system's own (the same at every call while the prepared
+    /// subset is unchanged); `jac.pattern` is left to the caller. Returns
+    /// false when the problem has none for the prepared subset.
+    fn jacobian_subset(
+        &mut self,
+        _t: f64,
+        _y: &[f64],
+        _kind: JacobianKind,
+        _jac: &mut Jacobian,
+    ) -> bool {
+        false
+    }
+
     /// The solver is about to attempt a step over [t0, t1]: a system
     /// with drift-coupled noise sets its forcing for that interval
     /// (`solvers::noise::DriftForcing`). Returns true when f changed, so

@@ -19,9 +19,13 @@
 //! 4. otherwise the unknowns in F are integrated from t to t + H by an
 //!    adaptive ROS34PW2 on the sub-problem (`subsystem.rs`) whose slow
 //!    unknowns follow the Hermite interpolant of (y0, f0, y1, f1) of the
-//!    macro step and whose stage matrix is the macro Jacobian restricted to
-//!    F (a W-method keeps its order with any matrix); the result replaces
-//!    the macro values of F.
+//!    macro step and whose stage matrix is the Jacobian of F at each inner
+//!    step's state (`OdeSystem::jacobian_subset`; `solver.inner_jacobian =
+//!    "macro"`: the macro Jacobian restricted to F; a W-method keeps its
+//!    order with any matrix); the result replaces the macro values of F. An
+//!    inner step that moves an unknown of F past the displacement bound
+//!    rejects the macro step at once, and the retry is sized from the time
+//!    of that crossing.
 //!
 //! The macro step is controlled so that about [`REFINE_TARGET`] of the
 //! unknowns need refinement: the controller sees the (1 − REFINE_TARGET)
@@ -81,6 +85,9 @@ pub struct Multirate {
     /// The filtered error estimate (`solver.error_estimate`), for the macro
     /// and the inner steps.
     filter: bool,
+    /// The inner W-matrix: the Jacobian at each inner step's state (true,
+    /// `solver.inner_jacobian = "current"`) or the macro step's restricted.
+    inner_current: bool,
     y0: Vec<f64>,
     f0: Vec<f64>,
     y1: Vec<f64>,
@@ -132,6 +139,7 @@ impl Multirate {
             max_change,
             refine_target: REFINE_TARGET,
             filter: false,
+            inner_current: true,
             y0: Vec::new(),
             f0: Vec::new(),
             y1: Vec::new(),
@@ -171,6 +179,14 @@ impl Multirate {
     /// refinement (`solver.refine_fraction`; default [`REFINE_TARGET`]).
     pub fn with_refine_target(mut self, fraction: f64) -> Self {
         self.refine_target = fraction;
+        self
+    }
+
+    /// The inner steps' W-matrix: the system's Jacobian of the refined
+    /// unknowns at each inner step's state (`current`, the default) or the
+    /// macro step's Jacobian restricted to them (`solver.inner_jacobian`).
+    pub fn with_inner_jacobian(mut self, current: bool) -> Self {
+        self.inner_current = current;
         self
     }
 
@@ -411,7 +427,9 @@ impl Solver for Multirate {
                 let (_, _, fy) = self.ros.attempt_vectors();
                 self.f0.copy_from_slice(fy);
                 self.y0.copy_from_slice(y);
-                self.pattern += 1;
+                // two pattern ids per macro step: the restricted macro
+                // Jacobian's and the inner steps' own (`inner_current`)
+                self.pattern += 2;
                 restrict(
                     self.ros.current_jacobian(),
                     &self.comps,
@@ -432,6 +450,7 @@ impl Solver for Multirate {
                 self.yf.extend(self.comps.iter().map(|&q| y[q]));
                 let (_, scale, relative) = self.ros.weights();
                 let mut tau = t0;
+                let mut crossed: Option<(f64, f64)> = None;
                 {
                     let mut sub = SubSystem {
                         sys: &mut *sys,
@@ -447,6 +466,7 @@ impl Solver for Multirate {
                         full: &mut self.full,
                         dfull: &mut self.dfull,
                         jac: &self.sub_jac,
+                        current: self.inner_current.then_some(self.pattern + 1),
                         scale,
                         relative,
                     };
@@ -454,6 +474,16 @@ impl Solver for Multirate {
                     while tau < t1 && taken < INNER_MAX_STEPS {
                         inner.step(&mut sub, &mut tau, &mut self.yf, t1)?;
                         taken += 1;
+                        // a fast unknown past the displacement bound: the
+                        // macro step is rejected now, and retried with the
+                        // step that the crossing time predicts
+                        let change = (self.comps.iter().zip(&self.yf))
+                            .map(|(&q, v)| (v - y[q]).abs())
+                            .fold(0.0, f64::max);
+                        if change > self.max_change {
+                            crossed = Some((tau, change));
+                            break;
+                        }
                     }
                 }
                 let mut st = inner.stats();
@@ -465,23 +495,17 @@ impl Solver for Multirate {
                 self.refined_total += self.comps.len() as u64;
                 self.ros.add_stats(st);
                 self.h_inner = inner.save().h;
+                if let Some((tau, change)) = crossed {
+                    self.rejections[3] += 1;
+                    self.record(*t, h, f64::INFINITY, false, Some(worst.1));
+                    self.reject_displacement(tau - t0, change)?;
+                    continue;
+                }
                 if tau < t1 {
                     // the inner steps did not get through the macro step
                     self.rejections[4] += 1;
                     self.record(*t, h, f64::INFINITY, false, Some(worst.1));
                     self.reject_inner(h)?;
-                    continue;
-                }
-                let fast_change = self
-                    .comps
-                    .iter()
-                    .zip(&self.yf)
-                    .map(|(&q, v)| (v - y[q]).abs())
-                    .fold(0.0, f64::max);
-                if fast_change > self.max_change {
-                    self.rejections[3] += 1;
-                    self.record(*t, h, f64::INFINITY, false, Some(worst.1));
-                    self.reject_displacement(h, fast_change)?;
                     continue;
                 }
                 for (&q, v) in self.comps.iter().zip(&self.yf) {

@@ -1,8 +1,9 @@
 //! The fast unknowns of one macro step as a problem of their own (child
 //! module `subsystem` of `multirate`): the slow unknowns follow the macro
-//! step's cubic Hermite interpolant, the Jacobian is the macro step's
-//! restricted to the fast unknowns (a principal submatrix: symmetric
-//! positive definite when the macro matrix is).
+//! step's cubic Hermite interpolant, the Jacobian is the system's of the
+//! fast unknowns at each inner step's state or the macro step's restricted
+//! to them (`solver.inner_jacobian`; a principal submatrix either way:
+//! symmetric positive definite when the full SPD approximation is).
 
 use crate::solvers::{hermite, Jacobian, JacobianKind, OdeSystem};
 
@@ -24,8 +25,24 @@ pub struct SubSystem<'a> {
     pub full: &'a mut [f64],
     pub dfull: &'a mut [f64],
     pub jac: &'a Jacobian,
+    /// `Some(pattern id)`: the inner W-matrix is the Jacobian at each inner
+    /// step's state (`OdeSystem::jacobian_subset`), under that id.
+    pub current: Option<u64>,
     pub scale: &'a [f64],
     pub relative: &'a [f64],
+}
+
+impl SubSystem<'_> {
+    /// The full state at t: the slow unknowns on the macro interpolant, the
+    /// fast ones from `y`.
+    fn fill(&mut self, t: f64, y: &[f64]) {
+        let m = &self.mac;
+        let theta = ((t - m.t0) / m.h).clamp(0.0, 1.0);
+        hermite(theta, m.h, m.y0, m.f0, m.y1, m.f1, self.full);
+        for (k, &q) in self.comps.iter().enumerate() {
+            self.full[q] = y[k];
+        }
+    }
 }
 
 impl OdeSystem for SubSystem<'_> {
@@ -34,19 +51,25 @@ impl OdeSystem for SubSystem<'_> {
     }
 
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
-        let m = &self.mac;
-        let theta = ((t - m.t0) / m.h).clamp(0.0, 1.0);
-        hermite(theta, m.h, m.y0, m.f0, m.y1, m.f1, self.full);
-        for (k, &q) in self.comps.iter().enumerate() {
-            self.full[q] = y[k];
-        }
+        self.fill(t, y);
         self.sys.rhs_subset(t, self.full, self.dfull);
         for (k, &q) in self.comps.iter().enumerate() {
             dy[k] = self.dfull[q];
         }
     }
 
-    fn jacobian(&mut self, _t: f64, _y: &[f64], _kind: JacobianKind, jac: &mut Jacobian) -> bool {
+    /// With `current` (`solver.inner_jacobian = "current"`): the system's
+    /// Jacobian of the fast unknowns at the inner step's state (the slow
+    /// ones on the interpolant), pattern `current`; otherwise, or when the
+    /// system has no subset Jacobian, the macro step's restricted.
+    fn jacobian(&mut self, t: f64, y: &[f64], kind: JacobianKind, jac: &mut Jacobian) -> bool {
+        if let Some(pattern) = self.current {
+            self.fill(t, y);
+            if self.sys.jacobian_subset(t, self.full, kind, jac) {
+                jac.pattern = pattern;
+                return true;
+            }
+        }
         jac.clone_from(self.jac);
         true
     }
