@@ -267,3 +267,42 @@ fn no_resonance_when_the_macro_step_spans_whole_fast_periods() {
         }
     }
 }
+
+/// The displacement bound holds inside a macro step, not only at its end:
+/// on [`Rotor`] with the first macro step one whole period of the fast
+/// rotation (amplitude ≈ 1; later ones follow the linear prediction of the
+/// bound), the fast pair is back near its start at the end of that step, but
+/// half a period in it has moved by ≈ 2. The
+/// bound is checked after every inner step, so every accepted macro step's
+/// exact excursion max_τ |y(τ) − y(t0)| over the fast pair stays within the
+/// bound plus one inner step's motion (ω h_inner, below the bound at this
+/// rtol); with the check at the end only it would reach ≈ 2 (6.7× the bound).
+#[test]
+fn the_displacement_bound_holds_inside_each_macro_step() {
+    let (h_max, t1, bound) = (0.05, 0.5, 0.3);
+    let omega = 2.0 * std::f64::consts::PI / h_max;
+    let k = ROTOR_SLOW;
+    let mut sys = Rotor { k, omega, c: 1e-2 };
+    let mut mr =
+        Multirate::new(1e-4, h_max, 0.0, Some(h_max), bound).with_macro_options(true, false);
+    let mut y = sys.exact(0.0);
+    let mut t = 0.0;
+    let mut worst = 0.0f64;
+    while t < t1 {
+        let t0 = t;
+        mr.step(&mut sys, &mut t, &mut y, t1).unwrap();
+        let y0 = sys.exact(t0);
+        for s in 1..=200 {
+            let ys = sys.exact(t0 + (t - t0) * s as f64 / 200.0);
+            for q in k..k + 2 {
+                worst = worst.max((ys[q] - y0[q]).abs());
+            }
+        }
+    }
+    assert!(
+        worst <= 2.0 * bound,
+        "a fast unknown moved {worst} inside an accepted macro step (bound {bound})"
+    );
+    // the first, period-long attempt was rejected inside its inner steps
+    assert!(mr.rejections[3] > 0, "no macro step met the bound");
+}
