@@ -553,19 +553,29 @@ mod tests {
     /// relative standard errors ~ sqrt(2/DIM) ≈ 0.01.
     const DIM: usize = 20_000;
 
-    fn moments(a: &[f64], b: &[f64]) -> (f64, f64, f64) {
+    /// `a` and `b` (components of two increments) have the variances `va`
+    /// and `vb` and no covariance, within 5 standard errors: the sd of a
+    /// sample variance v·sqrt(2/n), of a sample covariance sqrt(va·vb/n).
+    fn independent(a: &[f64], b: &[f64], va: f64, vb: f64) {
         let n = a.len() as f64;
-        let va = a.iter().map(|x| x * x).sum::<f64>() / n;
-        let vb = b.iter().map(|x| x * x).sum::<f64>() / n;
+        let sa = a.iter().map(|x| x * x).sum::<f64>() / n;
+        let sb = b.iter().map(|x| x * x).sum::<f64>() / n;
         let c = a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>() / n;
-        (va, vb, c)
+        assert!(
+            (sa - va).abs() < 5.0 * va * (2.0 / n).sqrt(),
+            "var {sa}, not {va}"
+        );
+        assert!(
+            (sb - vb).abs() < 5.0 * vb * (2.0 / n).sqrt(),
+            "var {sb}, not {vb}"
+        );
+        assert!(c.abs() < 5.0 * (va * vb / n).sqrt(), "cov {c}");
     }
 
     /// An attempt over [0, 1] rejected, a retry over [0, 0.25] accepted,
     /// then [0.25, 1]: the two accepted increments add up to the first
     /// draw, and they have the variances 0.25 and 0.75 and no covariance of
-    /// independent Brownian increments (5 standard errors: sd of a sample
-    /// variance v·sqrt(2/n), of a sample covariance sqrt(v1·v2/n)).
+    /// independent Brownian increments ([`independent`]).
     #[test]
     fn a_shortened_attempt_is_bridged_not_redrawn() {
         let mut w = BridgedStream::new(7, DIM);
@@ -576,17 +586,7 @@ mod tests {
         for q in 0..DIM {
             assert!((first[q] + rest[q] - whole[q]).abs() <= 1e-12 * (1.0 + whole[q].abs()));
         }
-        let n = DIM as f64;
-        let (v1, v2, c) = moments(&first, &rest);
-        assert!(
-            (v1 - 0.25).abs() < 5.0 * 0.25 * (2.0 / n).sqrt(),
-            "var {v1}"
-        );
-        assert!(
-            (v2 - 0.75).abs() < 5.0 * 0.75 * (2.0 / n).sqrt(),
-            "var {v2}"
-        );
-        assert!(c.abs() < 5.0 * (0.25f64 * 0.75 / n).sqrt(), "cov {c}");
+        independent(&first, &rest, 0.25, 0.75);
     }
 
     /// A step past a value drawn ahead: [0, 0.5] rejected, [0, 0.2]
@@ -598,18 +598,12 @@ mod tests {
         w.increment(0.0, 0.5, &mut half);
         w.increment(0.0, 0.2, &mut a);
         w.increment(0.2, 0.8, &mut b);
-        let n = DIM as f64;
-        let (va, vb, c) = moments(&a, &b);
-        assert!((va - 0.2).abs() < 5.0 * 0.2 * (2.0 / n).sqrt(), "var {va}");
-        assert!((vb - 0.6).abs() < 5.0 * 0.6 * (2.0 / n).sqrt(), "var {vb}");
-        assert!(c.abs() < 5.0 * (0.2f64 * 0.6 / n).sqrt(), "cov {c}");
+        independent(&a, &b, 0.2, 0.6);
         // W(0.8) − W(0.5) is independent of what was drawn to 0.5
         let mut w2 = w.clone();
         let mut tail = vec![0.0; DIM];
         w2.increment(0.5, 0.8, &mut tail);
-        let (_, vt, ct) = moments(&half, &tail);
-        assert!((vt - 0.3).abs() < 5.0 * 0.3 * (2.0 / n).sqrt(), "var {vt}");
-        assert!(ct.abs() < 5.0 * (0.5f64 * 0.3 / n).sqrt(), "cov {ct}");
+        independent(&half, &tail, 0.5, 0.3);
         // the running value: W(0.8) − W(0) = a + b
         w.advance(0.8);
         for q in 0..DIM {

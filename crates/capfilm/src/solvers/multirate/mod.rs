@@ -54,7 +54,7 @@
 
 mod subsystem;
 
-use self::subsystem::{restrict, Macro, SubSystem};
+use self::subsystem::{Macro, SubSystem};
 use super::adaptive::{clip_to_stop, start_step, Engine};
 use super::controller::{weighted_error, ControlOptions, Controller, StepMemory};
 use super::rosenbrock::{Rosenbrock, Scheme};
@@ -430,12 +430,6 @@ impl Solver for Multirate {
                 // two pattern ids per macro step: the restricted macro
                 // Jacobian's and the inner steps' own (`inner_current`)
                 self.pattern += 2;
-                restrict(
-                    self.ros.current_jacobian(),
-                    &self.comps,
-                    self.pattern,
-                    &mut self.sub_jac,
-                );
                 let h_in = if self.h_inner > 0.0 {
                     self.h_inner.min(h)
                 } else {
@@ -465,7 +459,10 @@ impl Solver for Multirate {
                         },
                         full: &mut self.full,
                         dfull: &mut self.dfull,
-                        jac: &self.sub_jac,
+                        macro_jac: self.ros.current_jacobian(),
+                        restricted: &mut self.sub_jac,
+                        restricted_pattern: self.pattern,
+                        restricted_ready: false,
                         current: self.inner_current.then_some(self.pattern + 1),
                         scale,
                         relative,

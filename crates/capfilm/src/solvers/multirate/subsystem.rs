@@ -24,7 +24,12 @@ pub struct SubSystem<'a> {
     pub mac: Macro<'a>,
     pub full: &'a mut [f64],
     pub dfull: &'a mut [f64],
-    pub jac: &'a Jacobian,
+    /// The macro step's Jacobian, and its restriction to the fast unknowns
+    /// (pattern id `restricted_pattern`), made on first use.
+    pub macro_jac: &'a Jacobian,
+    pub restricted: &'a mut Jacobian,
+    pub restricted_pattern: u64,
+    pub restricted_ready: bool,
     /// `Some(pattern id)`: the inner W-matrix is the Jacobian at each inner
     /// step's state (`OdeSystem::jacobian_subset`), under that id.
     pub current: Option<u64>,
@@ -61,7 +66,8 @@ impl OdeSystem for SubSystem<'_> {
     /// With `current` (`solver.inner_jacobian = "current"`): the system's
     /// Jacobian of the fast unknowns at the inner step's state (the slow
     /// ones on the interpolant), pattern `current`; otherwise, or when the
-    /// system has no subset Jacobian, the macro step's restricted.
+    /// system has no subset Jacobian, the macro step's restricted (made at
+    /// the first such call of the macro step).
     fn jacobian(&mut self, t: f64, y: &[f64], kind: JacobianKind, jac: &mut Jacobian) -> bool {
         if let Some(pattern) = self.current {
             self.fill(t, y);
@@ -70,7 +76,16 @@ impl OdeSystem for SubSystem<'_> {
                 return true;
             }
         }
-        jac.clone_from(self.jac);
+        if !self.restricted_ready {
+            restrict(
+                self.macro_jac,
+                self.comps,
+                self.restricted_pattern,
+                self.restricted,
+            );
+            self.restricted_ready = true;
+        }
+        jac.clone_from(self.restricted);
         true
     }
 
@@ -84,7 +99,7 @@ impl OdeSystem for SubSystem<'_> {
 
 /// `jac` (first order) restricted to the unknowns `comps` (ascending),
 /// renumbered 0..comps.len(); `pattern` is its pattern id.
-pub fn restrict(jac: &Jacobian, comps: &[usize], pattern: u64, out: &mut Jacobian) {
+fn restrict(jac: &Jacobian, comps: &[usize], pattern: u64, out: &mut Jacobian) {
     let mut map = vec![u32::MAX; jac.m];
     for (k, &q) in comps.iter().enumerate() {
         map[q] = k as u32;
