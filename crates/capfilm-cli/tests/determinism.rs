@@ -82,7 +82,7 @@ fn overdamped_dopri5_is_identical_on_1_2_and_3_threads() {
     ]);
 }
 
-/// The default method (multirate, overdamped, rtol 1e-2, skin 0.8 R; the
+/// The default method (multirate, overdamped, rtol 1e-2, skin 1.6 R; the
 /// short-range W above 50 particles): the overrides only undo BIG's verlet.
 #[test]
 fn overdamped_multirate_is_identical_on_1_2_and_3_threads() {

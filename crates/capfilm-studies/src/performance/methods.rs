@@ -135,6 +135,8 @@ pub fn candidates(quick: bool) -> Vec<Candidate> {
                 "dynamics.model=overdamped",
                 "solver.jacobian=short-range",
                 "neighbors.skin_fraction=0.8",
+                // the refined share these rows were made with (stops 21-26)
+                "solver.refine_fraction=0.02",
             ],
             "rtol",
             &[1e-1, 1e-2],

@@ -18,7 +18,8 @@ pub const DEFAULT_SCENE: &str = include_str!("../../data/scenes/mono-100nm.toml"
 /// paper's scheme, or that were made under the old defaults, put them
 /// first in their overrides. The first [`PAPER_SCHEME_KEYS`] are the ones
 /// a Verlet run uses (the 0.2 R skin: its fastest list, 33.8 s against
-/// 43.9 s with the default 0.8 R on the paper scene, `scripts/rosenbrock-w.sh`);
+/// 43.9 s with 0.8 R, the default of stops 21–26, on the paper scene,
+/// `scripts/rosenbrock-w.sh`; the default is now 1.6 R);
 /// the rest only matter
 /// for runs of other methods made under the old defaults.
 pub const PAPER_SCHEME: [&str; 5] = [

@@ -572,8 +572,10 @@ impl Default for NeighborsSpec {
             rebuild: RebuildPolicy::Displacement,
             displacement_fraction: 0.25,
             // the multirate macro step moves at most half the skin
-            // (docs/DESIGN.md §17): the 4× skin of TARGETS.md
-            skin_fraction: 0.8,
+            // (docs/DESIGN.md §17): 1.6 R with 10 % refined was the fastest
+            // matching configuration of TARGETS.md and of the 1 ms runs
+            // (stop 27)
+            skin_fraction: 1.6,
         }
     }
 }

@@ -128,6 +128,10 @@ pub struct DefaultsResult {
     pub n: usize,
     pub t_end_s: f64,
     pub probe_fraction: f64,
+    /// The default list skin (`neighbors.skin_fraction`, in R_min) and the
+    /// multirate refined share (`solver.refine_fraction`) of the runs.
+    pub skin_fraction: f64,
+    pub refine_fraction: f64,
     pub seeds: u64,
     pub runs: Vec<Run>,
     pub configs: Vec<Config>,
@@ -289,6 +293,8 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<DefaultsResult> {
         n,
         t_end_s: t_end,
         probe_fraction: PROBE_FRACTION,
+        skin_fraction: capfilm::scene::NeighborsSpec::default().skin_fraction,
+        refine_fraction: capfilm::scene::SolverSpec::default().refine_fraction,
         seeds,
         all_ok: configs_out.iter().skip(1).all(|c| c.ok),
         runs,

@@ -94,6 +94,8 @@ pub fn variants() -> Vec<(&'static str, Vec<&'static str>)> {
                 "solver.method=\"multirate\"",
                 "solver.jacobian=\"short-range\"",
                 "neighbors.skin_fraction=0.8",
+                // the refined share this row was made with (stops 21-26)
+                "solver.refine_fraction=0.02",
             ],
         ),
     ]

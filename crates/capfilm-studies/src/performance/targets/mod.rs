@@ -42,18 +42,20 @@ pub type ConfigDef = (&'static str, Vec<&'static str>, &'static str, f64);
 
 /// The configurations; the first is the reference, the second Verlet at 1e-9 s,
 /// the last the default method with its default settings (multirate with the
-/// drift-coupled noise, `brownian.coupling = "auto"`, docs/DESIGN.md §4, §17);
-/// the rows between are the split coupling (the default until stop 25) at the
-/// default settings and at its fastest matching list skin and refined share
-/// (stop 21), and the drift coupling at that skin and share and at a looser
-/// rtol. The rows of stops 21–23 that are not repeated here (other skins and
-/// shares, rtol 1e-1, the C¹ switch widths) are in docs/DESIGN.md §17.
+/// drift-coupled noise, `brownian.coupling = "auto"`, list skin 1.6 R, 10 %
+/// of the unknowns refined; docs/DESIGN.md §4, §17); the rows between are
+/// the split coupling (the default until stop 25) at the stop-21…26 skin and
+/// share (0.8 R, 2 %) and at the default's, the drift coupling at 0.8 R and
+/// 2 % (the default of stops 25–26), and the default at a looser rtol. The
+/// rows of stops 21–23 that are not repeated here (other skins and shares,
+/// rtol 1e-1, the C¹ switch widths) are in docs/DESIGN.md §17.
 pub fn configs() -> Vec<ConfigDef> {
     let mr = vec![
         "dynamics.model=\"overdamped\"",
         "solver.method=\"multirate\"",
         "solver.jacobian=\"short-range\"",
-        "neighbors.skin_fraction=0.8",
+        "neighbors.skin_fraction=1.6",
+        "solver.refine_fraction=0.1",
     ];
     // the default's overrides plus more (a coupling, a skin and refined share)
     let plus = |more: &[&'static str]| {
@@ -62,7 +64,7 @@ pub fn configs() -> Vec<ConfigDef> {
         m
     };
     let split = "brownian.coupling=\"split\"";
-    let wide = ["neighbors.skin_fraction=1.6", "solver.refine_fraction=0.1"];
+    let narrow = ["neighbors.skin_fraction=0.8", "solver.refine_fraction=0.02"];
     vec![
         (
             "verlet, dt = 1e-10 s (the paper's scheme)",
@@ -77,31 +79,31 @@ pub fn configs() -> Vec<ConfigDef> {
             1e-9,
         ),
         (
-            "multirate overdamped, split noise, short-range W, skin 0.8 R, rtol 1e-2 (the default until stop 25)",
-            plus(&[split]),
+            "multirate overdamped, split noise, short-range W, skin 0.8 R, 2 % refined, rtol 1e-2 (the default until stop 25)",
+            plus(&[split, narrow[0], narrow[1]]),
             "rtol",
             1e-2,
         ),
         (
             "multirate overdamped, split noise, short-range W, skin 1.6 R, 10 % refined, rtol 1e-2",
-            plus(&[split, wide[0], wide[1]]),
+            plus(&[split]),
             "rtol",
             1e-2,
         ),
         (
-            "multirate overdamped, drift-coupled noise, short-range W, skin 1.6 R, 10 % refined, rtol 1e-2",
-            plus(&wide),
+            "multirate overdamped, drift-coupled noise, short-range W, skin 0.8 R, 2 % refined, rtol 1e-2 (the default of stops 25-26)",
+            plus(&narrow),
             "rtol",
             1e-2,
         ),
         (
-            "multirate overdamped, drift-coupled noise, short-range W, skin 0.8 R, rtol 3e-2",
+            "multirate overdamped, drift-coupled noise, short-range W, skin 1.6 R, 10 % refined, rtol 3e-2",
             mr.clone(),
             "rtol",
             3e-2,
         ),
         (
-            "multirate overdamped, drift-coupled noise, short-range W, skin 0.8 R, rtol 1e-2 (the default)",
+            "multirate overdamped, drift-coupled noise, short-range W, skin 1.6 R, 10 % refined, rtol 1e-2 (the default)",
             mr.clone(),
             "rtol",
             1e-2,

@@ -63,7 +63,7 @@ use crate::error::{Error, Result};
 
 /// The fraction of unknowns the macro step controller aims to refine (the
 /// default of `solver.refine_fraction`; docs/DESIGN.md §17).
-pub const REFINE_TARGET: f64 = 0.02;
+pub const REFINE_TARGET: f64 = 0.1;
 /// Above this fraction of refined unknowns the macro step is rejected.
 pub const REFINE_MAX: f64 = 0.25;
 
