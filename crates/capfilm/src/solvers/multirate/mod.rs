@@ -119,6 +119,10 @@ pub struct Multirate {
     /// unknowns moved too far, fast unknowns moved too far, inner steps
     /// ran out ([`INNER_MAX_STEPS`]).
     pub rejections: [u64; 5],
+    /// Accepted macro steps after which the displacement bound, not the
+    /// error controller, set the next proposed step (a diagnostic: what
+    /// limits the macro step, docs/DESIGN.md §17).
+    pub displacement_capped: u64,
 }
 
 impl Multirate {
@@ -162,6 +166,7 @@ impl Multirate {
             inner_steps: 0,
             partial_f_evals: 0,
             rejections: [0; 5],
+            displacement_capped: 0,
         }
     }
 
@@ -527,7 +532,11 @@ impl Solver for Multirate {
             let change = y0_change(&self.y0, &self.y1);
             if change > 0.0 {
                 let bound = DISPLACEMENT_SAFETY * h * self.max_change / change;
-                self.mem.h = self.mem.h.min(bound.max(self.ctrl.h_min));
+                let capped = bound.max(self.ctrl.h_min);
+                if capped < self.mem.h {
+                    self.displacement_capped += 1;
+                }
+                self.mem.h = self.mem.h.min(capped);
             }
             return Ok(StepInfo { h, err: err_ctrl });
         }
@@ -579,6 +588,7 @@ impl Solver for Multirate {
             ]
             .into_iter()
             .chain(self.rejections.iter().map(|&r| r as f64))
+            .chain([self.displacement_capped as f64])
             .collect(),
         }
     }
@@ -596,6 +606,8 @@ impl Solver for Multirate {
         for (k, r) in self.rejections.iter_mut().enumerate() {
             *r = aux(4 + k) as u64;
         }
+        // 0 from a checkpoint written before the counter existed
+        self.displacement_capped = aux(4 + self.rejections.len()) as u64;
         self.invalidate();
     }
 
@@ -616,6 +628,10 @@ impl Solver for Multirate {
             // the five above: the macro rejections (the solver's `rejected`
             // counter adds the inner ones)
             ("rejected_macro", self.rejections.iter().sum::<u64>() as f64),
+            (
+                "steps_capped_by_displacement",
+                self.displacement_capped as f64,
+            ),
         ]
     }
 

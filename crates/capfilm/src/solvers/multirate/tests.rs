@@ -147,6 +147,57 @@ fn the_displacement_bound_holds_for_every_accepted_step() {
     }
 }
 
+/// Uniform drift, y_q' = 1: every step is exact (error 0), so the
+/// controller grows the step by its largest factor while the linear
+/// displacement prediction caps it at `DISPLACEMENT_SAFETY` × the bound.
+struct Drift;
+
+impl OdeSystem for Drift {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, _t: f64, _y: &[f64], dy: &mut [f64]) {
+        dy.iter_mut().for_each(|d| *d = 1.0);
+    }
+    fn jacobian(&mut self, _t: f64, _y: &[f64], _k: JacobianKind, jac: &mut Jacobian) -> bool {
+        first_order_jacobian(jac, 2, [(0, 0, 0.0), (1, 1, 0.0)]);
+        true
+    }
+    fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
+        scale.iter_mut().for_each(|s| *s = 1.0);
+        relative.iter_mut().for_each(|r| *r = 0.0);
+    }
+}
+
+/// The counter of steps capped by the displacement bound (a diagnostic of
+/// what limits the macro step): on the uniform drift from h_init = 1e-3
+/// with a bound of 0.02, the first step's proposal (10 × 1e-3) is below the
+/// cap 0.018 and every later one is above it, so all accepted steps but the
+/// first (and the last, clipped to t1) are capped; without a bound none is.
+#[test]
+fn steps_capped_by_the_displacement_bound_are_counted() {
+    let run = |bound: f64| {
+        let mut mr = Multirate::new(1e-4, f64::INFINITY, 0.0, Some(1e-3), bound)
+            .with_macro_options(true, false);
+        let mut y = vec![0.0; 2];
+        let mut t = 0.0;
+        while t < 1.0 {
+            mr.step(&mut Drift, &mut t, &mut y, 1.0).unwrap();
+        }
+        (mr.displacement_capped, mr.stats().accepted)
+    };
+    let (capped, accepted) = run(0.02);
+    let cap = DISPLACEMENT_SAFETY * 0.02;
+    // 1e-3, 1e-2, then steps of the cap to t1 = 1
+    let expected = 2 + ((1.0 - 1.1e-2) / cap).ceil() as u64;
+    assert_eq!(accepted, expected);
+    assert!(
+        capped + 2 >= accepted && capped < accepted,
+        "{capped} of {accepted} accepted steps capped by the bound"
+    );
+    assert_eq!(run(f64::INFINITY).0, 0);
+}
+
 /// Resonance between levels: K slow decays driven by a weakly damped fast
 /// rotation, y_q' = −y_q + c u (q < K), u' = −a u − ω v, v' = ω u − a v,
 /// from y_q = 1, u = 1, v = 0. Exact: u = e^{−at} cos ωt and
