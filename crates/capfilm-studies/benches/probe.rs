@@ -1,7 +1,7 @@
 //! Not a criterion benchmark: a fixed-work driver for instruction counts
 //! under `valgrind --tool=callgrind` (repeatable where wall times on a shared
 //! machine are not). `cargo bench --bench probe` runs a tiny default; set
-//! `PROBE_SETS` (scene overrides, ';'-separated), `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise|scaling|film`, `PROBE_N`
+//! `PROBE_SETS` (scene overrides, ';'-separated), `PROBE=forces|accel|damp|damp_build|verlet|rebuild|retri|cells|jacobian|floor|floor_forces|floor_damp|floor_noise|scaling|film|lists`, `PROBE_N`
 //! (`PROBE_START=random`: the random start instead of the clustered state,
 //! `PROBE_START=FILE.csv`: the positions of a positions file;
 //! `scaling`: `PROBE_NS`, comma-separated, and `PROBE_ORDER=morton` for Morton-sorted ids)
@@ -92,6 +92,31 @@ fn main() {
             sim.rebuilder().builds + sim.rebuilder().short_builds,
             sim.rebuilder().builds,
             sim.system().jac_pattern
+        );
+        return;
+    }
+    if what == "lists" {
+        // the embedded default scene (its method; PROBE_SETS on top) from its
+        // random start to PROBE_T s: the short-range list checked at every
+        // accepted step's end (performance::neighbors::short_list_at_step_ends)
+        let t_end: f64 = std::env::var("PROBE_T")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(1e-5);
+        let mut all = sets.clone();
+        all.push(format!("output.t_end_s={t_end:e}"));
+        let r = capfilm::scene::Scene::from_toml_with_sets(
+            capfilm::scene::DEFAULT_SCENE,
+            "the embedded default scene",
+            &all,
+        )
+        .and_then(|s| s.resolve())
+        .expect("PROBE_SETS: a valid scene");
+        let e =
+            capfilm_studies::performance::neighbors::short_list_at_step_ends(&r).expect("the run");
+        eprintln!(
+            "lists to {t_end:e} s: {} steps, {} ended with an in-range short-range pair missing from their list ({} pairs), smallest gap of a missing pair {:e} m",
+            e.steps, e.steps_with_missing, e.missing, e.smallest_missing_gap_m
         );
         return;
     }

@@ -78,13 +78,16 @@ impl Simulation {
         let solver = build_solver(r)?;
         let s = &r.scene;
         let r_min = sys.particles.min_radius();
-        let rebuilder = Rebuilder::new(
+        let mut rebuilder = Rebuilder::new(
             s.neighbors.rebuild,
             s.neighbors.displacement_fraction * r_min,
             s.neighbors.skin_fraction * r_min,
             screening(r),
             sys.forces.pair_ranges(&sys.particles),
         );
+        if s.solver.method == crate::scene::Method::Multirate {
+            rebuilder.short_trigger = crate::solvers::multirate::SHORT_TRIGGER;
+        }
         let noise = if s.brownian.enabled {
             let kt = K_B * s.liquid.temperature_k;
             let p = &sys.particles;
@@ -305,6 +308,7 @@ impl Simulation {
             .rebuilder
             .build(x, &self.sys.particles, &self.sys.bbox)?;
         self.sys.update_pairs(pl, keep);
+        self.sys.list_guard = self.rebuilder.short_guard();
         if keep {
             // new pairs: drop f, J and the numeric factorisation; a linear
             // solver sees from `Jacobian::pattern` whether its symbolic

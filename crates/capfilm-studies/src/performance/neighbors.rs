@@ -37,6 +37,15 @@ pub struct ShortExactness {
     pub list_over_exact: f64,
 }
 
+/// The pairs of the simulation's list that carry the short-range flag.
+fn short_pairs(sim: &Simulation) -> HashSet<[u32; 2]> {
+    let pl = &sim.system().pairs;
+    (pl.pairs.iter().zip(&pl.flags))
+        .filter(|(_, f)| *f & SHORT != 0)
+        .map(|(p, _)| *p)
+        .collect()
+}
+
 /// Run `steps` steps of `r` and compare the short-range list with a fresh
 /// `pairs_within` at every step (before the step, as the step sees it).
 pub fn short_list_exactness(r: &Resolved, steps: u64) -> Result<ShortExactness> {
@@ -62,14 +71,7 @@ pub fn short_list_exactness(r: &Resolved, steps: u64) -> Result<ShortExactness> 
         let p = &sim.system().particles;
         let gap = sim.system().forces.short_range_gap(0.5 * p.max_radius());
         let fresh = pairs_within(&x, &p.radius, &sim.system().bbox, gap);
-        let pl = &sim.system().pairs;
-        let have: HashSet<[u32; 2]> = pl
-            .pairs
-            .iter()
-            .zip(&pl.flags)
-            .filter(|(_, f)| *f & SHORT != 0)
-            .map(|(p, _)| *p)
-            .collect();
+        let have = short_pairs(&sim);
         out.missing += fresh.iter().filter(|q| !have.contains(*q)).count() as u64;
         out.in_range_pairs += fresh.len() as u64;
         list_total += have.len() as u64;
@@ -83,6 +85,60 @@ pub fn short_list_exactness(r: &Resolved, steps: u64) -> Result<ShortExactness> 
     } else {
         f64::NAN
     };
+    Ok(out)
+}
+
+/// The short-range list at the end of each accepted step, before the next
+/// step's rebuild: the list the step was taken with against a fresh
+/// `pairs_within` (no skin) at the step's end state. The skin argument
+/// holds only while the two largest displacements since the build sum to
+/// at most the skin, and the rebuilder checks that between steps; a step
+/// that moves particles far (a multirate macro step: up to half the skin
+/// per unknown) can end past it (docs/DESIGN.md §17, "Stop 27").
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct StepEndExactness {
+    pub steps: u64,
+    /// Steps that ended with an in-range pair missing from their list.
+    pub steps_with_missing: u64,
+    /// Missing in-range pairs summed over step ends.
+    pub missing: u64,
+    /// The smallest surface gap of a missing pair (m; ∞ when none).
+    pub smallest_missing_gap_m: f64,
+}
+
+/// Run `r` from its start to its end time and check the short-range list at
+/// every accepted step's end ([`StepEndExactness`]).
+pub fn short_list_at_step_ends(r: &Resolved) -> Result<StepEndExactness> {
+    let mut sim = Simulation::new(r)?;
+    sim.rebuild()?;
+    let n = r.n;
+    let t_end = r.scene.output.t_end_s;
+    let mut out = StepEndExactness {
+        smallest_missing_gap_m: f64::INFINITY,
+        ..Default::default()
+    };
+    while sim.t() < t_end {
+        sim.step(t_end)?;
+        out.steps += 1;
+        let x = as_points(&sim.y()[..2 * n]).to_vec();
+        let p = &sim.system().particles;
+        let bbox = &sim.system().bbox;
+        let gap = sim.system().forces.short_range_gap(0.5 * p.max_radius());
+        let have = short_pairs(&sim);
+        let mut any = false;
+        for q in pairs_within(&x, &p.radius, bbox, gap) {
+            if have.contains(&q) {
+                continue;
+            }
+            any = true;
+            out.missing += 1;
+            let (i, j) = (q[0] as usize, q[1] as usize);
+            let d = bbox.delta(x[i], x[j]);
+            let g = (d[0] * d[0] + d[1] * d[1]).sqrt() - p.radius[i] - p.radius[j];
+            out.smallest_missing_gap_m = out.smallest_missing_gap_m.min(g);
+        }
+        out.steps_with_missing += u64::from(any);
+    }
     Ok(out)
 }
 

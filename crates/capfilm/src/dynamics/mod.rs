@@ -64,6 +64,8 @@ struct Subset {
     pairs: Vec<u32>,
 }
 
+pub use crate::neighbors::rebuild::ListGuard;
+
 /// The particle system as an ODE.
 pub struct ParticleSystem {
     pub particles: Particles,
@@ -77,6 +79,10 @@ pub struct ParticleSystem {
     /// overdamped model): added to f, its interval set by the solver
     /// through `OdeSystem::begin_interval`.
     pub drift: Option<DriftForcing>,
+    /// The short-range list's validity: the positions it was built at and
+    /// its skin (`Rebuilder::short_guard`, set with each rebuild); `None`
+    /// without a skin argument (no short-range list, or rebuilt every step).
+    pub list_guard: Option<ListGuard>,
     pub pairs: PairList,
     /// Incremented whenever `pairs` is replaced.
     pub pattern: u64,
@@ -145,6 +151,7 @@ impl ParticleSystem {
             forces: Arc::new(forces),
             model,
             drift: None,
+            list_guard: None,
             pairs: PairList::from_sets(n, &[], &[]),
             pattern: 0,
             jac_pattern: 0,
@@ -515,6 +522,12 @@ impl OdeSystem for ParticleSystem {
 
     fn begin_interval(&mut self, t0: f64, t1: f64) -> bool {
         self.drift.as_mut().is_some_and(|d| d.set_interval(t0, t1))
+    }
+
+    fn lists_hold(&self, y: &[f64]) -> bool {
+        self.list_guard
+            .as_ref()
+            .is_none_or(|g| g.holds(as_points(&y[..2 * self.n()])))
     }
 
     /// The overdamped model only, without a far field: the particles of

@@ -77,6 +77,12 @@ pub struct Rebuilder {
     pub threshold: f64,
     /// Skin of the short-range list, m (rebuilt at half of it).
     pub skin: f64,
+    /// The short-range list is rebuilt when the two largest displacements
+    /// since its build exceed this fraction of the skin: 1 (the skin
+    /// argument's limit) by default; a solver whose one step moves particles
+    /// far takes a smaller one, so that each step starts with room for its
+    /// motion (`solvers::multirate::SHORT_TRIGGER`; docs/DESIGN.md §17, "Stop 27").
+    pub short_trigger: f64,
     pub screening: Screening,
     ref_tri: Vec<[f64; 2]>,
     ref_short: Vec<[f64; 2]>,
@@ -118,6 +124,23 @@ fn two_largest_exceed(x: &[[f64; 2]], reference: &[[f64; 2]], skin: f64) -> bool
         keep_two_largest(&mut m, d2);
     }
     m[0].sqrt() + m[1].sqrt() > skin
+}
+
+/// The validity condition of a short-range list with a skin: the positions
+/// it was built at and the skin. It holds at `x` while no two particles
+/// can have approached by more than the skin since, i.e. while the two
+/// largest displacements sum to at most it (the rebuild trigger's test).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ListGuard {
+    pub reference: Vec<[f64; 2]>,
+    pub skin: f64,
+}
+
+impl ListGuard {
+    /// Whether the list is still exact at positions `x`.
+    pub fn holds(&self, x: &[[f64; 2]]) -> bool {
+        !two_largest_exceed(x, &self.reference, self.skin)
+    }
 }
 
 /// `m` = the two largest of `m[0] ≥ m[1]` and `d2` (in that order).
@@ -178,6 +201,7 @@ impl Rebuilder {
             ranges,
             threshold,
             skin,
+            short_trigger: 1.0,
             screening,
             ref_tri: Vec::new(),
             ref_short: Vec::new(),
@@ -197,7 +221,21 @@ impl Rebuilder {
     }
 
     fn short_stale(&self, x: &[[f64; 2]]) -> bool {
-        self.policy == RebuildPolicy::EveryStep || two_largest_exceed(x, &self.ref_short, self.skin)
+        self.policy == RebuildPolicy::EveryStep
+            || two_largest_exceed(x, &self.ref_short, self.short_trigger * self.skin)
+    }
+
+    /// The short-range list's validity condition ([`ListGuard`]); `None`
+    /// when there is no short-range list or the policy rebuilds it every
+    /// step (no skin).
+    pub fn short_guard(&self) -> Option<ListGuard> {
+        (self.ranges.short_range
+            && self.policy != RebuildPolicy::EveryStep
+            && !self.ref_short.is_empty())
+        .then(|| ListGuard {
+            reference: self.ref_short.clone(),
+            skin: self.skin,
+        })
     }
 
     /// Whether the pair list must be rebuilt before the next step:
@@ -221,7 +259,7 @@ impl Rebuilder {
             }
             keep_two_largest(&mut m, ds2);
         }
-        m[0].sqrt() + m[1].sqrt() > self.skin
+        m[0].sqrt() + m[1].sqrt() > self.short_trigger * self.skin
     }
 
     /// Rebuild the stale parts (both after `reset`) at positions `x` (state
@@ -337,6 +375,20 @@ mod tests {
 
     /// The one-pass trigger is the two tests it replaces, on small and large
     /// moves, one fast particle, and NaN positions.
+    /// The guard is the skin argument: two particles that approached by at
+    /// most the skin (displacements 0.5 s and 0.5 s) keep the list; 0.5 s
+    /// and 0.51 s do not, whatever the other particles did.
+    #[test]
+    fn the_guard_holds_while_the_two_largest_displacements_fit_the_skin() {
+        let g = ListGuard {
+            reference: vec![[0.0, 0.0]; 4],
+            skin: 1.0,
+        };
+        assert!(g.holds(&[[0.5, 0.0], [0.0, -0.5], [0.1, 0.1], [0.0, 0.0]]));
+        assert!(!g.holds(&[[0.5, 0.0], [0.0, -0.51], [0.1, 0.1], [0.0, 0.0]]));
+        assert!(!g.holds(&[[f64::NAN, 0.0], [0.0; 2], [0.0; 2], [0.0; 2]]));
+    }
+
     #[test]
     fn one_pass_trigger_equals_the_two_tests() {
         let mut rng = Pcg64::seed_from_u64(7);

@@ -129,6 +129,16 @@ pub trait OdeSystem {
         false
     }
 
+    /// Whether the frozen neighbour lists the system evaluates with still
+    /// hold at state `y` (a particle system: the short-range list's skin
+    /// argument, the two largest displacements since its build within the
+    /// skin; `neighbors::rebuild`). A solver whose one step can move
+    /// particles far (multirate) rejects a step that ends where they do not
+    /// (docs/DESIGN.md §17, "Stop 27"). Default: always.
+    fn lists_hold(&self, _y: &[f64]) -> bool {
+        true
+    }
+
     /// The solver is about to attempt a step over [t0, t1]: a system
     /// with drift-coupled noise sets its forcing for that interval
     /// (`solvers::noise::DriftForcing`). Returns true when f changed, so

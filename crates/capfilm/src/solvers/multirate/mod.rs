@@ -123,6 +123,9 @@ pub struct Multirate {
     /// error controller, set the next proposed step (a diagnostic: what
     /// limits the macro step, docs/DESIGN.md §17).
     pub displacement_capped: u64,
+    /// Macro attempts rejected because they ended where the frozen
+    /// short-range list no longer holds (`OdeSystem::lists_hold`).
+    pub rejected_lists: u64,
 }
 
 impl Multirate {
@@ -167,6 +170,7 @@ impl Multirate {
             partial_f_evals: 0,
             rejections: [0; 5],
             displacement_capped: 0,
+            rejected_lists: 0,
         }
     }
 
@@ -236,6 +240,21 @@ impl Multirate {
         Ok(())
     }
 
+    /// The step ended where the frozen lists no longer hold: retry with
+    /// half of it.
+    fn reject_halve(&mut self, h: f64) -> Result<()> {
+        self.ros.stats_mut().rejected += 1;
+        self.mem.last_rejected = true;
+        self.mem.h = 0.5 * h;
+        if self.mem.h < self.ctrl.h_min {
+            return Err(Error::Solver(format!(
+                "multirate: macro step collapsed to {:e} s (below solver.h_min_s = {:e} s): the frozen short-range list does not hold at the step's end",
+                self.mem.h, self.ctrl.h_min
+            )));
+        }
+        Ok(())
+    }
+
     /// The inner steps took [`INNER_MAX_STEPS`] without reaching the end of
     /// the macro step: retry with [`INNER_SHRINK`] of it.
     fn reject_inner(&mut self, h: f64) -> Result<()> {
@@ -277,6 +296,13 @@ impl Multirate {
 pub const INNER_MAX_STEPS: u32 = 10_000;
 /// The macro step's shrink factor after its inner steps ran out.
 pub const INNER_SHRINK: f64 = 0.25;
+
+/// The short-range list is rebuilt before a macro step when the two largest
+/// displacements since its build exceed this fraction of the skin
+/// (`Rebuilder::short_trigger`), so that each macro step has room for its
+/// motion; a step that ends where the list no longer holds is rejected
+/// (`OdeSystem::lists_hold`; docs/DESIGN.md §17, "Stop 27").
+pub const SHORT_TRIGGER: f64 = 0.0;
 
 /// Fraction of the displacement bound a macro step is aimed at.
 pub const DISPLACEMENT_SAFETY: f64 = 0.9;
@@ -518,6 +544,14 @@ impl Solver for Multirate {
                 self.f0.copy_from_slice(fy);
                 self.y0.copy_from_slice(y);
             }
+            if !sys.lists_hold(&self.y1) {
+                // two particles may have approached by more than the list's
+                // skin since its build: a pair in range could be missing
+                self.rejected_lists += 1;
+                self.record(*t, h, f64::INFINITY, false, Some(worst.1));
+                self.reject_halve(h)?;
+                continue;
+            }
             self.record(*t, h, err_ctrl, true, Some(worst.1));
             y.copy_from_slice(&self.y1);
             *t = t1;
@@ -588,7 +622,7 @@ impl Solver for Multirate {
             ]
             .into_iter()
             .chain(self.rejections.iter().map(|&r| r as f64))
-            .chain([self.displacement_capped as f64])
+            .chain([self.displacement_capped as f64, self.rejected_lists as f64])
             .collect(),
         }
     }
@@ -608,6 +642,7 @@ impl Solver for Multirate {
         }
         // 0 from a checkpoint written before the counter existed
         self.displacement_capped = aux(4 + self.rejections.len()) as u64;
+        self.rejected_lists = aux(5 + self.rejections.len()) as u64;
         self.invalidate();
     }
 
@@ -625,9 +660,13 @@ impl Solver for Multirate {
             ("rejected_slow_displacement", self.rejections[2] as f64),
             ("rejected_fast_displacement", self.rejections[3] as f64),
             ("rejected_inner_steps", self.rejections[4] as f64),
-            // the five above: the macro rejections (the solver's `rejected`
+            ("rejected_lists", self.rejected_lists as f64),
+            // the six above: the macro rejections (the solver's `rejected`
             // counter adds the inner ones)
-            ("rejected_macro", self.rejections.iter().sum::<u64>() as f64),
+            (
+                "rejected_macro",
+                (self.rejections.iter().sum::<u64>() + self.rejected_lists) as f64,
+            ),
             (
                 "steps_capped_by_displacement",
                 self.displacement_capped as f64,
