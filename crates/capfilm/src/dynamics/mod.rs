@@ -80,7 +80,7 @@ pub struct ParticleSystem {
     /// through `OdeSystem::begin_interval`.
     pub drift: Option<DriftForcing>,
     /// The short-range list's validity: the positions it was built at and
-    /// its skin (`Rebuilder::short_guard`, set with each rebuild); `None`
+    /// its skin (`Rebuilder::update_guard`, set with each rebuild); `None`
     /// without a skin argument (no short-range list, or rebuilt every step).
     pub list_guard: Option<ListGuard>,
     pub pairs: PairList,

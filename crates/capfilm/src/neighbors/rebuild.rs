@@ -225,17 +225,24 @@ impl Rebuilder {
             || two_largest_exceed(x, &self.ref_short, self.short_trigger * self.skin)
     }
 
-    /// The short-range list's validity condition ([`ListGuard`]); `None`
-    /// when there is no short-range list or the policy rebuilds it every
-    /// step (no skin).
-    pub fn short_guard(&self) -> Option<ListGuard> {
-        (self.ranges.short_range
-            && self.policy != RebuildPolicy::EveryStep
-            && !self.ref_short.is_empty())
-        .then(|| ListGuard {
-            reference: self.ref_short.clone(),
+    /// Set `guard` to the short-range list's validity condition
+    /// ([`ListGuard`]), reusing its buffer (a multirate run rebuilds the
+    /// list before every macro step); `None` when there is no short-range
+    /// list or the policy rebuilds it every step (no skin).
+    pub fn update_guard(&self, guard: &mut Option<ListGuard>) {
+        if !self.ranges.short_range
+            || self.policy == RebuildPolicy::EveryStep
+            || self.ref_short.is_empty()
+        {
+            *guard = None;
+            return;
+        }
+        let g = guard.get_or_insert_with(|| ListGuard {
+            reference: Vec::new(),
             skin: self.skin,
-        })
+        });
+        g.reference.clone_from(&self.ref_short);
+        g.skin = self.skin;
     }
 
     /// Whether the pair list must be rebuilt before the next step:
