@@ -506,9 +506,9 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
             Erk::adaptive(DOP853, s.rtol, h_max, s.h_min_s, s.h_init_s).with_control(&control),
         ),
         Method::Multirate => {
-            // the displacement bound per macro step: half the short-range
-            // skin, so the frozen pair lists stay valid over the step
-            let max_change = 0.5
+            // the displacement bound per macro step, in skins of the
+            // short-range list (whose exactness the list guard checks)
+            let max_change = crate::solvers::multirate::BOUND_SKINS
                 * r.scene.neighbors.skin_fraction
                 * r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
             Box::new(

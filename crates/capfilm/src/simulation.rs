@@ -308,7 +308,11 @@ impl Simulation {
             .rebuilder
             .build(x, &self.sys.particles, &self.sys.bbox)?;
         self.sys.update_pairs(pl, keep);
-        self.rebuilder.update_guard(&mut self.sys.list_guard);
+        self.rebuilder.update_guard(
+            &mut self.sys.list_guard,
+            &self.sys.particles,
+            &self.sys.bbox,
+        );
         if keep {
             // new pairs: drop f, J and the numeric factorisation; a linear
             // solver sees from `Jacobian::pattern` whether its symbolic

@@ -126,20 +126,95 @@ fn two_largest_exceed(x: &[[f64; 2]], reference: &[[f64; 2]], skin: f64) -> bool
     m[0].sqrt() + m[1].sqrt() > skin
 }
 
-/// The validity condition of a short-range list with a skin: the positions
-/// it was built at and the skin. It holds at `x` while no two particles
-/// can have approached by more than the skin since, i.e. while the two
-/// largest displacements sum to at most it (the rebuild trigger's test).
+/// The validity condition of a short-range list with a skin, checked pair
+/// by pair where the skin argument no longer decides: the positions the list
+/// was built at, its skin, the forces' reach and the list itself. It holds at
+/// `x` while no pair outside the list has come within the reach on the
+/// straight path from the build positions to `x` (docs/DESIGN.md §17, "Stop
+/// 28").
 #[derive(Clone, Debug, PartialEq)]
 pub struct ListGuard {
     pub reference: Vec<[f64; 2]>,
     pub skin: f64,
+    /// Reach of the short-range forces in surface gap, m
+    /// (`PairRanges::short_gap`).
+    pub gap: f64,
+    pub radius: Vec<f64>,
+    /// The list's pairs i < j, sorted (`pairs_within` at the build).
+    pub pairs: Vec<[u32; 2]>,
+    pub bbox: SimBox,
 }
 
 impl ListGuard {
-    /// Whether the list is still exact at positions `x`.
+    /// Whether the list is still exact at positions `x`, and on the straight
+    /// path to them. While the two largest displacements since the build sum
+    /// to at most the skin, no pair can have approached by more than it (the
+    /// rebuild trigger's test, [`two_largest_exceed`]). Past that, a pair
+    /// missing from the list was at least the skin farther than the reach
+    /// at the build, so one of its two particles moved more than half the
+    /// skin: each such particle is tested against every particle j with
+    /// d_i + d_j above the skin, by the closest approach of their relative
+    /// motion from the build to `x` (minimum image at the build).
     pub fn holds(&self, x: &[[f64; 2]]) -> bool {
-        !two_largest_exceed(x, &self.reference, self.skin)
+        let n = x.len();
+        if !two_largest_exceed(x, &self.reference, self.skin) {
+            return true;
+        }
+        if self.reference.len() != n || self.radius.len() != n {
+            return false;
+        }
+        let moved = |i: usize| {
+            [
+                x[i][0] - self.reference[i][0],
+                x[i][1] - self.reference[i][1],
+            ]
+        };
+        let dist = |i: usize| {
+            let d = moved(i);
+            (d[0] * d[0] + d[1] * d[1]).sqrt()
+        };
+        let d: Vec<f64> = (0..n).map(dist).collect();
+        if d.iter().any(|v| !v.is_finite()) {
+            return false;
+        }
+        let half = 0.5 * self.skin;
+        for i in (0..n).filter(|&i| d[i] > half) {
+            let mi = moved(i);
+            for j in 0..n {
+                // a pair of two fast particles is tested once, from the lower
+                if j == i || (d[j] > half && j < i) || d[i] + d[j] <= self.skin {
+                    continue;
+                }
+                let reach = self.radius[i] + self.radius[j] + self.gap;
+                let a = self.bbox.delta(self.reference[i], self.reference[j]);
+                let a_len = (a[0] * a[0] + a[1] * a[1]).sqrt();
+                if a_len - d[i] - d[j] >= reach {
+                    continue;
+                }
+                let key = if i < j {
+                    [i as u32, j as u32]
+                } else {
+                    [j as u32, i as u32]
+                };
+                if self.pairs.binary_search(&key).is_ok() {
+                    continue;
+                }
+                // closest approach of a + t b, t in [0, 1]
+                let mj = moved(j);
+                let b = [mj[0] - mi[0], mj[1] - mi[1]];
+                let bb = b[0] * b[0] + b[1] * b[1];
+                let t = if bb > 0.0 {
+                    (-(a[0] * b[0] + a[1] * b[1]) / bb).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let c = [a[0] + t * b[0], a[1] + t * b[1]];
+                if c[0] * c[0] + c[1] * c[1] < reach * reach {
+                    return false;
+                }
+            }
+        }
+        true
     }
 }
 
@@ -229,7 +304,7 @@ impl Rebuilder {
     /// ([`ListGuard`]), reusing its buffer (a multirate run rebuilds the
     /// list before every macro step); `None` when there is no short-range
     /// list or the policy rebuilds it every step (no skin).
-    pub fn update_guard(&self, guard: &mut Option<ListGuard>) {
+    pub fn update_guard(&self, guard: &mut Option<ListGuard>, p: &Particles, bbox: &SimBox) {
         if !self.ranges.short_range
             || self.policy == RebuildPolicy::EveryStep
             || self.ref_short.is_empty()
@@ -240,9 +315,17 @@ impl Rebuilder {
         let g = guard.get_or_insert_with(|| ListGuard {
             reference: Vec::new(),
             skin: self.skin,
+            gap: self.ranges.short_gap,
+            radius: Vec::new(),
+            pairs: Vec::new(),
+            bbox: *bbox,
         });
         g.reference.clone_from(&self.ref_short);
         g.skin = self.skin;
+        g.gap = self.ranges.short_gap;
+        g.radius.clone_from(&p.radius);
+        g.pairs.clone_from(&self.short);
+        g.bbox = *bbox;
     }
 
     /// Whether the pair list must be rebuilt before the next step:
@@ -380,20 +463,97 @@ mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_pcg::Pcg64;
 
-    /// The one-pass trigger is the two tests it replaces, on small and large
-    /// moves, one fast particle, and NaN positions.
-    /// The guard is the skin argument: two particles that approached by at
-    /// most the skin (displacements 0.5 s and 0.5 s) keep the list; 0.5 s
-    /// and 0.51 s do not, whatever the other particles did.
-    #[test]
-    fn the_guard_holds_while_the_two_largest_displacements_fit_the_skin() {
-        let g = ListGuard {
-            reference: vec![[0.0, 0.0]; 4],
+    /// A guard for particles of radius 1 at `reference`, reach 0.5 in gap,
+    /// skin 1 (the list as `Rebuilder::build` makes it).
+    fn guard_at(reference: Vec<[f64; 2]>) -> ListGuard {
+        let bbox = SimBox::new(100.0, crate::system::Boundary::Periodic);
+        let radius = vec![1.0; reference.len()];
+        let pairs = pairs_within(&reference, &radius, &bbox, 0.5 + 1.0);
+        ListGuard {
+            reference,
             skin: 1.0,
+            gap: 0.5,
+            radius,
+            pairs,
+            bbox,
+        }
+    }
+
+    /// Within the skin argument the guard holds; past it, it holds exactly
+    /// while no pair outside the list came within the reach: not for two
+    /// particles that closed a gap of 1.6 (outside the list: > 0.5 + 1) to
+    /// 0.4, nor for one that passed through another's reach on its way,
+    /// but for one fast particle that met nobody and for a listed pair
+    /// that closed in; and not at NaN.
+    #[test]
+    fn the_guard_holds_while_no_pair_outside_the_list_came_in_range() {
+        let g = guard_at(vec![
+            [0.0, 0.0],
+            [3.6, 0.0],
+            [50.0, 50.0],
+            [10.0, 0.0],
+            [12.5, 0.0],
+            [20.0, -3.0],
+            [20.0, 3.0],
+        ]);
+        assert_eq!(g.pairs, vec![[3, 4]]);
+        let at = |moves: &[(usize, [f64; 2])]| {
+            let mut x = g.reference.clone();
+            for &(i, d) in moves {
+                x[i] = [x[i][0] + d[0], x[i][1] + d[1]];
+            }
+            g.holds(&x)
         };
-        assert!(g.holds(&[[0.5, 0.0], [0.0, -0.5], [0.1, 0.1], [0.0, 0.0]]));
-        assert!(!g.holds(&[[0.5, 0.0], [0.0, -0.51], [0.1, 0.1], [0.0, 0.0]]));
-        assert!(!g.holds(&[[f64::NAN, 0.0], [0.0; 2], [0.0; 2], [0.0; 2]]));
+        assert!(at(&[(0, [0.5, 0.0]), (1, [-0.5, 0.0])]));
+        // gap 1.6 → 0.4: in range, not listed
+        assert!(!at(&[(0, [0.6, 0.0]), (1, [-0.6, 0.0])]));
+        // gap 1.6 → 0.8 (0.5 + 0.3): past the skin argument, out of range
+        assert!(at(&[(0, [0.6, 0.0]), (1, [-0.2, 0.0])]));
+        // one particle moves three skins and meets nobody
+        assert!(at(&[(2, [3.0, 0.0]), (0, [0.0, -0.9])]));
+        // the listed pair closes in
+        assert!(at(&[(3, [0.9, 0.0]), (4, [-0.9, 0.0])]));
+        // particle 5 passes through particle 6 and ends out of its range
+        assert!(!at(&[(5, [0.0, 12.0])]));
+        assert!(at(&[(5, [0.0, -12.0])]));
+        assert!(!at(&[(0, [f64::NAN, 0.0])]));
+    }
+
+    /// Against brute force on random motions: wherever a pair in range is
+    /// missing from the list, the guard fails; and it holds in cases the
+    /// skin argument alone would reject.
+    #[test]
+    fn the_guard_fails_wherever_a_pair_in_range_is_missing() {
+        let mut rng = Pcg64::seed_from_u64(11);
+        let (mut missing, mut past_skin_held) = (0, 0);
+        for round in 0..300 {
+            let reference: Vec<[f64; 2]> = (0..60)
+                .map(|_| [rng.random::<f64>() * 30.0, rng.random::<f64>() * 30.0])
+                .collect();
+            let g = guard_at(reference);
+            let s = 0.4 + 0.2 * (round % 8) as f64;
+            let x: Vec<[f64; 2]> = g
+                .reference
+                .iter()
+                .map(|p| {
+                    let e = [rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5];
+                    [p[0] + s * e[0], p[1] + s * e[1]]
+                })
+                .collect();
+            let now = pairs_within(&x, &g.radius, &g.bbox, g.gap);
+            let any_missing = now.iter().any(|q| g.pairs.binary_search(q).is_err());
+            let holds = g.holds(&x);
+            if any_missing {
+                missing += 1;
+                assert!(!holds, "round {round}");
+            } else if holds && two_largest_exceed(&x, &g.reference, g.skin) {
+                past_skin_held += 1;
+            }
+        }
+        assert!(
+            missing > 10 && past_skin_held > 10,
+            "{missing} {past_skin_held}"
+        );
     }
 
     #[test]

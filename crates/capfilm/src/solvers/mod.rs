@@ -130,11 +130,11 @@ pub trait OdeSystem {
     }
 
     /// Whether the frozen neighbour lists the system evaluates with still
-    /// hold at state `y` (a particle system: the short-range list's skin
-    /// argument, the two largest displacements since its build within the
-    /// skin; `neighbors::rebuild`). A solver whose one step can move
+    /// hold at state `y` and on the straight path to it (a particle system:
+    /// no pair outside the short-range list within the forces' reach,
+    /// `neighbors::rebuild::ListGuard`). A solver whose one step can move
     /// particles far (multirate) rejects a step that ends where they do not
-    /// (docs/DESIGN.md §17, "Stop 27"). Default: always.
+    /// (docs/DESIGN.md §17, "Stop 27", "Stop 28"). Default: always.
     fn lists_hold(&self, _y: &[f64]) -> bool {
         true
     }

@@ -131,8 +131,8 @@ pub struct Multirate {
 impl Multirate {
     /// A multirate ROS34PW2 with relative tolerance `rtol`, step bounds,
     /// optional first macro step, and the largest change of an unknown per
-    /// macro step (`max_change`: for particles, a displacement bound that
-    /// keeps the frozen pair lists valid over the step).
+    /// macro step (`max_change`: for particles, [`BOUND_SKINS`] skins, a
+    /// limit on how far one macro step moves them under frozen lists).
     pub fn new(rtol: f64, h_max: f64, h_min: f64, h_init: Option<f64>, max_change: f64) -> Self {
         Multirate {
             ros: Rosenbrock::new(Scheme::Ros34pw2, rtol, h_max, h_min, h_init),
@@ -303,6 +303,15 @@ pub const INNER_SHRINK: f64 = 0.25;
 /// motion; a step that ends where the list no longer holds is rejected
 /// (`OdeSystem::lists_hold`; docs/DESIGN.md §17, "Stop 27").
 pub const SHORT_TRIGGER: f64 = 0.0;
+
+/// The displacement bound of a macro step (the largest change of one
+/// coordinate), in skins of the short-range list. Until stop 28 it was half
+/// the skin, so that the frozen short-range list stayed valid by the skin
+/// argument; since then the list guard checks that list pair by pair
+/// (`ListGuard::holds`) and the bound only limits how far a macro step moves
+/// particles under their frozen capillary pairs and occluder lists
+/// (docs/DESIGN.md §17, "Stop 28").
+pub const BOUND_SKINS: f64 = 1.0;
 
 /// Fraction of the displacement bound a macro step is aimed at.
 pub const DISPLACEMENT_SAFETY: f64 = 0.9;
