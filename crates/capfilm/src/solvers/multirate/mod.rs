@@ -284,16 +284,16 @@ impl Multirate {
 }
 
 /// Inner steps one macro step may take: past them the macro step is
-/// rejected and retried with [`INNER_SHRINK`] of its size. The inner stage
-/// matrix is the macro Jacobian at the macro step's start, restricted; over
-/// a long macro step (drift-coupled noise, µs in the film) a refined group
-/// can change its contacts so far from it that its inner steps fall to
-/// ~1e-12 s (seen once at 306 µs of a seed-1 run: 718 refined unknowns,
-/// a macro step of 1.8 µs). 10 000 lies far above the inner steps of a
-/// split-coupled macro step (a few on average): the split runs of
-/// `scripts/check-outputs.sh` and the split run of seed 1 to 1 ms are
-/// unchanged by it (docs/DESIGN.md §17).
-pub const INNER_MAX_STEPS: u32 = 10_000;
+/// rejected and retried with [`INNER_SHRINK`] of its size. Over a long macro
+/// step (drift-coupled noise, µs in the film) a refined group can change its
+/// contacts so often that its inner steps fall to ~1e-12 s (seen at 306 µs
+/// of a seed-1 run at stop 25: 718 refined unknowns, a macro step of
+/// 1.8 µs). 10 000 until stop 28; with one skin per macro step, three macro
+/// steps of the seed-2 run to the 90 % cluster ran into it during cluster
+/// merges, 30 000 wasted inner steps of its 98 723. 1000 is 35× the mean
+/// inner steps of a macro step there (28, the three excluded)
+/// (docs/DESIGN.md §17, "Stop 28").
+pub const INNER_MAX_STEPS: u32 = 1_000;
 /// The macro step's shrink factor after its inner steps ran out.
 pub const INNER_SHRINK: f64 = 0.25;
 
