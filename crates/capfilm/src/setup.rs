@@ -508,9 +508,10 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
         Method::Multirate => {
             // the displacement bound per macro step, in skins of the
             // short-range list (whose exactness the list guard checks)
-            let max_change = crate::solvers::multirate::BOUND_SKINS
-                * r.scene.neighbors.skin_fraction
-                * r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+            let max_change = crate::solvers::multirate::displacement_bound(
+                r.scene.neighbors.skin_fraction
+                    * r.radii.iter().cloned().fold(f64::INFINITY, f64::min),
+            );
             Box::new(
                 Multirate::new(s.rtol, h_max, s.h_min_s, s.h_init_s, max_change)
                     .with_macro_options(

@@ -104,7 +104,9 @@ fn notes(res: &Results) -> Notes {
         multirate_work_range: range(res, Method::Multirate, true),
         multirate_displacement_bound_m: res.problems.first().map_or(f64::NAN, |p| {
             let r_min = p.r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
-            0.5 * p.r.scene.neighbors.skin_fraction * r_min
+            capfilm::solvers::multirate::displacement_bound(
+                p.r.scene.neighbors.skin_fraction * r_min,
+            )
         }),
         multirate_a_steps: res
             .adaptive
@@ -206,6 +208,7 @@ pub fn multirate(mr: &MrResults) -> Multirate {
         order_departure: work(Method::Multirate) - MULTIRATE_ORDER,
         refine_target: capfilm::solvers::multirate::REFINE_TARGET,
         refine_max: capfilm::solvers::multirate::REFINE_MAX,
+        bound_skins: capfilm::solvers::multirate::BOUND_SKINS,
         sweeps,
     }
 }

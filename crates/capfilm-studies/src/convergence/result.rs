@@ -268,7 +268,8 @@ pub struct Notes {
     pub multirate_rtol_range: (f64, f64),
     pub multirate_work_range: (f64, f64),
     /// The multirate scheme's displacement bound per macro step on case A
-    /// (½ · `neighbors.skin_fraction` · R_min, m) and its accepted macro
+    /// (`multirate::displacement_bound` of the skin `neighbors.skin_fraction`
+    /// · R_min, m) and its accepted macro
     /// steps at each tolerance there, (rtol, steps), loosest first.
     pub multirate_displacement_bound_m: f64,
     pub multirate_a_steps: Vec<(f64, u64)>,
@@ -321,6 +322,8 @@ pub struct Multirate {
     /// The solver's refinement constants (`solvers::multirate`).
     pub refine_target: f64,
     pub refine_max: f64,
+    /// The displacement bound of a macro step, in skins (`BOUND_SKINS`).
+    pub bound_skins: f64,
 }
 
 /// One method's sweep on the multirate problem, with its fits and verdicts.

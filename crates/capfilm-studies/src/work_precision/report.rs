@@ -318,7 +318,9 @@ fn multirate_on(p: &Problem, pts: &[Point]) -> MultirateProblem {
         .collect();
     MultirateProblem {
         key: p.key.to_string(),
-        displacement_bound_m: 0.5 * p.resolved.scene.neighbors.skin_fraction * r_min,
+        displacement_bound_m: capfilm::solvers::multirate::displacement_bound(
+            p.resolved.scene.neighbors.skin_fraction * r_min,
+        ),
         runs: rows(pts, p.key, mr)
             .map(|q| MultirateRun {
                 rtol: q.param,

@@ -313,6 +313,12 @@ pub const SHORT_TRIGGER: f64 = 0.0;
 /// (docs/DESIGN.md §17, "Stop 28").
 pub const BOUND_SKINS: f64 = 1.0;
 
+/// The displacement bound of a macro step for a short-range list of skin
+/// `skin` (m): [`BOUND_SKINS`] · skin.
+pub fn displacement_bound(skin: f64) -> f64 {
+    BOUND_SKINS * skin
+}
+
 /// Fraction of the displacement bound a macro step is aimed at.
 pub const DISPLACEMENT_SAFETY: f64 = 0.9;
 
