@@ -79,9 +79,11 @@ pub struct ParticleSystem {
     /// overdamped model): added to f, its interval set by the solver
     /// through `OdeSystem::begin_interval`.
     pub drift: Option<DriftForcing>,
-    /// The short-range list's validity: the positions it was built at and
-    /// its skin (`Rebuilder::update_guard`, set with each rebuild); `None`
-    /// without a skin argument (no short-range list, or rebuilt every step).
+    /// The short-range list's validity condition: its build positions, skin,
+    /// the forces' reach, the radii and the list itself, checked pair by
+    /// pair past the skin argument (`ListGuard::holds`; set with each
+    /// rebuild by `Rebuilder::update_guard`); `None` without a skin argument
+    /// (no short-range list, or rebuilt every step).
     pub list_guard: Option<ListGuard>,
     pub pairs: PairList,
     /// Incremented whenever `pairs` is replaced.
