@@ -194,8 +194,9 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
     if s.solver.method == Method::Multirate {
         let r_min = r.radii.iter().cloned().fold(f64::INFINITY, f64::min);
         notes.push(format!(
-            "solver: multirate ROS34PW2 (docs/DESIGN.md §17): macro steps bounded to {:.3e} m of motion per unknown (half the short-range skin, neighbors.skin_fraction = {}), {:.0} % of the unknowns refined per macro step aimed at, the refined ones sub-stepped with a partial right-hand side; W-matrix {}",
-            0.5 * s.neighbors.skin_fraction * r_min,
+            "solver: multirate ROS34PW2 (docs/DESIGN.md §17): macro steps bounded to {:.3e} m of motion per unknown ({} × the short-range skin, neighbors.skin_fraction = {}), {:.0} % of the unknowns refined per macro step aimed at, the refined ones sub-stepped with a partial right-hand side; W-matrix {}",
+            crate::solvers::multirate::displacement_bound(s.neighbors.skin_fraction * r_min),
+            crate::solvers::multirate::BOUND_SKINS,
             s.neighbors.skin_fraction,
             100.0 * s.solver.refine_fraction,
             if short_range_w(r) { "of the short-range pairs only" } else { "of every pair" }
