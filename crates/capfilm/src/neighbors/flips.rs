@@ -46,6 +46,10 @@
 use super::Triangulation;
 use crate::system::SimBox;
 
+/// Intermediate configurations of [`FlipMesh::repair_along`] (its last is
+/// the target).
+pub const REPAIR_STAGES: usize = 4;
+
 /// A periodic triangulation with triangle adjacency, kept between rebuilds.
 #[derive(Clone, Debug, Default)]
 pub struct FlipMesh {
@@ -105,6 +109,46 @@ impl FlipMesh {
             adj,
             stack: Vec::new(),
         })
+    }
+
+    /// [`FlipMesh::repair`] at `to` for a mesh of the positions `from`
+    /// (both unwrapped, one entry per particle), and where that gives up
+    /// (a particle crossed an edge: a macro step of the multirate method
+    /// moves particles up to a skin, 1.6 R), the same repair through
+    /// [`REPAIR_STAGES`] intermediate configurations on the straight paths
+    /// from `from` to `to`: Lawson's flips keep each stage Delaunay, so that
+    /// a particle that would cross an edge first enters the circumcircle
+    /// and the edge flips away (the kinetic view). The flips of all stages;
+    /// `None` when the staged repair gives up too (the mesh is then
+    /// unusable; the caller triangulates afresh).
+    pub fn repair_along(
+        &mut self,
+        from: &[[f64; 2]],
+        to: &[[f64; 2]],
+        bbox: &SimBox,
+    ) -> Option<usize> {
+        if from.len() != to.len() {
+            return self.repair(to, bbox);
+        }
+        let start = self.clone();
+        if let Some(f) = self.repair(to, bbox) {
+            return Some(f);
+        }
+        *self = start;
+        let mut stage = vec![[0.0; 2]; to.len()];
+        let mut flips = 0;
+        for s in 1..=REPAIR_STAGES {
+            let w = s as f64 / REPAIR_STAGES as f64;
+            for ((p, a), b) in stage.iter_mut().zip(from).zip(to) {
+                *p = if s == REPAIR_STAGES {
+                    *b
+                } else {
+                    [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
+                };
+            }
+            flips += self.repair(&stage, bbox)?;
+        }
+        Some(flips)
     }
 
     /// Restore the Delaunay property at positions `x` (periodic `bbox`) by
@@ -328,6 +372,55 @@ mod tests {
         assert!(
             total > 100,
             "{total} flips: the motion should change the triangulation"
+        );
+    }
+
+    /// Motions that invert triangles (a particle crosses an edge: what a
+    /// multirate macro step of a skin does) defeat the direct repair; the
+    /// staged repair along the straight paths gets through most of them,
+    /// to spade's triangulation, and the others are reported.
+    #[test]
+    fn the_staged_repair_gets_through_motions_that_cross_edges() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let side = 1.0;
+        let bbox = SimBox::new(side, Boundary::Periodic);
+        let n = 1500;
+        let spacing = side / (n as f64).sqrt();
+        let mut x = crate::init::random_placement(&vec![0.3 * spacing; n], &bbox, 3).unwrap();
+        let (t0, _) = delaunay_with_info(&x, &bbox).unwrap();
+        let mut mesh = FlipMesh::new(&t0).unwrap();
+        let (mut direct_failed, mut rescued) = (0, 0);
+        for round in 0..20 {
+            // 5 % of the particles move by up to 0.375 spacings per axis
+            let from = x.clone();
+            for p in x.iter_mut() {
+                if rng.random::<f64>() < 0.05 {
+                    p[0] += 0.75 * spacing * (rng.random::<f64>() - 0.5);
+                    p[1] += 0.75 * spacing * (rng.random::<f64>() - 0.5);
+                }
+            }
+            let direct = mesh.clone().repair(&x, &bbox).is_some();
+            direct_failed += usize::from(!direct);
+            match mesh.repair_along(&from, &x, &bbox) {
+                Some(_) => {
+                    rescued += usize::from(!direct);
+                    assert_eq!(
+                        mesh.triangulation(),
+                        delaunay(&x, &bbox).unwrap(),
+                        "round {round}"
+                    );
+                }
+                None => mesh = FlipMesh::new(&delaunay(&x, &bbox).unwrap()).unwrap(),
+            }
+        }
+        // (14 and 11 at this seed)
+        assert!(
+            direct_failed >= 10,
+            "{direct_failed} of 20 direct repairs failed"
+        );
+        assert!(
+            2 * rescued >= direct_failed,
+            "the stages rescued {rescued} of {direct_failed} failed direct repairs"
         );
     }
 

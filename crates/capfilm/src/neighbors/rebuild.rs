@@ -377,8 +377,9 @@ impl Rebuilder {
                 // screening that reads them (Gabriel); the other rules take
                 // the edges as they are
                 let screening = self.screening;
+                let from = &self.ref_tri;
                 let repaired = self.mesh.as_mut().and_then(|m| {
-                    m.repair(x, bbox).map(|_| match screening {
+                    m.repair_along(from, x, bbox).map(|_| match screening {
                         Screening::Gabriel => {
                             capillary_edges(&m.triangulation(), x, bbox, screening)
                         }
@@ -443,7 +444,7 @@ impl Rebuilder {
     /// it (`run::observe`; test `observed_triangulation_equals_spades`).
     pub fn triangulation_at(&self, x: &[[f64; 2]], bbox: &SimBox) -> Option<Triangulation> {
         let mut mesh = self.mesh.clone()?;
-        mesh.repair(x, bbox)?;
+        mesh.repair_along(&self.ref_tri, x, bbox)?;
         Some(mesh.triangulation())
     }
 
