@@ -3,7 +3,7 @@
 //! choice made here is recorded in [`ModelChoices`] (written to
 //! `summary.json` and printed by `scene show`).
 
-use crate::dynamics::ParticleSystem;
+use crate::dynamics::{ParticleSystem, STIFF_PAIR_FRACTION};
 use crate::error::{Error, Result};
 use crate::forces::capillary::taper::{
     HALF_BOX_TAPER_FRACTION, JACOBIAN_REACH_DIAMETERS, NEAR_REACH_DIAMETERS, NEAR_TAPER_FRACTION,
@@ -199,7 +199,11 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             crate::solvers::multirate::BOUND_SKINS,
             s.neighbors.skin_fraction,
             100.0 * s.solver.refine_fraction,
-            if short_range_w(r) { "of the short-range pairs only" } else { "of every pair" }
+            match stiff_w(r) {
+                Some(k) => format!("of the stiff short-range pairs only (stiffness above {k:.1e} N/m at each list build, {STIFF_PAIR_FRACTION:e} of the contact spring)"),
+                None if short_range_w(r) => "of the short-range pairs only".into(),
+                None => "of every pair".into(),
+            }
         ));
         if s.brownian.enabled {
             let c = s.brownian.coupling;
@@ -223,6 +227,7 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
     }
     let mut sys = ParticleSystem::new(particles, bbox, ff, model);
     sys.jacobian_short_range_only = short_range_w(r);
+    sys.jacobian_stiff_min = stiff_w(r);
     Ok((
         sys,
         ModelChoices {
@@ -465,7 +470,7 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
 /// below it, for the other methods, and under `auto` every pair is kept.
 pub fn short_range_w(r: &Resolved) -> bool {
     match r.scene.solver.jacobian {
-        JacobianChoice::ShortRange => true,
+        JacobianChoice::ShortRange | JacobianChoice::StiffShortRange => true,
         JacobianChoice::AutoShortRange => {
             matches!(
                 effective_method(r.scene.solver.method, r.scene.dynamics.model),
@@ -474,6 +479,23 @@ pub fn short_range_w(r: &Resolved) -> bool {
         }
         _ => false,
     }
+}
+
+/// The smallest pair stiffness (N/m) the short-range W-matrix keeps
+/// (`ParticleSystem::jacobian_stiff_min`): [`STIFF_PAIR_FRACTION`] of the
+/// contact spring for `solver.jacobian = "stiff-short-range"`, or
+/// `auto-short-range` (the default) on multirate above [`SMALL_SYSTEM`]
+/// particles (docs/DESIGN.md §17, "Stop 29"); `None`: every short-range
+/// pair.
+pub fn stiff_w(r: &Resolved) -> Option<f64> {
+    let stiff = match r.scene.solver.jacobian {
+        JacobianChoice::StiffShortRange => true,
+        JacobianChoice::AutoShortRange => {
+            r.scene.solver.method == Method::Multirate && r.n > SMALL_SYSTEM
+        }
+        _ => false,
+    };
+    (stiff && short_range_w(r)).then_some(STIFF_PAIR_FRACTION * r.scene.contact.spring_n_m)
 }
 
 /// Largest particle count for which `solver.jacobian = "auto"` picks the
@@ -540,7 +562,9 @@ pub fn build_solver(r: &Resolved) -> Result<Box<dyn Solver>> {
             // from 50 particles up
             let exact = match s.jacobian {
                 JacobianChoice::Exact => true,
-                JacobianChoice::SpdApprox | JacobianChoice::ShortRange => false,
+                JacobianChoice::SpdApprox
+                | JacobianChoice::ShortRange
+                | JacobianChoice::StiffShortRange => false,
                 JacobianChoice::Auto | JacobianChoice::AutoShortRange => {
                     scheme != Scheme::Ros34pw2 || r.n <= SMALL_SYSTEM
                 }

@@ -2,7 +2,8 @@
 //! `solver.inner_jacobian = "current"`, docs/DESIGN.md §17): on the clustered
 //! paper scene, the Jacobian of a subset of particles is the principal
 //! submatrix of the full Jacobian at the same state, bit for bit, for the
-//! short-range W-matrix of the default and for every pair in it.
+//! stiff short-range W-matrix of the default (docs/DESIGN.md §17, "Stop
+//! 29"), the whole short-range one and for every pair in it.
 
 use capfilm::init::clustered::clustered_simulation;
 use capfilm::solvers::{Jacobian, JacobianKind, OdeSystem};
@@ -71,6 +72,11 @@ fn check(sets: &[&str]) {
 #[test]
 fn subset_jacobian_is_the_principal_submatrix() {
     check(&["solver.jacobian=\"auto-short-range\""]);
+}
+
+#[test]
+fn subset_jacobian_is_the_principal_submatrix_with_every_short_range_pair() {
+    check(&["solver.jacobian=\"short-range\""]);
 }
 
 #[test]

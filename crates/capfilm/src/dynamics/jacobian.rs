@@ -11,10 +11,36 @@ use crate::solvers::{Jacobian, JacobianKind};
 use crate::system::as_points;
 use std::time::Instant;
 
+/// The share of the contact spring below which a short-range pair's
+/// stiffness leaves it out of the stiff short-range W-matrix
+/// (`ParticleSystem::jacobian_stiff_min`). A W-method keeps its order with
+/// any matrix; a pair left out is integrated explicitly within the stage
+/// equations, which is stable while h·k/ζ stays well below 1: at the paper's
+/// 1 N/m spring, ζ = 6πηR = 1.9e-9 kg/s (R = 100 nm) and a macro step of
+/// 1e-7 s (the default output interval), h·k/ζ ≤ 0.05 for the pairs left
+/// out. On the paper scene to 10 µs this halves the W-matrix's pairs (about
+/// 10 400 → 5 300: van der Waals pairs beyond a few nm of gap leave) and
+/// made the default run 0.84× as long (median of 6 alternated runs, seeds 1
+/// and 3; docs/DESIGN.md §17, "Stop 29").
+pub const STIFF_PAIR_FRACTION: f64 = 1e-3;
+
+/// Whether a stiffness block has an entry above `k_min` (always, without
+/// a threshold).
+fn stiff(b: &crate::forces::PairBlocks, k_min: Option<f64>) -> bool {
+    k_min.is_none_or(|k| b.k.iter().any(|v| v.abs() > k))
+}
+
 impl ParticleSystem {
     /// Settle the Jacobian pattern for the current pairs (see
     /// [`ParticleSystem::update_pairs`]); returns whether it changed.
     pub fn settle_jacobian_pattern(&mut self) -> bool {
+        self.settle_pattern(false)
+    }
+
+    /// `settle_jacobian_pattern`; `blocks_current`: `self.blocks` hold the
+    /// current pairs' stiffness blocks, so that the stiff W-matrix can be
+    /// sorted out (`jacobian_stiff_min`).
+    fn settle_pattern(&mut self, blocks_current: bool) -> bool {
         let Some(keep) = self.jac_pending.take() else {
             return false;
         };
@@ -22,12 +48,20 @@ impl ParticleSystem {
         // are left out of the pattern (docs/DESIGN.md §15); with
         // `solver.jacobian = "short-range"` also every pair that is not a
         // short-range pair (§17)
+        // with `jacobian_stiff_min`, also the short-range pairs that are not
+        // stiff at this state
         let short_only = self.jacobian_short_range_only;
+        let k_min = self
+            .jacobian_stiff_min
+            .filter(|_| short_only && blocks_current);
+        let blocks = &self.blocks;
         self.jac_kept = (short_only || self.pairs.has_jacobian_skips()).then(|| {
             (0..self.pairs.len() as u32)
                 .filter(|&k| {
                     let f = self.pairs.flags[k as usize];
-                    f & JACOBIAN_SKIP == 0 && (!short_only || f & SHORT != 0)
+                    f & JACOBIAN_SKIP == 0
+                        && (!short_only || f & SHORT != 0)
+                        && blocks.get(k as usize).is_none_or(|b| stiff(b, k_min))
                 })
                 .collect()
         });
@@ -94,7 +128,7 @@ impl ParticleSystem {
             kind == JacobianKind::SpdApprox,
             &mut self.blocks,
         );
-        self.settle_jacobian_pattern();
+        self.settle_pattern(true);
         let np = self.jac_pairs.len();
         let nt = 4 * n + 8 * np;
         let p = &self.particles;
@@ -184,7 +218,7 @@ impl ParticleSystem {
         kind: JacobianKind,
         jac: &mut Jacobian,
     ) -> bool {
-        let Some(sub) = self.subset.take() else {
+        let Some(mut sub) = self.subset.take() else {
             return false;
         };
         if sub.pattern != self.pattern || !sub.whole || self.model != DynamicsModel::Overdamped {
@@ -217,7 +251,13 @@ impl ParticleSystem {
         jac.kx.resize(4 * m, 0.0);
         let short_only = self.jacobian_short_range_only;
         let psd = kind == JacobianKind::SpdApprox;
-        for &k in &sub.pairs {
+        // the stiff W-matrix: its pairs sorted out at the first Jacobian
+        // of the subset, the same ones after (one pattern per subset)
+        let k_min = self.jacobian_stiff_min.filter(|_| short_only);
+        let sorting = k_min.is_some() && sub.w_pairs.is_none();
+        let mut w_pairs = Vec::new();
+        let candidates = sub.w_pairs.as_deref().unwrap_or(&sub.pairs);
+        for &k in candidates {
             let k = k as usize;
             let f = self.pairs.flags[k];
             if f & JACOBIAN_SKIP != 0 || (short_only && f & SHORT == 0) {
@@ -226,6 +266,12 @@ impl ParticleSystem {
             let b =
                 self.forces
                     .pair_block(&self.particles, &self.bbox, &self.pairs, x, None, psd, k);
+            if sorting && !stiff(&b, k_min) {
+                continue;
+            }
+            if sorting {
+                w_pairs.push(k as u32);
+            }
             let [i, j] = self.pairs.pairs[k];
             let (a, c) = (self.sub_index[i as usize], self.sub_index[j as usize]);
             for end in [a, c] {
@@ -249,6 +295,9 @@ impl ParticleSystem {
             }
         }
         jac.kv.resize(jac.kx.len(), 0.0);
+        if sorting {
+            sub.w_pairs = Some(w_pairs);
+        }
         self.subset = Some(sub);
         self.timing.jacobian += start.elapsed();
         true
@@ -314,6 +363,7 @@ fn merge_union(a: &[[u32; 2]], b: &[[u32; 2]]) -> Vec<[u32; 2]> {
 mod tests {
     use crate::init::clustered::clustered_state;
     use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
+    use crate::system::as_points;
     use std::collections::BTreeMap;
 
     /// Sum the triplets of `jac` into a map (row, col) → (kx, kv, mass).
@@ -415,5 +465,97 @@ mod tests {
             }
         }
         assert_eq!(checked, 4 * short);
+    }
+
+    /// `solver.jacobian = "stiff-short-range"` (the multirate default):
+    /// the pattern holds exactly the short-range pairs with a stiffness
+    /// entry above the threshold at the state of the first Jacobian; their
+    /// off-diagonal blocks are the short-range W-matrix's, the others are
+    /// absent, and each diagonal block lacks exactly the left-out pairs'
+    /// stiffness.
+    #[test]
+    fn stiff_jacobian_keeps_exactly_the_stiff_short_range_blocks() {
+        use crate::neighbors::pairlist::SHORT;
+        let (r, y) = clustered_state(300, 9, &["dynamics.model=overdamped".to_string()]).unwrap();
+        let n = r.n;
+        let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y.clone()).unwrap();
+        sim.rebuild().unwrap();
+        let sys = sim.system_mut();
+        let full = sys.pairs.clone();
+        sys.jacobian_short_range_only = true;
+        sys.jacobian_stiff_min = None;
+        sys.update_pairs(full.clone(), false);
+        let mut short = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut short);
+        let x = as_points(&y[..2 * n]);
+        let largest: Vec<Option<f64>> = (0..full.len())
+            .map(|k| {
+                (full.flags[k] & SHORT != 0).then(|| {
+                    let b =
+                        sys.forces
+                            .pair_block(&sys.particles, &sys.bbox, &full, x, None, true, k);
+                    b.k.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
+                })
+            })
+            .collect();
+        // every pair of this clustered state is stiff at the default
+        // threshold (STIFF_PAIR_FRACTION of the spring): the mechanism is
+        // tested at the median of the pairs' largest entries instead
+        let mut sorted: Vec<f64> = largest.iter().flatten().copied().collect();
+        sorted.sort_by(f64::total_cmp);
+        let k_min = sorted[sorted.len() / 2];
+        let stiff: Vec<bool> = largest
+            .iter()
+            .map(|l| l.is_some_and(|v| v > k_min))
+            .collect();
+        let (kept, shorts) = (
+            stiff.iter().filter(|&&s| s).count(),
+            full.flags.iter().filter(|&&f| f & SHORT != 0).count(),
+        );
+        assert!(
+            0 < kept && kept < shorts,
+            "{kept} stiff of {shorts} short-range pairs"
+        );
+        sys.jacobian_stiff_min = Some(k_min);
+        sys.update_pairs(full.clone(), false);
+        let mut part = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut part);
+        assert_eq!(part.idx.len(), 4 * n + 8 * kept);
+        let (ds, dp) = (dense(&short), dense(&part));
+        // the diagonal blocks: the short-range W's plus the left-out pairs'
+        // stiffness back (kx = −Σ k over the pairs at a particle)
+        let mut diag: BTreeMap<(u32, u32), f64> = BTreeMap::new();
+        for (k, &[i, j]) in full.pairs.iter().enumerate() {
+            if full.flags[k] & SHORT == 0 {
+                continue;
+            }
+            let b = sys
+                .forces
+                .pair_block(&sys.particles, &sys.bbox, &full, x, None, true, k);
+            for (a, bb) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                let rc_ij = (2 * i + a, 2 * j + bb);
+                if stiff[k] {
+                    assert_eq!(ds.get(&rc_ij), dp.get(&rc_ij), "pair {i}-{j} {rc_ij:?}");
+                } else {
+                    assert_eq!(dp.get(&rc_ij), None, "left-out pair {i}-{j} {rc_ij:?}");
+                    for p in [i, j] {
+                        *diag.entry((2 * p + a, 2 * p + bb)).or_default() +=
+                            b.k[2 * a as usize + bb as usize];
+                    }
+                }
+            }
+        }
+        for p in 0..n as u32 {
+            for (a, bb) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                let rc = (2 * p + a, 2 * p + bb);
+                let s = ds.get(&rc).map_or(0.0, |v| v[0]);
+                let q = dp.get(&rc).map_or(0.0, |v| v[0]);
+                let back = diag.get(&rc).copied().unwrap_or(0.0);
+                assert!(
+                    (q - (s + back)).abs() <= 1e-12 * (s.abs() + back.abs() + 1e-30),
+                    "diagonal {rc:?}: {q:e} against {s:e} + {back:e}"
+                );
+            }
+        }
     }
 }

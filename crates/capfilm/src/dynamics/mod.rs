@@ -16,6 +16,8 @@
 
 mod jacobian;
 
+pub use jacobian::STIFF_PAIR_FRACTION;
+
 use crate::forces::{
     damped_pairs, damped_pairs_with, sweep, Contact, DampConst, DampedPair, ForceField,
     Lubrication, PairBlocks, PairConst,
@@ -62,6 +64,10 @@ struct Subset {
     whole: bool,
     parts: Vec<u32>,
     pairs: Vec<u32>,
+    /// The pairs of its W-matrix when `jacobian_stiff_min` sorts them out:
+    /// the stiff ones at its first Jacobian, kept for the later ones (the
+    /// caller's pattern id stays the same).
+    w_pairs: Option<Vec<u32>>,
 }
 
 pub use crate::neighbors::rebuild::ListGuard;
@@ -110,6 +116,13 @@ pub struct ParticleSystem {
     /// Leave the pairs that are not short-range pairs out of the Jacobian
     /// (`solver.jacobian = "short-range"`, docs/DESIGN.md §17).
     pub jacobian_short_range_only: bool,
+    /// With `jacobian_short_range_only`: leave out of the W-matrix the
+    /// short-range pairs whose stiffness block has no entry above this
+    /// (N/m), judged at the first Jacobian after each list build for the
+    /// full Jacobian and at each subset Jacobian (`solver.jacobian =
+    /// "stiff-short-range"`, [`STIFF_PAIR_FRACTION`]; docs/DESIGN.md §17,
+    /// "Stop 29"). `None`: every short-range pair.
+    pub jacobian_stiff_min: Option<f64>,
     /// The damping-split constants lag behind `pairs`.
     damp_stale: bool,
     pub timing: SysTiming,
@@ -163,6 +176,7 @@ impl ParticleSystem {
             jac_pending: None,
             jac_kept: None,
             jacobian_short_range_only: false,
+            jacobian_stiff_min: None,
             subset: None,
             sub_index: Vec::new(),
             damp_stale: false,
@@ -552,6 +566,7 @@ impl OdeSystem for ParticleSystem {
             whole: comps.len() == 2 * parts.len(),
             parts,
             pairs,
+            w_pairs: None,
         });
         true
     }

@@ -439,12 +439,15 @@ pub struct SolverSpec {
     /// up to 50 particles, the SPD approximation with sparse Cholesky above;
     /// ros3p, rodas4: exact with LU; multirate: the SPD approximation),
     /// `auto-short-range` (the default: `auto`, but the W-methods above 50
-    /// particles take `short-range`),
-    /// `exact` or `spd-approx` (W-methods only: ros34pw2), or `short-range`
+    /// particles take `short-range`, multirate `stiff-short-range`),
+    /// `exact` or `spd-approx` (W-methods only: ros34pw2), `short-range`
     /// (W-methods only: the SPD approximation of the short-range pair laws
     /// alone, capillary pairs that are not short-range pairs left out, so
     /// the stage matrix falls apart into one small block per contact
-    /// cluster; docs/DESIGN.md §17).
+    /// cluster; docs/DESIGN.md §17), or `stiff-short-range` (W-methods
+    /// only: `short-range` without the pairs whose stiffness is below
+    /// `dynamics::STIFF_PAIR_FRACTION` of the contact spring, judged at the
+    /// first Jacobian after each list build; docs/DESIGN.md §17, "Stop 29").
     pub jacobian: JacobianChoice,
     /// Error estimate of the Rosenbrock schemes: `plain` (the embedded
     /// difference Σ (m_i − m̂_i) U_i) or `filtered` ((I − hγJ)⁻¹ applied to
@@ -512,11 +515,14 @@ pub enum JacobianChoice {
     Auto,
     /// `auto`, except that the W-methods (ros34pw2 alias rosenbrock,
     /// multirate) above 50 particles take the short-range W-matrix (the
-    /// default since the multirate default, docs/DESIGN.md §17).
+    /// default since the multirate default, docs/DESIGN.md §17); multirate
+    /// takes the stiff short-range W-matrix (since stop 29).
     AutoShortRange,
     Exact,
     SpdApprox,
     ShortRange,
+    /// The short-range W-matrix without its non-stiff pairs.
+    StiffShortRange,
 }
 
 impl Default for SolverSpec {

@@ -305,12 +305,18 @@ impl Scene {
         }
         if matches!(
             s.jacobian,
-            crate::scene::JacobianChoice::SpdApprox | crate::scene::JacobianChoice::ShortRange
+            crate::scene::JacobianChoice::SpdApprox
+                | crate::scene::JacobianChoice::ShortRange
+                | crate::scene::JacobianChoice::StiffShortRange
         ) && matches!(s.method, Method::Ros3p | Method::Rodas4)
         {
             return Err(Error::Scene(format!(
                 "solver.jacobian = \"{}\" needs a W-method (solver.method = \"rosenbrock\" or \"ros34pw2\"); {} needs the exact Jacobian",
-                if s.jacobian == crate::scene::JacobianChoice::ShortRange { "short-range" } else { "spd-approx" },
+                match s.jacobian {
+                    crate::scene::JacobianChoice::ShortRange => "short-range",
+                    crate::scene::JacobianChoice::StiffShortRange => "stiff-short-range",
+                    _ => "spd-approx",
+                },
                 s.method.name()
             )));
         }
