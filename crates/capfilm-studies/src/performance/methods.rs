@@ -143,6 +143,19 @@ pub fn candidates(quick: bool) -> Vec<Candidate> {
             true,
         ),
         c(
+            "multirate overdamped, the default (stiff short-range W, skin 1.6 R, 10 % refined)",
+            &[
+                "solver.method=multirate",
+                "dynamics.model=overdamped",
+                "solver.jacobian=stiff-short-range",
+                "neighbors.skin_fraction=1.6",
+                "solver.refine_fraction=0.1",
+            ],
+            "rtol",
+            &[3e-2, 1e-2],
+            true,
+        ),
+        c(
             "rosenbrock inertial",
             &["solver.method=rosenbrock"],
             "rtol",

@@ -98,6 +98,15 @@ pub fn variants() -> Vec<(&'static str, Vec<&'static str>)> {
                 "solver.refine_fraction=0.02",
             ],
         ),
+        (
+            "multirate, the default (stiff short-range W, skin 1.6 R, 10 % refined)",
+            vec![
+                "solver.method=\"multirate\"",
+                "solver.jacobian=\"stiff-short-range\"",
+                "neighbors.skin_fraction=1.6",
+                "solver.refine_fraction=0.1",
+            ],
+        ),
     ]
 }
 

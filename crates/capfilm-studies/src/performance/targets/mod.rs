@@ -46,20 +46,26 @@ pub type ConfigDef = (&'static str, Vec<&'static str>, &'static str, f64);
 /// of the unknowns refined; docs/DESIGN.md §4, §17); the rows between are
 /// the split coupling (the default until stop 25) at the stop-21…26 skin and
 /// share (0.8 R, 2 %) and at the default's, the drift coupling at 0.8 R and
-/// 2 % (the default of stops 25–26), and the default at a looser rtol. The
-/// rows of stops 21–23 that are not repeated here (other skins and shares,
-/// rtol 1e-1, the C¹ switch widths) are in docs/DESIGN.md §17.
+/// 2 % (the default of stops 25–26), the default of stops 27–28 (the whole
+/// short-range W-matrix), and the default at a looser rtol. The rows of stops
+/// 21–23 that are not repeated here (other skins and shares, rtol 1e-1, the
+/// C¹ switch widths) are in docs/DESIGN.md §17.
 pub fn configs() -> Vec<ConfigDef> {
-    let mr = vec![
+    // stop 28's default: the whole short-range W-matrix
+    let short = vec![
         "dynamics.model=\"overdamped\"",
         "solver.method=\"multirate\"",
         "solver.jacobian=\"short-range\"",
         "neighbors.skin_fraction=1.6",
         "solver.refine_fraction=0.1",
     ];
-    // the default's overrides plus more (a coupling, a skin and refined share)
+    // the default since stop 29: its stiff pairs only
+    let mut mr = short.clone();
+    mr[2] = "solver.jacobian=\"stiff-short-range\"";
+    // stop 28's default's overrides plus more (a coupling, a skin and
+    // refined share)
     let plus = |more: &[&'static str]| {
-        let mut m = mr.clone();
+        let mut m = short.clone();
         m.extend_from_slice(more);
         m
     };
@@ -97,13 +103,19 @@ pub fn configs() -> Vec<ConfigDef> {
             1e-2,
         ),
         (
-            "multirate overdamped, drift-coupled noise, short-range W, skin 1.6 R, 10 % refined, rtol 3e-2",
+            "multirate overdamped, drift-coupled noise, short-range W, skin 1.6 R, 10 % refined, rtol 1e-2 (the default of stops 27-28)",
+            short.clone(),
+            "rtol",
+            1e-2,
+        ),
+        (
+            "multirate overdamped, drift-coupled noise, stiff short-range W, skin 1.6 R, 10 % refined, rtol 3e-2",
             mr.clone(),
             "rtol",
             3e-2,
         ),
         (
-            "multirate overdamped, drift-coupled noise, short-range W, skin 1.6 R, 10 % refined, rtol 1e-2 (the default)",
+            "multirate overdamped, drift-coupled noise, stiff short-range W, skin 1.6 R, 10 % refined, rtol 1e-2 (the default)",
             mr.clone(),
             "rtol",
             1e-2,
@@ -433,9 +445,11 @@ mod tests {
         .resolve()
         .unwrap();
         let mut solver = row.scene.solver.clone();
-        // "short-range" is what "auto-short-range" takes above 50 particles
-        assert_eq!(solver.jacobian, JacobianChoice::ShortRange);
+        // "stiff-short-range" is what "auto-short-range" takes for
+        // multirate above 50 particles
+        assert_eq!(solver.jacobian, JacobianChoice::StiffShortRange);
         assert!(capfilm::setup::short_range_w(&default));
+        assert_eq!(capfilm::setup::stiff_w(&default), capfilm::setup::stiff_w(&row));
         solver.jacobian = default.scene.solver.jacobian;
         assert_eq!(solver, default.scene.solver);
         assert_eq!(row.scene.neighbors, default.scene.neighbors);
