@@ -134,6 +134,21 @@ pub fn delaunay_with_info(
     points: &[[f64; 2]],
     bbox: &SimBox,
 ) -> Result<(Triangulation, DelaunayInfo)> {
+    delaunay_with_shifts(points, bbox).map(|(t, info, _)| (t, info))
+}
+
+/// The image shift (in box sides, of the wrapped positions) of each vertex
+/// of each triangle of a [`Triangulation`], in its order: the ghost copy it
+/// was triangulated as (all zero in an open box).
+pub type TriangleShifts = Vec<[[i8; 2]; 3]>;
+
+/// As [`delaunay_with_info`], also returning each triangle's vertex shifts
+/// ([`TriangleShifts`]): what a flip mesh needs where an edge is not the
+/// minimum image of its pair (`FlipMesh::with_shifts`).
+pub fn delaunay_with_shifts(
+    points: &[[f64; 2]],
+    bbox: &SimBox,
+) -> Result<(Triangulation, DelaunayInfo, TriangleShifts)> {
     let n = points.len();
     if u32::try_from(n).is_err() {
         return Err(Error::Geometry(format!(
@@ -182,9 +197,9 @@ pub fn delaunay_with_info(
             .map(|(i, p)| real_vtx(i, *p))
             .collect();
         let dt = build(verts)?;
-        let (tri, mut info) = extract(&dt, &scaled, None);
+        let (tri, mut info, shifts) = extract(&dt, &scaled, None);
         info.attempts = 1;
-        return Ok((tri, info));
+        return Ok((tri, info, shifts));
     }
     let s = bbox.side * scale;
     let spacing = s / (n as f64).sqrt();
@@ -196,11 +211,11 @@ pub fn delaunay_with_info(
         let ghosts = verts.len() - n;
         let dt = build(verts)?;
         if covers(&dt, s, margin) {
-            let (tri, mut info) = extract(&dt, &scaled, Some(s));
+            let (tri, mut info, shifts) = extract(&dt, &scaled, Some(s));
             info.ghosts = ghosts;
             info.margin = margin / scale;
             info.attempts = attempts;
-            return Ok((tri, info));
+            return Ok((tri, info, shifts));
         }
         if margin >= 2.0 * s {
             return Err(Error::Geometry(format!(
@@ -339,20 +354,27 @@ fn covers(dt: &Dt, s: f64, m: f64) -> bool {
     })
 }
 
-/// Canonical edges and triangles (smallest-key vertex real), with counts.
-/// `side` is the scaled box side when periodic.
-fn extract(dt: &Dt, scaled: &[[f64; 2]], side: Option<f64>) -> (Triangulation, DelaunayInfo) {
+/// Canonical edges and triangles (smallest-key vertex real), with counts
+/// and the triangles' vertex shifts. `side` is the scaled box side when
+/// periodic.
+fn extract(
+    dt: &Dt,
+    scaled: &[[f64; 2]],
+    side: Option<f64>,
+) -> (Triangulation, DelaunayInfo, TriangleShifts) {
     let mut info = DelaunayInfo::default();
-    let mut triangles = Vec::with_capacity(2 * scaled.len());
+    let mut with_shifts = Vec::with_capacity(2 * scaled.len());
     for f in dt.inner_faces() {
         let vs = f.vertices();
         let d = [vs[0].data(), vs[1].data(), vs[2].data()];
         let k = (0..3).min_by_key(|&k| d[k].key()).unwrap_or(0);
         if d[k].is_real() {
-            triangles.push([d[k].id, d[(k + 1) % 3].id, d[(k + 2) % 3].id]);
+            let (a, b, c) = (d[k], d[(k + 1) % 3], d[(k + 2) % 3]);
+            with_shifts.push(([a.id, b.id, c.id], [a.shift, b.shift, c.shift]));
         }
     }
-    triangles.sort_unstable();
+    with_shifts.sort_unstable();
+    let (triangles, shifts): (Vec<[u32; 3]>, TriangleShifts) = with_shifts.into_iter().unzip();
     let mut keys: Vec<u64> = Vec::with_capacity(3 * scaled.len());
     for e in dt.undirected_edges() {
         let [a, b] = e.vertices();
@@ -382,7 +404,7 @@ fn extract(dt: &Dt, scaled: &[[f64; 2]], side: Option<f64>) -> (Triangulation, D
         .iter()
         .map(|&k| [(k >> 32) as u32, (k & 0xffff_ffff) as u32])
         .collect();
-    (Triangulation { edges, triangles }, info)
+    (Triangulation { edges, triangles }, info, shifts)
 }
 
 /// Whether the edge lo→hi of the extended set is the minimum image of the

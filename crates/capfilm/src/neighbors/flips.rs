@@ -16,25 +16,26 @@
 //! repaired set is tested against spade's (`tests_delaunay.rs`).
 //!
 //! The mesh works on the torus directly (no ghosts): each triangle holds
-//! three particle ids and its geometry is taken by minimum images: every
-//! edge's vector is the minimum image of its two ends (the same vector in
-//! both triangles that share it), and a triangle is placed by its edges from
-//! its first vertex. [`FlipMesh::new`] accepts only simplicial periodic
-//! triangulations ([`super::DelaunayInfo::is_simplicial`]: every edge its
-//! minimum image at the build). [`FlipMesh::repair`] first checks that these
-//! vectors still make a triangulation of the torus: each triangle closes
-//! (its third edge is the minimum image of its ends) and is positively
-//! oriented, and the triangles' areas add up to the box's. Edge vectors that
-//! close around every triangle differ from the true ones by a closed
-//! lattice-valued cochain; with every triangle positive, the area sum is the
-//! box area times the covering's degree, and a degree-1 covering of the
+//! three particle ids and, for each, the lattice shift (in box sides) of the
+//! image it uses, relative to the unwrapped positions the mesh is repaired
+//! at, so that an edge's vector is explicit and the same in both triangles
+//! that share it. [`FlipMesh::new`] takes the shifts from minimum images
+//! (a simplicial triangulation, [`super::DelaunayInfo::is_simplicial`]);
+//! [`FlipMesh::with_shifts`] from the ghost copies spade triangulated
+//! (`delaunay_with_shifts`), which also holds a film whose voids span half a
+//! box, where some edges are not the minimum image of their pair (until
+//! stop 29 no mesh was kept there, and every re-triangulation of the
+//! aggregated film was a bulk load; docs/DESIGN.md §17, "Stop 29").
+//! [`FlipMesh::repair`] first checks that these vectors still make a
+//! triangulation of the torus: each triangle positively oriented, and the
+//! triangles' areas adding up to the box's. With every edge's vector the
+//! same in its two triangles and every triangle positive, the area sum is
+//! the box area times the covering's degree, and a degree-1 covering of the
 //! torus by positive triangles is a triangulation of it, of the same points
 //! (each vertex at its position modulo the box): Lawson's flips on it reach
-//! the Delaunay triangulation. A flip's new edge must be the minimum image
-//! too (the two-edge path from p to q across the flipped edge). The repair
-//! gives up — the caller then triangulates afresh — when a check fails (a
-//! particle crossed an edge, a sliver, an edge that stopped being its
-//! minimum image) or when the flips do not converge.
+//! the Delaunay triangulation. The repair gives up — the caller then
+//! triangulates afresh — when a check fails (a particle crossed an edge, a
+//! sliver) or when the flips do not converge.
 //!
 //! Until 2026-12-24 it also gave up on any triangle with an edge longer
 //! than a quarter of the box side (a margin that kept every minimum image
@@ -55,6 +56,12 @@ pub const REPAIR_STAGES: usize = 4;
 pub struct FlipMesh {
     /// Vertex ids of each triangle, counter-clockwise.
     tri: Vec<[u32; 3]>,
+    /// The lattice shift (in box sides) of each vertex of each triangle:
+    /// vertex k of triangle t lies at x[tri[t][k]] + L · sh[t][k], for the
+    /// unwrapped positions x the mesh was built at and is repaired at (each
+    /// triangle in its own frame; an edge has the same vector in both its
+    /// triangles).
+    sh: Vec<[[i32; 2]; 3]>,
     /// `adj[t][k]` = (neighbour << 2) | slot: the triangle across the edge
     /// opposite vertex k, and the slot of its vertex opposite that edge.
     adj: Vec<[u32; 3]>,
@@ -72,26 +79,86 @@ fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 impl FlipMesh {
-    /// The mesh of a simplicial periodic triangulation (each undirected edge
-    /// shared by exactly two triangles, in opposite directions); `None`
-    /// otherwise.
-    pub fn new(t: &Triangulation) -> Option<FlipMesh> {
-        let nt = t.triangles.len();
+    /// The mesh of a simplicial periodic triangulation of the unwrapped
+    /// positions `x` ([`super::DelaunayInfo::is_simplicial`]: every edge its
+    /// minimum image, which gives each vertex's shift); `None` when an
+    /// undirected edge is not shared by exactly two triangles in opposite
+    /// directions.
+    pub fn new(t: &Triangulation, x: &[[f64; 2]], bbox: &SimBox) -> Option<FlipMesh> {
+        let side = bbox.side;
+        let n = x.len();
+        let mut sh = Vec::with_capacity(t.triangles.len());
+        for v in &t.triangles {
+            if v.iter().any(|&i| i as usize >= n) || !bbox.is_periodic() {
+                return None;
+            }
+            let a = x[v[0] as usize];
+            let shift = |j: u32| {
+                let (b, d) = (x[j as usize], bbox.delta(a, x[j as usize]));
+                [
+                    ((a[0] + d[0] - b[0]) / side).round() as i32,
+                    ((a[1] + d[1] - b[1]) / side).round() as i32,
+                ]
+            };
+            sh.push([[0, 0], shift(v[1]), shift(v[2])]);
+        }
+        Self::from_parts(t.triangles.clone(), sh)
+    }
+
+    /// The mesh of a periodic triangulation whose vertices carry the image
+    /// shifts of the ghost copies they were triangulated as
+    /// (`delaunay_with_shifts`: relative to the wrapped positions), for the
+    /// unwrapped positions `x`: any periodic Delaunay triangulation, also
+    /// one with edges that are not their minimum image (an aggregated film
+    /// with voids of half a box), repeated pairs or self-edges.
+    pub fn with_shifts(
+        t: &Triangulation,
+        shifts: &[[[i8; 2]; 3]],
+        x: &[[f64; 2]],
+        bbox: &SimBox,
+    ) -> Option<FlipMesh> {
+        if shifts.len() != t.triangles.len() || !bbox.is_periodic() {
+            return None;
+        }
+        let side = bbox.side;
+        // x = wrap(x) + L · k: the wrapped copy's shift s is s − k from x
+        let k = |i: u32| {
+            let p = x.get(i as usize)?;
+            let w = bbox.wrap(*p);
+            Some([
+                ((p[0] - w[0]) / side).round() as i32,
+                ((p[1] - w[1]) / side).round() as i32,
+            ])
+        };
+        let mut sh = Vec::with_capacity(shifts.len());
+        for (v, s) in t.triangles.iter().zip(shifts) {
+            let mut out = [[0i32; 2]; 3];
+            for m in 0..3 {
+                let km = k(v[m])?;
+                out[m] = [i32::from(s[m][0]) - km[0], i32::from(s[m][1]) - km[1]];
+            }
+            sh.push(out);
+        }
+        Self::from_parts(t.triangles.clone(), sh)
+    }
+
+    /// The adjacency of the triangles: each directed edge (a, b, the shift
+    /// of b relative to a) has its reverse in exactly one other triangle.
+    fn from_parts(tri: Vec<[u32; 3]>, sh: Vec<[[i32; 2]; 3]>) -> Option<FlipMesh> {
+        let nt = tri.len();
         if nt == 0 || nt >= (1 << 30) {
             return None;
         }
-        // directed edge key (a << 32 | b) → (t << 2 | slot)
-        let mut keys: Vec<(u64, u32)> = Vec::with_capacity(3 * nt);
-        for (ti, v) in t.triangles.iter().enumerate() {
+        type Key = (u32, u32, i32, i32);
+        let mut keys: Vec<(Key, u32)> = Vec::with_capacity(3 * nt);
+        for (ti, (v, s)) in tri.iter().zip(&sh).enumerate() {
             for k in 0..3 {
-                let (a, b) = (v[(k + 1) % 3], v[(k + 2) % 3]);
-                if a == b {
+                let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+                let rel = [s[j][0] - s[i][0], s[j][1] - s[i][1]];
+                if v[i] == v[j] && rel == [0, 0] {
                     return None;
                 }
-                keys.push((
-                    (u64::from(a) << 32) | u64::from(b),
-                    ((ti as u32) << 2) | k as u32,
-                ));
+                keys.push(((v[i], v[j], rel[0], rel[1]), ((ti as u32) << 2) | k as u32));
             }
         }
         keys.sort_unstable();
@@ -99,13 +166,14 @@ impl FlipMesh {
             return None;
         }
         let mut adj = vec![[u32::MAX; 3]; nt];
-        for &(key, tk) in &keys {
-            let twin = key.rotate_right(32);
+        for &((a, b, dx, dy), tk) in &keys {
+            let twin = (b, a, -dx, -dy);
             let pos = keys.binary_search_by_key(&twin, |e| e.0).ok()?;
             adj[(tk >> 2) as usize][(tk & 3) as usize] = keys[pos].1;
         }
         Some(FlipMesh {
-            tri: t.triangles.clone(),
+            tri,
+            sh,
             adj,
             stack: Vec::new(),
         })
@@ -160,33 +228,21 @@ impl FlipMesh {
         }
         let n = x.len();
         let side = bbox.side;
-        let d = |a: u32, b: u32| bbox.delta(x[a as usize], x[b as usize]);
-        // two vectors between the same ends: equal up to rounding, or apart
-        // by a lattice vector (at least a box side in one component)
-        let same = |u: [f64; 2], w: [f64; 2]| {
-            (u[0] - w[0]).abs() < 0.5 * side && (u[1] - w[1]).abs() < 0.5 * side
+        // the position of a vertex with its shift
+        let at = |i: u32, s: [i32; 2]| {
+            let p = x[i as usize];
+            [p[0] + f64::from(s[0]) * side, p[1] + f64::from(s[1]) * side]
         };
-        // every triangle closed by minimum images and positively oriented,
-        // and their areas (twice, `twice_area`) adding up to the box's. A
-        // triangle with every edge within a quarter box closes by itself,
-        // and a flip across its edges has its diagonal within half a box:
-        // while every edge of the mesh is that short (`small`, updated as
-        // flips add edges), the two checks are skipped.
-        let lim2 = (0.25 * side) * (0.25 * side);
-        let mut small = true;
+        let sub = |a: [f64; 2], b: [f64; 2]| [a[0] - b[0], a[1] - b[1]];
+        // every triangle positively oriented, and their areas (twice,
+        // `twice_area`) adding up to the box's
         let mut twice_area = 0.0;
-        for v in &self.tri {
+        for (v, s) in self.tri.iter().zip(&self.sh) {
             if v.iter().any(|&i| i as usize >= n) {
                 return None;
             }
-            let (ab, ac) = (d(v[0], v[1]), d(v[0], v[2]));
-            let bc = [ac[0] - ab[0], ac[1] - ab[1]];
-            if dot(ab, ab) > lim2 || dot(ac, ac) > lim2 || dot(bc, bc) > lim2 {
-                small = false;
-                if !same(bc, d(v[1], v[2])) {
-                    return None;
-                }
-            }
+            let a = at(v[0], s[0]);
+            let (ab, ac) = (sub(at(v[1], s[1]), a), sub(at(v[2], s[2]), a));
             // relative to the edge lengths, so that slivers count as degenerate
             let c = cross(ab, ac);
             if c <= 1e-12 * (dot(ab, ab) + dot(ac, ac)) {
@@ -213,26 +269,18 @@ impl FlipMesh {
             let (t, k) = (t as usize, k as usize);
             let nb = self.adj[t][k];
             let (t2, k2) = ((nb >> 2) as usize, (nb & 3) as usize);
-            let vt = self.tri[t];
+            let (vt, st) = (self.tri[t], self.sh[t]);
             let (p, u, w) = (vt[k], vt[(k + 1) % 3], vt[(k + 2) % 3]);
-            let q = self.tri[t2][k2];
-            let (a, b, c) = (d(p, u), d(p, w), d(p, q));
-            // q seen from p along the mesh: the path p → u → q (two edges
-            // of the mesh). The minimum image p–q is that vector unless p
-            // and q lie more than half a box apart across a long edge; the
-            // test then takes the path, and a flip there is refused (its
-            // new edge would not be its minimum image).
-            let (c, direct) = if small {
-                (c, true)
-            } else {
-                let uq = d(u, q);
-                let path = [a[0] + uq[0], a[1] + uq[1]];
-                if same(c, path) {
-                    (c, true)
-                } else {
-                    (path, false)
-                }
-            };
+            let (sp, su, sw) = (st[k], st[(k + 1) % 3], st[(k + 2) % 3]);
+            // t2 = (q, w, u) from slot k2: its frame moved onto t's by the
+            // shift that brings its u onto t's u
+            let (v2, s2) = (self.tri[t2], self.sh[t2]);
+            let q = v2[k2];
+            let su2 = s2[(k2 + 2) % 3];
+            let delta = [su[0] - su2[0], su[1] - su2[1]];
+            let sq = [s2[k2][0] + delta[0], s2[k2][1] + delta[1]];
+            let pp = at(p, sp);
+            let (a, b, c) = (sub(at(u, su), pp), sub(at(w, sw), pp), sub(at(q, sq), pp));
             let (aa, bb, cc) = (dot(a, a), dot(b, b), dot(c, c));
             // incircle determinant: < 0 when q lies inside the circumcircle
             // of the counter-clockwise (p, u, w)
@@ -242,17 +290,12 @@ impl FlipMesh {
                 continue;
             }
             // flip (u, w) → (p, q): t = (p, u, q), t2 = (q, w, p)
-            if !direct || cross(a, c) <= 0.0 || cross(c, b) <= 0.0 {
+            if cross(a, c) <= 0.0 || cross(c, b) <= 0.0 {
                 return None;
             }
             flips += 1;
             if flips > max_flips {
                 return None;
-            }
-            // a new diagonal beyond a quarter box ends the short cut: the
-            // diagonals of later tests across it need the path check
-            if cc > lim2 {
-                small = false;
             }
             let outer_a = self.adj[t][(k + 1) % 3]; // edge (w, p)
             let outer_b = self.adj[t][(k + 2) % 3]; // edge (p, u)
@@ -266,8 +309,10 @@ impl FlipMesh {
             }
             let (t32, t232) = (t as u32, t2 as u32);
             self.tri[t] = [p, u, q];
+            self.sh[t] = [sp, su, sq];
             self.adj[t] = [outer_c, (t232 << 2) | 1, outer_b];
             self.tri[t2] = [q, w, p];
+            self.sh[t2] = [sq, sw, sp];
             self.adj[t2] = [outer_a, (t32 << 2) | 1, outer_d];
             for (outer, me) in [
                 (outer_c, (t32 << 2)),
@@ -313,7 +358,10 @@ impl FlipMesh {
                 }
             }
         }
-        super::pairlist::sort_pairs(&e)
+        // a pair joined by two images of an edge (voids of half a box) once
+        let mut e = super::pairlist::sort_pairs(&e);
+        e.dedup();
+        e
     }
 }
 
@@ -352,7 +400,7 @@ mod tests {
         let mut x = crate::init::random_placement(&vec![0.3 * spacing; n], &bbox, 3).unwrap();
         let (t0, info) = delaunay_with_info(&x, &bbox).unwrap();
         assert!(info.is_simplicial());
-        let mut mesh = FlipMesh::new(&t0).unwrap();
+        let mut mesh = FlipMesh::new(&t0, &x, &bbox).unwrap();
         assert_eq!(mesh.triangulation(), t0);
         let mut total = 0;
         for round in 0..20 {
@@ -388,7 +436,7 @@ mod tests {
         let spacing = side / (n as f64).sqrt();
         let mut x = crate::init::random_placement(&vec![0.3 * spacing; n], &bbox, 3).unwrap();
         let (t0, _) = delaunay_with_info(&x, &bbox).unwrap();
-        let mut mesh = FlipMesh::new(&t0).unwrap();
+        let mut mesh = FlipMesh::new(&t0, &x, &bbox).unwrap();
         let (mut direct_failed, mut rescued) = (0, 0);
         for round in 0..20 {
             // 5 % of the particles move by up to 0.375 spacings per axis
@@ -410,7 +458,7 @@ mod tests {
                         "round {round}"
                     );
                 }
-                None => mesh = FlipMesh::new(&delaunay(&x, &bbox).unwrap()).unwrap(),
+                None => mesh = FlipMesh::new(&delaunay(&x, &bbox).unwrap(), &x, &bbox).unwrap(),
             }
         }
         // (14 and 11 at this seed)
@@ -452,7 +500,7 @@ mod tests {
             })
             .fold(0.0, f64::max);
         assert!(longest > 0.3, "longest edge {longest}: no long triangles");
-        let mut mesh = FlipMesh::new(&t0).unwrap();
+        let mut mesh = FlipMesh::new(&t0, &x, &bbox).unwrap();
         let mut total = 0;
         for round in 0..10 {
             for p in x.iter_mut() {
@@ -469,6 +517,65 @@ mod tests {
         assert!(total > 10, "{total} flips: the motion should flip edges");
     }
 
+    /// Two round clusters in the unit torus leave voids of more than half a
+    /// box: the periodic Delaunay triangulation then has edges that are not
+    /// their minimum image (`is_simplicial` false). The mesh built from
+    /// spade's image shifts holds it, on unwrapped positions (a third of
+    /// the particles a box side or two away), and its repairs give spade's
+    /// triangulation.
+    #[test]
+    fn a_film_with_voids_of_half_a_box_keeps_its_mesh() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let bbox = SimBox::new(1.0, Boundary::Periodic);
+        let centres = [[0.25, 0.5], [0.75, 0.5]];
+        let mut x: Vec<[f64; 2]> = (0..400)
+            .map(|k| {
+                let c = centres[k % 2];
+                let (r, a) = (
+                    0.12 * rng.random::<f64>().sqrt(),
+                    std::f64::consts::TAU * rng.random::<f64>(),
+                );
+                let unwrap = [[0.0, 0.0], [1.0, 0.0], [-2.0, 1.0]][k % 3];
+                [
+                    c[0] + r * a.cos() + unwrap[0],
+                    c[1] + r * a.sin() + unwrap[1],
+                ]
+            })
+            .collect();
+        let (t0, info, shifts) = crate::neighbors::delaunay_with_shifts(&x, &bbox).unwrap();
+        assert!(info.non_minimum_image_edges > 0, "{info:?}");
+        assert!(FlipMesh::new(&t0, &x, &bbox).is_none_or(|mut m| m.repair(&x, &bbox).is_none()));
+        let mut mesh = FlipMesh::with_shifts(&t0, &shifts, &x, &bbox).expect("a mesh");
+        assert_eq!(mesh.triangulation(), t0);
+        // motions of up to a tenth of the clusters' spacing (about 0.015);
+        // three nearly collinear points on a cluster's rim make a sliver
+        // that a motion can invert before any flip would remove it: those
+        // rounds start afresh, as the rebuild does
+        let (mut total, mut repaired) = (0, 0);
+        for round in 0..20 {
+            let from = x.clone();
+            for p in x.iter_mut() {
+                p[0] += 1.5e-3 * (rng.random::<f64>() - 0.5);
+                p[1] += 1.5e-3 * (rng.random::<f64>() - 0.5);
+            }
+            let fresh = delaunay(&x, &bbox).unwrap();
+            match mesh.repair_along(&from, &x, &bbox) {
+                Some(f) => {
+                    total += f;
+                    repaired += 1;
+                    assert_eq!(mesh.triangulation(), fresh, "round {round}");
+                }
+                None => {
+                    let (t, _, sh) = crate::neighbors::delaunay_with_shifts(&x, &bbox).unwrap();
+                    mesh = FlipMesh::with_shifts(&t, &sh, &x, &bbox).expect("a mesh");
+                }
+            }
+        }
+        // (16 at this seed)
+        assert!(repaired >= 15, "{repaired} of 20 rounds repaired");
+        assert!(total > 10, "{total} flips: the motion should flip edges");
+    }
+
     #[test]
     fn an_inverted_triangle_is_refused() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
@@ -477,7 +584,7 @@ mod tests {
             .map(|_| [rng.random::<f64>(), rng.random::<f64>()])
             .collect();
         let t0 = delaunay(&x, &bbox).unwrap();
-        let mut mesh = FlipMesh::new(&t0).unwrap();
+        let mut mesh = FlipMesh::new(&t0, &x, &bbox).unwrap();
         // push a vertex of the first triangle across its opposite edge
         let [a, b, c] = t0.triangles[0];
         let (pb, pc) = (x[b as usize], x[c as usize]);
@@ -488,6 +595,6 @@ mod tests {
         let pa = x[a as usize];
         x[a as usize] = [pa[0] + 1.5 * mid[0], pa[1] + 1.5 * mid[1]];
         assert!(mesh.repair(&x, &bbox).is_none());
-        assert!(FlipMesh::new(&Triangulation::default()).is_none());
+        assert!(FlipMesh::new(&Triangulation::default(), &[], &bbox).is_none());
     }
 }

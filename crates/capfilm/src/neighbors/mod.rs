@@ -41,7 +41,9 @@ mod tests_cells;
 mod tests_delaunay;
 
 pub use cells::{pairs_within, CellList};
-pub use delaunay::{delaunay, delaunay_with_info, DelaunayInfo};
+pub use delaunay::{
+    delaunay, delaunay_with_info, delaunay_with_shifts, DelaunayInfo, TriangleShifts,
+};
 pub use flips::FlipMesh;
 pub use screening::{capillary_edges, Screening};
 

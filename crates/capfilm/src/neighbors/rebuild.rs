@@ -30,7 +30,8 @@ use super::line_of_sight::occluder_reach;
 use super::line_of_sight::Occluders;
 use super::pairlist::{sort_pairs, PairList, CAPILLARY};
 use super::{
-    capillary_edges, delaunay_with_info, pairs_within, CellList, FlipMesh, Screening, Triangulation,
+    capillary_edges, delaunay_with_shifts, pairs_within, CellList, FlipMesh, Screening,
+    Triangulation,
 };
 use crate::error::Result;
 use crate::scene::RebuildPolicy;
@@ -392,12 +393,12 @@ impl Rebuilder {
                         edges
                     }
                     None => {
-                        let (t, info) = delaunay_with_info(x, bbox)?;
-                        self.mesh = if bbox.is_periodic() && info.is_simplicial() {
-                            FlipMesh::new(&t)
-                        } else {
-                            None
-                        };
+                        // the mesh with each vertex's image shift, so that
+                        // it also holds where an edge is not the minimum
+                        // image (voids of half a box, docs/DESIGN.md §17,
+                        // "Stop 29")
+                        let (t, _, shifts) = delaunay_with_shifts(x, bbox)?;
+                        self.mesh = FlipMesh::with_shifts(&t, &shifts, x, bbox);
                         capillary_edges(&t, x, bbox, screening)
                     }
                 }

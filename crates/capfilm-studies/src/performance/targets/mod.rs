@@ -449,7 +449,10 @@ mod tests {
         // multirate above 50 particles
         assert_eq!(solver.jacobian, JacobianChoice::StiffShortRange);
         assert!(capfilm::setup::short_range_w(&default));
-        assert_eq!(capfilm::setup::stiff_w(&default), capfilm::setup::stiff_w(&row));
+        assert_eq!(
+            capfilm::setup::stiff_w(&default),
+            capfilm::setup::stiff_w(&row)
+        );
         solver.jacobian = default.scene.solver.jacobian;
         assert_eq!(solver, default.scene.solver);
         assert_eq!(row.scene.neighbors, default.scene.neighbors);
