@@ -22,6 +22,16 @@ fn dense(jac: &Jacobian) -> (Vec<f64>, Vec<f64>) {
 }
 
 fn check(sets: &[&str]) {
+    check_with(sets, false);
+}
+
+/// `check`; `mid_threshold`: the stiff W's threshold set to the median of
+/// the pairs' largest stiffness entries, so that it leaves out half of the
+/// pairs (at the default threshold every pair of this clustered state is
+/// stiff, and the stiff W is the whole short-range one), and only the SPD
+/// approximation (the multirate default's kind; each kind sorts its own
+/// pairs).
+fn check_with(sets: &[&str], mid_threshold: bool) {
     let sets: Vec<String> = [
         "dynamics.model=\"overdamped\"",
         "solver.method=\"multirate\"",
@@ -37,7 +47,24 @@ fn check(sets: &[&str]) {
     let parts: Vec<usize> = (0..n).filter(|i| i % 7 == 0 || i % 7 == 1).collect();
     let comps: Vec<usize> = parts.iter().flat_map(|&i| [2 * i, 2 * i + 1]).collect();
     let sys = sim.system_mut();
-    for kind in [JacobianKind::SpdApprox, JacobianKind::Exact] {
+    let kinds: &[JacobianKind] = if mid_threshold {
+        let mut all = Jacobian::default();
+        assert!(sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut all));
+        // each pair's 8 triplets after the 4 n of the diagonal blocks
+        let mut largest: Vec<f64> = all.kx[4 * n..]
+            .chunks(8)
+            .map(|b| b.iter().fold(0.0, |m: f64, v| m.max(v.abs())))
+            .collect();
+        largest.sort_by(f64::total_cmp);
+        sys.jacobian_stiff_min = Some(largest[largest.len() / 2]);
+        let pairs = sys.pairs.clone();
+        sys.update_pairs(pairs, false);
+        &[JacobianKind::SpdApprox]
+    } else {
+        &[JacobianKind::SpdApprox, JacobianKind::Exact]
+    };
+    let mut pairs_in_w = None;
+    for &kind in kinds {
         let mut full = Jacobian::default();
         assert!(sys.jacobian(0.0, &y, kind, &mut full));
         assert!(sys.prepare_subset(&comps));
@@ -62,6 +89,21 @@ fn check(sets: &[&str]) {
         // only the subset's triplets: the diagonal blocks and the pairs
         // with both ends in it (8 each)
         assert_eq!((sub.idx.len() - 4 * parts.len()) % 8, 0);
+        pairs_in_w = Some((full.idx.len() - 4 * n) / 8);
+    }
+    if mid_threshold {
+        // the threshold left pairs out (the check is not the whole W's)
+        let whole = sys
+            .pairs
+            .flags
+            .iter()
+            .filter(|&&f| f & capfilm::neighbors::pairlist::SHORT != 0)
+            .count();
+        let kept = pairs_in_w.unwrap_or(whole);
+        assert!(
+            0 < kept && 2 * kept <= whole + 1,
+            "{kept} of {whole} short-range pairs in W"
+        );
     }
     // a subset that is not whole particles has none
     assert!(sys.prepare_subset(&[0, 2, 3]));
@@ -72,6 +114,11 @@ fn check(sets: &[&str]) {
 #[test]
 fn subset_jacobian_is_the_principal_submatrix() {
     check(&["solver.jacobian=\"auto-short-range\""]);
+}
+
+#[test]
+fn subset_jacobian_is_the_principal_submatrix_of_a_stiff_w_that_leaves_pairs_out() {
+    check_with(&["solver.jacobian=\"stiff-short-range\""], true);
 }
 
 #[test]

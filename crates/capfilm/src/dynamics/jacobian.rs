@@ -266,10 +266,10 @@ impl ParticleSystem {
             let b =
                 self.forces
                     .pair_block(&self.particles, &self.bbox, &self.pairs, x, None, psd, k);
-            if sorting && !stiff(&b, k_min) {
-                continue;
-            }
             if sorting {
+                if !stiff(&b, k_min) {
+                    continue;
+                }
                 w_pairs.push(k as u32);
             }
             let [i, j] = self.pairs.pairs[k];

@@ -144,7 +144,7 @@ pub type TriangleShifts = Vec<[[i8; 2]; 3]>;
 
 /// As [`delaunay_with_info`], also returning each triangle's vertex shifts
 /// ([`TriangleShifts`]): what a flip mesh needs where an edge is not the
-/// minimum image of its pair (`FlipMesh::with_shifts`).
+/// minimum image of its pair (`FlipMesh::new`).
 pub fn delaunay_with_shifts(
     points: &[[f64; 2]],
     bbox: &SimBox,

@@ -19,12 +19,11 @@
 //! three particle ids and, for each, the lattice shift (in box sides) of the
 //! image it uses, relative to the unwrapped positions the mesh is repaired
 //! at, so that an edge's vector is explicit and the same in both triangles
-//! that share it. [`FlipMesh::new`] takes the shifts from minimum images
-//! (a simplicial triangulation, [`super::DelaunayInfo::is_simplicial`]);
-//! [`FlipMesh::with_shifts`] from the ghost copies spade triangulated
-//! (`delaunay_with_shifts`), which also holds a film whose voids span half a
-//! box, where some edges are not the minimum image of their pair (until
-//! stop 29 no mesh was kept there, and every re-triangulation of the
+//! that share it. [`FlipMesh::new`] takes the shifts from the ghost copies
+//! spade triangulated (`delaunay_with_shifts`), so the mesh also holds a
+//! film whose voids span half a box, where some edges are not the minimum
+//! image of their pair (until stop 29 the shifts were taken from minimum
+//! images, no mesh was kept there, and every re-triangulation of the
 //! aggregated film was a bulk load; docs/DESIGN.md §17, "Stop 29").
 //! [`FlipMesh::repair`] first checks that these vectors still make a
 //! triangulation of the torus: each triangle positively oriented, and the
@@ -50,6 +49,13 @@ use crate::system::SimBox;
 /// Intermediate configurations of [`FlipMesh::repair_along`] (its last is
 /// the target).
 pub const REPAIR_STAGES: usize = 4;
+
+/// How a repair gave up: before any flip (the mesh is unchanged) or during
+/// the flips (the mesh is a valid triangulation of no configuration we know).
+enum Failure {
+    Untouched,
+    Spoiled,
+}
 
 /// A periodic triangulation with triangle adjacency, kept between rebuilds.
 #[derive(Clone, Debug, Default)]
@@ -79,39 +85,15 @@ fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 impl FlipMesh {
-    /// The mesh of a simplicial periodic triangulation of the unwrapped
-    /// positions `x` ([`super::DelaunayInfo::is_simplicial`]: every edge its
-    /// minimum image, which gives each vertex's shift); `None` when an
-    /// undirected edge is not shared by exactly two triangles in opposite
-    /// directions.
-    pub fn new(t: &Triangulation, x: &[[f64; 2]], bbox: &SimBox) -> Option<FlipMesh> {
-        let side = bbox.side;
-        let n = x.len();
-        let mut sh = Vec::with_capacity(t.triangles.len());
-        for v in &t.triangles {
-            if v.iter().any(|&i| i as usize >= n) || !bbox.is_periodic() {
-                return None;
-            }
-            let a = x[v[0] as usize];
-            let shift = |j: u32| {
-                let (b, d) = (x[j as usize], bbox.delta(a, x[j as usize]));
-                [
-                    ((a[0] + d[0] - b[0]) / side).round() as i32,
-                    ((a[1] + d[1] - b[1]) / side).round() as i32,
-                ]
-            };
-            sh.push([[0, 0], shift(v[1]), shift(v[2])]);
-        }
-        Self::from_parts(t.triangles.clone(), sh)
-    }
-
     /// The mesh of a periodic triangulation whose vertices carry the image
     /// shifts of the ghost copies they were triangulated as
     /// (`delaunay_with_shifts`: relative to the wrapped positions), for the
     /// unwrapped positions `x`: any periodic Delaunay triangulation, also
     /// one with edges that are not their minimum image (an aggregated film
-    /// with voids of half a box), repeated pairs or self-edges.
-    pub fn with_shifts(
+    /// with voids of half a box), repeated pairs or self-edges; `None` in an
+    /// open box, or when an undirected edge is not shared by exactly two
+    /// triangles in opposite directions.
+    pub fn new(
         t: &Triangulation,
         shifts: &[[[i8; 2]; 3]],
         x: &[[f64; 2]],
@@ -122,19 +104,21 @@ impl FlipMesh {
         }
         let side = bbox.side;
         // x = wrap(x) + L · k: the wrapped copy's shift s is s − k from x
-        let k = |i: u32| {
-            let p = x.get(i as usize)?;
-            let w = bbox.wrap(*p);
-            Some([
-                ((p[0] - w[0]) / side).round() as i32,
-                ((p[1] - w[1]) / side).round() as i32,
-            ])
-        };
+        let k: Vec<[i32; 2]> = x
+            .iter()
+            .map(|p| {
+                let w = bbox.wrap(*p);
+                [
+                    ((p[0] - w[0]) / side).round() as i32,
+                    ((p[1] - w[1]) / side).round() as i32,
+                ]
+            })
+            .collect();
         let mut sh = Vec::with_capacity(shifts.len());
         for (v, s) in t.triangles.iter().zip(shifts) {
             let mut out = [[0i32; 2]; 3];
             for m in 0..3 {
-                let km = k(v[m])?;
+                let km = k.get(v[m] as usize)?;
                 out[m] = [i32::from(s[m][0]) - km[0], i32::from(s[m][1]) - km[1]];
             }
             sh.push(out);
@@ -195,14 +179,12 @@ impl FlipMesh {
         to: &[[f64; 2]],
         bbox: &SimBox,
     ) -> Option<usize> {
-        if from.len() != to.len() {
-            return self.repair(to, bbox);
+        match self.try_repair(to, bbox) {
+            Ok(f) => return Some(f),
+            // the mesh is as it was: a triangle would be inverted at `to`
+            Err(Failure::Untouched) if from.len() == to.len() => {}
+            Err(_) => return None,
         }
-        let start = self.clone();
-        if let Some(f) = self.repair(to, bbox) {
-            return Some(f);
-        }
-        *self = start;
         let mut stage = vec![[0.0; 2]; to.len()];
         let mut flips = 0;
         for s in 1..=REPAIR_STAGES {
@@ -214,7 +196,7 @@ impl FlipMesh {
                     [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
                 };
             }
-            flips += self.repair(&stage, bbox)?;
+            flips += self.try_repair(&stage, bbox).ok()?;
         }
         Some(flips)
     }
@@ -223,8 +205,15 @@ impl FlipMesh {
     /// flips. Returns the number of flips, or `None` when the mesh cannot be
     /// repaired (see the module doc); the mesh is then unusable.
     pub fn repair(&mut self, x: &[[f64; 2]], bbox: &SimBox) -> Option<usize> {
+        self.try_repair(x, bbox).ok()
+    }
+
+    /// [`FlipMesh::repair`], saying whether a failure left the mesh as it
+    /// was (the checks before any flip) or spoiled it (during the flips).
+    fn try_repair(&mut self, x: &[[f64; 2]], bbox: &SimBox) -> Result<usize, Failure> {
+        use Failure::{Spoiled, Untouched};
         if !bbox.is_periodic() {
-            return None;
+            return Err(Untouched);
         }
         let n = x.len();
         let side = bbox.side;
@@ -239,20 +228,20 @@ impl FlipMesh {
         let mut twice_area = 0.0;
         for (v, s) in self.tri.iter().zip(&self.sh) {
             if v.iter().any(|&i| i as usize >= n) {
-                return None;
+                return Err(Untouched);
             }
             let a = at(v[0], s[0]);
             let (ab, ac) = (sub(at(v[1], s[1]), a), sub(at(v[2], s[2]), a));
             // relative to the edge lengths, so that slivers count as degenerate
             let c = cross(ab, ac);
             if c <= 1e-12 * (dot(ab, ab) + dot(ac, ac)) {
-                return None;
+                return Err(Untouched);
             }
             twice_area += c;
         }
         // a covering of degree k has k times the box's area
         if (twice_area - 2.0 * side * side).abs() > 1e-6 * side * side {
-            return None;
+            return Err(Untouched);
         }
         self.stack.clear();
         for (t, a) in self.adj.iter().enumerate() {
@@ -291,11 +280,11 @@ impl FlipMesh {
             }
             // flip (u, w) → (p, q): t = (p, u, q), t2 = (q, w, p)
             if cross(a, c) <= 0.0 || cross(c, b) <= 0.0 {
-                return None;
+                return Err(Spoiled);
             }
             flips += 1;
             if flips > max_flips {
-                return None;
+                return Err(Spoiled);
             }
             let outer_a = self.adj[t][(k + 1) % 3]; // edge (w, p)
             let outer_b = self.adj[t][(k + 2) % 3]; // edge (p, u)
@@ -305,7 +294,7 @@ impl FlipMesh {
                 .iter()
                 .any(|&o| (o >> 2) as usize == t || (o >> 2) as usize == t2)
             {
-                return None;
+                return Err(Spoiled);
             }
             let (t32, t232) = (t as u32, t2 as u32);
             self.tri[t] = [p, u, q];
@@ -325,7 +314,7 @@ impl FlipMesh {
                 self.stack.push(((me >> 2), (me & 3) as u8));
             }
         }
-        Some(flips)
+        Ok(flips)
     }
 
     /// The triangulation in the canonical form of [`Triangulation`]: edges
@@ -389,6 +378,13 @@ mod tests {
     use crate::system::Boundary;
     use rand::{RngExt, SeedableRng};
 
+    /// Spade's triangulation of `x` and the mesh made from it.
+    fn mesh_of(x: &[[f64; 2]], bbox: &SimBox) -> (Triangulation, FlipMesh) {
+        let (t, _, shifts) = crate::neighbors::delaunay_with_shifts(x, bbox).unwrap();
+        let mesh = FlipMesh::new(&t, &shifts, x, bbox).expect("a mesh");
+        (t, mesh)
+    }
+
     #[test]
     fn repaired_mesh_equals_a_fresh_triangulation() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
@@ -398,9 +394,8 @@ mod tests {
         // hard discs (as particles are): centres at least 0.6 spacings apart
         let spacing = side / (n as f64).sqrt();
         let mut x = crate::init::random_placement(&vec![0.3 * spacing; n], &bbox, 3).unwrap();
-        let (t0, info) = delaunay_with_info(&x, &bbox).unwrap();
-        assert!(info.is_simplicial());
-        let mut mesh = FlipMesh::new(&t0, &x, &bbox).unwrap();
+        assert!(delaunay_with_info(&x, &bbox).unwrap().1.is_simplicial());
+        let (t0, mut mesh) = mesh_of(&x, &bbox);
         assert_eq!(mesh.triangulation(), t0);
         let mut total = 0;
         for round in 0..20 {
@@ -435,8 +430,7 @@ mod tests {
         let n = 1500;
         let spacing = side / (n as f64).sqrt();
         let mut x = crate::init::random_placement(&vec![0.3 * spacing; n], &bbox, 3).unwrap();
-        let (t0, _) = delaunay_with_info(&x, &bbox).unwrap();
-        let mut mesh = FlipMesh::new(&t0, &x, &bbox).unwrap();
+        let (_, mut mesh) = mesh_of(&x, &bbox);
         let (mut direct_failed, mut rescued) = (0, 0);
         for round in 0..20 {
             // 5 % of the particles move by up to 0.375 spacings per axis
@@ -458,7 +452,7 @@ mod tests {
                         "round {round}"
                     );
                 }
-                None => mesh = FlipMesh::new(&delaunay(&x, &bbox).unwrap(), &x, &bbox).unwrap(),
+                None => mesh = mesh_of(&x, &bbox).1,
             }
         }
         // (14 and 11 at this seed)
@@ -489,8 +483,8 @@ mod tests {
                 [c[0] + r * a.cos(), c[1] + r * a.sin()]
             })
             .collect();
-        let (t0, info) = delaunay_with_info(&x, &bbox).unwrap();
-        assert!(info.is_simplicial());
+        assert!(delaunay_with_info(&x, &bbox).unwrap().1.is_simplicial());
+        let (t0, mut mesh) = mesh_of(&x, &bbox);
         let longest = t0
             .edges
             .iter()
@@ -500,7 +494,6 @@ mod tests {
             })
             .fold(0.0, f64::max);
         assert!(longest > 0.3, "longest edge {longest}: no long triangles");
-        let mut mesh = FlipMesh::new(&t0, &x, &bbox).unwrap();
         let mut total = 0;
         for round in 0..10 {
             for p in x.iter_mut() {
@@ -542,10 +535,9 @@ mod tests {
                 ]
             })
             .collect();
-        let (t0, info, shifts) = crate::neighbors::delaunay_with_shifts(&x, &bbox).unwrap();
+        let info = delaunay_with_info(&x, &bbox).unwrap().1;
         assert!(info.non_minimum_image_edges > 0, "{info:?}");
-        assert!(FlipMesh::new(&t0, &x, &bbox).is_none_or(|mut m| m.repair(&x, &bbox).is_none()));
-        let mut mesh = FlipMesh::with_shifts(&t0, &shifts, &x, &bbox).expect("a mesh");
+        let (t0, mut mesh) = mesh_of(&x, &bbox);
         assert_eq!(mesh.triangulation(), t0);
         // motions of up to a tenth of the clusters' spacing (about 0.015);
         // three nearly collinear points on a cluster's rim make a sliver
@@ -565,10 +557,7 @@ mod tests {
                     repaired += 1;
                     assert_eq!(mesh.triangulation(), fresh, "round {round}");
                 }
-                None => {
-                    let (t, _, sh) = crate::neighbors::delaunay_with_shifts(&x, &bbox).unwrap();
-                    mesh = FlipMesh::with_shifts(&t, &sh, &x, &bbox).expect("a mesh");
-                }
+                None => mesh = mesh_of(&x, &bbox).1,
             }
         }
         // (16 at this seed)
@@ -583,8 +572,7 @@ mod tests {
         let mut x: Vec<[f64; 2]> = (0..200)
             .map(|_| [rng.random::<f64>(), rng.random::<f64>()])
             .collect();
-        let t0 = delaunay(&x, &bbox).unwrap();
-        let mut mesh = FlipMesh::new(&t0, &x, &bbox).unwrap();
+        let (t0, mut mesh) = mesh_of(&x, &bbox);
         // push a vertex of the first triangle across its opposite edge
         let [a, b, c] = t0.triangles[0];
         let (pb, pc) = (x[b as usize], x[c as usize]);
@@ -595,6 +583,6 @@ mod tests {
         let pa = x[a as usize];
         x[a as usize] = [pa[0] + 1.5 * mid[0], pa[1] + 1.5 * mid[1]];
         assert!(mesh.repair(&x, &bbox).is_none());
-        assert!(FlipMesh::new(&Triangulation::default(), &[], &bbox).is_none());
+        assert!(FlipMesh::new(&Triangulation::default(), &[], &[], &bbox).is_none());
     }
 }

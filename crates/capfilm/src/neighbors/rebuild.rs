@@ -398,7 +398,7 @@ impl Rebuilder {
                         // image (voids of half a box, docs/DESIGN.md §17,
                         // "Stop 29")
                         let (t, _, shifts) = delaunay_with_shifts(x, bbox)?;
-                        self.mesh = FlipMesh::with_shifts(&t, &shifts, x, bbox);
+                        self.mesh = FlipMesh::new(&t, &shifts, x, bbox);
                         capillary_edges(&t, x, bbox, screening)
                     }
                 }

@@ -51,17 +51,20 @@ pub type ConfigDef = (&'static str, Vec<&'static str>, &'static str, f64);
 /// 21–23 that are not repeated here (other skins and shares, rtol 1e-1, the
 /// C¹ switch widths) are in docs/DESIGN.md §17.
 pub fn configs() -> Vec<ConfigDef> {
-    // stop 28's default: the whole short-range W-matrix
-    let short = vec![
-        "dynamics.model=\"overdamped\"",
-        "solver.method=\"multirate\"",
-        "solver.jacobian=\"short-range\"",
-        "neighbors.skin_fraction=1.6",
-        "solver.refine_fraction=0.1",
-    ];
-    // the default since stop 29: its stiff pairs only
-    let mut mr = short.clone();
-    mr[2] = "solver.jacobian=\"stiff-short-range\"";
+    // the default's overrides with a W-matrix
+    let with_w = |w: &'static str| {
+        vec![
+            "dynamics.model=\"overdamped\"",
+            "solver.method=\"multirate\"",
+            w,
+            "neighbors.skin_fraction=1.6",
+            "solver.refine_fraction=0.1",
+        ]
+    };
+    // stop 28's default: the whole short-range W-matrix; the default since
+    // stop 29: its stiff pairs only
+    let short = with_w("solver.jacobian=\"short-range\"");
+    let mr = with_w("solver.jacobian=\"stiff-short-range\"");
     // stop 28's default's overrides plus more (a coupling, a skin and
     // refined share)
     let plus = |more: &[&'static str]| {
