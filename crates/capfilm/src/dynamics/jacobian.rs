@@ -119,13 +119,23 @@ impl ParticleSystem {
             DynamicsModel::Inertial => Some(as_points(&y[2 * n..])),
             DynamicsModel::Overdamped => None,
         };
-        self.forces.pair_blocks(
+        // only the blocks the assembly reads: with `solver.jacobian =
+        // "short-range" | "stiff-short-range"` the short-range pairs while
+        // the pattern is to be settled, and the kept pairs once it is (the
+        // other pairs' blocks are never read; the same bits either way)
+        let only = match (&self.jac_kept, self.jac_pending.is_some()) {
+            _ if !self.jacobian_short_range_only || self.pairs.has_jacobian_skips() => None,
+            (Some(kept), false) => Some(kept.as_slice()),
+            _ => Some(self.pairs.short.as_slice()),
+        };
+        self.forces.pair_blocks_of(
             &self.particles,
             &self.bbox,
             &self.pairs,
             x,
             v,
             kind == JacobianKind::SpdApprox,
+            only,
             &mut self.blocks,
         );
         self.settle_pattern(true);

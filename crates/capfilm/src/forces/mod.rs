@@ -202,8 +202,32 @@ impl ForceField {
         psd: bool,
         out: &mut Vec<PairBlocks>,
     ) {
+        self.pair_blocks_of(p, bbox, pl, x, v, psd, None, out)
+    }
+
+    /// [`ForceField::pair_blocks`] of the pairs `only` (indices into `pl`)
+    /// when given, the others' entries of `out` left as they were; every
+    /// pair when `None`. Each block is the same bit for bit either way.
+    #[allow(clippy::too_many_arguments)]
+    pub fn pair_blocks_of(
+        &self,
+        p: &Particles,
+        bbox: &SimBox,
+        pl: &PairList,
+        x: &[[f64; 2]],
+        v: Option<&[[f64; 2]]>,
+        psd: bool,
+        only: Option<&[u32]>,
+        out: &mut Vec<PairBlocks>,
+    ) {
         out.resize(pl.pairs.len(), PairBlocks::default());
         let block = |k: usize, b: &mut PairBlocks| *b = self.pair_block(p, bbox, pl, x, v, psd, k);
+        if let Some(only) = only {
+            for &k in only {
+                block(k as usize, &mut out[k as usize]);
+            }
+            return;
+        }
         if pl.pairs.len() >= PAR_MIN_PAIRS {
             out.par_iter_mut()
                 .enumerate()
