@@ -23,7 +23,11 @@
 //! (`Permuted`): faer's permutation is applied once per analysis to the value
 //! positions, and the same simplicial factorisation then runs on the same
 //! matrix in the same entry order, so the factor is unchanged bit for bit
-//! (docs/DESIGN.md §17; `validation/performance/PROFILE.md`).
+//! (docs/DESIGN.md §17; `validation/performance/PROFILE.md`). With a reused
+//! ordering, the analysis itself starts from that permuted matrix
+//! (`simplicial_analysis`: faer's elimination tree, column counts and
+//! simplicial structure, the permutation done once instead of twice) when
+//! faer would make the factor simplicial; the analysis is the same.
 //!
 //! When the pattern changes (a neighbour rebuild that the Jacobian's
 //! superset pattern no longer covers, `ParticleSystem::update_pairs`), the
@@ -43,12 +47,14 @@ use super::Jacobian;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::simplicial::SymbolicSimplicialCholesky;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, simplicial, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
     SymmetricOrdering,
 };
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::linalg::LuError;
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::utils::permute_self_adjoint_to_unsorted;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
@@ -98,11 +104,36 @@ struct Permuted {
     vals: Vec<f64>,
 }
 
+/// A Cholesky analysis: faer's (`factorize_symbolic_cholesky`: AMD, or a
+/// supernodal factor), or, for a reused ordering whose factor faer would
+/// make simplicial, the same simplicial analysis computed from the permuted
+/// matrix of the direct assembly (`simplicial_analysis`).
+enum LltAnalysis {
+    Faer(SymbolicCholesky<usize>),
+    Simplicial {
+        simp: SymbolicSimplicialCholesky<usize>,
+        fwd: Vec<usize>,
+        inv: Vec<usize>,
+    },
+}
+
+impl LltAnalysis {
+    fn simplicial(&self) -> Option<&SymbolicSimplicialCholesky<usize>> {
+        match self {
+            LltAnalysis::Faer(sym) => match sym.raw() {
+                SymbolicCholeskyRaw::Simplicial(simp) => Some(simp),
+                SymbolicCholeskyRaw::Supernodal(_) => None,
+            },
+            LltAnalysis::Simplicial { simp, .. } => Some(simp),
+        }
+    }
+}
+
 /// Stage-matrix factorisation and solves; see the module doc.
 #[derive(Default)]
 pub struct StageSolver {
     pat: Option<Pattern>,
-    llt: Option<(SymbolicCholesky<usize>, MemBuffer)>,
+    llt: Option<(LltAnalysis, MemBuffer)>,
     llt_vals: Vec<f64>,
     /// The direct assembly of a simplicial analysis (None: supernodal, or no
     /// ordering; faer then permutes at each factorisation).
@@ -115,6 +146,8 @@ pub struct StageSolver {
     vals: Vec<f64>,
     mdiag: Vec<f64>,
     work: Vec<f64>,
+    /// The permuted right-hand side of a solve with an own analysis.
+    permuted_rhs: Vec<f64>,
     /// hγ and kind of the current factorisation.
     current: Option<(f64, Factorization)>,
     /// Fill-reducing ordering (forward, inverse) of the last Cholesky
@@ -232,21 +265,40 @@ impl StageSolver {
         // reuse the last ordering while the factor stays within
         // HINT_MAX_GROWTH of the last fresh one (the symbolic analysis is
         // then ~4× cheaper than with AMD)
-        let mut sym = None;
+        let mut chosen = None;
         if let Some((fwd, inv)) = &self.order_hint {
             if self.hint_uses < HINT_MAX_USES && fwd.len() == m {
                 let perm = PermRef::new_checked(fwd, inv, m);
-                let s = analyse(SymmetricOrdering::Custom(perm))?;
-                if (s.len_val() as f64) <= HINT_MAX_GROWTH * self.amd_len_val as f64 {
-                    sym = Some(s);
+                #[cfg(test)]
+                let own = !self.permuting_only;
+                #[cfg(not(test))]
+                let own = true;
+                let within = |len: usize| (len as f64) <= HINT_MAX_GROWTH * self.amd_len_val as f64;
+                match own
+                    .then(|| simplicial_analysis(pat, perm))
+                    .transpose()?
+                    .flatten()
+                {
+                    Some((simp, pm)) => {
+                        if within(simp.len_val()) {
+                            let (fwd, inv) = (fwd.clone(), inv.clone());
+                            chosen = Some((LltAnalysis::Simplicial { simp, fwd, inv }, Some(pm)));
+                        }
+                    }
+                    None => {
+                        let s = analyse(SymmetricOrdering::Custom(perm))?;
+                        if within(s.len_val()) {
+                            chosen = Some((LltAnalysis::Faer(s), None));
+                        }
+                    }
                 }
             }
         }
-        let sym = match sym {
-            Some(s) => {
+        let (sym, pm) = match chosen {
+            Some(c) => {
                 self.hint_uses += 1;
                 self.reordered_analyses += 1;
-                s
+                c
             }
             None => {
                 let s = analyse(SymmetricOrdering::Amd)?;
@@ -257,24 +309,37 @@ impl StageSolver {
                     let (f, i) = p.arrays();
                     (f.to_vec(), i.to_vec())
                 });
-                s
+                (LltAnalysis::Faer(s), None)
             }
         };
-        let req = StackReq::any_of(&[
-            sym.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
-            sym.solve_in_place_scratch::<f64>(1, par),
-        ]);
+        let (req, len_val) = match &sym {
+            LltAnalysis::Faer(sym) => (
+                StackReq::any_of(&[
+                    sym.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+                    sym.solve_in_place_scratch::<f64>(1, par),
+                ]),
+                sym.len_val(),
+            ),
+            LltAnalysis::Simplicial { simp, .. } => (
+                simplicial::factorize_simplicial_numeric_llt_scratch::<usize, f64>(m),
+                simp.len_val(),
+            ),
+        };
         let buf = MemBuffer::try_new(req)
             .map_err(|_| setup_err("out of memory for the Cholesky workspace"))?;
-        self.permuted = match (sym.raw(), sym.perm()) {
-            (SymbolicCholeskyRaw::Simplicial(_), Some(perm)) => Some(permuted(pat, perm)?),
-            _ => None,
+        self.permuted = match (&sym, pm) {
+            (LltAnalysis::Simplicial { .. }, pm) => pm,
+            (LltAnalysis::Faer(s), _) => match (s.raw(), s.perm()) {
+                (SymbolicCholeskyRaw::Simplicial(_), Some(perm)) => Some(permuted(pat, perm)?),
+                _ => None,
+            },
         };
         #[cfg(test)]
         if self.permuting_only {
             self.permuted = None;
         }
-        self.llt_vals = vec![0.0; sym.len_val()];
+        self.permuted_rhs = vec![0.0; m];
+        self.llt_vals = vec![0.0; len_val];
         self.llt = Some((sym, buf));
         Ok(())
     }
@@ -315,7 +380,7 @@ impl StageSolver {
             if !finite || pm.vals.iter().any(|v| !v.is_finite()) {
                 return Err(setup_err("the stage matrix has a non-finite entry"));
             }
-            let SymbolicCholeskyRaw::Simplicial(simp) = sym.raw() else {
+            let Some(simp) = sym.simplicial() else {
                 return Err(setup_err("no simplicial analysis"));
             };
             let a = SparseColMatRef::new(pm.csc.as_ref(), &pm.vals);
@@ -347,8 +412,8 @@ impl StageSolver {
         let par = Par::Seq;
         match kind {
             Factorization::Llt => {
-                let Some((sym, buf)) = self.llt.as_mut() else {
-                    return Err(setup_err("no Cholesky analysis"));
+                let Some((LltAnalysis::Faer(sym), buf)) = self.llt.as_mut() else {
+                    return Err(setup_err("no Cholesky analysis for faer's permuting path"));
                 };
                 match sym.factorize_numeric_llt::<f64>(
                     &mut self.llt_vals,
@@ -419,19 +484,37 @@ impl StageSolver {
                 *w = d * ri;
             }
         }
-        let rhs = MatMut::from_column_major_slice_mut(&mut self.work[..], m, 1);
         match kind {
             Factorization::Llt => {
-                if let Some((sym, buf)) = self.llt.as_mut() {
-                    LltRef::new(sym, &self.llt_vals).solve_in_place_with_conj(
-                        Conj::No,
-                        rhs,
-                        Par::Seq,
-                        MemStack::new(buf),
-                    );
+                match self.llt.as_mut() {
+                    Some((LltAnalysis::Faer(sym), buf)) => {
+                        let rhs = MatMut::from_column_major_slice_mut(&mut self.work[..], m, 1);
+                        LltRef::new(sym, &self.llt_vals).solve_in_place_with_conj(
+                            Conj::No,
+                            rhs,
+                            Par::Seq,
+                            MemStack::new(buf),
+                        );
+                    }
+                    Some((LltAnalysis::Simplicial { simp, fwd, inv }, buf)) => {
+                        // faer's `LltRef` solve: permute, the simplicial
+                        // solve, permute back
+                        let x = &mut self.permuted_rhs;
+                        for (xi, &f) in x.iter_mut().zip(fwd.iter()) {
+                            *xi = self.work[f];
+                        }
+                        let xm = MatMut::from_column_major_slice_mut(&mut x[..], m, 1);
+                        simplicial::SimplicialLltRef::new(simp, &self.llt_vals)
+                            .solve_in_place_with_conj(Conj::No, xm, Par::Seq, MemStack::new(buf));
+                        for (w, &i) in self.work.iter_mut().zip(inv.iter()) {
+                            *w = x[i];
+                        }
+                    }
+                    None => {}
                 }
             }
             Factorization::Lu => {
+                let rhs = MatMut::from_column_major_slice_mut(&mut self.work[..], m, 1);
                 if let Some((sym, buf)) = self.lu.as_mut() {
                     LuRef::new_unchecked(sym, &self.lu_num).solve_in_place_with_conj(
                         Conj::No,
@@ -492,6 +575,54 @@ fn compress(m: usize, idx: &[(u32, u32)]) -> (SymbolicSparseColMat<usize>, Vec<u
     }
     let csc = SymbolicSparseColMat::<usize>::new_checked(m, m, col_ptr, None, row_idx);
     (csc, slot)
+}
+
+/// faer's Cholesky analysis with the ordering `perm` when it is simplicial
+/// (`factorize_symbolic_cholesky` with `SymmetricOrdering::Custom`: the
+/// permuted upper triangle, its elimination tree and column counts, the
+/// flop ratio that decides simplicial against supernodal, the simplicial
+/// structure), computed from the direct assembly's permuted matrix so that
+/// the permutation is done once; `None` where faer would go supernodal.
+fn simplicial_analysis(
+    pat: &Pattern,
+    perm: PermRef<'_, usize>,
+) -> Result<Option<(SymbolicSimplicialCholesky<usize>, Permuted)>, LinError> {
+    /// faer 0.24's `CHOLESKY_SUPERNODAL_RATIO_FACTOR` (private there).
+    const SUPERNODAL_RATIO_FACTOR: f64 = 40.0;
+    let pm = permuted(pat, perm)?;
+    let m = pat.csc.ncols();
+    let nnz = pm.csc.row_idx().len();
+    let mut etree = vec![0isize; m];
+    let mut counts = vec![0usize; m];
+    let mut buf = MemBuffer::try_new(StackReq::any_of(&[
+        simplicial::prefactorize_symbolic_cholesky_scratch::<usize>(m, nnz),
+        simplicial::factorize_simplicial_symbolic_cholesky_scratch::<usize>(m),
+    ]))
+    .map_err(|_| setup_err("out of memory for the Cholesky analysis"))?;
+    let tree = simplicial::prefactorize_symbolic_cholesky(
+        &mut etree,
+        &mut counts,
+        pm.csc.as_ref(),
+        MemStack::new(&mut buf),
+    );
+    let l_nnz: usize = counts.iter().sum();
+    let (mut n_div, mut n_mult) = (0u128, 0u128);
+    for &c in &counts {
+        n_div += c as u128;
+        n_mult += (c as u128 * (c as u128 + 1)) / 2;
+    }
+    let flops = n_div as f64 + n_mult as f64;
+    if flops / l_nnz as f64 > SupernodalThreshold::AUTO.0 * SUPERNODAL_RATIO_FACTOR {
+        return Ok(None);
+    }
+    let simp = simplicial::factorize_simplicial_symbolic_cholesky(
+        pm.csc.as_ref(),
+        tree,
+        &counts,
+        MemStack::new(&mut buf),
+    )
+    .map_err(|e| setup_err(&format!("Cholesky analysis failed ({e:?})")))?;
+    Ok(Some((simp, pm)))
 }
 
 /// The direct assembly of P A Pᵀ (upper triangle, faer's entry order) for the
@@ -638,6 +769,7 @@ mod tests {
     fn direct_assembly_matches_the_permuting_path() {
         let mut rng = Pcg64::seed_from_u64(17);
         let mut direct_used = 0;
+        let mut own_used = 0;
         for case in 0..24 {
             let n = [3, 40, 400][case % 3];
             let pairs = n * [1, 3][(case / 3) % 2];
@@ -659,6 +791,10 @@ mod tests {
                 direct.factor(&jac, hg, Factorization::Llt).unwrap();
                 permuting.factor(&jac, hg, Factorization::Llt).unwrap();
                 direct_used += usize::from(direct.permuted.is_some());
+                own_used += usize::from(matches!(
+                    direct.llt,
+                    Some((LltAnalysis::Simplicial { .. }, _))
+                ));
                 assert!(permuting.permuted.is_none());
                 assert_eq!(
                     bits(&direct.llt_vals),
@@ -678,5 +814,8 @@ mod tests {
             direct_used >= 36,
             "direct path used {direct_used} of 72 times"
         );
+        // and the reused orderings of round 2 were analysed by
+        // `simplicial_analysis`, not by faer's permuting analysis
+        assert!(own_used >= 12, "own analysis used {own_used} of 24 times");
     }
 }
