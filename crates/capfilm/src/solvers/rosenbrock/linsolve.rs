@@ -55,7 +55,6 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::linalg::LuError;
 use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::utils::permute_self_adjoint_to_unsorted;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 
@@ -626,34 +625,49 @@ fn simplicial_analysis(
 }
 
 /// The direct assembly of P A Pᵀ (upper triangle, faer's entry order) for the
-/// pattern `pat` and ordering `perm` (see [`Permuted`]): faer's own
-/// permutation applied once to the positions of A's values.
+/// pattern `pat` and ordering `perm` (see [`Permuted`]): faer's permutation
+/// rule applied once to the positions of A's values (written out: faer's
+/// generic version on f64 positions cost as much as a numeric factorisation
+/// here; the same entries in the same order, test
+/// `direct_assembly_matches_the_permuting_path`).
 fn permuted(pat: &Pattern, perm: PermRef<'_, usize>) -> Result<Permuted, LinError> {
     let m = pat.csc.ncols();
-    let nnz = pat.csc.row_idx().len();
-    // positions below 2^53 are exact in f64
-    let pos: Vec<f64> = (0..nnz).map(|p| p as f64).collect();
-    let mut new_val = vec![0.0f64; nnz];
+    let (col_ptr_a, row_a) = (pat.csc.col_ptr(), pat.csc.row_idx());
+    let (_, inv) = perm.arrays();
+    // faer's `permute_self_adjoint_to_unsorted` (lower triangle in, upper
+    // out), on the positions: the lower entry (i, j) of A goes to column
+    // max(p_i, p_j), row min(p_i, p_j) of P A Pᵀ, each column filled in
+    // the order of A's columns and rows (faer's entry order)
     let mut col_ptr = vec![0usize; m + 1];
-    let mut row_idx = vec![0usize; nnz];
-    let mut buf = MemBuffer::try_new(StackReq::new::<usize>(m))
-        .map_err(|_| setup_err("out of memory for the permutation"))?;
-    let out = permute_self_adjoint_to_unsorted(
-        &mut new_val,
-        &mut col_ptr,
-        &mut row_idx,
-        SparseColMatRef::new(pat.csc.as_ref(), &pos),
-        perm,
-        Side::Lower,
-        Side::Upper,
-        MemStack::new(&mut buf),
-    );
-    let used = out.symbolic().col_ptr()[m];
-    let mut dst = vec![usize::MAX; nnz];
-    for (p, &src) in new_val[..used].iter().enumerate() {
-        dst[src as usize] = p;
+    for j in 0..m {
+        let pj = inv[j];
+        for &i in &row_a[col_ptr_a[j]..col_ptr_a[j + 1]] {
+            if i >= j {
+                col_ptr[pj.max(inv[i]) + 1] += 1;
+            }
+        }
     }
-    row_idx.truncate(used);
+    for c in 0..m {
+        col_ptr[c + 1] += col_ptr[c];
+    }
+    let used = col_ptr[m];
+    let mut fill = col_ptr[..m].to_vec();
+    let mut row_idx = vec![0usize; used];
+    let mut dst = vec![usize::MAX; row_a.len()];
+    for j in 0..m {
+        let pj = inv[j];
+        for (p, &i) in (col_ptr_a[j]..col_ptr_a[j + 1]).zip(&row_a[col_ptr_a[j]..col_ptr_a[j + 1]])
+        {
+            if i >= j {
+                let pi = inv[i];
+                let (col, row) = if pi <= pj { (pj, pi) } else { (pi, pj) };
+                let at = fill[col];
+                fill[col] += 1;
+                row_idx[at] = row;
+                dst[p] = at;
+            }
+        }
+    }
     let csc = SymbolicSparseColMat::<usize>::new_unsorted_checked(m, m, col_ptr, None, row_idx);
     Ok(Permuted {
         csc,
