@@ -17,9 +17,12 @@
 //! operations in the same order: results are bit-identical whatever the
 //! thread count. The tasks: the damped pairs of the Verlet step's closing
 //! half sweep beside its force pass (`dynamics/`), a step's Brownian
-//! variates beside the step (`solvers/noise.rs`, `simulation.rs`), and half
+//! variates beside the step (`solvers/noise.rs`, `simulation.rs`), half
 //! of the occluder lists of a re-triangulation
-//! (`neighbors/line_of_sight.rs`).
+//! (`neighbors/line_of_sight.rs`), and, as a background task that the run
+//! collects at its next output ([`Lane::send_background`]; meanwhile the
+//! steps do their own tasks), an output's structure analysis and
+//! trajectory frame (`run/record.rs`).
 //!
 //! The helper is used only when more than one thread is available
 //! (`rayon::current_num_threads()`, i.e. `RAYON_NUM_THREADS` or the pool a
@@ -30,6 +33,7 @@
 use crate::forces::PAR_MIN_PAIRS;
 use std::any::Any;
 use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Mutex, OnceLock};
 
@@ -42,11 +46,18 @@ pub trait Task: Send + 'static {
     fn run(&mut self);
 }
 
-/// A task with the way back to its lane.
+/// A task with the way back to its lane; `background`: sent by
+/// [`Lane::send_background`].
 struct Carried<T> {
     task: T,
     reply: SyncSender<Box<Carried<T>>>,
+    background: bool,
 }
+
+/// A background task is out on the helper ([`Lane::send_background`]):
+/// meanwhile [`available`] says no, so that the step's own tasks are done
+/// by their callers instead of queueing behind it.
+static BACKGROUND: AtomicBool = AtomicBool::new(false);
 
 /// What the helper's inbox holds: any carried task.
 trait Job: Send {
@@ -57,6 +68,10 @@ trait Job: Send {
 impl<T: Task> Job for Carried<T> {
     fn run_and_return(mut self: Box<Self>) {
         self.task.run();
+        if std::mem::take(&mut self.background) {
+            // before the reply: its caller may send the next one at once
+            BACKGROUND.store(false, Ordering::Release);
+        }
         let reply = self.reply.clone();
         // the lane may have gone (its owner dropped mid-step): then the
         // task goes with it
@@ -126,7 +141,11 @@ impl<T: Task> Lane<T> {
     pub fn new(task: T) -> Self {
         let (reply, back) = mpsc::sync_channel(1);
         Lane {
-            here: Some(Box::new(Carried { task, reply })),
+            here: Some(Box::new(Carried {
+                task,
+                reply,
+                background: false,
+            })),
             out: false,
             back: Mutex::new(back),
         }
@@ -178,6 +197,30 @@ impl<T: Task> Lane<T> {
         }
     }
 
+    /// Hand the task to `helper` as a background task: one that takes long
+    /// (milliseconds: an output's structure analysis) and that the caller
+    /// collects later. Until it is done [`available`] is `None`, so the
+    /// short tasks of the steps in between are done by their callers (the
+    /// same results: every task computes what its caller would). False
+    /// (the task stays here) when another background task is out or the
+    /// task cannot be sent.
+    pub fn send_background(&mut self, helper: &Helper) -> bool {
+        if self.here.is_none() || BACKGROUND.swap(true, Ordering::AcqRel) {
+            return false;
+        }
+        if let Some(c) = self.here.as_mut() {
+            c.background = true;
+        }
+        if self.send(helper) {
+            return true;
+        }
+        if let Some(c) = self.here.as_mut() {
+            c.background = false;
+        }
+        BACKGROUND.store(false, Ordering::Release);
+        false
+    }
+
     /// Wait for the task to come back (when it is out) and give it; `None`
     /// when it never came back (the helper has gone), and the lane takes a
     /// task from `fresh` for the next time.
@@ -208,11 +251,15 @@ pub fn without<R>(f: impl FnOnce() -> R) -> R {
 
 /// The helper, when it pays for a step over `pairs` pairs: more than one
 /// thread is available, the force pass is serial (from [`PAR_MIN_PAIRS`]
-/// pairs on, the pool has both cores), and the caller is not inside
-/// [`without`].
+/// pairs on, the pool has both cores), the caller is not inside
+/// [`without`], and no background task is out.
 pub fn available(pairs: usize) -> Option<&'static Helper> {
     static HELPER: OnceLock<Option<Helper>> = OnceLock::new();
-    if pairs >= PAR_MIN_PAIRS || rayon::current_num_threads() < 2 || DISABLED.with(|d| d.get()) {
+    if pairs >= PAR_MIN_PAIRS
+        || rayon::current_num_threads() < 2
+        || DISABLED.with(|d| d.get())
+        || BACKGROUND.load(Ordering::Acquire)
+    {
         return None;
     }
     HELPER.get_or_init(Helper::spawn).as_ref()

@@ -444,11 +444,38 @@ impl Rebuilder {
     /// fraction of spade's cost: the structure measures at each output use
     /// it (`run::observe`; test `observed_triangulation_equals_spades`).
     pub fn triangulation_at(&self, x: &[[f64; 2]], bbox: &SimBox) -> Option<Triangulation> {
-        let mut mesh = self.mesh.clone()?;
-        mesh.repair_along(&self.ref_tri, x, bbox)?;
-        Some(mesh.triangulation())
+        self.mesh_snapshot()?.triangulation_at(x, bbox)
     }
 
+    /// A copy of the last triangulation's mesh and its positions, for
+    /// [`MeshSnapshot::triangulation_at`] elsewhere (an output's analysis on
+    /// the helper thread, `run::record`); `None` without a mesh.
+    pub fn mesh_snapshot(&self) -> Option<MeshSnapshot> {
+        Some(MeshSnapshot {
+            mesh: self.mesh.clone()?,
+            from: self.ref_tri.clone(),
+        })
+    }
+}
+
+/// The last triangulation's flip mesh and the positions it was made at
+/// ([`Rebuilder::mesh_snapshot`]).
+#[derive(Clone, Debug)]
+pub struct MeshSnapshot {
+    mesh: FlipMesh,
+    from: Vec<[f64; 2]>,
+}
+
+impl MeshSnapshot {
+    /// [`Rebuilder::triangulation_at`] from this copy (consumed: the repair
+    /// works on it).
+    pub fn triangulation_at(mut self, x: &[[f64; 2]], bbox: &SimBox) -> Option<Triangulation> {
+        self.mesh.repair_along(&self.from, x, bbox)?;
+        Some(self.mesh.triangulation())
+    }
+}
+
+impl Rebuilder {
     /// Forget the reference positions and the flip mesh: the next build
     /// redoes both lists from scratch (a fresh triangulation), so that a
     /// resumed run and the uninterrupted one continue from the same lists.

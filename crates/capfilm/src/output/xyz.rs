@@ -205,6 +205,20 @@ impl XyzWriter {
         Ok(())
     }
 
+    /// Append one frame formatted by [`format_frame`] (elsewhere: an
+    /// output's analysis on the helper thread) with one `write_all` call,
+    /// then flush.
+    pub fn write_formatted(&mut self, frame: &str) -> Result<()> {
+        self.file
+            .write_all(frame.as_bytes())
+            .map_err(|e| Error::io("append to", &self.path, e))?;
+        self.file
+            .flush()
+            .map_err(|e| Error::io("flush", &self.path, e))?;
+        self.frames += 1;
+        Ok(())
+    }
+
     /// Force the frames written so far to disk (call before a checkpoint).
     pub fn sync(&self) -> Result<()> {
         self.file

@@ -13,6 +13,7 @@
 //! are written by the child module `final_outputs.rs`.
 
 mod final_outputs;
+mod record;
 pub mod stop;
 
 use crate::analysis::{self, Structure};
@@ -163,52 +164,12 @@ struct Writers {
     ts: AppendCsv,
     xyz: Option<XyzWriter>,
     rows: Vec<Vec<f64>>,
-}
-
-fn row(sim: &Simulation, s: &Structure) -> Vec<f64> {
-    let st = sim.stats();
-    vec![
-        sim.t(),
-        s.iof,
-        s.nbl,
-        s.mean_coordination,
-        s.n_clusters as f64,
-        s.largest_cluster as f64,
-        s.psi6,
-        st.accepted as f64,
-        st.rejected as f64,
-        sim.solver().save().h,
-        st.f_evals as f64,
-        st.jac_evals as f64,
-        st.factorizations as f64,
-        sim.rebuilder().builds as f64,
-        sim.system().potential(sim.y()),
-    ]
-}
-
-fn record(
-    sim: &mut Simulation,
-    w: &mut Writers,
-    index: u64,
-    stride: Option<u64>,
-) -> Result<Structure> {
-    let s = observe(sim)?;
-    let r = row(sim, &s);
-    w.ts.push_values(&r)?;
-    w.rows.push(r);
-    if let (Some(xyz), Some(k)) = (&mut w.xyz, stride) {
-        if index.is_multiple_of(k) {
-            let p = &sim.system().particles;
-            xyz.write_frame(
-                sim.t(),
-                sim.positions(),
-                &p.radius,
-                &p.species,
-                &sim.system().bbox,
-            )?;
-        }
-    }
-    Ok(s)
+    /// The output analysed on the helper thread, not yet written, and its
+    /// lane (`record.rs`).
+    pending: Option<record::Pending>,
+    lane: Option<crate::helper::Lane<record::RecordTask>>,
+    /// Outputs analysed on the helper so far (by this process).
+    on_helper: u64,
 }
 
 fn ensure_dir(out: &Path) -> Result<()> {
@@ -252,9 +213,12 @@ pub fn run(r: &Resolved, out: &Path, progress: &mut dyn FnMut(Progress)) -> Resu
             None => None,
         },
         rows: Vec::new(),
+        pending: None,
+        lane: None,
+        on_helper: 0,
     };
     sim.rebuild()?;
-    record(&mut sim, &mut w, 0, stride)?;
+    record::record(&sim, &mut w, 0, stride)?;
     drive(sim, out, w, 1, 0, Duration::ZERO, progress)
 }
 
@@ -286,7 +250,14 @@ pub fn resume(dir: &Path, progress: &mut dyn FnMut(Progress)) -> Result<RunRepor
         None => None,
     };
     let (_, rows) = read_table(&ts_path)?;
-    let w = Writers { ts, xyz, rows };
+    let w = Writers {
+        ts,
+        xyz,
+        rows,
+        pending: None,
+        lane: None,
+        on_helper: 0,
+    };
     drive(
         sim,
         dir,
@@ -322,9 +293,13 @@ fn drive(
         let t_stop = t_out.min(t_ck);
         while sim.t() < t_stop {
             if stop::requested() {
+                let _ = record::settle(&mut w);
                 return Err(stopped(&sim, out, next_ckpt));
             }
             if let Err(e) = sim.step(t_stop) {
+                // the rows before the failure are written (an error of a
+                // pending analysis aside: the step's error is the report)
+                let _ = record::settle(&mut w);
                 return Err(fail(
                     &mut sim,
                     out,
@@ -347,15 +322,18 @@ fn drive(
         }
         let t0 = Instant::now();
         if sim.t() >= t_out {
-            let s = record(&mut sim, &mut w, next_out, stride)?;
+            let s = record::record(&sim, &mut w, next_out, stride)?;
             next_out += 1;
-            if let Some(stop) = collapsed(&sim).or_else(|| aggregated(&sim, &s)) {
+            let aggregated = s.as_ref().and_then(|s| aggregated(&sim, s));
+            if let Some(stop) = collapsed(&sim).or(aggregated) {
+                record::settle(&mut w)?;
                 out_time += t0.elapsed();
                 let wall = wall_before + start.elapsed();
                 return final_outputs::finish(&mut sim, out, &w, wall, out_time, Some(stop));
             }
         }
         if sim.t() >= t_ck {
+            record::settle(&mut w)?;
             sim.rebuild()?;
             next_ckpt += 1;
             write_checkpoint(
@@ -373,6 +351,7 @@ fn drive(
         }
         out_time += t0.elapsed();
     }
+    record::settle(&mut w)?;
     let wall = wall_before + start.elapsed();
     final_outputs::finish(&mut sim, out, &w, wall, out_time, None)
 }
