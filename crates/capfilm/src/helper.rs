@@ -59,6 +59,34 @@ struct Carried<T> {
 /// by their callers instead of queueing behind it.
 static BACKGROUND: AtomicBool = AtomicBool::new(false);
 
+/// Tests that count the tasks their steps gave the helper run inside
+/// [`foreground_only`]: meanwhile no background task is accepted.
+#[cfg(test)]
+static FOREGROUND: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Run `f` (a test counting its helper tasks) with no background task out
+/// on the helper: waits for one that is out, refuses new ones meanwhile.
+#[cfg(test)]
+pub fn foreground_only<R>(f: impl FnOnce() -> R) -> R {
+    FOREGROUND.fetch_add(1, Ordering::AcqRel);
+    while BACKGROUND.load(Ordering::Acquire) {
+        std::thread::yield_now();
+    }
+    let r = f();
+    FOREGROUND.fetch_sub(1, Ordering::AcqRel);
+    r
+}
+
+#[cfg(test)]
+fn foreground() -> bool {
+    FOREGROUND.load(Ordering::Acquire) > 0
+}
+
+#[cfg(not(test))]
+fn foreground() -> bool {
+    false
+}
+
 /// What the helper's inbox holds: any carried task.
 trait Job: Send {
     fn run_and_return(self: Box<Self>);
@@ -205,7 +233,12 @@ impl<T: Task> Lane<T> {
     /// (the task stays here) when another background task is out or the
     /// task cannot be sent.
     pub fn send_background(&mut self, helper: &Helper) -> bool {
-        if self.here.is_none() || BACKGROUND.swap(true, Ordering::AcqRel) {
+        if self.here.is_none() || foreground() || BACKGROUND.swap(true, Ordering::AcqRel) {
+            return false;
+        }
+        if foreground() {
+            // a `foreground_only` began between the check and the swap
+            BACKGROUND.store(false, Ordering::Release);
             return false;
         }
         if let Some(c) = self.here.as_mut() {
@@ -286,20 +319,23 @@ mod tests {
             .num_threads(2)
             .build()
             .unwrap();
+        // no other test's background task on the helper meanwhile
         pool.install(|| {
-            let h = available(10).expect("a helper with two threads");
-            let fresh = || Sum { upto: 0, total: 0 };
-            let (mut a, mut b) = (Lane::new(fresh()), Lane::new(fresh()));
-            for round in 1..4u64 {
-                a.task().unwrap().upto = 1000 * round;
-                b.task().unwrap().upto = 10 * round;
-                assert!(a.send(h) && b.send(h));
-                assert!(a.is_out() && a.task().is_none() && !a.send(h));
-                let tb = b.wait(fresh).unwrap().total;
-                let ta = a.wait(fresh).unwrap().total;
-                let n = |k: u64| k * (k + 1) / 2;
-                assert_eq!((ta, tb), (n(1000 * round), n(10 * round)));
-            }
+            foreground_only(|| {
+                let h = available(10).expect("a helper with two threads");
+                let fresh = || Sum { upto: 0, total: 0 };
+                let (mut a, mut b) = (Lane::new(fresh()), Lane::new(fresh()));
+                for round in 1..4u64 {
+                    a.task().unwrap().upto = 1000 * round;
+                    b.task().unwrap().upto = 10 * round;
+                    assert!(a.send(h) && b.send(h));
+                    assert!(a.is_out() && a.task().is_none() && !a.send(h));
+                    let tb = b.wait(fresh).unwrap().total;
+                    let ta = a.wait(fresh).unwrap().total;
+                    let n = |k: u64| k * (k + 1) / 2;
+                    assert_eq!((ta, tb), (n(1000 * round), n(10 * round)));
+                }
+            })
         });
     }
 

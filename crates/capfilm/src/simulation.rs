@@ -496,7 +496,9 @@ mod tests {
     #[test]
     fn helper_thread_gives_the_same_bits() {
         let (one, helped1) = verlet_run(1, 300);
-        let (two, helped2) = verlet_run(2, 300);
+        // no other test's background task (an output's analysis) may
+        // hold the helper meanwhile
+        let (two, helped2) = crate::helper::foreground_only(|| verlet_run(2, 300));
         assert_eq!(helped1, [0, 0, 0]);
         // every step's variates, closing damped pairs and force-pass tail on
         // the helper (the force passes after rebuilds too: at least 300)

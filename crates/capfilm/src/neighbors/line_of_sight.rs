@@ -892,8 +892,11 @@ mod tests {
                 serial.total()
             );
             let split = two.install(|| {
-                assert!(crate::helper::available(pairs.len()).is_some());
-                Occluders::build_all(&x, &bbox, &pairs, reach)
+                // no other test's background task on the helper meanwhile
+                crate::helper::foreground_only(|| {
+                    assert!(crate::helper::available(pairs.len()).is_some());
+                    Occluders::build_all(&x, &bbox, &pairs, reach)
+                })
             });
             assert_eq!(serial, split, "{boundary:?}");
         }

@@ -224,22 +224,22 @@ mod tests {
             .resolve()
             .unwrap();
         let d = tempfile::tempdir().unwrap();
-        let mut on_helper = Vec::new();
-        for threads in [1, 2] {
+        let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .unwrap();
             let out = d.path().join(format!("t{threads}"));
-            let rep = pool
-                .install(|| super::super::run(&r, &out, &mut |_| {}))
-                .unwrap();
-            on_helper.push(rep.summary["outputs_on_helper"].as_u64().unwrap());
-        }
-        assert_eq!(on_helper[0], 0);
-        // 21 outputs; another test's background task may take the helper
-        // for a few of them
-        assert!(on_helper[1] >= 10, "{on_helper:?}");
+            let _ = std::fs::remove_dir_all(&out);
+            let rep = pool.install(|| super::super::run(&r, &out, &mut |_| {})).unwrap();
+            rep.summary["outputs_on_helper"].as_u64().unwrap()
+        };
+        assert_eq!(run(1), 0);
+        // 21 outputs; tests that count their own helper tasks refuse
+        // background tasks while they run (`helper::foreground_only`), so
+        // try again until most outputs went to the helper
+        let on_helper = (0..10).map(|_| run(2)).find(|&k| k >= 10);
+        assert!(on_helper.is_some(), "the outputs did not go to the helper");
         for f in ["timeseries.csv", "trajectory.xyz", "final.csv", "rdf.csv"] {
             let a = std::fs::read(d.path().join("t1").join(f)).unwrap();
             let b = std::fs::read(d.path().join("t2").join(f)).unwrap();
