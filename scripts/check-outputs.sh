@@ -50,7 +50,10 @@ exempt_sub = ("wall", "per_step_us", "particle_steps_per_s", "time_split", "load
 exempt_exact = {"setup_s", "us_per_step", "ns_per_particle_step", "forces_s", "rebuild_s",
                 "noise_s", "time_s", "timed_runs",
                 # work-precision.json: its --json keys chosen or measured by wall time
-                "headline", "winners", "seconds"}
+                "headline", "winners", "seconds",
+                # summary.json: how many outputs the helper thread took, which depends on
+                # when it was free (run/record.rs), not on the results
+                "outputs_on_helper"}
 def is_exempt(k):
     k = k.lower()
     return k in exempt_exact or any(e in k for e in exempt_sub)

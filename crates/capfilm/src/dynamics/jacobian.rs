@@ -128,7 +128,7 @@ impl ParticleSystem {
             (Some(kept), false) => Some(kept.as_slice()),
             _ => Some(self.pairs.short.as_slice()),
         };
-        self.forces.pair_blocks_of(
+        self.forces.pair_blocks(
             &self.particles,
             &self.bbox,
             &self.pairs,

@@ -190,26 +190,12 @@ impl ForceField {
             .collect()
     }
 
-    /// Jacobian blocks of every pair (see [`ForceField::pair_block`]).
+    /// Jacobian blocks (see [`ForceField::pair_block`]) of the pairs `only`
+    /// (indices into `pl`) when given, the others' entries of `out` left as
+    /// they were; of every pair when `None`. Each block is the same bit for
+    /// bit either way.
     #[allow(clippy::too_many_arguments)]
     pub fn pair_blocks(
-        &self,
-        p: &Particles,
-        bbox: &SimBox,
-        pl: &PairList,
-        x: &[[f64; 2]],
-        v: Option<&[[f64; 2]]>,
-        psd: bool,
-        out: &mut Vec<PairBlocks>,
-    ) {
-        self.pair_blocks_of(p, bbox, pl, x, v, psd, None, out)
-    }
-
-    /// [`ForceField::pair_blocks`] of the pairs `only` (indices into `pl`)
-    /// when given, the others' entries of `out` left as they were; every
-    /// pair when `None`. Each block is the same bit for bit either way.
-    #[allow(clippy::too_many_arguments)]
-    pub fn pair_blocks_of(
         &self,
         p: &Particles,
         bbox: &SimBox,

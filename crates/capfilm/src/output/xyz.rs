@@ -193,16 +193,12 @@ impl XyzWriter {
         species: &[u8],
         bbox: &SimBox,
     ) -> Result<()> {
-        self.buf.clear();
-        format_frame(&mut self.buf, time_s, points, radii, species, bbox)?;
-        self.file
-            .write_all(self.buf.as_bytes())
-            .map_err(|e| Error::io("append to", &self.path, e))?;
-        self.file
-            .flush()
-            .map_err(|e| Error::io("flush", &self.path, e))?;
-        self.frames += 1;
-        Ok(())
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.clear();
+        let written = format_frame(&mut buf, time_s, points, radii, species, bbox)
+            .and_then(|()| self.write_formatted(&buf));
+        self.buf = buf;
+        written
     }
 
     /// Append one frame formatted by [`format_frame`] (elsewhere: an

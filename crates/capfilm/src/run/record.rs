@@ -231,7 +231,9 @@ mod tests {
                 .unwrap();
             let out = d.path().join(format!("t{threads}"));
             let _ = std::fs::remove_dir_all(&out);
-            let rep = pool.install(|| super::super::run(&r, &out, &mut |_| {})).unwrap();
+            let rep = pool
+                .install(|| super::super::run(&r, &out, &mut |_| {}))
+                .unwrap();
             rep.summary["outputs_on_helper"].as_u64().unwrap()
         };
         assert_eq!(run(1), 0);
