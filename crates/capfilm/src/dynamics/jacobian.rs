@@ -124,7 +124,7 @@ impl ParticleSystem {
         // the pattern is to be settled, and the kept pairs once it is (the
         // other pairs' blocks are never read; the same bits either way)
         let only = match (&self.jac_kept, self.jac_pending.is_some()) {
-            _ if !self.jacobian_short_range_only || self.pairs.has_jacobian_skips() => None,
+            _ if !self.jacobian_short_range_only => None,
             (Some(kept), false) => Some(kept.as_slice()),
             _ => Some(self.pairs.short.as_slice()),
         };

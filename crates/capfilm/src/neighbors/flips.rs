@@ -378,6 +378,21 @@ mod tests {
     use crate::system::Boundary;
     use rand::{RngExt, SeedableRng};
 
+    /// `n` points uniform in discs of radius `r` about `centres`, point k
+    /// in disc k mod the number of discs (round clusters of a film).
+    fn discs(rng: &mut rand_pcg::Pcg64, centres: &[[f64; 2]], r: f64, n: usize) -> Vec<[f64; 2]> {
+        (0..n)
+            .map(|k| {
+                let c = centres[k % centres.len()];
+                let (r, a) = (
+                    r * rng.random::<f64>().sqrt(),
+                    std::f64::consts::TAU * rng.random::<f64>(),
+                );
+                [c[0] + r * a.cos(), c[1] + r * a.sin()]
+            })
+            .collect()
+    }
+
     /// Spade's triangulation of `x` and the mesh made from it.
     fn mesh_of(x: &[[f64; 2]], bbox: &SimBox) -> (Triangulation, FlipMesh) {
         let (t, _, shifts) = crate::neighbors::delaunay_with_shifts(x, bbox).unwrap();
@@ -473,16 +488,7 @@ mod tests {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
         let bbox = SimBox::new(1.0, Boundary::Periodic);
         let centres = [[0.25, 0.25], [0.75, 0.3], [0.3, 0.75], [0.7, 0.8]];
-        let mut x: Vec<[f64; 2]> = (0..600)
-            .map(|k| {
-                let c = centres[k % 4];
-                let (r, a) = (
-                    0.15 * rng.random::<f64>().sqrt(),
-                    std::f64::consts::TAU * rng.random::<f64>(),
-                );
-                [c[0] + r * a.cos(), c[1] + r * a.sin()]
-            })
-            .collect();
+        let mut x = discs(&mut rng, &centres, 0.15, 600);
         assert!(delaunay_with_info(&x, &bbox).unwrap().1.is_simplicial());
         let (t0, mut mesh) = mesh_of(&x, &bbox);
         let longest = t0
@@ -521,20 +527,11 @@ mod tests {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
         let bbox = SimBox::new(1.0, Boundary::Periodic);
         let centres = [[0.25, 0.5], [0.75, 0.5]];
-        let mut x: Vec<[f64; 2]> = (0..400)
-            .map(|k| {
-                let c = centres[k % 2];
-                let (r, a) = (
-                    0.12 * rng.random::<f64>().sqrt(),
-                    std::f64::consts::TAU * rng.random::<f64>(),
-                );
-                let unwrap = [[0.0, 0.0], [1.0, 0.0], [-2.0, 1.0]][k % 3];
-                [
-                    c[0] + r * a.cos() + unwrap[0],
-                    c[1] + r * a.sin() + unwrap[1],
-                ]
-            })
-            .collect();
+        let mut x = discs(&mut rng, &centres, 0.12, 400);
+        for (k, p) in x.iter_mut().enumerate() {
+            let unwrap = [[0.0, 0.0], [1.0, 0.0], [-2.0, 1.0]][k % 3];
+            *p = [p[0] + unwrap[0], p[1] + unwrap[1]];
+        }
         let info = delaunay_with_info(&x, &bbox).unwrap().1;
         assert!(info.non_minimum_image_edges > 0, "{info:?}");
         let (t0, mut mesh) = mesh_of(&x, &bbox);

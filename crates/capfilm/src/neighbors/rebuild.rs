@@ -456,6 +456,15 @@ impl Rebuilder {
             from: self.ref_tri.clone(),
         })
     }
+
+    /// Forget the reference positions and the flip mesh: the next build
+    /// redoes both lists from scratch (a fresh triangulation), so that a
+    /// resumed run and the uninterrupted one continue from the same lists.
+    pub fn reset(&mut self) {
+        self.ref_tri.clear();
+        self.ref_short.clear();
+        self.mesh = None;
+    }
 }
 
 /// The last triangulation's flip mesh and the positions it was made at
@@ -472,17 +481,6 @@ impl MeshSnapshot {
     pub fn triangulation_at(mut self, x: &[[f64; 2]], bbox: &SimBox) -> Option<Triangulation> {
         self.mesh.repair_along(&self.from, x, bbox)?;
         Some(self.mesh.triangulation())
-    }
-}
-
-impl Rebuilder {
-    /// Forget the reference positions and the flip mesh: the next build
-    /// redoes both lists from scratch (a fresh triangulation), so that a
-    /// resumed run and the uninterrupted one continue from the same lists.
-    pub fn reset(&mut self) {
-        self.ref_tri.clear();
-        self.ref_short.clear();
-        self.mesh = None;
     }
 }
 

@@ -136,7 +136,7 @@ pub(super) fn finish(
         "rebuilds": sim.rebuilder().builds,
         // outputs whose structure analysis ran on the helper thread
         // (`run/record.rs`; this process's share, after a resume)
-        "outputs_on_helper": w.on_helper,
+        "outputs_on_helper": w.background.on_helper,
         "t_end_s": sim.t(),
         "final": structure,
         "wall_time_s": wall.as_secs_f64() + t_fin.elapsed().as_secs_f64(),

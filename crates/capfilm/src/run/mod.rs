@@ -18,13 +18,14 @@ pub mod stop;
 
 use crate::analysis::{self, Structure};
 use crate::error::{Error, Result};
-use crate::neighbors::delaunay;
+use crate::neighbors::{delaunay, Triangulation};
 use crate::output::atomic::{write_atomic, AppendCsv};
 use crate::output::checkpoint::{self, CheckpointMeta};
 use crate::output::csv_out::read_table;
 use crate::output::xyz::XyzWriter;
 use crate::scene::{OutputSpec, Resolved, TimeGrid};
 use crate::simulation::Simulation;
+use crate::system::SimBox;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -141,35 +142,39 @@ fn checkpoint_time(o: &OutputSpec, k: u64) -> f64 {
 
 /// Structure measures of the current configuration.
 pub fn observe(sim: &Simulation) -> Result<Structure> {
+    let p = &sim.system().particles;
     let x = sim.positions();
     let bbox = &sim.system().bbox;
-    // the last re-triangulation's mesh repaired to x where there is one
-    // (the same triangulation as spade's, far cheaper), else spade
-    let tri = match sim.rebuilder().triangulation_at(x, bbox) {
+    let tri = sim.rebuilder().triangulation_at(x, bbox);
+    let tol = sim.resolved().scene.analysis.bond_tolerance;
+    measure_with(tri, x, &p.radius, &p.species, bbox, tol)
+}
+
+/// The structure measures at `x` on `tri`, the last re-triangulation's
+/// mesh repaired to x where there is one (the same triangulation as
+/// spade's, far cheaper), else on spade's: [`observe`], and an output's
+/// analysis on the helper thread (`record.rs`).
+fn measure_with(
+    tri: Option<Triangulation>,
+    x: &[[f64; 2]],
+    radius: &[f64],
+    species: &[u8],
+    bbox: &SimBox,
+    bond_tolerance: f64,
+) -> Result<Structure> {
+    let tri = match tri {
         Some(t) => t,
         None => delaunay(x, bbox)?,
     };
-    let p = &sim.system().particles;
-    analysis::measure(
-        x,
-        &p.radius,
-        &p.species,
-        &sim.system().bbox,
-        &tri,
-        sim.resolved().scene.analysis.bond_tolerance,
-    )
+    analysis::measure(x, radius, species, bbox, &tri, bond_tolerance)
 }
 
 struct Writers {
     ts: AppendCsv,
     xyz: Option<XyzWriter>,
     rows: Vec<Vec<f64>>,
-    /// The output analysed on the helper thread, not yet written, and its
-    /// lane (`record.rs`).
-    pending: Option<record::Pending>,
-    lane: Option<crate::helper::Lane<record::RecordTask>>,
-    /// Outputs analysed on the helper so far (by this process).
-    on_helper: u64,
+    /// Outputs analysed on the helper thread (`record.rs`).
+    background: record::Background,
 }
 
 fn ensure_dir(out: &Path) -> Result<()> {
@@ -213,9 +218,7 @@ pub fn run(r: &Resolved, out: &Path, progress: &mut dyn FnMut(Progress)) -> Resu
             None => None,
         },
         rows: Vec::new(),
-        pending: None,
-        lane: None,
-        on_helper: 0,
+        background: record::Background::default(),
     };
     sim.rebuild()?;
     record::record(&sim, &mut w, 0, stride)?;
@@ -254,9 +257,7 @@ pub fn resume(dir: &Path, progress: &mut dyn FnMut(Progress)) -> Result<RunRepor
         ts,
         xyz,
         rows,
-        pending: None,
-        lane: None,
-        on_helper: 0,
+        background: record::Background::default(),
     };
     drive(
         sim,

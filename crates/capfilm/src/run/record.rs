@@ -11,11 +11,10 @@
 //! mesh and functions), so the files are the same byte for byte; a failure
 //! of the analysis is reported when it is collected (docs/DESIGN.md §6).
 
-use super::{observe, Writers};
-use crate::analysis::{self, Structure};
+use super::{measure_with, observe, Writers};
+use crate::analysis::Structure;
 use crate::error::Result;
 use crate::helper::{self, Lane, Task};
-use crate::neighbors::delaunay;
 use crate::neighbors::rebuild::MeshSnapshot;
 use crate::output::xyz::format_frame;
 use crate::simulation::Simulation;
@@ -79,21 +78,15 @@ impl Task for RecordTask {
             return;
         };
         let x = &self.x;
-        // `observe`'s triangulation: the mesh repaired to x, else spade
-        let tri = match self.mesh.take().and_then(|m| m.triangulation_at(x, &bbox)) {
-            Some(t) => Ok(t),
-            None => delaunay(x, &bbox),
-        };
-        self.structure = Some(tri.and_then(|tri| {
-            analysis::measure(
-                x,
-                &self.radius,
-                &self.species,
-                &bbox,
-                &tri,
-                self.bond_tolerance,
-            )
-        }));
+        let tri = self.mesh.take().and_then(|m| m.triangulation_at(x, &bbox));
+        self.structure = Some(measure_with(
+            tri,
+            x,
+            &self.radius,
+            &self.species,
+            &bbox,
+            self.bond_tolerance,
+        ));
         self.text.clear();
         if self.frame {
             if let Err(e) = format_frame(
@@ -110,9 +103,14 @@ impl Task for RecordTask {
     }
 }
 
-/// An output out on the helper: its row (structure columns NaN) and lane.
-pub(super) struct Pending {
-    row: Vec<f64>,
+/// The outputs analysed on the helper thread: the one out there (its row,
+/// the structure columns NaN), the lane it travels in, and how many so far
+/// (by this process).
+#[derive(Default)]
+pub(super) struct Background {
+    pending: Option<Vec<f64>>,
+    lane: Option<Lane<RecordTask>>,
+    pub(super) on_helper: u64,
 }
 
 /// Record output `index` at the current state: the structure when it was
@@ -129,7 +127,8 @@ pub(super) fn record(
     let background = o.stop_at_largest_cluster <= 0.0;
     if background {
         if let Some(h) = helper::available(sim.system().pairs.len()) {
-            let lane = w
+            let bg = &mut w.background;
+            let lane = bg
                 .lane
                 .get_or_insert_with(|| Lane::new(RecordTask::default()));
             if let Some(task) = lane.task() {
@@ -145,10 +144,8 @@ pub(super) fn record(
                 task.frame = frame;
                 task.structure = None;
                 if lane.send_background(h) {
-                    w.on_helper += 1;
-                    w.pending = Some(Pending {
-                        row: row(sim, None),
-                    });
+                    bg.on_helper += 1;
+                    bg.pending = Some(row(sim, None));
                     return Ok(None);
                 }
             }
@@ -174,11 +171,11 @@ pub(super) fn record(
 /// Collect the output out on the helper, if any, and write its row and
 /// frame.
 pub(super) fn settle(w: &mut Writers) -> Result<()> {
-    let Some(Pending { mut row }) = w.pending.take() else {
+    let bg = &mut w.background;
+    let Some(mut row) = bg.pending.take() else {
         return Ok(());
     };
-    let lane = w.lane.as_mut();
-    let task = lane.and_then(|l| l.wait(RecordTask::default));
+    let task = bg.lane.as_mut().and_then(|l| l.wait(RecordTask::default));
     let Some(task) = task else {
         return Err(crate::error::Error::Solver(
             "the helper thread went away with an output's analysis".into(),

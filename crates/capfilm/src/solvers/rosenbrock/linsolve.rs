@@ -337,7 +337,9 @@ impl StageSolver {
         if self.permuting_only {
             self.permuted = None;
         }
-        self.permuted_rhs = vec![0.0; m];
+        if matches!(sym, LltAnalysis::Simplicial { .. }) {
+            self.permuted_rhs.resize(m, 0.0);
+        }
         self.llt_vals = vec![0.0; len_val];
         self.llt = Some((sym, buf));
         Ok(())
