@@ -184,6 +184,36 @@ impl Task for Walk {
     }
 }
 
+/// The walk's cheap rejections of a visited centre p (relative to end i of
+/// a segment d of length l): beside the line, |p × d| > `√side2`, or beyond
+/// an end, p·d < −`end` or p·d > l² + `end`. Each implies a distance from
+/// the line, or from the nearer end, above the reach, so the exact test
+/// (`within_reach`) would reject p as well: the kept set is the same. The
+/// margin is 1e-6 of the reach where the rounding of the cross and dot
+/// products (≤ 2 ε |p| l, and |p| ≤ `bound` for every centre of a visited
+/// cell) is far below it, which holds for any segment shorter than ~10⁷
+/// reaches; otherwise a factor 2 (a state far outside any box).
+struct Prefilter {
+    side2: f64,
+    end: f64,
+}
+
+impl Prefilter {
+    #[inline(always)]
+    fn new(l: f64, reach: f64, cell: f64, hi2: f64) -> Self {
+        let bound = 1.5 * l + 3.0 * (reach + 2.0 * cell);
+        let margin = if bound <= 1e7 * reach {
+            1.0 + 1e-6
+        } else {
+            2.0
+        };
+        Prefilter {
+            side2: margin * margin * hi2 * l * l,
+            end: margin * reach * l,
+        }
+    }
+}
+
 /// The grid of cells the pairs' walk visits (see [`Occluders::build`]).
 struct Grid {
     bbox: SimBox,
@@ -313,6 +343,7 @@ impl Grid {
                 let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
                 let l2 = l * l;
                 cand.clear();
+                let Prefilter { side2, end } = Prefilter::new(l, reach, cell, hi2);
                 if finite(&pi) && l.is_finite() {
                     let range = |a: usize| {
                         let (u, v) = (pi[a], pi[a] + d[a]);
@@ -395,14 +426,17 @@ impl Grid {
                                     continue;
                                 }
                                 let p = image(pi, x[o as usize]);
-                                // most visited centres lie far beside the
-                                // segment's line: beyond twice the reach
-                                // from it (a factor-2 margin, far above any
-                                // rounding) they are beyond the reach from
-                                // the segment too, and the exact test below
-                                // would reject them
+                                // most visited centres lie beside the
+                                // segment's line or beyond its ends by more
+                                // than the reach: then they are beyond the
+                                // reach from the segment, and the exact test
+                                // below would reject them (`Prefilter`)
                                 let cross = p[0] * d[1] - p[1] * d[0];
-                                if cross * cross > 4.0 * hi2 * l2 {
+                                if cross * cross > side2 {
+                                    continue;
+                                }
+                                let along = p[0] * d[0] + p[1] * d[1];
+                                if along < -end || along > l2 + end {
                                     continue;
                                 }
                                 if within_reach(p, d, l, reach, lo2, hi2) {
@@ -843,6 +877,70 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// Centres placed at the reach from a segment, just inside and just
+    /// outside it (relative 1e-7 and 1e-12), beside the segment, beyond each
+    /// end and on the end caps' diagonals: the walk's cheap rejections
+    /// (`Prefilter`) keep exactly the centres the exact test keeps.
+    #[test]
+    fn prefilter_keeps_every_centre_at_the_reach() {
+        let reach = 0.15;
+        for boundary in [Boundary::Open, Boundary::Periodic] {
+            let bbox = SimBox::new(20.0, boundary);
+            // segments of several lengths and directions (one wrapping
+            // across the periodic box's edge)
+            let segments = [
+                ([3.0, 3.0], [3.2, 3.0]),
+                ([6.0, 6.0], [6.7, 6.9]),
+                ([10.0, 2.0], [10.0, 7.5]),
+                ([14.0, 14.0], [11.3, 15.1]),
+                ([19.9, 9.0], [0.3, 9.2]),
+            ];
+            let mut x: Vec<[f64; 2]> = Vec::new();
+            let mut pairs: Vec<[u32; 2]> = Vec::new();
+            for &(a, b) in &segments {
+                let (i, j) = (x.len() as u32, x.len() as u32 + 1);
+                x.extend([a, b]);
+                pairs.push([i, j]);
+                let d = bbox.delta(a, b);
+                let l = d[0].hypot(d[1]);
+                let (t, nrm) = ([d[0] / l, d[1] / l], [-d[1] / l, d[0] / l]);
+                for f in [1.0 - 1e-7, 1.0 - 1e-12, 1.0, 1.0 + 1e-12, 1.0 + 1e-7] {
+                    let r = reach * f;
+                    let diag = std::f64::consts::FRAC_1_SQRT_2 * r;
+                    // (along, beside) offsets from end i
+                    let offsets = [
+                        (0.5 * l, r),
+                        (0.5 * l, -r),
+                        (-r, 0.0),
+                        (l + r, 0.0),
+                        (-diag, diag),
+                        (l + diag, -diag),
+                    ];
+                    for (u, v) in offsets {
+                        x.push([a[0] + u * t[0] + v * nrm[0], a[1] + u * t[1] + v * nrm[1]]);
+                    }
+                }
+            }
+            let n = x.len() as u32;
+            let occ = Occluders::build(&x, &bbox, &pairs, |_| true, reach);
+            let mut kept = 0;
+            for (k, &[i, j]) in pairs.iter().enumerate() {
+                let d = bbox.delta(x[i as usize], x[j as usize]);
+                let l = d[0].hypot(d[1]);
+                let expect: Vec<u32> = (0..n)
+                    .filter(|&o| o != i && o != j)
+                    .filter(|&o| {
+                        segment_distance(bbox.delta(x[i as usize], x[o as usize]), d, l) <= reach
+                    })
+                    .collect();
+                assert_eq!(occ.of(k), &expect[..], "{boundary:?} pair {k}");
+                kept += expect.len();
+            }
+            // about half of the placed centres lie within the reach
+            assert!(kept >= 5 * 6 * 2, "{boundary:?}: {kept} kept");
         }
     }
 
