@@ -58,6 +58,7 @@ fn quick_timestep_study_agrees_within_the_seed_spread() {
     let table = r["table"].as_array().unwrap();
     let names: Vec<&str> = table.iter().map(|s| s["name"].as_str().unwrap()).collect();
     assert!(names.contains(&"verlet-dt1e-10") && names.contains(&"rosenbrock-rtol1e-2"));
+    assert!(names.contains(&"overdamped-multirate-rtol1e-2"));
     let mut flags = 0;
     for s in &table[1..] {
         for o in s["obs"].as_array().unwrap() {
@@ -83,6 +84,8 @@ fn quick_timestep_study_agrees_within_the_seed_spread() {
             "overdamped_1e-2_vs_verlet_1",
             &["z_iof_end", "z_nbl_end"][..],
         ),
+        // the default method at its own tolerance (overdamped too: t_end only)
+        ("default_vs_verlet_1", &["z_iof_end", "z_nbl_end"][..]),
     ] {
         let p = &v[key];
         for z in zs {

@@ -50,7 +50,14 @@ pub(super) fn write_figures(out: &Path, size: Size, measured: &[Measured]) -> Re
     let ch: Vec<&str> = cheader.iter().map(|s| s.as_str()).collect();
     write_table(&out.join("curves.csv"), &ch, &crow)?;
     // figures
-    let families = ["dt", "rtol", "h_max", "model", "rebuild"];
+    let families = [
+        "dt",
+        "rtol",
+        "h_max",
+        "model",
+        super::settings::DEFAULT_FAMILY,
+        "rebuild",
+    ];
     let mut p: Vec<Panel> = Vec::new();
     for fam in families {
         let mut iof = Vec::new();

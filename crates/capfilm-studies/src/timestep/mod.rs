@@ -13,6 +13,10 @@
 //!   splitting error of the Brownian increments, docs/DESIGN.md §4);
 //! - the overdamped model (the reproduction protocol's) with rosenbrock at
 //!   rtol ∈ {1e-3, 1e-2};
+//! - the default method (`capfilm run`'s: the overdamped model, multirate
+//!   with the embedded scene's settings) at rtol ∈ {1e-3, 1e-2, 3e-2, 1e-1}
+//!   (`--quick`: 1e-2), the source of `capfilm::setup::LOOSEST_MATCHING_RTOL`
+//!   for that method;
 //! - the neighbour-rebuild policy at rtol = 1e-2: `every-step` against
 //!   `displacement` with `displacement_fraction` ∈ {0.1, 0.25, 0.5}.
 //!

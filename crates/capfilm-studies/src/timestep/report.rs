@@ -112,6 +112,11 @@ pub(super) fn result(
             obs,
         });
     }
+    let default_name = format!(
+        "{}{:e}",
+        super::settings::DEFAULT_PREFIX,
+        capfilm::setup::LOOSEST_MATCHING_RTOL
+    );
     let df = 2.0 * (size.seeds as f64 - 1.0);
     let p_chance = capfilm::ensemble::student_t_two_sided_p(Z_RESOLVED, df);
     let flagged = flags
@@ -139,6 +144,7 @@ pub(super) fn result(
                 "overdamped-rosenbrock-rtol1e-2",
                 "verlet-dt1e-10",
             ),
+            default_vs_verlet: pair(measured, &default_name, "verlet-dt1e-10"),
             settings: measured
                 .iter()
                 .map(|m| SettingSummary {
@@ -172,6 +178,7 @@ pub(super) fn result(
         flags,
         protocol_overdamped: protocol(measured, "overdamped-rosenbrock-rtol1e-2"),
         protocol_inertial: protocol(measured, "rosenbrock-rtol1e-2"),
+        protocol_default: protocol(measured, &default_name),
     };
     res.summary.headline = crate::template::render("headline.txt.j2", HEADLINE, &res)?
         .trim_end()
@@ -216,6 +223,7 @@ mod tests {
                 verlet_half_vs_1: None,
                 rosenbrock_vs_verlet: None,
                 overdamped_vs_verlet: None,
+                default_vs_verlet: None,
                 settings: Vec::new(),
             },
             quick: opts.quick,
@@ -235,6 +243,7 @@ mod tests {
             overdamped_flagged: false,
             protocol_overdamped: None,
             protocol_inertial: None,
+            protocol_default: None,
         };
         res.summary.headline = crate::template::render("headline.txt.j2", HEADLINE, &res)
             .unwrap()

@@ -29,6 +29,9 @@ pub struct Summary {
     pub rosenbrock_vs_verlet: Option<Pair>,
     #[serde(rename = "overdamped_1e-2_vs_verlet_1")]
     pub overdamped_vs_verlet: Option<Pair>,
+    /// The default method at its own tolerance against the paper's scheme.
+    #[serde(rename = "default_vs_verlet_1")]
+    pub default_vs_verlet: Option<Pair>,
     pub settings: Vec<SettingSummary>,
 }
 
@@ -94,6 +97,8 @@ pub struct TimestepResult {
     /// inertial model at its tolerance, against the global reference.
     pub protocol_overdamped: Option<Protocol>,
     pub protocol_inertial: Option<Protocol>,
+    /// The default method at its own tolerance against the global reference.
+    pub protocol_default: Option<Protocol>,
 }
 
 impl TimestepResult {

@@ -118,6 +118,26 @@ pub fn variants(quick: bool) -> Vec<Variant> {
         "rosenbrock rtol 1e-2, rebuild every step".into(),
         &s,
     ));
+    // the default method (`capfilm run`'s: overdamped multirate with the
+    // embedded scene's settings, [`Variant::on_default`]) at its tolerances
+    let mr: &[(&str, &str)] = if quick {
+        &[("1e-2", "1e-2")]
+    } else {
+        &[
+            ("1e-3", "1e-3"),
+            ("1e-2", "1e-2"),
+            ("3e-2", "3e-2"),
+            ("1e-1", "1e-1"),
+        ]
+    };
+    for &(name, value) in mr {
+        out.push(v(
+            DEFAULT_FAMILY,
+            format!("{DEFAULT_PREFIX}{name}"),
+            format!("overdamped, multirate rtol = {value} (the default method)"),
+            &[format!("solver.rtol={value}")],
+        ));
+    }
     let fracs: &[f64] = if quick { &[0.25] } else { &[0.1, 0.25, 0.5] };
     for &f in fracs {
         let mut s = prod.clone();
@@ -133,12 +153,33 @@ pub fn variants(quick: bool) -> Vec<Variant> {
     out
 }
 
+/// The family of the default method's settings: the embedded default scene's
+/// dynamics and solver (`capfilm run`'s), only the tolerance varied.
+pub const DEFAULT_FAMILY: &str = "default";
+/// The run-directory prefix of that family's settings (`…1e-2` is the
+/// default's own tolerance, `capfilm::setup::LOOSEST_MATCHING_RTOL`).
+pub const DEFAULT_PREFIX: &str = "overdamped-multirate-rtol";
+
+impl Variant {
+    /// Whether the setting runs on the embedded default scene's dynamics and
+    /// solver settings (the default method) rather than on the paper
+    /// scheme's list and tolerance settings and the inertial model.
+    pub fn on_default(&self) -> bool {
+        self.family == DEFAULT_FAMILY
+    }
+}
+
 /// The resolved scene of a variant and seed.
 pub fn scene(variant: &Variant, size: Size, seed: u64, user: &[String]) -> Result<Resolved> {
     // the study was made under the paper's scheme's list and tolerance
     // settings (the defaults until issue 11's switch); its variants choose
-    // the methods
-    let mut sets = capfilm::scene::paper_scheme_with(&[]);
+    // the methods, except the default method's family, which keeps the
+    // default scene's
+    let mut sets = if variant.on_default() {
+        Vec::new()
+    } else {
+        capfilm::scene::paper_scheme_with(&[])
+    };
     sets.extend([
         format!("particles.count={}", size.particles),
         format!("output.t_end_s={:e}", size.t_end_s),
@@ -146,8 +187,10 @@ pub fn scene(variant: &Variant, size: Size, seed: u64, user: &[String]) -> Resul
         "output.interval_s=1e-8".into(),
         "output.points_per_decade=10".into(),
         "output.trajectory_interval_s=0".into(),
-        "dynamics.model=\"inertial\"".into(),
     ]);
+    if !variant.on_default() {
+        sets.push("dynamics.model=\"inertial\"".into());
+    }
     sets.extend(user.iter().cloned());
     sets.extend(variant.sets.iter().cloned());
     sets.push(format!("seed={seed}"));
