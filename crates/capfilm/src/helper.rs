@@ -15,8 +15,10 @@
 //! that steps between rebuilds do not allocate hold with the helper on). A
 //! task computes exactly what the caller would have computed, the same
 //! operations in the same order: results are bit-identical whatever the
-//! thread count. The tasks: the damped pairs of the Verlet step's closing
-//! half sweep beside its force pass (`dynamics/`), a step's Brownian
+//! thread count. The tasks: the tail of each conservative force pass and of
+//! each partial pass of the multirate inner steps, the damped pairs of the
+//! Verlet step's closing half sweep beside its force pass (`dynamics/`), a
+//! step's Brownian
 //! variates beside the step (`solvers/noise.rs`, `simulation.rs`), half
 //! of the occluder lists of a re-triangulation
 //! (`neighbors/line_of_sight.rs`), and, as a background task that the run

@@ -493,6 +493,56 @@ mod tests {
         })
     }
 
+    /// The default method (multirate) over `steps` macro steps from the
+    /// embedded default scene's random start in a pool of `threads`: final
+    /// state bits, the partial passes of the inner steps, the full passes
+    /// and the Jacobian evaluations whose tails ran on the helper thread,
+    /// and the partial f-evaluations.
+    fn multirate_run(threads: usize, steps: usize) -> (Vec<u64>, [u64; 4]) {
+        let sets = ["particles.count=2000".to_string()];
+        let r =
+            crate::scene::Scene::from_toml_with_sets(crate::scene::DEFAULT_SCENE, "default", &sets)
+                .and_then(|s| s.resolve())
+                .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = super::Simulation::new(&r).unwrap();
+            for _ in 0..steps {
+                sim.step(1.0).unwrap();
+            }
+            let bits = sim.y().iter().map(|v| v.to_bits()).collect();
+            let t = sim.system().timing;
+            let partial = sim
+                .solver()
+                .details()
+                .iter()
+                .find(|(k, _)| *k == "partial_f_evals")
+                .map_or(0, |(_, v)| *v as u64);
+            (
+                bits,
+                [t.subset_helped, t.force_helped, t.blocks_helped, partial],
+            )
+        })
+    }
+
+    #[test]
+    fn multirate_partial_passes_on_the_helper_give_the_same_bits() {
+        let (one, helped1) = multirate_run(1, 12);
+        let (two, helped2) = crate::helper::foreground_only(|| multirate_run(2, 12));
+        assert_eq!(helped1[..3], [0, 0, 0]);
+        // the inner steps ran (partial f-evaluations), and most of their
+        // passes had pairs enough to be split
+        assert_eq!(helped1[3], helped2[3]);
+        assert!(helped2[3] > 0, "no inner steps in 12 macro steps");
+        assert!(2 * helped2[0] > helped2[3], "{helped2:?}");
+        // the macro steps' Jacobians (at least one a macro step) were split
+        assert!(helped2[2] >= 12, "{helped2:?}");
+        assert!(one == two, "1 and 2 threads differ");
+    }
+
     #[test]
     fn helper_thread_gives_the_same_bits() {
         let (one, helped1) = verlet_run(1, 300);

@@ -123,21 +123,27 @@ impl ParticleSystem {
         // "short-range" | "stiff-short-range"` the short-range pairs while
         // the pattern is to be settled, and the kept pairs once it is (the
         // other pairs' blocks are never read; the same bits either way)
-        let only = match (&self.jac_kept, self.jac_pending.is_some()) {
-            _ if !self.jacobian_short_range_only => None,
-            (Some(kept), false) => Some(kept.as_slice()),
-            _ => Some(self.pairs.short.as_slice()),
-        };
-        self.forces.pair_blocks(
-            &self.particles,
-            &self.bbox,
-            &self.pairs,
-            x,
-            v,
-            kind == JacobianKind::SpdApprox,
-            only,
-            &mut self.blocks,
-        );
+        let psd = kind == JacobianKind::SpdApprox;
+        let from_kept = self.jac_kept.is_some() && self.jac_pending.is_none();
+        // (with the helper thread: half of the blocks there, the same bits)
+        if !(self.jacobian_short_range_only && v.is_none() && self.split_blocks(x, psd, from_kept))
+        {
+            let only = match (&self.jac_kept, self.jac_pending.is_some()) {
+                _ if !self.jacobian_short_range_only => None,
+                (Some(kept), false) => Some(kept.as_slice()),
+                _ => Some(self.pairs.short.as_slice()),
+            };
+            self.forces.pair_blocks(
+                &self.particles,
+                &self.bbox,
+                &self.pairs,
+                x,
+                v,
+                psd,
+                only,
+                &mut self.blocks,
+            );
+        }
         self.settle_pattern(true);
         let np = self.jac_pairs.len();
         let nt = 4 * n + 8 * np;

@@ -40,6 +40,10 @@ pub struct SysTiming {
     pub damp_helped: u64,
     /// Conservative force passes whose tail ran on the helper thread.
     pub force_helped: u64,
+    /// Partial passes (`OdeSystem::rhs_subset`) whose tail ran there.
+    pub subset_helped: u64,
+    /// Jacobian evaluations with half of their blocks evaluated there.
+    pub blocks_helped: u64,
 }
 
 /// The damped pairs of the last positions and τ the damping split saw. The
@@ -68,6 +72,10 @@ struct Subset {
     /// the stiff ones at its first Jacobian, kept for the later ones (the
     /// caller's pattern id stays the same).
     w_pairs: Option<Vec<u32>>,
+    /// The particles whose positions the pairs' forces read (ends and
+    /// occluder candidates: `ForceField::subset_reads`), made at the first
+    /// split partial pass.
+    reads: Option<Vec<u32>>,
 }
 
 pub use crate::neighbors::rebuild::ListGuard;
@@ -147,6 +155,8 @@ pub struct ParticleSystem {
     /// helper is used, and the share of the pairs it takes.
     force_lane: Option<Lane<ForceTask>>,
     force_share: f64,
+    /// The helper's share of a split partial pass (`split_subset_pass`).
+    subset_share: f64,
     blocks: Vec<PairBlocks>,
 }
 
@@ -193,6 +203,7 @@ impl ParticleSystem {
             damp_lane_pattern: 0,
             force_lane: None,
             force_share: FORCE_SHARE_START,
+            subset_share: FORCE_SHARE_START,
             blocks: Vec::new(),
         }
     }
@@ -351,6 +362,7 @@ impl ParticleSystem {
         t.bbox = bbox;
         let split = m - ((m as f64 * self.force_share) as usize).min(m);
         t.from = split;
+        t.work = ForceWork::Tail;
         t.x.clear();
         t.x.extend_from_slice(x);
         if !lane.send(helper) {
@@ -383,6 +395,160 @@ impl ParticleSystem {
             -FORCE_SHARE_STEP
         };
         self.force_share = (self.force_share + step).clamp(0.05, 0.95);
+        true
+    }
+
+    /// The prepared subset's pass at `x` (`rhs_subset`) with the tail of its
+    /// pairs on the helper thread, like [`Self::split_force_pass`]: every
+    /// end zeroed and the head added here, the tail's pair vectors added
+    /// after it in order (`ForceField::eval_subset_head`,
+    /// `finish_subset`): the same bits as the serial partial pass. The
+    /// helper gets only the positions the tail reads. False when there is
+    /// no helper or too few pairs (the caller then evaluates alone).
+    fn split_subset_pass(&mut self, x: &[[f64; 2]], sub: &mut Subset) -> bool {
+        let m = sub.pairs.len();
+        if m < SUBSET_SPLIT_MIN_PAIRS {
+            return false;
+        }
+        let Some(helper) = crate::helper::available(self.pairs.len()) else {
+            return false;
+        };
+        let (bbox, pattern) = (self.bbox, self.pattern);
+        let lane = self
+            .force_lane
+            .get_or_insert_with(|| Lane::new(ForceTask::new(bbox)));
+        let Some(t) = lane.task() else {
+            return false;
+        };
+        if t.pattern != pattern {
+            t.pl.clone_from(&self.pairs);
+            t.consts.clone_from(&self.consts);
+            t.pattern = pattern;
+        }
+        if !Arc::ptr_eq(&t.ff, &self.forces) {
+            t.ff = Arc::clone(&self.forces);
+        }
+        t.bbox = bbox;
+        let head = m - ((m as f64 * self.subset_share) as usize).min(m - 1);
+        t.work = ForceWork::Subset;
+        t.sub.clear();
+        t.sub.extend_from_slice(&sub.pairs[head..]);
+        let (ff, pl) = (&self.forces, &self.pairs);
+        let reads = sub
+            .reads
+            .get_or_insert_with(|| ff.subset_reads(pl, &sub.pairs));
+        t.reads.clone_from(reads);
+        t.xs.clear();
+        t.xs.extend(reads.iter().map(|&i| x[i as usize]));
+        t.x.resize(x.len(), [0.0; 2]);
+        if !lane.send(helper) {
+            return false;
+        }
+        ff.eval_subset_head(
+            &self.bbox,
+            pl,
+            &self.consts,
+            x,
+            &mut self.force,
+            &sub.pairs,
+            head,
+        );
+        let early = lane.is_back();
+        let Some(t) = lane.wait(|| ForceTask::new(bbox)) else {
+            // the helper has gone: the tail here
+            self.forces.eval_subset_head(
+                &self.bbox,
+                &self.pairs,
+                &self.consts,
+                x,
+                &mut self.force,
+                &sub.pairs,
+                m,
+            );
+            return true;
+        };
+        let tail = &sub.pairs[head..];
+        self.forces
+            .finish_subset(&self.pairs, tail, &t.buf, &mut self.force);
+        self.timing.subset_helped += 1;
+        let step = if early {
+            FORCE_SHARE_STEP
+        } else {
+            -FORCE_SHARE_STEP
+        };
+        self.subset_share = (self.subset_share + step).clamp(0.05, 0.95);
+        true
+    }
+
+    /// The Jacobian blocks of the pairs `only` at `x` (overdamped: no
+    /// velocities) into `self.blocks`, the second half evaluated on the
+    /// helper thread: each block is the same function of the same positions
+    /// wherever it is evaluated, so the same bits. `only` is taken from and
+    /// given back to `self.jac_kept` or the pair list's short-range pairs
+    /// (`from_kept`). False when there is no helper or too few pairs (the
+    /// caller then evaluates alone).
+    fn split_blocks(&mut self, x: &[[f64; 2]], psd: bool, from_kept: bool) -> bool {
+        let only: &[u32] = match (from_kept, &self.jac_kept) {
+            (true, Some(k)) => k,
+            (true, None) => return false,
+            (false, _) => &self.pairs.short,
+        };
+        let m = only.len();
+        if m < BLOCKS_SPLIT_MIN_PAIRS {
+            return false;
+        }
+        let Some(helper) = crate::helper::available(self.pairs.len()) else {
+            return false;
+        };
+        let (bbox, pattern) = (self.bbox, self.pattern);
+        let lane = self
+            .force_lane
+            .get_or_insert_with(|| Lane::new(ForceTask::new(bbox)));
+        let Some(t) = lane.task() else {
+            return false;
+        };
+        if t.pattern != pattern {
+            t.pl.clone_from(&self.pairs);
+            t.consts.clone_from(&self.consts);
+            t.pattern = pattern;
+        }
+        if !Arc::ptr_eq(&t.ff, &self.forces) {
+            t.ff = Arc::clone(&self.forces);
+        }
+        if t.particles.is_none() {
+            t.particles = Some(self.particles.clone());
+        }
+        t.bbox = bbox;
+        t.work = ForceWork::Blocks { psd };
+        let head = m / 2;
+        t.sub.clear();
+        t.sub.extend_from_slice(&only[head..]);
+        t.x.clear();
+        t.x.extend_from_slice(x);
+        if !lane.send(helper) {
+            return false;
+        }
+        let (ff, p, pl) = (&self.forces, &self.particles, &self.pairs);
+        self.blocks.resize(pl.pairs.len(), PairBlocks::default());
+        for &k in &only[..head] {
+            let k = k as usize;
+            self.blocks[k] = ff.pair_block(p, &bbox, pl, x, None, psd, k);
+        }
+        match lane.wait(|| ForceTask::new(bbox)) {
+            Some(t) => {
+                for (&k, b) in only[head..].iter().zip(&t.blocks) {
+                    self.blocks[k as usize] = *b;
+                }
+                self.timing.blocks_helped += 1;
+            }
+            // the helper has gone: the rest here
+            None => {
+                for &k in &only[head..] {
+                    let k = k as usize;
+                    self.blocks[k] = ff.pair_block(p, &bbox, pl, x, None, psd, k);
+                }
+            }
+        }
         true
     }
 
@@ -449,6 +615,13 @@ impl Task for DampTask {
 /// thread (below, the hand-over costs more than half a pass).
 pub const FORCE_SPLIT_MIN_PAIRS: usize = 1024;
 
+/// Pairs from which a partial pass (`rhs_subset`) is split with the helper
+/// thread.
+pub const SUBSET_SPLIT_MIN_PAIRS: usize = 256;
+
+/// Pairs from which a Jacobian evaluation is split with the helper thread.
+pub const BLOCKS_SPLIT_MIN_PAIRS: usize = 512;
+
 /// The helper's first share of the pairs of a split force pass, and the
 /// step by which it follows the balance (`split_force_pass`). The share only
 /// moves work between the threads: the forces are the same bits at any.
@@ -458,15 +631,38 @@ pub const FORCE_SHARE_STEP: f64 = 0.01;
 /// The tail of a split conservative force pass, on the helper thread: its
 /// own copies of the pair list and constants (refreshed when the pattern
 /// changes) and of the positions (every pass).
+/// What a [`ForceTask`] computes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum ForceWork {
+    /// The pair vectors of the pairs from `from` on.
+    Tail,
+    /// The pair vectors of the pairs `sub` (the tail of a split partial
+    /// pass), from positions of which only those at `reads` (`xs`, in that
+    /// order) are sent each pass.
+    Subset,
+    /// The Jacobian blocks of the pairs `sub` at `x` (the tail of a split
+    /// Jacobian evaluation), the positive semi-definite part when `psd`.
+    Blocks { psd: bool },
+}
+
+/// Or the tail of a split partial pass or Jacobian evaluation
+/// ([`ForceWork`]).
 struct ForceTask {
     ff: Arc<ForceField>,
     bbox: SimBox,
     pl: PairList,
     consts: Vec<PairConst>,
     pattern: u64,
+    work: ForceWork,
     from: usize,
     x: Vec<[f64; 2]>,
     buf: Vec<[f64; 2]>,
+    sub: Vec<u32>,
+    reads: Vec<u32>,
+    xs: Vec<[f64; 2]>,
+    /// The system's particles (for the Jacobian blocks), copied once.
+    particles: Option<Particles>,
+    blocks: Vec<PairBlocks>,
 }
 
 impl ForceTask {
@@ -477,15 +673,49 @@ impl ForceTask {
             pl: PairList::default(),
             consts: Vec::new(),
             pattern: u64::MAX,
+            work: ForceWork::Tail,
             from: 0,
             x: Vec::new(),
             buf: Vec::new(),
+            sub: Vec::new(),
+            reads: Vec::new(),
+            xs: Vec::new(),
+            particles: None,
+            blocks: Vec::new(),
         }
     }
 }
 
 impl Task for ForceTask {
     fn run(&mut self) {
+        match self.work {
+            ForceWork::Tail => {}
+            ForceWork::Subset => {
+                for (&i, p) in self.reads.iter().zip(&self.xs) {
+                    self.x[i as usize] = *p;
+                }
+                self.ff.subset_values(
+                    &self.bbox,
+                    &self.pl,
+                    &self.consts,
+                    &self.x,
+                    &self.sub,
+                    &mut self.buf,
+                );
+                return;
+            }
+            ForceWork::Blocks { psd } => {
+                let Some(p) = &self.particles else {
+                    return;
+                };
+                self.blocks.clear();
+                self.blocks.extend(self.sub.iter().map(|&k| {
+                    self.ff
+                        .pair_block(p, &self.bbox, &self.pl, &self.x, None, psd, k as usize)
+                }));
+                return;
+            }
+        }
         self.ff.tail_values(
             &self.bbox,
             &self.pl,
@@ -567,6 +797,7 @@ impl OdeSystem for ParticleSystem {
             parts,
             pairs,
             w_pairs: None,
+            reads: None,
         });
         true
     }
@@ -578,20 +809,23 @@ impl OdeSystem for ParticleSystem {
         if sub.pattern != self.pattern {
             return self.rhs(t, y, dy);
         }
-        let (parts, pairs) = (&sub.parts, &sub.pairs);
         let start = Instant::now();
         let x = as_points(&y[..2 * self.n()]);
-        for &i in parts {
+        for &i in &sub.parts {
             self.force[i as usize] = [0.0; 2];
         }
-        self.forces.eval_subset(
-            &self.bbox,
-            &self.pairs,
-            &self.consts,
-            x,
-            &mut self.force,
-            pairs,
-        );
+        let mut sub = sub;
+        if !self.split_subset_pass(x, &mut sub) {
+            self.forces.eval_subset(
+                &self.bbox,
+                &self.pairs,
+                &self.consts,
+                x,
+                &mut self.force,
+                &sub.pairs,
+            );
+        }
+        let parts = &sub.parts;
         for &i in parts {
             let i = i as usize;
             let (f, inv) = (self.force[i], self.inv_zeta[i]);

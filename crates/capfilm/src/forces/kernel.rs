@@ -350,8 +350,9 @@ fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
     }
 }
 
-/// The pairs `sub` only, scattered into `out` (zeroed first at every end
-/// of those pairs; other entries untouched), monomorphised.
+/// The pairs `sub[..head]` only, scattered into `out` (zeroed first at
+/// every end of all the pairs of `sub`; other entries untouched),
+/// monomorphised.
 #[allow(clippy::too_many_arguments)]
 fn subset_pass<const PER: bool, const BES: bool, const VEL: bool>(
     ff: &ForceField,
@@ -362,7 +363,7 @@ fn subset_pass<const PER: bool, const BES: bool, const VEL: bool>(
     v: &[[f64; 2]],
     out: &mut [[f64; 2]],
     los: Los,
-    sub: &[u32],
+    (sub, head): (&[u32], usize),
 ) {
     let law = &Law::<BES>::of(ff);
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
@@ -371,7 +372,7 @@ fn subset_pass<const PER: bool, const BES: bool, const VEL: bool>(
         out[i as usize] = [0.0; 2];
         out[j as usize] = [0.0; 2];
     }
-    for &k in sub {
+    for &k in &sub[..head.min(sub.len())] {
         let k = k as usize;
         let [i, j] = pl.pairs[k];
         let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
@@ -382,6 +383,32 @@ fn subset_pass<const PER: bool, const BES: bool, const VEL: bool>(
         out[i][1] += f[1];
         out[j][0] -= f[0];
         out[j][1] -= f[1];
+    }
+}
+
+/// The pair vectors of the pairs `sub`, in order, into `buf` (the tail of a
+/// split partial pass, [`ForceField::subset_values`]), monomorphised.
+#[allow(clippy::too_many_arguments)]
+fn subset_values_pass<const PER: bool, const BES: bool, const VEL: bool>(
+    ff: &ForceField,
+    bbox: &SimBox,
+    pl: &PairList,
+    consts: &[PairConst],
+    x: &[[f64; 2]],
+    v: &[[f64; 2]],
+    buf: &mut [[f64; 2]],
+    los: Los,
+    sub: &[u32],
+) {
+    let law = &Law::<BES>::of(ff);
+    let (side, inv) = (bbox.side, 1.0 / bbox.side);
+    for (slot, &k) in buf.iter_mut().zip(sub) {
+        let k = k as usize;
+        let [i, j] = pl.pairs[k];
+        let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
+        let g = Geometry::of::<PER>(side, inv, x[i], x[j]);
+        *slot =
+            pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k, g);
     }
 }
 
@@ -484,8 +511,110 @@ impl ForceField {
             &[],
             out,
             self.los(pl),
+            (sub, sub.len())
+        );
+    }
+
+    /// [`Self::eval_subset`] split in two: every end of the pairs `sub`
+    /// zeroed and the pairs `sub[..head]` added here; the others' pair
+    /// vectors come from [`Self::subset_values`] (on another thread) and are
+    /// added in order by [`Self::finish_subset`]: the same additions in the
+    /// same order as the whole partial pass, so the same bits.
+    #[allow(clippy::too_many_arguments)]
+    pub fn eval_subset_head(
+        &self,
+        bbox: &SimBox,
+        pl: &PairList,
+        consts: &[PairConst],
+        x: &[[f64; 2]],
+        out: &mut [[f64; 2]],
+        sub: &[u32],
+        head: usize,
+    ) {
+        dispatch!(
+            subset_pass,
+            bbox.is_periodic(),
+            self.bessel(),
+            false,
+            self,
+            bbox,
+            pl,
+            consts,
+            x,
+            &[],
+            out,
+            self.los(pl),
+            (sub, head)
+        );
+    }
+
+    /// The conservative pair vectors of the pairs `sub` (indices into `pl`),
+    /// in order, into `buf`: they read the positions of the pairs' ends and,
+    /// for a capillary pair with line-of-sight lists, of its occluder
+    /// candidates, and no others ([`Self::subset_reads`]).
+    pub fn subset_values(
+        &self,
+        bbox: &SimBox,
+        pl: &PairList,
+        consts: &[PairConst],
+        x: &[[f64; 2]],
+        sub: &[u32],
+        buf: &mut Vec<[f64; 2]>,
+    ) {
+        buf.resize(sub.len(), [0.0; 2]);
+        dispatch!(
+            subset_values_pass,
+            bbox.is_periodic(),
+            self.bessel(),
+            false,
+            self,
+            bbox,
+            pl,
+            consts,
+            x,
+            &[],
+            buf.as_mut_slice(),
+            self.los(pl),
             sub
         );
+    }
+
+    /// The particles whose positions [`Self::subset_values`] reads for the
+    /// pairs `sub`: their ends and their occluder candidates, ascending.
+    pub fn subset_reads(&self, pl: &PairList, sub: &[u32]) -> Vec<u32> {
+        let mut reads: Vec<u32> = Vec::new();
+        let lists = match self.los(pl) {
+            Los::Lists(o, _) => Some(o),
+            _ => None,
+        };
+        for &k in sub {
+            reads.extend_from_slice(&pl.pairs[k as usize]);
+            if let Some(o) = lists {
+                reads.extend_from_slice(o.of(k as usize));
+            }
+        }
+        reads.sort_unstable();
+        reads.dedup();
+        reads
+    }
+
+    /// The pair vectors `tail` of the pairs `sub` added in order to `out`
+    /// (after [`Self::eval_subset_head`] over the pairs before them).
+    pub fn finish_subset(
+        &self,
+        pl: &PairList,
+        sub: &[u32],
+        tail: &[[f64; 2]],
+        out: &mut [[f64; 2]],
+    ) {
+        for (&k, f) in sub.iter().zip(tail) {
+            let [i, j] = pl.pairs[k as usize];
+            let (i, j) = (i as usize, j as usize);
+            out[i][0] += f[0];
+            out[i][1] += f[1];
+            out[j][0] -= f[0];
+            out[j][1] -= f[1];
+        }
     }
 
     /// Whether a Barnes–Hut far field is part of the force (`neighbors = "all"`).
