@@ -374,10 +374,13 @@ pub fn initial_state(r: &Resolved) -> Result<Vec<f64>> {
     Ok(y)
 }
 
-/// The loosest relative tolerance the timestep study
-/// (`validation/timestep`) found to leave IOF, NBL and g(r) within the seed
-/// spread for the Rosenbrock methods on the many-particle scene (the
-/// reproduction protocol's rtol).
+/// The tolerance of the default method and of the reproduction protocol:
+/// the loosest the timestep study (`validation/timestep`) ran the Rosenbrock
+/// methods at, where IOF, NBL and g(r) stay within the seed spread; the
+/// default method (multirate) matches there up to 1e-1 at the study's size
+/// (500 particles), and at 3e-2 on the paper scene (`TARGETS.md`), but its
+/// default stays here until the outputs and long runs are remade at a
+/// looser one (docs/DESIGN.md §17, "Stop 31").
 pub const LOOSEST_MATCHING_RTOL: f64 = 1e-2;
 
 /// The stiffest pair law of a scene, for an equal pair of the smallest
@@ -454,7 +457,7 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
     {
         let order = if m == Method::Rodas4 { 4.0 } else { 3.0 };
         out.push(format!(
-            "advice: solver.rtol = {:e} is below {LOOSEST_MATCHING_RTOL:e}, the loosest tolerance the timestep study found to give the same IOF, NBL and g(r) on the many-particle scene (validation/timestep); a method of order {order} takes about (rtol ratio)^(1/{order}) = {:.1}× the steps there, where they are set by accuracy",
+            "advice: solver.rtol = {:e} is below {LOOSEST_MATCHING_RTOL:e}, a tolerance at which every Rosenbrock and multirate setting of the timestep study gave the same IOF, NBL and g(r) on the many-particle scene (validation/timestep); a method of order {order} takes about (rtol ratio)^(1/{order}) = {:.1}× the steps there, where they are set by accuracy",
             s.solver.rtol,
             (LOOSEST_MATCHING_RTOL / s.solver.rtol).powf(1.0 / order)
         ));
