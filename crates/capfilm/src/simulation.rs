@@ -533,11 +533,12 @@ mod tests {
         let (one, helped1) = multirate_run(1, 12);
         let (two, helped2) = crate::helper::foreground_only(|| multirate_run(2, 12));
         assert_eq!(helped1[..3], [0, 0, 0]);
-        // the inner steps ran (partial f-evaluations), and most of their
-        // passes had pairs enough to be split
+        // the inner steps ran (partial f-evaluations), and their passes
+        // were split (all of them on a quiet machine; fewer when late
+        // helpers make them rest, `dynamics::SUBSET_LATE_WAIT`)
         assert_eq!(helped1[3], helped2[3]);
         assert!(helped2[3] > 0, "no inner steps in 12 macro steps");
-        assert!(2 * helped2[0] > helped2[3], "{helped2:?}");
+        assert!(helped2[0] > 0, "{helped2:?}");
         // the macro steps' Jacobians (at least one a macro step) were split
         assert!(helped2[2] >= 12, "{helped2:?}");
         assert!(one == two, "1 and 2 threads differ");

@@ -155,8 +155,10 @@ pub struct ParticleSystem {
     /// helper is used, and the share of the pairs it takes.
     force_lane: Option<Lane<ForceTask>>,
     force_share: f64,
-    /// The helper's share of a split partial pass (`split_subset_pass`).
+    /// The helper's share of a split partial pass (`split_subset_pass`),
+    /// and the rest it takes after late helpers.
     subset_share: f64,
+    subset_gate: LateGate,
     blocks: Vec<PairBlocks>,
 }
 
@@ -204,6 +206,7 @@ impl ParticleSystem {
             force_lane: None,
             force_share: FORCE_SHARE_START,
             subset_share: FORCE_SHARE_START,
+            subset_gate: LateGate::default(),
             blocks: Vec::new(),
         }
     }
@@ -410,6 +413,12 @@ impl ParticleSystem {
         if m < SUBSET_SPLIT_MIN_PAIRS {
             return false;
         }
+        // after late helpers, a rest ([`SUBSET_LATE_WAIT`]): only the time
+        // changes, never the bits
+        self.subset_gate.calls += 1;
+        if self.subset_gate.calls < self.subset_gate.off_until {
+            return false;
+        }
         let Some(helper) = crate::helper::available(self.pairs.len()) else {
             return false;
         };
@@ -454,7 +463,10 @@ impl ParticleSystem {
             head,
         );
         let early = lane.is_back();
-        let Some(t) = lane.wait(|| ForceTask::new(bbox)) else {
+        let waited = Instant::now();
+        let back = lane.wait(|| ForceTask::new(bbox));
+        self.subset_gate.after_wait(waited.elapsed());
+        let Some(t) = back else {
             // the helper has gone: the tail here
             self.forces.eval_subset_head(
                 &self.bbox,
@@ -618,6 +630,39 @@ pub const FORCE_SPLIT_MIN_PAIRS: usize = 1024;
 /// Pairs from which a partial pass (`rhs_subset`) is split with the helper
 /// thread.
 pub const SUBSET_SPLIT_MIN_PAIRS: usize = 256;
+
+/// A wait for the helper's tail of a partial pass longer than this is late:
+/// the tail itself takes microseconds, so the helper was not running (a busy
+/// host). After [`SUBSET_LATE_STRIKES`] late waits in a row the partial
+/// passes are done alone for the next [`SUBSET_REST_CALLS`] calls. Measured
+/// (docs/DESIGN.md §17, "Stop 31"): with two CPU hogs on the two cores, one
+/// run to 10 µs took 19.8 s with every partial pass split against 4.3 s for
+/// the build before the split.
+pub const SUBSET_LATE_WAIT: Duration = Duration::from_micros(200);
+pub const SUBSET_LATE_STRIKES: u32 = 2;
+pub const SUBSET_REST_CALLS: u64 = 2000;
+
+/// The count of late waits and the rest they call for (`split_subset_pass`).
+#[derive(Clone, Copy, Debug, Default)]
+struct LateGate {
+    calls: u64,
+    late: u32,
+    off_until: u64,
+}
+
+impl LateGate {
+    fn after_wait(&mut self, waited: Duration) {
+        if waited <= SUBSET_LATE_WAIT {
+            self.late = 0;
+            return;
+        }
+        self.late += 1;
+        if self.late >= SUBSET_LATE_STRIKES {
+            self.late = 0;
+            self.off_until = self.calls + SUBSET_REST_CALLS;
+        }
+    }
+}
 
 /// Pairs from which a Jacobian evaluation is split with the helper thread.
 pub const BLOCKS_SPLIT_MIN_PAIRS: usize = 512;
