@@ -469,27 +469,37 @@ impl Simulation {
 mod tests {
     use crate::scene::paper_scheme_with;
 
+    /// `steps` steps of scene `r` in a pool of `threads`: the final state's
+    /// bits and what `counts` reads of the simulation at the end.
+    fn run_in_pool<const K: usize>(
+        r: &crate::scene::Resolved,
+        threads: usize,
+        steps: usize,
+        counts: impl Fn(&super::Simulation) -> [u64; K] + Send + Sync,
+    ) -> (Vec<u64>, [u64; K]) {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = super::Simulation::new(r).unwrap();
+            for _ in 0..steps {
+                sim.step(1.0).unwrap();
+            }
+            let bits = sim.y().iter().map(|v| v.to_bits()).collect();
+            (bits, counts(&sim))
+        })
+    }
+
     /// The paper's scheme with noise over `steps` steps in a pool of
     /// `threads`: final state bits, and the variates, damping preparations
     /// and force-pass tails done on the helper thread.
     fn verlet_run(threads: usize, steps: usize) -> (Vec<u64>, [u64; 3]) {
         let sets = paper_scheme_with(&["solver.dt_s=1e-10".into()]);
         let r = crate::init::clustered::paper_scene(500, &sets).unwrap();
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut sim = super::Simulation::new(&r).unwrap();
-            for _ in 0..steps {
-                sim.step(1.0).unwrap();
-            }
-            let bits = sim.y().iter().map(|v| v.to_bits()).collect();
+        run_in_pool(&r, threads, steps, |sim| {
             let t = sim.system().timing;
-            (
-                bits,
-                [sim.timers().noise_helped, t.damp_helped, t.force_helped],
-            )
+            [sim.timers().noise_helped, t.damp_helped, t.force_helped]
         })
     }
 
@@ -504,16 +514,7 @@ mod tests {
             crate::scene::Scene::from_toml_with_sets(crate::scene::DEFAULT_SCENE, "default", &sets)
                 .and_then(|s| s.resolve())
                 .unwrap();
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut sim = super::Simulation::new(&r).unwrap();
-            for _ in 0..steps {
-                sim.step(1.0).unwrap();
-            }
-            let bits = sim.y().iter().map(|v| v.to_bits()).collect();
+        run_in_pool(&r, threads, steps, |sim| {
             let t = sim.system().timing;
             let partial = sim
                 .solver()
@@ -521,10 +522,7 @@ mod tests {
                 .iter()
                 .find(|(k, _)| *k == "partial_f_evals")
                 .map_or(0, |(_, v)| *v as u64);
-            (
-                bits,
-                [t.subset_helped, t.force_helped, t.blocks_helped, partial],
-            )
+            [t.subset_helped, t.force_helped, t.blocks_helped, partial]
         })
     }
 

@@ -348,21 +348,19 @@ impl ParticleSystem {
         // (the damped pairs of the step, sent before, are computed first on
         // the helper: the balance below counts them in)
         let (bbox, pattern) = (self.bbox, self.pattern);
-        let lane = self
-            .force_lane
-            .get_or_insert_with(|| Lane::new(ForceTask::new(bbox)));
+        let Some(lane) = ready_lane(
+            &mut self.force_lane,
+            &self.forces,
+            &self.pairs,
+            &self.consts,
+            bbox,
+            pattern,
+        ) else {
+            return false;
+        };
         let Some(t) = lane.task() else {
             return false;
         };
-        if t.pattern != pattern {
-            t.pl.clone_from(&self.pairs);
-            t.consts.clone_from(&self.consts);
-            t.pattern = pattern;
-        }
-        if !Arc::ptr_eq(&t.ff, &self.forces) {
-            t.ff = Arc::clone(&self.forces);
-        }
-        t.bbox = bbox;
         let split = m - ((m as f64 * self.force_share) as usize).min(m);
         t.from = split;
         t.work = ForceWork::Tail;
@@ -423,21 +421,19 @@ impl ParticleSystem {
             return false;
         };
         let (bbox, pattern) = (self.bbox, self.pattern);
-        let lane = self
-            .force_lane
-            .get_or_insert_with(|| Lane::new(ForceTask::new(bbox)));
+        let Some(lane) = ready_lane(
+            &mut self.force_lane,
+            &self.forces,
+            &self.pairs,
+            &self.consts,
+            bbox,
+            pattern,
+        ) else {
+            return false;
+        };
         let Some(t) = lane.task() else {
             return false;
         };
-        if t.pattern != pattern {
-            t.pl.clone_from(&self.pairs);
-            t.consts.clone_from(&self.consts);
-            t.pattern = pattern;
-        }
-        if !Arc::ptr_eq(&t.ff, &self.forces) {
-            t.ff = Arc::clone(&self.forces);
-        }
-        t.bbox = bbox;
         let head = m - ((m as f64 * self.subset_share) as usize).min(m - 1);
         t.work = ForceWork::Subset;
         t.sub.clear();
@@ -513,24 +509,22 @@ impl ParticleSystem {
             return false;
         };
         let (bbox, pattern) = (self.bbox, self.pattern);
-        let lane = self
-            .force_lane
-            .get_or_insert_with(|| Lane::new(ForceTask::new(bbox)));
+        let Some(lane) = ready_lane(
+            &mut self.force_lane,
+            &self.forces,
+            &self.pairs,
+            &self.consts,
+            bbox,
+            pattern,
+        ) else {
+            return false;
+        };
         let Some(t) = lane.task() else {
             return false;
         };
-        if t.pattern != pattern {
-            t.pl.clone_from(&self.pairs);
-            t.consts.clone_from(&self.consts);
-            t.pattern = pattern;
-        }
-        if !Arc::ptr_eq(&t.ff, &self.forces) {
-            t.ff = Arc::clone(&self.forces);
-        }
         if t.particles.is_none() {
             t.particles = Some(self.particles.clone());
         }
-        t.bbox = bbox;
         t.work = ForceWork::Blocks { psd };
         let head = m / 2;
         t.sub.clear();
@@ -584,6 +578,33 @@ impl ParticleSystem {
             self.timing.damp_helped += 1;
         }
     }
+}
+
+/// The system's force lane with its task at home and brought up to date
+/// for the pairs of `pattern` (their list and constants copied when the
+/// pattern changed), the force field and the box; `None` while the task is
+/// out.
+fn ready_lane<'a>(
+    lane: &'a mut Option<Lane<ForceTask>>,
+    ff: &Arc<ForceField>,
+    pl: &PairList,
+    consts: &[PairConst],
+    bbox: SimBox,
+    pattern: u64,
+) -> Option<&'a mut Lane<ForceTask>> {
+    let lane = lane.get_or_insert_with(|| Lane::new(ForceTask::new(bbox)));
+    let t = lane.task()?;
+    if t.pattern != pattern {
+        t.pl.clone_from(pl);
+        t.consts.clear();
+        t.consts.extend_from_slice(consts);
+        t.pattern = pattern;
+    }
+    if !Arc::ptr_eq(&t.ff, ff) {
+        t.ff = Arc::clone(ff);
+    }
+    t.bbox = bbox;
+    Some(lane)
 }
 
 /// The damped pairs at positions `x` ([`damped_pairs_with`]), prepared on

@@ -498,21 +498,7 @@ impl ForceField {
         out: &mut [[f64; 2]],
         sub: &[u32],
     ) {
-        dispatch!(
-            subset_pass,
-            bbox.is_periodic(),
-            self.bessel(),
-            false,
-            self,
-            bbox,
-            pl,
-            consts,
-            x,
-            &[],
-            out,
-            self.los(pl),
-            (sub, sub.len())
-        );
+        self.eval_subset_head(bbox, pl, consts, x, out, sub, sub.len());
     }
 
     /// [`Self::eval_subset`] split in two: every end of the pairs `sub`
