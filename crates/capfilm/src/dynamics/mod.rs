@@ -339,22 +339,19 @@ impl ParticleSystem {
     /// alone.
     fn split_force_pass(&mut self, x: &[[f64; 2]]) -> bool {
         let m = self.pairs.len();
-        let Some(helper) = crate::helper::available(m) else {
-            return false;
-        };
         if m < FORCE_SPLIT_MIN_PAIRS {
             return false;
         }
         // (the damped pairs of the step, sent before, are computed first on
         // the helper: the balance below counts them in)
-        let (bbox, pattern) = (self.bbox, self.pattern);
-        let Some(lane) = ready_lane(
+        let bbox = self.bbox;
+        let Some((helper, lane)) = ready_lane(
             &mut self.force_lane,
             &self.forces,
             &self.pairs,
             &self.consts,
             bbox,
-            pattern,
+            self.pattern,
         ) else {
             return false;
         };
@@ -417,17 +414,14 @@ impl ParticleSystem {
         if self.subset_gate.calls < self.subset_gate.off_until {
             return false;
         }
-        let Some(helper) = crate::helper::available(self.pairs.len()) else {
-            return false;
-        };
-        let (bbox, pattern) = (self.bbox, self.pattern);
-        let Some(lane) = ready_lane(
+        let bbox = self.bbox;
+        let Some((helper, lane)) = ready_lane(
             &mut self.force_lane,
             &self.forces,
             &self.pairs,
             &self.consts,
             bbox,
-            pattern,
+            self.pattern,
         ) else {
             return false;
         };
@@ -491,10 +485,9 @@ impl ParticleSystem {
     /// The Jacobian blocks of the pairs `only` at `x` (overdamped: no
     /// velocities) into `self.blocks`, the second half evaluated on the
     /// helper thread: each block is the same function of the same positions
-    /// wherever it is evaluated, so the same bits. `only` is taken from and
-    /// given back to `self.jac_kept` or the pair list's short-range pairs
-    /// (`from_kept`). False when there is no helper or too few pairs (the
-    /// caller then evaluates alone).
+    /// wherever it is evaluated, so the same bits. `only` is `self.jac_kept`
+    /// (`from_kept`) or the pair list's short-range pairs. False when there
+    /// is no helper or too few pairs (the caller then evaluates alone).
     fn split_blocks(&mut self, x: &[[f64; 2]], psd: bool, from_kept: bool) -> bool {
         let only: &[u32] = match (from_kept, &self.jac_kept) {
             (true, Some(k)) => k,
@@ -505,17 +498,14 @@ impl ParticleSystem {
         if m < BLOCKS_SPLIT_MIN_PAIRS {
             return false;
         }
-        let Some(helper) = crate::helper::available(self.pairs.len()) else {
-            return false;
-        };
-        let (bbox, pattern) = (self.bbox, self.pattern);
-        let Some(lane) = ready_lane(
+        let bbox = self.bbox;
+        let Some((helper, lane)) = ready_lane(
             &mut self.force_lane,
             &self.forces,
             &self.pairs,
             &self.consts,
             bbox,
-            pattern,
+            self.pattern,
         ) else {
             return false;
         };
@@ -580,10 +570,11 @@ impl ParticleSystem {
     }
 }
 
-/// The system's force lane with its task at home and brought up to date
-/// for the pairs of `pattern` (their list and constants copied when the
-/// pattern changed), the force field and the box; `None` while the task is
-/// out.
+/// The helper thread, if there is one for the pair list `pl`
+/// (`helper::available`), and the system's force lane with its task at home
+/// and brought up to date for the pairs of `pattern` (their list and
+/// constants copied when the pattern changed), the force field and the box;
+/// `None` without a helper or while the task is out.
 fn ready_lane<'a>(
     lane: &'a mut Option<Lane<ForceTask>>,
     ff: &Arc<ForceField>,
@@ -591,7 +582,8 @@ fn ready_lane<'a>(
     consts: &[PairConst],
     bbox: SimBox,
     pattern: u64,
-) -> Option<&'a mut Lane<ForceTask>> {
+) -> Option<(&'static crate::helper::Helper, &'a mut Lane<ForceTask>)> {
+    let helper = crate::helper::available(pl.len())?;
     let lane = lane.get_or_insert_with(|| Lane::new(ForceTask::new(bbox)));
     let t = lane.task()?;
     if t.pattern != pattern {
@@ -604,7 +596,7 @@ fn ready_lane<'a>(
         t.ff = Arc::clone(ff);
     }
     t.bbox = bbox;
-    Some(lane)
+    Some((helper, lane))
 }
 
 /// The damped pairs at positions `x` ([`damped_pairs_with`]), prepared on
@@ -694,9 +686,6 @@ pub const BLOCKS_SPLIT_MIN_PAIRS: usize = 512;
 pub const FORCE_SHARE_START: f64 = 0.3;
 pub const FORCE_SHARE_STEP: f64 = 0.01;
 
-/// The tail of a split conservative force pass, on the helper thread: its
-/// own copies of the pair list and constants (refreshed when the pattern
-/// changes) and of the positions (every pass).
 /// What a [`ForceTask`] computes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum ForceWork {
@@ -711,8 +700,10 @@ enum ForceWork {
     Blocks { psd: bool },
 }
 
-/// Or the tail of a split partial pass or Jacobian evaluation
-/// ([`ForceWork`]).
+/// The tail of a split conservative force pass, partial pass or Jacobian
+/// evaluation ([`ForceWork`]), on the helper thread: its own copies of the
+/// pair list and constants (refreshed when the pattern changes) and of the
+/// positions (every pass).
 struct ForceTask {
     ff: Arc<ForceField>,
     bbox: SimBox,

@@ -314,6 +314,28 @@ fn fused<const PER: bool, const BES: bool, const VEL: bool>(
 /// bit (test `serial_and_parallel_paths_are_bit_identical`).
 pub const GEOMETRY_BLOCK: usize = 32;
 
+/// Pair `k` of `pl`: its ends and its conservative pair vector (the
+/// geometry and `pair_vector`), as every per-pair pass computes it.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pair_at<const PER: bool, const BES: bool, const VEL: bool>(
+    law: &Law<BES>,
+    side: f64,
+    inv: f64,
+    pl: &PairList,
+    consts: &[PairConst],
+    x: &[[f64; 2]],
+    v: &[[f64; 2]],
+    los: Los,
+    k: usize,
+) -> (usize, usize, [f64; 2]) {
+    let [i, j] = pl.pairs[k];
+    let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
+    let g = Geometry::of::<PER>(side, inv, x[i], x[j]);
+    let f = pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k, g);
+    (i, j, f)
+}
+
 /// The pair vectors of pairs `from`, `from` + 1, … into `buf` (one slot
 /// each), monomorphised: the pair pass of the two-pass evaluation (`from`
 /// = 0, every pair) and the tail of a split fused pass
@@ -333,12 +355,7 @@ fn pair_pass<const PER: bool, const BES: bool, const VEL: bool>(
     let law = &Law::<BES>::of(ff);
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
     let pair = |t: usize, slot: &mut [f64; 2]| {
-        let k = from + t;
-        let [i, j] = pl.pairs[k];
-        let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
-        let g = Geometry::of::<PER>(side, inv, x[i], x[j]);
-        *slot =
-            pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k, g);
+        *slot = pair_at::<PER, BES, VEL>(law, side, inv, pl, consts, x, v, los, from + t).2;
     };
     if parallel {
         buf.par_iter_mut()
@@ -373,12 +390,7 @@ fn subset_pass<const PER: bool, const BES: bool, const VEL: bool>(
         out[j as usize] = [0.0; 2];
     }
     for &k in &sub[..head.min(sub.len())] {
-        let k = k as usize;
-        let [i, j] = pl.pairs[k];
-        let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
-        let g = Geometry::of::<PER>(side, inv, x[i], x[j]);
-        let f =
-            pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k, g);
+        let (i, j, f) = pair_at::<PER, BES, VEL>(law, side, inv, pl, consts, x, v, los, k as usize);
         out[i][0] += f[0];
         out[i][1] += f[1];
         out[j][0] -= f[0];
@@ -403,12 +415,7 @@ fn subset_values_pass<const PER: bool, const BES: bool, const VEL: bool>(
     let law = &Law::<BES>::of(ff);
     let (side, inv) = (bbox.side, 1.0 / bbox.side);
     for (slot, &k) in buf.iter_mut().zip(sub) {
-        let k = k as usize;
-        let [i, j] = pl.pairs[k];
-        let (i, j, flags) = (i as usize, j as usize, pl.flags[k]);
-        let g = Geometry::of::<PER>(side, inv, x[i], x[j]);
-        *slot =
-            pair_vector::<PER, BES, VEL>(law, side, inv, &consts[k], flags, i, j, x, v, los, k, g);
+        *slot = pair_at::<PER, BES, VEL>(law, side, inv, pl, consts, x, v, los, k as usize).2;
     }
 }
 
