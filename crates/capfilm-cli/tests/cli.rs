@@ -329,19 +329,20 @@ fn basic_bad_input_is_one_sentence() {
 /// `capfilm run` prints one line of advice before a many-particle run whose
 /// solver settings cost steps for nothing (issue 11 item 4): an explicit
 /// adaptive method held at its stability limit on the inertial model, and
-/// a Rosenbrock tolerance below the loosest one that gives the same
-/// observables; none for the default scheme.
+/// a Rosenbrock or multirate tolerance below the loosest one that gives
+/// the same observables, or above the loosest one the timestep study
+/// checked; none for the paper's scheme and the default method.
 #[test]
 fn run_advises_on_costly_solver_settings() {
-    use capfilm::setup::LOOSEST_MATCHING_RTOL;
+    use capfilm::setup::{DEFAULT_RTOL, LOOSEST_MATCHING_RTOL, MULTIRATE_LOOSEST_CHECKED_RTOL};
     let d = common::tmp();
-    let case = |name: &str, extra: &[&str]| {
+    let run = |name: &str, scene_args: Vec<String>| {
         let mut args = vec![
             "run".to_string(),
             "--out".into(),
             d.path().join(name).display().to_string(),
         ];
-        args.extend(common::small_scene_args(60, extra));
+        args.extend(scene_args);
         let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
         let o = common::run(&args);
         common::assert_success(name, &o);
@@ -351,6 +352,8 @@ fn run_advises_on_costly_solver_settings() {
             .map(str::to_string)
             .collect::<Vec<_>>()
     };
+    let case = |name: &str, extra: &[&str]| run(name, common::small_scene_args(60, extra));
+    let on_default = |name: &str, extra: &[&str]| run(name, common::default_scene_args(60, extra));
     let a = case(
         "dopri5",
         &[
@@ -436,6 +439,33 @@ fn run_advises_on_costly_solver_settings() {
     );
     let a = case("verlet", &[]);
     assert!(a.is_empty(), "{a:?}");
+    // the default method at its default tolerance: none; tighter: the cost,
+    // (3e-2 / 1e-2)^(1/3) = 1.4
+    let a = on_default("multirate", &[]);
+    assert!(a.is_empty(), "{a:?}");
+    let a = on_default("multirate-tight", &["solver.rtol=1e-2"]);
+    assert_eq!(a.len(), 1, "{a:?}");
+    let ratio = (DEFAULT_RTOL / 1e-2f64).powf(1.0 / 3.0);
+    assert!(
+        a[0].contains(&format!("is below {DEFAULT_RTOL:e}"))
+            && a[0].contains(&format!("{ratio:.1}×")),
+        "{a:?}"
+    );
+    // its family's loosest, the largest rtol a scene may set: none
+    let a = on_default(
+        "multirate-loosest",
+        &[&format!("solver.rtol={MULTIRATE_LOOSEST_CHECKED_RTOL:e}")],
+    );
+    assert!(a.is_empty(), "{a:?}");
+    // rosenbrock at the default tolerance, past the loosest its rows of the
+    // timestep study ran at: one line naming the checked one
+    let a = on_default("ros-default", &["solver.method=rosenbrock"]);
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert!(
+        a[0].contains(&format!("is above {LOOSEST_MATCHING_RTOL:e}"))
+            && a[0].contains(&format!("--set solver.rtol={LOOSEST_MATCHING_RTOL:e}")),
+        "{a:?}"
+    );
 }
 
 #[test]

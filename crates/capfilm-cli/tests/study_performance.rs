@@ -380,7 +380,7 @@ fn defaults_quick_runs_every_method_and_flags_exactly_the_pinned_ones() {
         assert!(wall > 0.0);
         assert_eq!(f(&c["speedup_vs_paper"]), paper / wall);
         if def.method != "verlet" {
-            assert_eq!(f(&c["rtol"]), capfilm::setup::LOOSEST_MATCHING_RTOL);
+            assert_eq!(f(&c["rtol"]), capfilm::setup::DEFAULT_RTOL);
         }
         let pinned = def.model == "inertial" && matches!(def.method.as_str(), "dopri5" | "dop853");
         assert_eq!(c["pinned_advice"], pinned, "{}", c["label"]);

@@ -58,7 +58,13 @@ fn quick_timestep_study_agrees_within_the_seed_spread() {
     let table = r["table"].as_array().unwrap();
     let names: Vec<&str> = table.iter().map(|s| s["name"].as_str().unwrap()).collect();
     assert!(names.contains(&"verlet-dt1e-10") && names.contains(&"rosenbrock-rtol1e-2"));
-    assert!(names.contains(&"overdamped-multirate-rtol1e-2"));
+    // the default method at its own tolerance
+    let default_name = format!(
+        "{}{:e}",
+        capfilm_studies::timestep::settings::DEFAULT_PREFIX,
+        capfilm::setup::DEFAULT_RTOL
+    );
+    assert!(names.contains(&default_name.as_str()), "{default_name}");
     let mut flags = 0;
     for s in &table[1..] {
         for o in s["obs"].as_array().unwrap() {

@@ -374,14 +374,41 @@ pub fn initial_state(r: &Resolved) -> Result<Vec<f64>> {
     Ok(y)
 }
 
-/// The tolerance of the default method and of the reproduction protocol:
-/// the loosest the timestep study (`validation/timestep`) ran the Rosenbrock
-/// methods at, where IOF, NBL and g(r) stay within the seed spread; the
-/// default method (multirate) matches there up to 1e-1 at the study's size
-/// (500 particles), and at 3e-2 on the paper scene (`TARGETS.md`), but its
-/// default stays here until the outputs and long runs are remade at a
-/// looser one (docs/DESIGN.md §17, "Stop 31").
+/// The tolerance of the reproduction protocol and of the Rosenbrock
+/// methods' advice: the loosest the timestep study (`validation/timestep`)
+/// ran the Rosenbrock methods at, where IOF, NBL and g(r) stay within the
+/// seed spread.
 pub const LOOSEST_MATCHING_RTOL: f64 = 1e-2;
+
+/// The default tolerance (`solver.rtol`), the default method's (multirate
+/// on the overdamped model): its IOF, NBL and g(r) matched the paper's
+/// scheme's at 3e-2 on the paper scene in every `TARGETS.md` run since
+/// stop 29 and up to 1e-1 at the timestep study's size (500 particles);
+/// 1e-1 is no faster on the paper scene, where the macro steps are then
+/// capped by the displacement checks and the outputs (docs/DESIGN.md §17,
+/// "Stop 32"). A Rosenbrock method at this tolerance is past the loosest
+/// one the timestep study ran it at ([`LOOSEST_MATCHING_RTOL`]), and
+/// [`advisories`] says so ([`rtol_range`]).
+pub const DEFAULT_RTOL: f64 = 3e-2;
+
+/// The loosest tolerance the timestep study checked the default method at
+/// on the many-particle scene (its own family: 1e-3 … 1e-1, every one
+/// matching); also the largest `solver.rtol` a scene may set.
+pub const MULTIRATE_LOOSEST_CHECKED_RTOL: f64 = 1e-1;
+
+/// A method's tolerances on the many-particle scene, for [`advisories`]:
+/// the one below which steps are spent without changing the observables,
+/// and the loosest one the timestep study checked its observables at
+/// (`None`: the study did not vary the method's tolerance).
+pub fn rtol_range(m: Method) -> Option<(f64, f64)> {
+    match m {
+        Method::Multirate => Some((DEFAULT_RTOL, MULTIRATE_LOOSEST_CHECKED_RTOL)),
+        Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 => {
+            Some((LOOSEST_MATCHING_RTOL, LOOSEST_MATCHING_RTOL))
+        }
+        _ => None,
+    }
+}
 
 /// The stiffest pair law of a scene, for an equal pair of the smallest
 /// particles: (k, m_ij, ζ) with k = max(k_p, vdW stiffness at the gap floor
@@ -413,9 +440,10 @@ pub const PINNED_ADVICE: &str = "is held at its explicit stability limit";
 
 /// One-line advice on a many-particle scene's solver settings (also in the
 /// model notes; `capfilm run` prints them first): an explicit adaptive
-/// method on the inertial model is held at its stability limit, and a
-/// Rosenbrock or multirate tolerance below [`LOOSEST_MATCHING_RTOL`] costs
-/// steps without changing the observables.
+/// method on the inertial model is held at its stability limit, a
+/// Rosenbrock or multirate tolerance below the first of [`rtol_range`]
+/// costs steps without changing the observables, and one above its second
+/// was not checked by the timestep study.
 pub fn advisories(r: &Resolved) -> Vec<String> {
     let s = &r.scene;
     let mut out = Vec::new();
@@ -450,17 +478,22 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
             m.name()
         ));
     }
-    if matches!(
-        m,
-        Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 | Method::Multirate
-    ) && s.solver.rtol < LOOSEST_MATCHING_RTOL
-    {
+    if let Some((enough, checked)) = rtol_range(m) {
         let order = if m == Method::Rodas4 { 4.0 } else { 3.0 };
-        out.push(format!(
-            "advice: solver.rtol = {:e} is below {LOOSEST_MATCHING_RTOL:e}, a tolerance at which every Rosenbrock and multirate setting of the timestep study gave the same IOF, NBL and g(r) on the many-particle scene (validation/timestep); a method of order {order} takes about (rtol ratio)^(1/{order}) = {:.1}× the steps there, where they are set by accuracy",
-            s.solver.rtol,
-            (LOOSEST_MATCHING_RTOL / s.solver.rtol).powf(1.0 / order)
-        ));
+        if s.solver.rtol < enough {
+            out.push(format!(
+                "advice: solver.rtol = {:e} is below {enough:e}, a tolerance at which every {} setting of the timestep study gave the same IOF, NBL and g(r) on the many-particle scene (validation/timestep); a method of order {order} takes about (rtol ratio)^(1/{order}) = {:.1}× the steps there, where they are set by accuracy",
+                s.solver.rtol,
+                if m == Method::Multirate { "multirate" } else { "Rosenbrock" },
+                (enough / s.solver.rtol).powf(1.0 / order)
+            ));
+        } else if s.solver.rtol > checked {
+            out.push(format!(
+                "advice: solver.rtol = {:e} is above {checked:e}, the loosest tolerance at which the timestep study checked {}'s IOF, NBL and g(r) on the many-particle scene (validation/timestep); --set solver.rtol={checked:e} runs at the checked one",
+                s.solver.rtol,
+                m.name()
+            ));
+        }
     }
     out
 }

@@ -57,7 +57,7 @@ pub fn small_scene_args(n: usize, extra: &[&str]) -> Vec<String> {
 }
 
 /// `--set` arguments for the small scene of [`small_scene_args`] under the
-/// default method (multirate, overdamped, rtol 1e-2), then `extra`.
+/// default method (multirate, overdamped, rtol 3e-2), then `extra`.
 pub fn default_scene_args(n: usize, extra: &[&str]) -> Vec<String> {
     let mut v = small_sets(n);
     v.extend(extra.iter().map(|s| s.to_string()));

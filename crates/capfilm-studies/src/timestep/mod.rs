@@ -15,7 +15,8 @@
 //!   rtol ∈ {1e-3, 1e-2};
 //! - the default method (`capfilm run`'s: the overdamped model, multirate
 //!   with the embedded scene's settings) at rtol ∈ {1e-3, 1e-2, 3e-2, 1e-1}
-//!   (`--quick`: 1e-2), the source of `capfilm::setup::LOOSEST_MATCHING_RTOL`
+//!   (`--quick`: 3e-2, the default's own), the source of `capfilm::setup::DEFAULT_RTOL`
+//!   and `MULTIRATE_LOOSEST_CHECKED_RTOL`
 //!   for that method;
 //! - the neighbour-rebuild policy at rtol = 1e-2: `every-step` against
 //!   `displacement` with `displacement_fraction` ∈ {0.1, 0.25, 0.5}.

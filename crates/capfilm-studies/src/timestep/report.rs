@@ -115,7 +115,7 @@ pub(super) fn result(
     let default_name = format!(
         "{}{:e}",
         super::settings::DEFAULT_PREFIX,
-        capfilm::setup::LOOSEST_MATCHING_RTOL
+        capfilm::setup::DEFAULT_RTOL
     );
     let df = 2.0 * (size.seeds as f64 - 1.0);
     let p_chance = capfilm::ensemble::student_t_two_sided_p(Z_RESOLVED, df);

@@ -121,7 +121,7 @@ pub fn variants(quick: bool) -> Vec<Variant> {
     // the default method (`capfilm run`'s: overdamped multirate with the
     // embedded scene's settings, [`Variant::on_default`]) at its tolerances
     let mr: &[(&str, &str)] = if quick {
-        &[("1e-2", "1e-2")]
+        &[("3e-2", "3e-2")]
     } else {
         &[
             ("1e-3", "1e-3"),
@@ -156,8 +156,8 @@ pub fn variants(quick: bool) -> Vec<Variant> {
 /// The family of the default method's settings: the embedded default scene's
 /// dynamics and solver (`capfilm run`'s), only the tolerance varied.
 pub const DEFAULT_FAMILY: &str = "default";
-/// The run-directory prefix of that family's settings (`…1e-2` is the
-/// default's own tolerance, `capfilm::setup::LOOSEST_MATCHING_RTOL`).
+/// The run-directory prefix of that family's settings (`…3e-2` is the
+/// default's own tolerance, `capfilm::setup::DEFAULT_RTOL`).
 pub const DEFAULT_PREFIX: &str = "overdamped-multirate-rtol";
 
 impl Variant {

@@ -533,7 +533,7 @@ impl Default for SolverSpec {
             // paper's scheme: `PAPER_SCHEME`
             method: Method::Multirate,
             dt_s: 1.0e-10,
-            rtol: crate::setup::LOOSEST_MATCHING_RTOL,
+            rtol: crate::setup::DEFAULT_RTOL,
             h_max_s: None,
             h_init_s: None,
             h_min_s: 1.0e-18,

@@ -99,7 +99,7 @@ pub fn variants() -> Vec<(&'static str, Vec<&'static str>)> {
             ],
         ),
         (
-            "multirate, the default (stiff short-range W, skin 1.6 R, 10 % refined)",
+            "multirate, stops 29-31's default (stiff short-range W, skin 1.6 R, 10 % refined, rtol 1e-2)",
             vec![
                 "solver.method=\"multirate\"",
                 "solver.jacobian=\"stiff-short-range\"",
@@ -107,8 +107,21 @@ pub fn variants() -> Vec<(&'static str, Vec<&'static str>)> {
                 "solver.refine_fraction=0.1",
             ],
         ),
+        (
+            "multirate, the default (stiff short-range W, skin 1.6 R, 10 % refined, rtol 3e-2)",
+            vec![
+                "solver.method=\"multirate\"",
+                "solver.jacobian=\"stiff-short-range\"",
+                "neighbors.skin_fraction=1.6",
+                "solver.refine_fraction=0.1",
+                DEFAULT_RTOL_SET,
+            ],
+        ),
     ]
 }
+
+/// The default's tolerance over the protocol's (`capfilm::setup::DEFAULT_RTOL`).
+pub const DEFAULT_RTOL_SET: &str = "solver.rtol=3e-2";
 
 fn progress(msg: &str) {
     eprintln!("study performance --step-limits: {msg}");
@@ -318,4 +331,15 @@ pub fn measure(out: &Path, opts: &StudyOptions) -> Result<StepLimitsResult> {
 pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
     let r = measure(out, opts)?;
     serde_json::to_value(&r).map_err(|e| Error::Input(format!("step limits: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_default_row_runs_at_the_default_tolerance() {
+        assert_eq!(
+            super::DEFAULT_RTOL_SET,
+            format!("solver.rtol={:e}", capfilm::setup::DEFAULT_RTOL)
+        );
+    }
 }
