@@ -384,9 +384,10 @@ pub const LOOSEST_MATCHING_RTOL: f64 = 1e-2;
 /// on the overdamped model): its IOF, NBL and g(r) matched the paper's
 /// scheme's at 3e-2 on the paper scene in every `TARGETS.md` run since
 /// stop 29 and up to 1e-1 at the timestep study's size (500 particles);
-/// 1e-1 is no faster on the paper scene, where the macro steps are then
-/// capped by the displacement checks and the outputs (docs/DESIGN.md §17,
-/// "Stop 32"). A Rosenbrock method at this tolerance is past the loosest
+/// on the paper scene 1e-1 misses the g(r) contact peak's height and is
+/// hardly faster, the macro steps being held by the displacement bound and
+/// the outputs there (docs/DESIGN.md §17, "Stop 32"). So 3e-2 is also
+/// where the multirate advice on costly tolerances starts. A Rosenbrock method at this tolerance is past the loosest
 /// one the timestep study ran it at ([`LOOSEST_MATCHING_RTOL`]), and
 /// [`advisories`] says so ([`rtol_range`]).
 pub const DEFAULT_RTOL: f64 = 3e-2;

@@ -47,8 +47,8 @@ pub type ConfigDef = (&'static str, Vec<&'static str>, &'static str, f64);
 /// the split coupling (the default until stop 25) at the stop-21…26 skin and
 /// share (0.8 R, 2 %) and at the default's, the drift coupling at 0.8 R and
 /// 2 % (the default of stops 25–26), the default of stops 27–28 (the whole
-/// short-range W-matrix), and the default at the rtol of stops 29–31
-/// (1e-2). The rows of stops
+/// short-range W-matrix), the default at the rtol of stops 29–31
+/// (1e-2) and at the loosest rtol of its timestep-study family (1e-1). The rows of stops
 /// 21–23 that are not repeated here (other skins and shares, rtol 1e-1, the
 /// C¹ switch widths) are in docs/DESIGN.md §17.
 pub fn configs() -> Vec<ConfigDef> {
@@ -117,6 +117,12 @@ pub fn configs() -> Vec<ConfigDef> {
             mr.clone(),
             "rtol",
             1e-2,
+        ),
+        (
+            "multirate overdamped, drift-coupled noise, stiff short-range W, skin 1.6 R, 10 % refined, rtol 1e-1 (the loosest of the timestep study)",
+            mr.clone(),
+            "rtol",
+            capfilm::setup::MULTIRATE_LOOSEST_CHECKED_RTOL,
         ),
         (
             "multirate overdamped, drift-coupled noise, stiff short-range W, skin 1.6 R, 10 % refined, rtol 3e-2 (the default)",
