@@ -312,6 +312,15 @@ fn step_limits_quick_covers_every_phase_and_variant() {
 #[test]
 fn targets_quick_compares_every_configuration_on_every_seed() {
     use capfilm_studies::performance::targets::{configs, MATCH_SES};
+    // each label names the tolerance its row runs at, and the last row is
+    // the default's
+    for (label, _, knob, value) in configs() {
+        if knob == "rtol" {
+            assert!(label.contains(&format!("rtol {value:e}")), "{label}");
+        }
+    }
+    let last = configs().pop().unwrap();
+    assert!(last.0.ends_with("(the default)") && last.3 == capfilm::setup::DEFAULT_RTOL);
     let d = common::tmp();
     let out = d.path().join("tg");
     let o = common::run(&[

@@ -387,9 +387,10 @@ pub const LOOSEST_MATCHING_RTOL: f64 = 1e-2;
 /// on the paper scene 1e-1 misses the g(r) contact peak's height and is
 /// hardly faster, the macro steps being held by the displacement bound and
 /// the outputs there (docs/DESIGN.md §17, "Stop 32"). So 3e-2 is also
-/// where the multirate advice on costly tolerances starts. A Rosenbrock method at this tolerance is past the loosest
-/// one the timestep study ran it at ([`LOOSEST_MATCHING_RTOL`]), and
-/// [`advisories`] says so ([`rtol_range`]).
+/// where the multirate advice on costly tolerances starts. A Rosenbrock
+/// method at this tolerance is past the loosest one the timestep study ran
+/// it at ([`LOOSEST_MATCHING_RTOL`]), and [`advisories`] says so
+/// ([`rtol_range`]).
 pub const DEFAULT_RTOL: f64 = 3e-2;
 
 /// The loosest tolerance the timestep study checked the default method at
@@ -399,13 +400,15 @@ pub const MULTIRATE_LOOSEST_CHECKED_RTOL: f64 = 1e-1;
 
 /// A method's tolerances on the many-particle scene, for [`advisories`]:
 /// the one below which steps are spent without changing the observables,
-/// and the loosest one the timestep study checked its observables at
-/// (`None`: the study did not vary the method's tolerance).
-pub fn rtol_range(m: Method) -> Option<(f64, f64)> {
+/// and the loosest one the timestep study checked its observables at when
+/// a scene may set a looser one (multirate: `None`, its family reaches the
+/// largest allowed rtol, [`MULTIRATE_LOOSEST_CHECKED_RTOL`]); `None` for a
+/// method whose tolerance the study did not vary.
+pub fn rtol_range(m: Method) -> Option<(f64, Option<f64>)> {
     match m {
-        Method::Multirate => Some((DEFAULT_RTOL, MULTIRATE_LOOSEST_CHECKED_RTOL)),
+        Method::Multirate => Some((DEFAULT_RTOL, None)),
         Method::Rosenbrock | Method::Ros34pw2 | Method::Ros3p | Method::Rodas4 => {
-            Some((LOOSEST_MATCHING_RTOL, LOOSEST_MATCHING_RTOL))
+            Some((LOOSEST_MATCHING_RTOL, Some(LOOSEST_MATCHING_RTOL)))
         }
         _ => None,
     }
@@ -443,8 +446,8 @@ pub const PINNED_ADVICE: &str = "is held at its explicit stability limit";
 /// model notes; `capfilm run` prints them first): an explicit adaptive
 /// method on the inertial model is held at its stability limit, a
 /// Rosenbrock or multirate tolerance below the first of [`rtol_range`]
-/// costs steps without changing the observables, and one above its second
-/// was not checked by the timestep study.
+/// costs steps without changing the observables, and a Rosenbrock one above
+/// its second was not checked by the timestep study.
 pub fn advisories(r: &Resolved) -> Vec<String> {
     let s = &r.scene;
     let mut out = Vec::new();
@@ -488,11 +491,10 @@ pub fn advisories(r: &Resolved) -> Vec<String> {
                 if m == Method::Multirate { "multirate" } else { "Rosenbrock" },
                 (enough / s.solver.rtol).powf(1.0 / order)
             ));
-        } else if s.solver.rtol > checked {
+        } else if let Some(checked) = checked.filter(|&c| s.solver.rtol > c) {
             out.push(format!(
-                "advice: solver.rtol = {:e} is above {checked:e}, the loosest tolerance at which the timestep study checked {}'s IOF, NBL and g(r) on the many-particle scene (validation/timestep); --set solver.rtol={checked:e} runs at the checked one",
-                s.solver.rtol,
-                m.name()
+                "advice: solver.rtol = {:e} is above {checked:e}, the loosest tolerance at which the timestep study checked a Rosenbrock method's IOF, NBL and g(r) on the many-particle scene (its ROS34PW2 rows, validation/timestep); --set solver.rtol={checked:e} runs at the checked one",
+                s.solver.rtol
             ));
         }
     }

@@ -337,9 +337,10 @@ pub fn run(out: &Path, opts: &StudyOptions) -> Result<serde_json::Value> {
 mod tests {
     #[test]
     fn the_default_row_runs_at_the_default_tolerance() {
-        assert_eq!(
-            super::DEFAULT_RTOL_SET,
-            format!("solver.rtol={:e}", capfilm::setup::DEFAULT_RTOL)
-        );
+        let rtol = capfilm::setup::DEFAULT_RTOL;
+        assert_eq!(super::DEFAULT_RTOL_SET, format!("solver.rtol={rtol:e}"));
+        let (label, sets) = super::variants().pop().unwrap();
+        assert!(label.contains("the default (") && label.contains(&format!("rtol {rtol:e}")));
+        assert!(sets.contains(&super::DEFAULT_RTOL_SET));
     }
 }
