@@ -3,7 +3,7 @@
 //! choice made here is recorded in [`ModelChoices`] (written to
 //! `summary.json` and printed by `scene show`).
 
-use crate::dynamics::{ParticleSystem, STIFF_PAIR_FRACTION};
+use crate::dynamics::{ParticleSystem, LUMPED_PAIR_FRACTION, STIFF_PAIR_FRACTION};
 use crate::error::{Error, Result};
 use crate::forces::capillary::taper::{
     HALF_BOX_TAPER_FRACTION, JACOBIAN_REACH_DIAMETERS, NEAR_REACH_DIAMETERS, NEAR_TAPER_FRACTION,
@@ -200,7 +200,7 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             s.neighbors.skin_fraction,
             100.0 * s.solver.refine_fraction,
             match stiff_w(r) {
-                Some(k) => format!("of the stiff short-range pairs only (stiffness above {k:.1e} N/m at each list build, {STIFF_PAIR_FRACTION:e} of the contact spring)"),
+                Some(k) => format!("of the stiff short-range pairs only (stiffness above {k:.1e} N/m at each list build, {STIFF_PAIR_FRACTION:e} of the contact spring; a pair that turns stiff while the pattern lacks it is lumped onto its particles' diagonal blocks up to {:.1e} N/m, {LUMPED_PAIR_FRACTION:e} of the spring)", lump_w(r).unwrap_or(0.0)),
                 None if short_range_w(r) => "of the short-range pairs only".into(),
                 None => "of every pair".into(),
             }
@@ -228,6 +228,7 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
     let mut sys = ParticleSystem::new(particles, bbox, ff, model);
     sys.jacobian_short_range_only = short_range_w(r);
     sys.jacobian_stiff_min = stiff_w(r);
+    sys.jacobian_lump_max = lump_w(r);
     Ok((
         sys,
         ModelChoices {
@@ -535,6 +536,14 @@ pub fn stiff_w(r: &Resolved) -> Option<f64> {
         _ => false,
     };
     (stiff && short_range_w(r)).then_some(STIFF_PAIR_FRACTION * r.scene.contact.spring_n_m)
+}
+
+/// The largest stiffness (N/m) of a pair lumped onto the diagonal of the
+/// stiff W-matrix while its pattern lacks the pair
+/// (`ParticleSystem::jacobian_lump_max`): [`LUMPED_PAIR_FRACTION`] of the
+/// contact spring wherever [`stiff_w`] sorts the pairs out.
+pub fn lump_w(r: &Resolved) -> Option<f64> {
+    stiff_w(r).map(|_| LUMPED_PAIR_FRACTION * r.scene.contact.spring_n_m)
 }
 
 /// Largest particle count for which `solver.jacobian = "auto"` picks the

@@ -24,6 +24,27 @@ use std::time::Instant;
 /// and 3; docs/DESIGN.md §17, "Stop 29").
 pub const STIFF_PAIR_FRACTION: f64 = 1e-3;
 
+/// The share of the contact spring below which a pair that became stiff
+/// while the W-matrix's pattern lacks it is lumped onto its two particles'
+/// diagonal blocks instead of changing the pattern
+/// (`ParticleSystem::jacobian_lump_max`; docs/DESIGN.md §17, "Stop 33").
+/// The pair's block [[−K, K], [K, −K]] is replaced by [[−2K, 0], [0, −2K]]:
+/// the two particles' relative mode keeps its exact eigenvalue −2k/ζ in W,
+/// and the common mode, which the pair does not move (eigenvalue 0), gets
+/// −2k/ζ in W, where the W-method's stability function is 1 whatever W
+/// holds (R(0, w) = 1). So an isolated lumped pair is as stable as one in
+/// the pattern, where a pair left out of W would be explicit (ROS34PW2's
+/// explicit interval ends at hλ ≈ −2). The order is kept (a W-method). The
+/// limit, 5e-2 N/m at the paper's spring (van der Waals pairs from a gap of
+/// ≈ 1.5 nm on), keeps contacts out of the lumping: lumping a cluster's
+/// contacts too changed the film (one seed to 10 µs: IOF 0.42 against 0.57).
+/// On the paper scene to 10 µs it takes the macro W's symbolic analyses
+/// from 229 to 80.
+pub const LUMPED_PAIR_FRACTION: f64 = 5e-2;
+
+/// The slot of a pair lumped onto the diagonal (see [`LUMPED_PAIR_FRACTION`]).
+const LUMPED: u32 = u32::MAX;
+
 /// Whether a stiffness block has an entry above `k_min` (always, without
 /// a threshold).
 fn stiff(b: &crate::forces::PairBlocks, k_min: Option<f64>) -> bool {
@@ -73,11 +94,25 @@ impl ParticleSystem {
                 &kept_pairs
             }
         };
+        // a stiff pair the pattern lacks is lumped onto the diagonal while
+        // its stiffness stays below `jacobian_lump_max` (only where the
+        // stiff pairs are sorted out at this state)
+        let lump_max = self.jacobian_lump_max.filter(|_| k_min.is_some());
+        let kept_idx = &self.jac_kept;
+        let lumpable = |m: usize| {
+            lump_max.is_some_and(|lim| {
+                let k = kept_idx.as_ref().map_or(m, |kept| kept[m] as usize);
+                blocks
+                    .get(k)
+                    .is_some_and(|b| b.k.iter().all(|v| v.abs() <= lim))
+            })
+        };
         let kept = keep
             && !self.jac_pairs.is_empty()
             && map_into(
                 &self.jac_pairs,
                 pairs,
+                lumpable,
                 &mut self.jac_slot,
                 &mut self.jac_absent,
             );
@@ -95,6 +130,7 @@ impl ParticleSystem {
             let ok = map_into(
                 &self.jac_pairs,
                 pairs,
+                |_| false,
                 &mut self.jac_slot,
                 &mut self.jac_absent,
             );
@@ -199,6 +235,16 @@ impl ParticleSystem {
             let [i, j] = self.pairs.pairs[k];
             let b = &self.blocks[k];
             let (i, j) = (i as usize, j as usize);
+            if self.jac_slot[m] == LUMPED {
+                // [[−2K, 0], [0, −2K]] in place of [[−K, K], [K, −K]]
+                for e in 0..4 {
+                    jac.kx[4 * i + e] -= 2.0 * b.k[e];
+                    jac.kx[4 * j + e] -= 2.0 * b.k[e];
+                    jac.kv[4 * i + e] -= 2.0 * b.d[e];
+                    jac.kv[4 * j + e] -= 2.0 * b.d[e];
+                }
+                continue;
+            }
             let off = 4 * n + 8 * self.jac_slot[m] as usize;
             for e in 0..4 {
                 // ∂F_i/∂x_j = K, ∂F_j/∂x_i = K, ∂F_i/∂x_i = ∂F_j/∂x_j = −K
@@ -321,22 +367,28 @@ impl ParticleSystem {
 }
 
 /// Slot in the sorted `pattern` of each pair of the sorted `pairs` (merge
-/// walk), and the slots no pair fills; false when a pair is not in `pattern`.
+/// walk), and the slots no pair fills; a pair m not in `pattern` gets
+/// [`LUMPED`] when `lump(m)`, and otherwise the answer is false.
 fn map_into(
     pattern: &[[u32; 2]],
     pairs: &[[u32; 2]],
+    lump: impl Fn(usize) -> bool,
     slot: &mut Vec<u32>,
     absent: &mut Vec<u32>,
 ) -> bool {
     slot.clear();
     absent.clear();
     let mut s = 0usize;
-    for q in pairs {
+    for (m, q) in pairs.iter().enumerate() {
         while s < pattern.len() && pattern[s] < *q {
             absent.push(s as u32);
             s += 1;
         }
         if s == pattern.len() || pattern[s] != *q {
+            if lump(m) {
+                slot.push(LUMPED);
+                continue;
+            }
             return false;
         }
         slot.push(s as u32);
@@ -573,5 +625,95 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A pair that turns stiff while W's pattern lacks it is lumped onto
+    /// its particles' diagonal blocks while its stiffness is at most
+    /// `jacobian_lump_max`: the pattern (and its id) stays, the pair has no
+    /// off-diagonal block, and each of its particles' diagonal blocks holds
+    /// −2K for it. Above the limit the pattern changes, and the Jacobian is
+    /// the fresh stiff one.
+    #[test]
+    fn a_pair_turning_stiff_is_lumped_below_the_limit() {
+        use crate::neighbors::pairlist::SHORT;
+        let (r, y) = clustered_state(300, 9, &["dynamics.model=overdamped".to_string()]).unwrap();
+        let n = r.n;
+        let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y.clone()).unwrap();
+        sim.rebuild().unwrap();
+        let sys = sim.system_mut();
+        let full = sys.pairs.clone();
+        sys.jacobian_short_range_only = true;
+        let x = as_points(&y[..2 * n]);
+        let block = |sys: &crate::dynamics::ParticleSystem, k: usize| {
+            sys.forces
+                .pair_block(&sys.particles, &sys.bbox, &full, x, None, true, k)
+        };
+        let largest: Vec<Option<f64>> = (0..full.len())
+            .map(|k| {
+                (full.flags[k] & SHORT != 0)
+                    .then(|| block(sys, k).k.iter().fold(0.0, |m: f64, v| m.max(v.abs())))
+            })
+            .collect();
+        let mut sorted: Vec<f64> = largest.iter().flatten().copied().collect();
+        sorted.sort_by(f64::total_cmp);
+        // the pattern at the 60 % quantile, then the threshold lowered to
+        // the 40 % one: the pairs in between turn stiff
+        let (hi, lo) = (sorted[sorted.len() * 6 / 10], sorted[sorted.len() * 4 / 10]);
+        let new: Vec<usize> = (0..full.len())
+            .filter(|&k| largest[k].is_some_and(|v| v > lo && v <= hi))
+            .collect();
+        assert!(new.len() > 10, "{} pairs turn stiff", new.len());
+        sys.jacobian_stiff_min = Some(hi);
+        sys.jacobian_lump_max = Some(hi);
+        sys.update_pairs(full.clone(), false);
+        let mut jac = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac);
+        let (id, before) = (sys.jac_pattern, dense(&jac));
+        sys.jacobian_stiff_min = Some(lo);
+        sys.update_pairs(full.clone(), true);
+        let mut lumped = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut lumped);
+        assert_eq!(sys.jac_pattern, id, "the pattern is kept");
+        let after = dense(&lumped);
+        // off the diagonal nothing changes; on it, −2K for each new pair
+        let mut diag: BTreeMap<(u32, u32), f64> = BTreeMap::new();
+        for &k in &new {
+            let [i, j] = full.pairs[k];
+            let b = block(sys, k);
+            for (a, bb) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                assert_eq!(after.get(&(2 * i + a, 2 * j + bb)), None);
+                for p in [i, j] {
+                    *diag.entry((2 * p + a, 2 * p + bb)).or_default() -=
+                        2.0 * b.k[2 * a as usize + bb as usize];
+                }
+            }
+        }
+        let mut changed = 0;
+        for (rc, v) in &after {
+            let old = before.get(rc).map_or(0.0, |w| w[0]);
+            let add = diag.get(rc).copied().unwrap_or(0.0);
+            if rc.0 / 2 != rc.1 / 2 {
+                assert_eq!(v[0], old, "off-diagonal {rc:?}");
+            } else {
+                assert!(
+                    (v[0] - (old + add)).abs() <= 1e-12 * (old.abs() + add.abs()),
+                    "diagonal {rc:?}: {:e} against {old:e} + {add:e}",
+                    v[0]
+                );
+                changed += usize::from(add != 0.0);
+            }
+        }
+        assert!(changed > 0);
+        // the same pairs with a limit below them: the pattern changes, and
+        // the Jacobian is the fresh one at the lower threshold
+        sys.jacobian_lump_max = Some(lo);
+        sys.update_pairs(full.clone(), true);
+        let mut grown = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut grown);
+        assert_ne!(sys.jac_pattern, id, "a new pattern");
+        sys.update_pairs(full.clone(), false);
+        let mut fresh = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut fresh);
+        assert_eq!(dense(&grown), dense(&fresh));
     }
 }

@@ -16,7 +16,7 @@
 
 mod jacobian;
 
-pub use jacobian::STIFF_PAIR_FRACTION;
+pub use jacobian::{LUMPED_PAIR_FRACTION, STIFF_PAIR_FRACTION};
 
 use crate::forces::{
     damped_pairs, damped_pairs_with, sweep, Contact, DampConst, DampedPair, ForceField,
@@ -131,6 +131,12 @@ pub struct ParticleSystem {
     /// "stiff-short-range"`, [`STIFF_PAIR_FRACTION`]; docs/DESIGN.md §17,
     /// "Stop 29"). `None`: every short-range pair.
     pub jacobian_stiff_min: Option<f64>,
+    /// With `jacobian_stiff_min`: a stiff pair that the W-matrix's pattern
+    /// lacks is lumped onto its particles' diagonal blocks, and the pattern
+    /// kept, while every entry of its stiffness block is at most this
+    /// (N/m; [`LUMPED_PAIR_FRACTION`] of the contact spring, docs/DESIGN.md
+    /// §17, "Stop 33"). `None`: such a pair changes the pattern.
+    pub jacobian_lump_max: Option<f64>,
     /// The damping-split constants lag behind `pairs`.
     damp_stale: bool,
     pub timing: SysTiming,
@@ -189,6 +195,7 @@ impl ParticleSystem {
             jac_kept: None,
             jacobian_short_range_only: false,
             jacobian_stiff_min: None,
+            jacobian_lump_max: None,
             subset: None,
             sub_index: Vec::new(),
             damp_stale: false,

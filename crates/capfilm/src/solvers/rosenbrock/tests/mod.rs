@@ -418,6 +418,56 @@ fn large_steps_on_a_very_stiff_linear_problem() {
     }
 }
 
+/// One stiff pair, y0' = k (y1 − y0), y1' = k (y0 − y1) (eigenvalues 0 and
+/// −2k), integrated by ROS34PW2 with a given stand-in for J in W: the pair
+/// lumped onto the diagonal (−2k on each, `dynamics::LUMPED_PAIR_FRACTION`)
+/// or left out (0).
+struct Pair {
+    k: f64,
+    lumped: bool,
+}
+
+impl OdeSystem for Pair {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        dy[0] = self.k * (y[1] - y[0]);
+        dy[1] = self.k * (y[0] - y[1]);
+    }
+    fn jacobian(&mut self, _t: f64, _y: &[f64], _kind: JacobianKind, jac: &mut Jacobian) -> bool {
+        let d = if self.lumped { -2.0 * self.k } else { 0.0 };
+        dense_first_order(jac, &[1.0, 1.0], |i, j| if i == j { d } else { 0.0 });
+        true
+    }
+}
+
+/// The lumped pair is stable at any step: its relative mode sees its exact
+/// eigenvalue in W (|R(z, z)| = |R(z)| < 1 at hλ = −50: the factor per step
+/// below 0.05 here), and the common mode (eigenvalue 0) is kept exactly
+/// (R(0, w) = 1 whatever W holds). Left out of W, the pair is explicit, and
+/// ROS34PW2 as an explicit scheme blows up beyond hλ ≈ −2.
+#[test]
+fn a_lumped_pair_is_stable_where_a_left_out_one_is_not() {
+    let (k, h) = (25.0, 1.0); // hλ = −2kh = −50
+    let decay = |lumped: bool| {
+        let mut s =
+            Rosenbrock::new(Scheme::Ros34pw2, 1.0, f64::INFINITY, 0.0, None).with_fixed_step(h);
+        let mut sys = Pair { k, lumped };
+        let mut y = [1.0, 0.0];
+        run(&mut s, &mut sys, &mut y, 0.0, 10.0);
+        (y[0] - y[1], y[0] + y[1])
+    };
+    let (rel, sum) = decay(true);
+    assert!(
+        rel.abs() < 0.05f64.powi(10),
+        "lumped: relative mode {rel:e}"
+    );
+    assert!((sum - 1.0).abs() < 1e-12, "lumped: common mode {sum}");
+    let (rel, _) = decay(false);
+    assert!(rel.abs() > 1e10, "left out: relative mode {rel:e}");
+}
+
 mod filter;
 mod second_order;
 
