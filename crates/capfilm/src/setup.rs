@@ -3,7 +3,9 @@
 //! choice made here is recorded in [`ModelChoices`] (written to
 //! `summary.json` and printed by `scene show`).
 
-use crate::dynamics::{ParticleSystem, LUMPED_PAIR_FRACTION, STIFF_PAIR_FRACTION};
+use crate::dynamics::{
+    ParticleSystem, LUMPED_PAIR_FRACTION, LUMPED_PAIR_H_LAMBDA, STIFF_PAIR_FRACTION,
+};
 use crate::error::{Error, Result};
 use crate::forces::capillary::taper::{
     HALF_BOX_TAPER_FRACTION, JACOBIAN_REACH_DIAMETERS, NEAR_REACH_DIAMETERS, NEAR_TAPER_FRACTION,
@@ -200,7 +202,7 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             s.neighbors.skin_fraction,
             100.0 * s.solver.refine_fraction,
             match stiff_w(r) {
-                Some(k) => format!("of the stiff short-range pairs only (stiffness above {k:.1e} N/m at each list build, {STIFF_PAIR_FRACTION:e} of the contact spring; a pair that turns stiff while the pattern lacks it is lumped onto its particles' diagonal blocks up to {:.1e} N/m, {LUMPED_PAIR_FRACTION:e} of the spring)", lump_w(r).unwrap_or(0.0)),
+                Some(k) => format!("of the stiff short-range pairs only (stiffness above {k:.1e} N/m at each list build, {STIFF_PAIR_FRACTION:e} of the contact spring; a pair that turns stiff while the pattern lacks it is lumped onto its particles' diagonal blocks up to {:.1e} N/m, {LUMPED_PAIR_FRACTION:e} of the spring, and h·k·(1/ζ_i + 1/ζ_j) ≤ {LUMPED_PAIR_H_LAMBDA} at the macro step h)", lump_w(r).unwrap_or(0.0)),
                 None if short_range_w(r) => "of the short-range pairs only".into(),
                 None => "of every pair".into(),
             }

@@ -42,6 +42,20 @@ pub const STIFF_PAIR_FRACTION: f64 = 1e-3;
 /// from 229 to 80.
 pub const LUMPED_PAIR_FRACTION: f64 = 5e-2;
 
+/// The largest h·k·(1/ζ_i + 1/ζ_j) of a lumped pair, h the macro step the
+/// solver announced (`OdeSystem::begin_interval`). The lumped W is exact
+/// for the relative mode of an isolated pair, but where one particle is held
+/// by a stiff cluster the pair's mode has half that eigenvalue, and W twice
+/// it: ROS34PW2's R(z, 2z) is −0.30 at z = −5 against e^z = 0.007, an error
+/// the estimate then refines. Below this bound the relative mode's z is at
+/// least −2.5 there (R(−2.5, −5) = −0.04 against e^z = 0.08), and an isolated
+/// pair's is at least −5 (R(−5, −5) = −0.11, the method's own); at the default output interval
+/// (h ≤ 1e-7 s) it is about [`LUMPED_PAIR_FRACTION`]'s limit, and it takes
+/// the lumping back as the film's macro steps grow (mono 100 nm to 1 ms,
+/// seed 4: 1 230 macro steps, against 1 522 without the bound and 1 260
+/// before the lumping).
+pub const LUMPED_PAIR_H_LAMBDA: f64 = 5.0;
+
 /// The slot of a pair lumped onto the diagonal (see [`LUMPED_PAIR_FRACTION`]).
 const LUMPED: u32 = u32::MAX;
 
@@ -98,13 +112,17 @@ impl ParticleSystem {
         // its stiffness stays below `jacobian_lump_max` (only where the
         // stiff pairs are sorted out at this state)
         let lump_max = self.jacobian_lump_max.filter(|_| k_min.is_some());
-        let kept_idx = &self.jac_kept;
+        let (kept_idx, zeta, all) = (&self.jac_kept, &self.particles.zeta, &self.pairs.pairs);
         let lumpable = |m: usize| {
-            lump_max.is_some_and(|lim| {
-                let k = kept_idx.as_ref().map_or(m, |kept| kept[m] as usize);
-                blocks
-                    .get(k)
-                    .is_some_and(|b| b.k.iter().all(|v| v.abs() <= lim))
+            let (Some(lim), Some(h)) = (lump_max, self.interval) else {
+                return false;
+            };
+            let k = kept_idx.as_ref().map_or(m, |kept| kept[m] as usize);
+            blocks.get(k).is_some_and(|b| {
+                let largest = b.k.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                let [i, j] = all[k];
+                let rate = largest * (1.0 / zeta[i as usize] + 1.0 / zeta[j as usize]);
+                largest <= lim && h * rate <= LUMPED_PAIR_H_LAMBDA
             })
         };
         let kept = keep
@@ -429,6 +447,7 @@ fn merge_union(a: &[[u32; 2]], b: &[[u32; 2]]) -> Vec<[u32; 2]> {
 
 #[cfg(test)]
 mod tests {
+    use super::LUMPED_PAIR_H_LAMBDA;
     use crate::init::clustered::clustered_state;
     use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
     use crate::system::as_points;
@@ -629,10 +648,11 @@ mod tests {
 
     /// A pair that turns stiff while W's pattern lacks it is lumped onto
     /// its particles' diagonal blocks while its stiffness is at most
-    /// `jacobian_lump_max`: the pattern (and its id) stays, the pair has no
-    /// off-diagonal block, and each of its particles' diagonal blocks holds
-    /// −2K for it. Above the limit the pattern changes, and the Jacobian is
-    /// the fresh stiff one.
+    /// `jacobian_lump_max` and the announced step's h·k·(1/ζ_i + 1/ζ_j) at
+    /// most `LUMPED_PAIR_H_LAMBDA`: the pattern (and its id) stays, the pair
+    /// has no off-diagonal block, and each of its particles' diagonal blocks
+    /// holds −2K for it. Past either limit the pattern changes (and the
+    /// Jacobian is the fresh stiff one).
     #[test]
     fn a_pair_turning_stiff_is_lumped_below_the_limit() {
         use crate::neighbors::pairlist::SHORT;
@@ -665,6 +685,15 @@ mod tests {
         assert!(new.len() > 10, "{} pairs turn stiff", new.len());
         sys.jacobian_stiff_min = Some(hi);
         sys.jacobian_lump_max = Some(hi);
+        // a step short enough for every pair's h·k·(1/ζ_i + 1/ζ_j)
+        let zeta_min = sys
+            .particles
+            .zeta
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        let h_short = 0.5 * LUMPED_PAIR_H_LAMBDA * zeta_min / (2.0 * hi);
+        sys.interval = Some(h_short);
         sys.update_pairs(full.clone(), false);
         let mut jac = Jacobian::default();
         sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac);
@@ -704,8 +733,21 @@ mod tests {
             }
         }
         assert!(changed > 0);
+        // a step too long for the stiffest new pair: the pattern changes
+        let h_long = 2.0 * LUMPED_PAIR_H_LAMBDA * zeta_min / (2.0 * lo);
+        sys.interval = Some(h_long);
+        sys.update_pairs(full.clone(), true);
+        let mut long = Jacobian::default();
+        sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut long);
+        assert_ne!(sys.jac_pattern, id, "a new pattern for the long step");
         // the same pairs with a limit below them: the pattern changes, and
         // the Jacobian is the fresh one at the lower threshold
+        sys.jacobian_stiff_min = Some(hi);
+        sys.update_pairs(full.clone(), false);
+        sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut jac);
+        let id = sys.jac_pattern;
+        sys.interval = Some(h_short);
+        sys.jacobian_stiff_min = Some(lo);
         sys.jacobian_lump_max = Some(lo);
         sys.update_pairs(full.clone(), true);
         let mut grown = Jacobian::default();

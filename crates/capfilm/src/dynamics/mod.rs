@@ -16,7 +16,7 @@
 
 mod jacobian;
 
-pub use jacobian::{LUMPED_PAIR_FRACTION, STIFF_PAIR_FRACTION};
+pub use jacobian::{LUMPED_PAIR_FRACTION, LUMPED_PAIR_H_LAMBDA, STIFF_PAIR_FRACTION};
 
 use crate::forces::{
     damped_pairs, damped_pairs_with, sweep, Contact, DampConst, DampedPair, ForceField,
@@ -134,9 +134,15 @@ pub struct ParticleSystem {
     /// With `jacobian_stiff_min`: a stiff pair that the W-matrix's pattern
     /// lacks is lumped onto its particles' diagonal blocks, and the pattern
     /// kept, while every entry of its stiffness block is at most this
-    /// (N/m; [`LUMPED_PAIR_FRACTION`] of the contact spring, docs/DESIGN.md
-    /// §17, "Stop 33"). `None`: such a pair changes the pattern.
+    /// (N/m; [`LUMPED_PAIR_FRACTION`] of the contact spring) and the step
+    /// the solver announced holds h·k·(1/ζ_i + 1/ζ_j) ≤
+    /// [`LUMPED_PAIR_H_LAMBDA`] (docs/DESIGN.md §17, "Stop 33"). `None`, or
+    /// no step announced: such a pair changes the pattern.
     pub jacobian_lump_max: Option<f64>,
+    /// The length of the last interval a solver announced
+    /// (`OdeSystem::begin_interval`: each multirate macro attempt, before
+    /// its Jacobian).
+    interval: Option<f64>,
     /// The damping-split constants lag behind `pairs`.
     damp_stale: bool,
     pub timing: SysTiming,
@@ -196,6 +202,7 @@ impl ParticleSystem {
             jacobian_short_range_only: false,
             jacobian_stiff_min: None,
             jacobian_lump_max: None,
+            interval: None,
             subset: None,
             sub_index: Vec::new(),
             damp_stale: false,
@@ -831,6 +838,7 @@ impl OdeSystem for ParticleSystem {
     }
 
     fn begin_interval(&mut self, t0: f64, t1: f64) -> bool {
+        self.interval = Some(t1 - t0);
         self.drift.as_mut().is_some_and(|d| d.set_interval(t0, t1))
     }
 

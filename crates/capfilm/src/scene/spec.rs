@@ -447,7 +447,10 @@ pub struct SolverSpec {
     /// cluster; docs/DESIGN.md §17), or `stiff-short-range` (W-methods
     /// only: `short-range` without the pairs whose stiffness is below
     /// `dynamics::STIFF_PAIR_FRACTION` of the contact spring, judged at the
-    /// first Jacobian after each list build; docs/DESIGN.md §17, "Stop 29").
+    /// first Jacobian after each list build, a pair that turns stiff while
+    /// the pattern lacks it lumped onto its particles' diagonal blocks up to
+    /// `dynamics::LUMPED_PAIR_FRACTION` of the spring; docs/DESIGN.md §17,
+    /// "Stop 29", "Stop 33").
     pub jacobian: JacobianChoice,
     /// Error estimate of the Rosenbrock schemes: `plain` (the embedded
     /// difference Σ (m_i − m̂_i) U_i) or `filtered` ((I − hγJ)⁻¹ applied to
