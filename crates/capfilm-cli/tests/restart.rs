@@ -230,6 +230,17 @@ fn resumed_multirate_run_is_bit_identical() {
     // the split coupling (the default `auto` is the drift coupling here)
     let split = scene_args("multirate", "overdamped", &["brownian.coupling=split"]);
     split_scene_equals_uninterrupted("multirate split noise", &split, 2, None, 40.0);
+    // the stiff W-matrix of the default above 50 particles, whose pairs
+    // that turn stiff are lumped onto the diagonal between patterns
+    // (docs/DESIGN.md §17, "Stop 33"; this scene's outputs differ from
+    // stop 32's, which had no lumping, so pairs are lumped in it)
+    let stiff = scene_args(
+        "multirate",
+        "overdamped",
+        &["solver.jacobian=\"stiff-short-range\""],
+    );
+    split_scene_equals_uninterrupted("multirate stiff W", &stiff, 2, None, 40.0);
+    split_scene_equals_uninterrupted("multirate stiff W, every", &stiff, 1, Some(1), 40.0);
 }
 
 #[test]
