@@ -449,6 +449,7 @@ fn merge_union(a: &[[u32; 2]], b: &[[u32; 2]]) -> Vec<[u32; 2]> {
 mod tests {
     use super::LUMPED_PAIR_H_LAMBDA;
     use crate::init::clustered::clustered_state;
+    use crate::neighbors::pairlist::PairList;
     use crate::solvers::{Jacobian, JacobianKind, OdeSystem};
     use crate::system::as_points;
     use std::collections::BTreeMap;
@@ -464,6 +465,39 @@ mod tests {
         }
         m.retain(|_, v| v.iter().any(|x| *x != 0.0));
         m
+    }
+
+    /// The clustered overdamped state of 300 particles, its simulation with
+    /// the lists built, and their pair list.
+    fn clustered_overdamped() -> (crate::simulation::Simulation, Vec<f64>, PairList) {
+        let (r, y) = clustered_state(300, 9, &["dynamics.model=overdamped".to_string()]).unwrap();
+        let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y.clone()).unwrap();
+        sim.rebuild().unwrap();
+        let full = sim.system_mut().pairs.clone();
+        (sim, y, full)
+    }
+
+    /// The largest |entry| of each short-range pair's SPD stiffness block at
+    /// `x` (`None`: not a short-range pair), and those values sorted.
+    fn largest_short_entries(
+        sys: &crate::dynamics::ParticleSystem,
+        full: &PairList,
+        x: &[[f64; 2]],
+    ) -> (Vec<Option<f64>>, Vec<f64>) {
+        use crate::neighbors::pairlist::SHORT;
+        let largest: Vec<Option<f64>> = (0..full.len())
+            .map(|k| {
+                (full.flags[k] & SHORT != 0).then(|| {
+                    let b =
+                        sys.forces
+                            .pair_block(&sys.particles, &sys.bbox, full, x, None, true, k);
+                    b.k.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
+                })
+            })
+            .collect();
+        let mut sorted: Vec<f64> = largest.iter().flatten().copied().collect();
+        sorted.sort_by(f64::total_cmp);
+        (largest, sorted)
     }
 
     #[test]
@@ -563,33 +597,19 @@ mod tests {
     #[test]
     fn stiff_jacobian_keeps_exactly_the_stiff_short_range_blocks() {
         use crate::neighbors::pairlist::SHORT;
-        let (r, y) = clustered_state(300, 9, &["dynamics.model=overdamped".to_string()]).unwrap();
-        let n = r.n;
-        let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y.clone()).unwrap();
-        sim.rebuild().unwrap();
+        let (mut sim, y, full) = clustered_overdamped();
         let sys = sim.system_mut();
-        let full = sys.pairs.clone();
+        let n = sys.n();
         sys.jacobian_short_range_only = true;
         sys.jacobian_stiff_min = None;
         sys.update_pairs(full.clone(), false);
         let mut short = Jacobian::default();
         sys.jacobian(0.0, &y, JacobianKind::SpdApprox, &mut short);
         let x = as_points(&y[..2 * n]);
-        let largest: Vec<Option<f64>> = (0..full.len())
-            .map(|k| {
-                (full.flags[k] & SHORT != 0).then(|| {
-                    let b =
-                        sys.forces
-                            .pair_block(&sys.particles, &sys.bbox, &full, x, None, true, k);
-                    b.k.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
-                })
-            })
-            .collect();
+        let (largest, sorted) = largest_short_entries(sys, &full, x);
         // every pair of this clustered state is stiff at the default
         // threshold (STIFF_PAIR_FRACTION of the spring): the mechanism is
         // tested at the median of the pairs' largest entries instead
-        let mut sorted: Vec<f64> = largest.iter().flatten().copied().collect();
-        sorted.sort_by(f64::total_cmp);
         let k_min = sorted[sorted.len() / 2];
         let stiff: Vec<bool> = largest
             .iter()
@@ -655,27 +675,16 @@ mod tests {
     /// Jacobian is the fresh stiff one).
     #[test]
     fn a_pair_turning_stiff_is_lumped_below_the_limit() {
-        use crate::neighbors::pairlist::SHORT;
-        let (r, y) = clustered_state(300, 9, &["dynamics.model=overdamped".to_string()]).unwrap();
-        let n = r.n;
-        let mut sim = crate::simulation::Simulation::with_state(&r, 0.0, y.clone()).unwrap();
-        sim.rebuild().unwrap();
+        let (mut sim, y, full) = clustered_overdamped();
         let sys = sim.system_mut();
-        let full = sys.pairs.clone();
+        let n = sys.n();
         sys.jacobian_short_range_only = true;
         let x = as_points(&y[..2 * n]);
         let block = |sys: &crate::dynamics::ParticleSystem, k: usize| {
             sys.forces
                 .pair_block(&sys.particles, &sys.bbox, &full, x, None, true, k)
         };
-        let largest: Vec<Option<f64>> = (0..full.len())
-            .map(|k| {
-                (full.flags[k] & SHORT != 0)
-                    .then(|| block(sys, k).k.iter().fold(0.0, |m: f64, v| m.max(v.abs())))
-            })
-            .collect();
-        let mut sorted: Vec<f64> = largest.iter().flatten().copied().collect();
-        sorted.sort_by(f64::total_cmp);
+        let (largest, sorted) = largest_short_entries(sys, &full, x);
         // the pattern at the 60 % quantile, then the threshold lowered to
         // the 40 % one: the pairs in between turn stiff
         let (hi, lo) = (sorted[sorted.len() * 6 / 10], sorted[sorted.len() * 4 / 10]);
