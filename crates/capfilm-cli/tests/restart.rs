@@ -57,6 +57,9 @@ fn counters(dir: &Path) -> Vec<String> {
         &sol["h_min_s"],
         &sol["h_median_s"],
         &sol["h_max_used_s"],
+        // the method's own counters (multirate: inner steps, rejections by
+        // cause, the macro W's pattern analyses), restored from the checkpoint
+        &sol["details"],
         &s["final"],
     ]
     .iter()

@@ -39,7 +39,7 @@ pub const STIFF_PAIR_FRACTION: f64 = 1e-3;
 /// ≈ 1.5 nm on), keeps contacts out of the lumping: lumping a cluster's
 /// contacts too changed the film (one seed to 10 µs: IOF 0.42 against 0.57).
 /// On the paper scene to 10 µs it takes the macro W's symbolic analyses
-/// from 229 to 80.
+/// from 229 to 80 (`solver.details.macro_pattern_analyses`).
 pub const LUMPED_PAIR_FRACTION: f64 = 5e-2;
 
 /// The largest h·k·(1/ζ_i + 1/ζ_j) of a lumped pair, h the macro step the

@@ -126,6 +126,9 @@ pub struct Multirate {
     /// Macro attempts rejected because they ended where the frozen
     /// short-range list no longer holds (`OdeSystem::lists_hold`).
     pub rejected_lists: u64,
+    /// Symbolic analyses of the macro W's pattern before the last restore
+    /// (the macro engine counts those since: [`Self::macro_analyses`]).
+    analyses_before: u64,
 }
 
 impl Multirate {
@@ -171,6 +174,7 @@ impl Multirate {
             rejections: [0; 5],
             displacement_capped: 0,
             rejected_lists: 0,
+            analyses_before: 0,
         }
     }
 
@@ -312,6 +316,14 @@ pub const SHORT_TRIGGER: f64 = 0.0;
 /// particles under their frozen capillary pairs and occluder lists
 /// (docs/DESIGN.md §17, "Stop 28").
 pub const BOUND_SKINS: f64 = 1.0;
+
+impl Multirate {
+    /// Symbolic analyses of the macro W's pattern over the whole run (a
+    /// new pattern each; docs/DESIGN.md §17, "Stop 33").
+    pub fn macro_analyses(&self) -> u64 {
+        self.analyses_before + self.ros.pattern_analyses()
+    }
+}
 
 /// The displacement bound of a macro step for a short-range list of skin
 /// `skin` (m): [`BOUND_SKINS`] · skin.
@@ -637,7 +649,11 @@ impl Solver for Multirate {
             ]
             .into_iter()
             .chain(self.rejections.iter().map(|&r| r as f64))
-            .chain([self.displacement_capped as f64, self.rejected_lists as f64])
+            .chain([
+                self.displacement_capped as f64,
+                self.rejected_lists as f64,
+                self.macro_analyses() as f64,
+            ])
             .collect(),
         }
     }
@@ -658,6 +674,8 @@ impl Solver for Multirate {
         // 0 from a checkpoint written before the counter existed
         self.displacement_capped = aux(4 + self.rejections.len()) as u64;
         self.rejected_lists = aux(5 + self.rejections.len()) as u64;
+        self.analyses_before =
+            (aux(6 + self.rejections.len()) as u64).saturating_sub(self.ros.pattern_analyses());
         self.invalidate();
     }
 
@@ -686,6 +704,7 @@ impl Solver for Multirate {
                 "steps_capped_by_displacement",
                 self.displacement_capped as f64,
             ),
+            ("macro_pattern_analyses", self.macro_analyses() as f64),
         ]
     }
 

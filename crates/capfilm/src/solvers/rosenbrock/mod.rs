@@ -337,6 +337,12 @@ impl Rosenbrock {
         (&self.w.errv, &self.w.ynew, &self.w.fy)
     }
 
+    /// Symbolic analyses of the stage matrix's pattern since this solver
+    /// was made (fresh AMD orderings and reused ones).
+    pub(crate) fn pattern_analyses(&self) -> u64 {
+        self.lin.amd_analyses + self.lin.reordered_analyses
+    }
+
     pub(crate) fn current_jacobian(&self) -> &Jacobian {
         &self.jac
     }
