@@ -147,6 +147,16 @@ fn non_positive_or_non_finite_physical_values() {
         &["vdw.switch_width_m=1e-9"],
         &["vdw.switch_width_m", "0 ≤ w ≤ vdw.min_gap_m"],
     );
+    for v in ["-1e-10", "2e-8", "nan"] {
+        refuse_sets(
+            &[&format!("lubrication.overdamped_ramp_m={v}")],
+            &["lubrication.overdamped_ramp_m", "0 ≤ w ≤ 1e-8 m"],
+        );
+    }
+    refuse_sets(
+        &["lubrication.overdamped=\"implicit\""],
+        &["lubrication.overdamped"],
+    );
     refuse_sets(
         &["capillary.filling_angle_deg=120"],
         &["capillary.filling_angle_deg", "90"],

@@ -4,7 +4,7 @@
 //! `summary.json` and printed by `scene show`).
 
 use crate::dynamics::{
-    ParticleSystem, LUMPED_PAIR_FRACTION, LUMPED_PAIR_H_LAMBDA, STIFF_PAIR_FRACTION,
+    ParticleSystem, Resistance, LUMPED_PAIR_FRACTION, LUMPED_PAIR_H_LAMBDA, STIFF_PAIR_FRACTION,
 };
 use crate::error::{Error, Result};
 use crate::forces::capillary::taper::{
@@ -19,7 +19,8 @@ use crate::init::initial_positions;
 use crate::neighbors::Screening;
 use crate::scene::{
     CandidatesSpec, CapillaryModel, ControllerChoice, DynamicsModel, ErrorEstimateChoice,
-    InnerJacobianChoice, JacobianChoice, Method, NoiseCoupling, Resolved, ScreeningSpec,
+    InnerJacobianChoice, JacobianChoice, Method, NoiseCoupling, OverdampedLubrication, Resolved,
+    ScreeningSpec,
 };
 use crate::solvers::controller::ControlOptions;
 use crate::solvers::erk::Erk;
@@ -156,16 +157,26 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
             ));
         }
     }
+    let mut resistance = None;
     if s.lubrication.enabled {
+        let law = Lubrication {
+            six_pi_mu: 6.0 * std::f64::consts::PI * s.liquid.viscosity_pa_s,
+            min_gap: s.lubrication.min_gap_m,
+            range_factor: s.lubrication.range_over_reduced_radius,
+            through_contact: s.lubrication.through_contact,
+            overlap_ramp: s.lubrication.overdamped_ramp_m,
+        };
         if inertial {
-            ff.lubrication = Some(Lubrication {
-                six_pi_mu: 6.0 * std::f64::consts::PI * s.liquid.viscosity_pa_s,
-                min_gap: s.lubrication.min_gap_m,
-                range_factor: s.lubrication.range_over_reduced_radius,
-                through_contact: s.lubrication.through_contact,
-            });
+            ff.lubrication = Some(law);
+        } else if s.lubrication.overdamped == OverdampedLubrication::Resistance {
+            // in the force field for its constants and its reach (the
+            // short-range list), left out of the force sum without
+            // velocities; the resistance solve applies it
+            ff.lubrication = Some(law);
+            resistance = Some(Resistance::new(law, particles.len()));
+            notes.push("overdamped model: lubrication as a pair resistance (lubrication.overdamped = \"resistance\", docs/DESIGN.md §2): Z(x) x' = ΣF + the Stokes drag's Brownian force, Z = diag(ζ) plus c(d) n nᵀ on each lubricated pair's relative normal motion, solved at every evaluation group by group; the noise-induced drift of the position-dependent Z (of order k_B T / d) is left out".into());
         } else {
-            notes.push("overdamped model: lubrication (a velocity-dependent pair force) is not represented in ζ r' = ΣF and is off".into());
+            notes.push("overdamped model: lubrication (a velocity-dependent pair force) is not represented in ζ r' = ΣF and is off (lubrication.overdamped = \"off\"; \"resistance\" holds it as a pair resistance)".into());
         }
     }
     ff.drag = inertial;
@@ -228,6 +239,7 @@ pub fn build_system(r: &Resolved) -> Result<(ParticleSystem, ModelChoices)> {
         ));
     }
     let mut sys = ParticleSystem::new(particles, bbox, ff, model);
+    sys.resistance = resistance;
     sys.jacobian_short_range_only = short_range_w(r);
     sys.jacobian_stiff_min = stiff_w(r);
     sys.jacobian_lump_max = lump_w(r);

@@ -382,8 +382,20 @@ impl Simulation {
                 DynamicsModel::Overdamped => (0, false),
             };
             let amp = &noise.brownian.amplitude;
-            for q in 0..2 * n {
-                self.y[off + q] += amp[q / 2] * noise.dw[q];
+            if !velocities && self.sys.resistance.is_some() {
+                // the kick through the lubrication resistance at the step's
+                // start (Itô: Z⁻¹ of x_n)
+                for q in 0..2 * n {
+                    noise.dw[q] *= amp[q / 2];
+                }
+                self.sys.resist(&self.y_prev, &mut noise.dw);
+                for q in 0..2 * n {
+                    self.y[q] += noise.dw[q];
+                }
+            } else {
+                for q in 0..2 * n {
+                    self.y[off + q] += amp[q / 2] * noise.dw[q];
+                }
             }
             if velocities {
                 self.solver.invalidate_velocities();
@@ -403,12 +415,25 @@ impl Simulation {
     /// amplitude · ΔW is left out, as the split kick is added after this
     /// check: over a sliver step before an output time it is ~sqrt(h), a
     /// "speed" without bound.
-    fn check_speed(&self, t0: f64, info: StepInfo) -> Result<StepInfo> {
+    fn check_speed(&mut self, t0: f64, info: StepInfo) -> Result<StepInfo> {
         let max_speed = self.resolved.scene.solver.max_speed_m_s;
         let lim = max_speed * info.h;
         let lim2 = lim * lim;
         let n = self.n();
-        let kick = |q: usize| self.sys.drift.as_ref().map_or(0.0, |d| d.kick(q));
+        // the drift-coupled kick, through the lubrication resistance where
+        // there is one (its displacement is Z⁻¹ D amplitude · ΔW)
+        let resisted = match (&self.sys.drift, self.sys.resistance.is_some()) {
+            (Some(d), true) => {
+                let mut k: Vec<f64> = (0..2 * n).map(|q| d.kick(q)).collect();
+                self.sys.resist(&self.y_prev, &mut k);
+                Some(k)
+            }
+            _ => None,
+        };
+        let kick = |q: usize| match &resisted {
+            Some(k) => k[q],
+            None => self.sys.drift.as_ref().map_or(0.0, |d| d.kick(q)),
+        };
         for i in 0..n {
             let dx = self.y[2 * i] - self.y_prev[2 * i] - kick(2 * i);
             let dy = self.y[2 * i + 1] - self.y_prev[2 * i + 1] - kick(2 * i + 1);

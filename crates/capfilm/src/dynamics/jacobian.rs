@@ -4,7 +4,7 @@
 //! assembly of the mass, stiffness and damping triplets from the pair
 //! blocks of the force field.
 
-use super::ParticleSystem;
+use super::{MassPlace, ParticleSystem};
 use crate::neighbors::pairlist::{JACOBIAN_SKIP, SHORT};
 use crate::scene::DynamicsModel;
 use crate::solvers::{Jacobian, JacobianKind};
@@ -242,6 +242,31 @@ impl ParticleSystem {
             jac.kx[4 * i..4 * i + 4].copy_from_slice(&[0.0; 4]);
             jac.kv[4 * i..4 * i + 4].copy_from_slice(&[drag, 0.0, 0.0, drag]);
         }
+        if let Some(res) = &self.resistance {
+            // the lubrication resistance: exact on the pairs W holds,
+            // lumped on the others (`Resistance::add_mass`)
+            jac.mass[4 * n..].iter_mut().for_each(|v| *v = 0.0);
+            let count = self.jac_kept.as_ref().map_or(self.pairs.len(), Vec::len);
+            let mut place = vec![MassPlace::Mobility; self.pairs.len()];
+            for m in 0..count {
+                let k = self.jac_kept.as_ref().map_or(m, |kept| kept[m] as usize);
+                place[k] = match self.jac_slot[m] {
+                    LUMPED => MassPlace::Relative,
+                    s => MassPlace::Exact(4 * n + 8 * s as usize),
+                };
+            }
+            res.add_mass(
+                &self.bbox,
+                &self.pairs,
+                &self.consts,
+                &self.pairs.short,
+                x,
+                &p.zeta,
+                Some,
+                |k| place[k],
+                &mut jac.mass,
+            );
+        }
         for &slot in &self.jac_absent {
             let off = 4 * n + 8 * slot as usize;
             jac.kx[off..off + 8].copy_from_slice(&[0.0; 8]);
@@ -336,6 +361,10 @@ impl ParticleSystem {
         let k_min = self.jacobian_stiff_min.filter(|_| short_only);
         let sorting = k_min.is_some() && sub.w_pairs.is_none();
         let mut w_pairs = Vec::new();
+        // the pairs with both blocks in the matrix and their mass offsets
+        let mut pushed: Vec<(u32, usize)> = Vec::new();
+        // the pairs with one end in it, their stiffness on that end's block
+        let mut one_sided: Vec<u32> = Vec::new();
         let candidates = sub.w_pairs.as_deref().unwrap_or(&sub.pairs);
         for &k in candidates {
             let k = k as usize;
@@ -362,7 +391,11 @@ impl ParticleSystem {
                     }
                 }
             }
+            if a == u32::MAX || c == u32::MAX {
+                one_sided.push(k as u32);
+            }
             if a != u32::MAX && c != u32::MAX {
+                pushed.push((k as u32, jac.mass.len()));
                 for (r, cc) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
                     jac.idx.push((2 * a + r, 2 * c + cc));
                 }
@@ -375,6 +408,31 @@ impl ParticleSystem {
             }
         }
         jac.kv.resize(jac.kx.len(), 0.0);
+        if let Some(res) = &self.resistance {
+            // the lubrication resistance of the parts (`Resistance::add_mass`)
+            let short: Vec<u32> = (sub.pairs.iter().copied())
+                .filter(|&k| self.pairs.flags[k as usize] & SHORT != 0)
+                .collect();
+            let index = &self.sub_index;
+            res.add_mass(
+                &self.bbox,
+                &self.pairs,
+                &self.consts,
+                &short,
+                x,
+                &self.particles.zeta,
+                |i| (index[i] != u32::MAX).then_some(index[i] as usize),
+                |k| match pushed.binary_search_by_key(&(k as u32), |p| p.0) {
+                    Ok(q) => MassPlace::Exact(pushed[q].1),
+                    // the partner's position frozen, the pair's stiffness
+                    // on this end alone: −K/(ζ_i + 2c) along n for an
+                    // isolated pair, as the relative lumping holds it
+                    Err(_) if one_sided.binary_search(&(k as u32)).is_ok() => MassPlace::Relative,
+                    Err(_) => MassPlace::Mobility,
+                },
+                &mut jac.mass,
+            );
+        }
         if sorting {
             sub.w_pairs = Some(w_pairs);
         }

@@ -5,8 +5,10 @@
 //!   including Stokes drag −ζv;
 //! - overdamped: y = x, 2N unknowns, ζ x' = ΣF(x). The velocity-dependent
 //!   pair forces (contact dashpot, lubrication) have no place in ζ r' = ΣF
-//!   without a resistance-matrix solve per evaluation; this model therefore
-//!   drops them (logged in the summary). It is valid when m/ζ ≈ 3 ns is far
+//!   without a resistance-matrix solve per evaluation: the dashpot is
+//!   dropped, lubrication too unless `lubrication.overdamped =
+//!   "resistance"` solves Z(x) x' = ΣF (`dynamics/resistance.rs`); each
+//!   choice is logged in the summary. It is valid when m/ζ ≈ 3 ns is far
 //!   below the time scale of interest.
 //!
 //! The pair list is frozen while a step runs and replaced between steps only.
@@ -15,6 +17,9 @@
 //! `dynamics/jacobian.rs`.
 
 mod jacobian;
+mod resistance;
+
+pub use resistance::{MassPlace, Resistance, ResistanceStats};
 
 pub use jacobian::{LUMPED_PAIR_FRACTION, LUMPED_PAIR_H_LAMBDA, STIFF_PAIR_FRACTION};
 
@@ -93,6 +98,13 @@ pub struct ParticleSystem {
     /// overdamped model): added to f, its interval set by the solver
     /// through `OdeSystem::begin_interval`.
     pub drift: Option<DriftForcing>,
+    /// Lubrication as a pair resistance in the overdamped model
+    /// (`lubrication.overdamped = "resistance"`): x' = Z(x)⁻¹ (ΣF + the
+    /// noise force).
+    pub resistance: Option<Resistance>,
+    /// A mark per particle for `Resistance::closure` (all false between
+    /// uses).
+    res_mark: Vec<bool>,
     /// The short-range list's validity condition: its build positions, skin,
     /// the forces' reach, the radii and the list itself, checked pair by
     /// pair past the skin argument (`ListGuard::holds`; set with each
@@ -190,6 +202,8 @@ impl ParticleSystem {
             forces: Arc::new(forces),
             model,
             drift: None,
+            resistance: None,
+            res_mark: Vec::new(),
             list_guard: None,
             pairs: PairList::from_sets(n, &[], &[]),
             pattern: 0,
@@ -274,6 +288,83 @@ impl ParticleSystem {
         match self.model {
             DynamicsModel::Inertial => Some(as_points(&y[2 * self.n()..])),
             DynamicsModel::Overdamped => None,
+        }
+    }
+
+    /// dy of particle `i` from its force: F/ζ plus the drift-coupled
+    /// noise.
+    #[inline]
+    fn velocity_into(&self, i: usize, dy: &mut [f64]) {
+        let (f, inv) = (self.force[i], self.inv_zeta[i]);
+        dy[2 * i] = f[0] * inv;
+        dy[2 * i + 1] = f[1] * inv;
+        if let Some(drift) = &self.drift {
+            let b = drift.forcing();
+            dy[2 * i] += b[2 * i];
+            dy[2 * i + 1] += b[2 * i + 1];
+        }
+    }
+
+    /// The partial evaluation's velocities of `sub.parts` (in `dy`)
+    /// through the lubrication resistance (`Resistance::apply_to`): the
+    /// particles that lubricated pairs join to them get their forces too
+    /// (every pair incident to them), and the groups are solved as in the
+    /// full evaluation.
+    fn resist_subset(&mut self, x: &[[f64; 2]], sub: &Subset, dy: &mut [f64]) {
+        let n = self.n();
+        self.res_mark.resize(n, false);
+        let Some(res) = self.resistance.as_mut() else {
+            return;
+        };
+        let (forces, bbox, pairs, consts) = (&self.forces, &self.bbox, &self.pairs, &self.consts);
+        let (force, inv_zeta, drift) = (&mut self.force, &self.inv_zeta, &self.drift);
+        res.apply_to(
+            bbox,
+            pairs,
+            consts,
+            x,
+            &self.particles.zeta,
+            &sub.parts,
+            &mut self.res_mark,
+            as_points_mut(&mut dy[..2 * n]),
+            |extra, u| {
+                let mut ep: Vec<u32> = extra
+                    .iter()
+                    .flat_map(|&i| pairs.incident(i as usize).iter().map(|&e| e >> 1))
+                    .collect();
+                ep.sort_unstable();
+                ep.dedup();
+                // (zeroes and refills every end of these pairs: the parts'
+                // velocities are already in u)
+                forces.eval_subset(bbox, pairs, consts, x, force, &ep);
+                for &i in extra {
+                    let i = i as usize;
+                    let (f, inv) = (force[i], inv_zeta[i]);
+                    u[i] = [f[0] * inv, f[1] * inv];
+                    if let Some(drift) = drift {
+                        let b = drift.forcing();
+                        u[i][0] += b[2 * i];
+                        u[i][1] += b[2 * i + 1];
+                    }
+                }
+            },
+        );
+    }
+
+    /// Displacements `u` made without lubrication (the split Brownian kick)
+    /// through the lubrication resistance at positions `x`: u ← Z(x)⁻¹ D u
+    /// (`dynamics/resistance.rs`); unchanged without it.
+    pub fn resist(&mut self, x: &[f64], u: &mut [f64]) {
+        let n = self.n();
+        if let Some(res) = &mut self.resistance {
+            res.apply(
+                &self.bbox,
+                &self.pairs,
+                &self.consts,
+                as_points(&x[..2 * n]),
+                &self.particles.zeta,
+                as_points_mut(&mut u[..2 * n]),
+            );
         }
     }
 
@@ -832,6 +923,16 @@ impl OdeSystem for ParticleSystem {
                         *d += b;
                     }
                 }
+                if let Some(res) = &mut self.resistance {
+                    res.apply(
+                        &self.bbox,
+                        &self.pairs,
+                        &self.consts,
+                        as_points(&y[..2 * n]),
+                        &self.particles.zeta,
+                        as_points_mut(&mut dy[..2 * n]),
+                    );
+                }
             }
         }
         self.timing.rhs += start.elapsed();
@@ -899,15 +1000,10 @@ impl OdeSystem for ParticleSystem {
         }
         let parts = &sub.parts;
         for &i in parts {
-            let i = i as usize;
-            let (f, inv) = (self.force[i], self.inv_zeta[i]);
-            dy[2 * i] = f[0] * inv;
-            dy[2 * i + 1] = f[1] * inv;
-            if let Some(drift) = &self.drift {
-                let b = drift.forcing();
-                dy[2 * i] += b[2 * i];
-                dy[2 * i + 1] += b[2 * i + 1];
-            }
+            self.velocity_into(i as usize, dy);
+        }
+        if self.resistance.is_some() {
+            self.resist_subset(x, &sub, dy);
         }
         self.subset = Some(sub);
         self.timing.rhs += start.elapsed();

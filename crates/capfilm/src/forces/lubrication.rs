@@ -20,6 +20,9 @@ pub struct Lubrication {
     pub range_factor: f64,
     /// Keep acting in overlap (gap floored at d_min).
     pub through_contact: bool,
+    /// Overlap over which the overdamped resistance ramps to 0 without
+    /// `through_contact` ([`Lubrication::resistance`]), m.
+    pub overlap_ramp: f64,
 }
 
 impl Lubrication {
@@ -27,6 +30,27 @@ impl Lubrication {
     #[inline(always)]
     pub fn floored(&self, gap: f64) -> f64 {
         gap.max(self.min_gap)
+    }
+
+    /// The coefficient of the overdamped model's pair resistance
+    /// (`dynamics/resistance.rs`, docs/DESIGN.md §2): [`PairLaw::damping`]
+    /// where the law acts; in overlap without `through_contact`, where the
+    /// paper's law hands over to the contact dashpot, ramped from the
+    /// floor's value at gap 0 to 0 at gap −w (`overlap_ramp`) by the
+    /// smoothstep 3t² − 2t³ (t = 1 + gap/w; zero slope at both ends, where
+    /// the floored law is flat too), so that x' = Z⁻¹ΣF stays C¹ there (the overdamped model has no dashpot to hand
+    /// over to, and a jump of the friction by c(d_min)/ζ ≈ 60 is a jump of
+    /// the velocity).
+    #[inline]
+    pub fn resistance(&self, c: &LubConst, gap: f64) -> f64 {
+        if gap > 0.0 || self.through_contact {
+            return self.damping(c, gap);
+        }
+        if gap <= -self.overlap_ramp {
+            return 0.0;
+        }
+        let t = 1.0 + gap / self.overlap_ramp;
+        c.prefactor / self.min_gap * t * t * (3.0 - 2.0 * t)
     }
 }
 
@@ -122,6 +146,7 @@ mod tests {
             min_gap: 1e-9,
             range_factor: 1.0,
             through_contact: false,
+            overlap_ramp: 1e-9,
         };
         let r = 5e-8;
         let lc = LubConst {
@@ -142,5 +167,33 @@ mod tests {
             ..l
         };
         assert_eq!(through.damping(&lc, -1e-9), l.damping(&lc, 1e-9));
+    }
+
+    #[test]
+    fn the_resistance_ramps_through_the_first_floor_of_overlap() {
+        let l = Lubrication {
+            six_pi_mu: 6.0 * std::f64::consts::PI * 1e-3,
+            min_gap: 1e-9,
+            range_factor: 1.0,
+            through_contact: false,
+            overlap_ramp: 1e-9,
+        };
+        let lc = LubConst {
+            prefactor: l.six_pi_mu * 2.5e-15,
+            range: 5e-8,
+        };
+        let top = l.damping(&lc, 1e-9);
+        // the law itself above contact, continuous at gap 0, half at −d_min/2
+        assert_eq!(l.resistance(&lc, 2e-9), l.damping(&lc, 2e-9));
+        assert_eq!(l.resistance(&lc, 1e-12), top);
+        assert_eq!(l.resistance(&lc, 0.0), top);
+        assert!((l.resistance(&lc, -5e-10) - 0.5 * top).abs() <= 1e-15 * top);
+        assert_eq!(l.resistance(&lc, -1e-9), 0.0);
+        assert_eq!(l.resistance(&lc, -3e-9), 0.0);
+        let through = Lubrication {
+            through_contact: true,
+            ..l
+        };
+        assert_eq!(through.resistance(&lc, -3e-9), top);
     }
 }

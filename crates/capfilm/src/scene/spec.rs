@@ -247,6 +247,40 @@ pub struct LubricationSpec {
     pub range_over_reduced_radius: f64,
     /// Keep lubrication on through contact (gap floored at `min_gap_m`).
     pub through_contact: bool,
+    /// How the overdamped model holds lubrication (docs/DESIGN.md §2,
+    /// "Lubrication in the overdamped model"): left out, or as a pair
+    /// resistance solved at every evaluation.
+    pub overdamped: OverdampedLubrication,
+    /// With `overdamped = "resistance"` and without `through_contact`: the
+    /// overlap over which the resistance ramps from the floor's value to 0
+    /// (`Lubrication::resistance`), m.
+    pub overdamped_ramp_m: f64,
+}
+
+/// The default of `lubrication.overdamped_ramp_m`.
+pub const OVERDAMPED_RAMP_M: f64 = 2e-9;
+
+/// Largest `lubrication.overdamped_ramp_m`.
+pub const MAX_OVERDAMPED_RAMP_M: f64 = 1e-8;
+
+/// Lubrication in the overdamped model (`lubrication.overdamped`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum OverdampedLubrication {
+    /// Left out: ζ x' = ΣF holds no velocity-dependent pair force.
+    Off,
+    /// Z(x) x' = ΣF + the Stokes noise force, with Z = diag(ζ) plus each
+    /// lubricated pair's c(d) n nᵀ on its relative normal motion.
+    Resistance,
+}
+
+impl OverdampedLubrication {
+    pub fn name(self) -> &'static str {
+        match self {
+            OverdampedLubrication::Off => "off",
+            OverdampedLubrication::Resistance => "resistance",
+        }
+    }
 }
 
 impl Default for LubricationSpec {
@@ -256,6 +290,8 @@ impl Default for LubricationSpec {
             min_gap_m: 0.4e-9,
             range_over_reduced_radius: 1.0,
             through_contact: false,
+            overdamped: OverdampedLubrication::Off,
+            overdamped_ramp_m: OVERDAMPED_RAMP_M,
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use super::{Method, Scene};
 use crate::error::{Error, Result};
-use crate::scene::{CapillaryModel, DynamicsModel, NoiseCoupling, TimeGrid};
+use crate::scene::{CapillaryModel, DynamicsModel, NoiseCoupling, TimeGrid, MAX_OVERDAMPED_RAMP_M};
 
 /// Most output rows (linear time grid) or checkpoints a run may ask for.
 pub const MAX_OUTPUT_ROWS: f64 = 1e7;
@@ -173,6 +173,13 @@ impl Scene {
             1e-6,
             100.0,
             "1e-6 ≤ range ≤ 100 reduced radii",
+        )?;
+        in_range(
+            "lubrication.overdamped_ramp_m",
+            lu.overdamped_ramp_m,
+            0.0,
+            MAX_OVERDAMPED_RAMP_M,
+            "0 ≤ w ≤ 1e-8 m (0: the resistance ends at contact)",
         )?;
         let s = &self.solver;
         positive("solver.dt_s", s.dt_s, "s")?;

@@ -48,7 +48,9 @@ pub type ConfigDef = (&'static str, Vec<&'static str>, &'static str, f64);
 /// share (0.8 R, 2 %) and at the default's, the drift coupling at 0.8 R and
 /// 2 % (the default of stops 25–26), the default of stops 27–28 (the whole
 /// short-range W-matrix), the default at the rtol of stops 29–31
-/// (1e-2) and at the loosest rtol of its timestep-study family (1e-1). The rows of stops
+/// (1e-2) and at the loosest rtol of its timestep-study family (1e-1), and
+/// the default with lubrication as a pair resistance (stop 34,
+/// `lubrication.overdamped = "resistance"`, docs/DESIGN.md §2). The rows of stops
 /// 21–23 that are not repeated here (other skins and shares, rtol 1e-1, the
 /// C¹ switch widths) are in docs/DESIGN.md §17.
 pub fn configs() -> Vec<ConfigDef> {
@@ -123,6 +125,16 @@ pub fn configs() -> Vec<ConfigDef> {
             mr.clone(),
             "rtol",
             capfilm::setup::MULTIRATE_LOOSEST_CHECKED_RTOL,
+        ),
+        (
+            "multirate overdamped, lubrication as a pair resistance, drift-coupled noise, stiff short-range W, skin 1.6 R, 10 % refined, rtol 3e-2",
+            {
+                let mut m = mr.clone();
+                m.push("lubrication.overdamped=\"resistance\"");
+                m
+            },
+            "rtol",
+            capfilm::setup::DEFAULT_RTOL,
         ),
         (
             "multirate overdamped, drift-coupled noise, stiff short-range W, skin 1.6 R, 10 % refined, rtol 3e-2 (the default)",

@@ -144,6 +144,9 @@ pub struct StageSolver {
     lu_num: NumericLu<usize, f64>,
     vals: Vec<f64>,
     mdiag: Vec<f64>,
+    /// The mass matrix has off-diagonal entries (first order): the solve
+    /// multiplies by M, not by its diagonal.
+    full_mass: bool,
     work: Vec<f64>,
     /// The permuted right-hand side of a solve with an own analysis.
     permuted_rhs: Vec<f64>,
@@ -240,6 +243,11 @@ impl StageSolver {
         for &(t, r) in &pat.diag {
             self.mdiag[r] += jac.mass[t];
         }
+        // a first-order mass matrix with off-diagonal entries (the
+        // overdamped model's lubrication resistance): the solve multiplies
+        // by all of it
+        self.full_mass = !jac.second_order
+            && (jac.idx.iter().zip(&jac.mass)).any(|(&(r, c), &v)| r != c && v != 0.0);
         if let Some(i) = self.mdiag.iter().position(|v| !(*v > 0.0 && v.is_finite())) {
             return Err(setup_err(&format!(
                 "the Jacobian's mass on diagonal {i} is {:e}; it must be positive and finite",
@@ -479,6 +487,11 @@ impl StageSolver {
             }
             for (t, &(row, col)) in jac.idx.iter().enumerate() {
                 self.work[row as usize] += hg * jac.kx[t] * a[col as usize];
+            }
+        } else if self.full_mass {
+            self.work.iter_mut().for_each(|w| *w = 0.0);
+            for (t, &(row, col)) in jac.idx.iter().enumerate() {
+                self.work[row as usize] += jac.mass[t] * r[col as usize];
             }
         } else {
             for ((w, d), ri) in self.work.iter_mut().zip(&self.mdiag).zip(r) {

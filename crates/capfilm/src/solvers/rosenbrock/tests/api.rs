@@ -370,3 +370,60 @@ fn a_changed_pattern_rebuilds_the_symbolic_factorisation() {
         assert!(d < 1e-14, "y{q}: {d:e}");
     }
 }
+
+/// M y' = K y with a full symmetric mass matrix, M = [[2, 1], [1, 2]],
+/// K = [[−3, 1], [1, −3]]: y' = M⁻¹K y = [[−7, 5], [5, −7]]/3 y, modes
+/// (1, 1) e^{−2t/3} and (1, −1) e^{−4t}. The Jacobian comes in the mass
+/// form (mass M, kx K), as the overdamped model's lubrication resistance
+/// gives it (docs/DESIGN.md §2).
+struct FullMass;
+
+impl OdeSystem for FullMass {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        dy[0] = (-7.0 * y[0] + 5.0 * y[1]) / 3.0;
+        dy[1] = (5.0 * y[0] - 7.0 * y[1]) / 3.0;
+    }
+    fn jacobian(&mut self, _t: f64, _y: &[f64], _kind: JacobianKind, jac: &mut Jacobian) -> bool {
+        jac.idx = vec![(0, 0), (0, 1), (1, 0), (1, 1)];
+        jac.second_order = false;
+        jac.m = 2;
+        jac.mass = vec![2.0, 1.0, 1.0, 2.0];
+        jac.kx = vec![-3.0, 1.0, 1.0, -3.0];
+        jac.kv = vec![0.0; 4];
+        jac.pattern = 7;
+        true
+    }
+    fn error_scale(&self, scale: &mut [f64], relative: &mut [f64]) {
+        scale.iter_mut().for_each(|s| *s = 1e-12);
+        relative.iter_mut().for_each(|r| *r = 1.0);
+    }
+}
+
+#[test]
+fn a_full_mass_matrix_is_multiplied_whole() {
+    // y0 = (1, 0) = ((1, 1) + (1, −1))/2; at t = 1
+    let exact = |t: f64| {
+        let (a, b) = (0.5 * (-2.0 * t / 3.0).exp(), 0.5 * (-4.0 * t).exp());
+        [a + b, a - b]
+    };
+    for scheme in [Scheme::Ros34pw2, Scheme::Rodas4] {
+        let mut s = Rosenbrock::new(scheme, 1e-9, f64::INFINITY, 0.0, None);
+        let mut y = [1.0, 0.0];
+        run(&mut s, &mut FullMass, &mut y, 0.0, 1.0);
+        let e = exact(1.0);
+        for q in 0..2 {
+            // rtol 1e-9 over ~1/h steps: well inside 1e-7; a solve that
+            // multiplied by M's diagonal alone would be inconsistent
+            // (O(1) errors)
+            assert!(
+                (y[q] - e[q]).abs() < 1e-7,
+                "{scheme:?} y{q}: {} against {}",
+                y[q],
+                e[q]
+            );
+        }
+    }
+}
