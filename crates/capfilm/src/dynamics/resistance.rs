@@ -79,6 +79,12 @@ pub struct Resistance {
     touched: Vec<u32>,
     /// Position of a touched particle in its group.
     local: Vec<u32>,
+    /// Scratch of `apply_to` and `solve_active`, kept between calls.
+    extra: Vec<u32>,
+    found: Vec<(u32, Active)>,
+    stack: Vec<u32>,
+    keyed: Vec<(u32, u32)>,
+    by_group: Vec<(u32, usize)>,
     dense: Dense,
     pub stats: ResistanceStats,
 }
@@ -91,6 +97,11 @@ impl Resistance {
             parent: (0..n as u32).collect(),
             touched: Vec::new(),
             local: vec![0; n],
+            extra: Vec::new(),
+            found: Vec::new(),
+            stack: Vec::new(),
+            keyed: Vec::new(),
+            by_group: Vec::new(),
             dense: Dense::default(),
             stats: ResistanceStats::default(),
         }
@@ -150,9 +161,13 @@ impl Resistance {
         for &p in parts {
             mark[p as usize] = true;
         }
-        let mut extra = Vec::new();
-        let mut found: Vec<(u32, Active)> = Vec::new();
-        let mut stack: Vec<u32> = parts.to_vec();
+        let mut extra = std::mem::take(&mut self.extra);
+        let mut found = std::mem::take(&mut self.found);
+        let mut stack = std::mem::take(&mut self.stack);
+        extra.clear();
+        found.clear();
+        stack.clear();
+        stack.extend_from_slice(parts);
         while let Some(p) = stack.pop() {
             for &e in pairs.incident(p as usize) {
                 let k = (e >> 1) as usize;
@@ -189,7 +204,9 @@ impl Resistance {
         self.active.clear();
         self.active.extend(found.iter().map(|f| f.1));
         self.solve_active(zeta, u);
-        extra.len()
+        let count = extra.len();
+        (self.extra, self.found, self.stack) = (extra, found, stack);
+        count
     }
 
     /// c and the unit normal of short-range pair `k` (particles `i`, `j`)
@@ -205,13 +222,15 @@ impl Resistance {
         j: u32,
     ) -> Option<(f64, [f64; 2])> {
         let r = bbox.delta(x[i as usize], x[j as usize]);
-        let l = (r[0] * r[0] + r[1] * r[1]).sqrt();
-        if l == 0.0 {
+        let l2 = r[0] * r[0] + r[1] * r[1];
+        let pc = &consts[k];
+        // beyond the range (c = 0 there, gap ≥ d_lub): no root needed
+        let reach = pc.rsum + pc.lubrication.range;
+        if l2 >= reach * reach || l2 == 0.0 {
             return None;
         }
-        let c = self
-            .law
-            .resistance(&consts[k].lubrication, l - consts[k].rsum);
+        let l = l2.sqrt();
+        let c = self.law.resistance(&pc.lubrication, l - pc.rsum);
         (c > 0.0).then_some((c, [r[0] / l, r[1] / l]))
     }
 
@@ -265,16 +284,20 @@ impl Resistance {
         }
         self.touched.sort_unstable();
         self.touched.dedup();
-        let mut keyed: Vec<(u32, u32)> = Vec::with_capacity(self.touched.len());
+        let mut keyed = std::mem::take(&mut self.keyed);
+        keyed.clear();
         for q in 0..self.touched.len() {
             let p = self.touched[q];
             keyed.push((self.find(p), p));
         }
         keyed.sort_unstable();
         // each pair's group: the root of its first particle
-        let mut by_group: Vec<(u32, usize)> = (0..self.active.len())
-            .map(|q| (self.find(self.active[q].i), q))
-            .collect();
+        let mut by_group = std::mem::take(&mut self.by_group);
+        by_group.clear();
+        for q in 0..self.active.len() {
+            let root = self.find(self.active[q].i);
+            by_group.push((root, q));
+        }
         by_group.sort_unstable();
         let (mut g0, mut p0) = (0, 0);
         while g0 < keyed.len() {
@@ -295,6 +318,7 @@ impl Resistance {
         for &p in &self.touched {
             self.parent[p as usize] = p;
         }
+        (self.keyed, self.by_group) = (keyed, by_group);
     }
 
     /// The resistance in the implicit solvers' mass matrix, W = M − hγK
