@@ -157,6 +157,15 @@ pub(super) fn finish(
         v["reason"] = json!(stop.reason());
         summary["stopped_early"] = v;
     }
+    if let Some(res) = &sim.system().resistance {
+        // the overdamped lubrication resistance (docs/DESIGN.md §2); this
+        // process's counts, after a resume
+        summary["lubrication_resistance"] = json!({
+            "coupled_evaluations": res.stats.coupled_solves,
+            "lubricated_pairs_max": res.stats.pairs_max,
+            "group_particles_max": res.stats.group_max,
+        });
+    }
     let details = sim.solver().details();
     if !details.is_empty() {
         summary["solver"]["details"] = details
