@@ -85,6 +85,26 @@ struct Subset {
 
 pub use crate::neighbors::rebuild::ListGuard;
 
+/// Particle `i`'s overdamped velocity without lubrication: F_i/ζ_i plus
+/// the drift-coupled noise's ΔW/h forcing (the same operations as the full
+/// evaluation's loop, so the same bits).
+#[inline]
+fn overdamped_velocity(
+    force: &[[f64; 2]],
+    inv_zeta: &[f64],
+    drift: &Option<DriftForcing>,
+    i: usize,
+) -> [f64; 2] {
+    let (f, inv) = (force[i], inv_zeta[i]);
+    let mut v = [f[0] * inv, f[1] * inv];
+    if let Some(drift) = drift {
+        let b = drift.forcing();
+        v[0] += b[2 * i];
+        v[1] += b[2 * i + 1];
+    }
+    v
+}
+
 /// The particle system as an ODE.
 pub struct ParticleSystem {
     pub particles: Particles,
@@ -102,7 +122,7 @@ pub struct ParticleSystem {
     /// (`lubrication.overdamped = "resistance"`): x' = Z(x)⁻¹ (ΣF + the
     /// noise force).
     pub resistance: Option<Resistance>,
-    /// A mark per particle for `Resistance::closure` (all false between
+    /// A mark per particle for `Resistance::apply_to` (all false between
     /// uses).
     res_mark: Vec<bool>,
     /// The short-range list's validity condition: its build positions, skin,
@@ -292,17 +312,12 @@ impl ParticleSystem {
     }
 
     /// dy of particle `i` from its force: F/ζ plus the drift-coupled
-    /// noise.
+    /// noise ([`overdamped_velocity`]).
     #[inline]
     fn velocity_into(&self, i: usize, dy: &mut [f64]) {
-        let (f, inv) = (self.force[i], self.inv_zeta[i]);
-        dy[2 * i] = f[0] * inv;
-        dy[2 * i + 1] = f[1] * inv;
-        if let Some(drift) = &self.drift {
-            let b = drift.forcing();
-            dy[2 * i] += b[2 * i];
-            dy[2 * i + 1] += b[2 * i + 1];
-        }
+        let v = overdamped_velocity(&self.force, &self.inv_zeta, &self.drift, i);
+        dy[2 * i] = v[0];
+        dy[2 * i + 1] = v[1];
     }
 
     /// The partial evaluation's velocities of `sub.parts` (in `dy`)
@@ -338,14 +353,7 @@ impl ParticleSystem {
                 // velocities are already in u)
                 forces.eval_subset(bbox, pairs, consts, x, force, &ep);
                 for &i in extra {
-                    let i = i as usize;
-                    let (f, inv) = (force[i], inv_zeta[i]);
-                    u[i] = [f[0] * inv, f[1] * inv];
-                    if let Some(drift) = drift {
-                        let b = drift.forcing();
-                        u[i][0] += b[2 * i];
-                        u[i][1] += b[2 * i + 1];
-                    }
+                    u[i as usize] = overdamped_velocity(force, inv_zeta, drift, i as usize);
                 }
             },
         );

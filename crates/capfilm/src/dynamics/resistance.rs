@@ -236,12 +236,9 @@ impl Resistance {
 
     /// [`Resistance::apply`] over the short-range pairs `cand` (ascending
     /// indices into `pairs`): every group of lubricated pairs among them is
-    /// solved; the others' values kept. With `cand` every short-range pair
-    /// incident to a set closed under lubricated pairs (`closure`), that
-    /// set's groups are those of the whole system, their values the same
-    /// bits.
+    /// solved; the others' values kept.
     #[allow(clippy::too_many_arguments)]
-    pub fn apply_over(
+    fn apply_over(
         &mut self,
         bbox: &SimBox,
         pairs: &PairList,
