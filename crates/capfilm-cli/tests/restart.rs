@@ -246,24 +246,20 @@ fn resumed_multirate_run_is_bit_identical() {
     split_scene_equals_uninterrupted("multirate stiff W, every", &stiff, 1, Some(1), 40.0);
     // lubrication as a pair resistance (its mass in W, the partial
     // evaluations through the groups), with both noise couplings
-    let res = scene_args(
-        "multirate",
-        "overdamped",
-        &[
+    for (case, more) in [
+        (
+            "multirate resistance",
             "solver.jacobian=\"stiff-short-range\"",
-            "lubrication.overdamped=\"resistance\"",
-        ],
-    );
-    split_scene_equals_uninterrupted("multirate resistance", &res, 2, None, 40.0);
-    let res_split = scene_args(
-        "multirate",
-        "overdamped",
-        &[
-            "lubrication.overdamped=\"resistance\"",
-            "brownian.coupling=split",
-        ],
-    );
-    split_scene_equals_uninterrupted("multirate resistance, split", &res_split, 2, None, 40.0);
+        ),
+        ("multirate resistance, split", "brownian.coupling=split"),
+    ] {
+        let res = scene_args(
+            "multirate",
+            "overdamped",
+            &["lubrication.overdamped=\"resistance\"", more],
+        );
+        split_scene_equals_uninterrupted(case, &res, 2, None, 40.0);
+    }
 }
 
 #[test]

@@ -137,12 +137,12 @@ impl Resistance {
     }
 
     /// The velocities `u` of `parts` (ascending; a partial evaluation)
-    /// through the resistance, the rest of their groups included: the
+    /// through the resistance, the rest of their groups included: for the
     /// particles outside `parts` that a chain of lubricated short-range
-    /// pairs at `x` joins to one of them are returned (ascending; `mark`,
-    /// one flag per particle, all false on entry and on return), and
+    /// pairs at `x` joins to one of them (`extra`, ascending; `mark`, one
+    /// flag per particle, all false on entry and on return),
     /// `forces_of(extra, u)` must put their values without lubrication into
-    /// `u` before the groups are solved. Each group is the full
+    /// `u` before the groups are solved; their count is returned. Each group is the full
     /// evaluation's, its pairs in the same order, so its values are the
     /// same bits.
     #[allow(clippy::too_many_arguments)]

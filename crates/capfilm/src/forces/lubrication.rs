@@ -139,15 +139,20 @@ impl PairLaw for Lubrication {
 mod tests {
     use super::*;
 
-    #[test]
-    fn coefficient_at_floor_and_range() {
-        let l = Lubrication {
+    /// Water, a floor and a ramp of 1 nm, the range one reduced radius.
+    fn law() -> Lubrication {
+        Lubrication {
             six_pi_mu: 6.0 * std::f64::consts::PI * 1e-3,
             min_gap: 1e-9,
             range_factor: 1.0,
             through_contact: false,
             overlap_ramp: 1e-9,
-        };
+        }
+    }
+
+    #[test]
+    fn coefficient_at_floor_and_range() {
+        let l = law();
         let r = 5e-8;
         let lc = LubConst {
             prefactor: l.six_pi_mu * r * r,
@@ -171,13 +176,7 @@ mod tests {
 
     #[test]
     fn the_resistance_ramps_through_the_first_floor_of_overlap() {
-        let l = Lubrication {
-            six_pi_mu: 6.0 * std::f64::consts::PI * 1e-3,
-            min_gap: 1e-9,
-            range_factor: 1.0,
-            through_contact: false,
-            overlap_ramp: 1e-9,
-        };
+        let l = law();
         let lc = LubConst {
             prefactor: l.six_pi_mu * 2.5e-15,
             range: 5e-8,
