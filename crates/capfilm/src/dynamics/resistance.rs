@@ -25,7 +25,8 @@ use crate::system::SimBox;
 /// Counters of the resistance solves (`summary.json`'s solver details).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ResistanceStats {
-    /// Evaluations that met at least one lubricated pair.
+    /// Solves that met at least one lubricated pair: evaluations, and the
+    /// kicks of the split noise and of the divergence guard.
     pub coupled_solves: u64,
     /// Most lubricated pairs at one evaluation.
     pub pairs_max: usize,
@@ -69,7 +70,7 @@ struct Active {
 }
 
 /// The lubrication law and the scratch of the solves.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Resistance {
     law: Lubrication,
     active: Vec<Active>,
@@ -107,11 +108,6 @@ impl Resistance {
         }
     }
 
-    /// The law it applies.
-    pub fn law(&self) -> &Lubrication {
-        &self.law
-    }
-
     fn find(&mut self, mut a: u32) -> u32 {
         while self.parent[a as usize] != a {
             let p = self.parent[a as usize];
@@ -133,7 +129,15 @@ impl Resistance {
         zeta: &[f64],
         u: &mut [[f64; 2]],
     ) {
-        self.apply_over(bbox, pairs, consts, &pairs.short, x, zeta, u);
+        self.active.clear();
+        for &k in &pairs.short {
+            let k = k as usize;
+            let [i, j] = pairs.pairs[k];
+            if let Some((c, n)) = self.coefficient(bbox, consts, k, x, i, j) {
+                self.active.push(Active { i, j, c, n });
+            }
+        }
+        self.solve_active(zeta, u);
     }
 
     /// The velocities `u` of `parts` (ascending; a partial evaluation)
@@ -232,31 +236,6 @@ impl Resistance {
         let l = l2.sqrt();
         let c = self.law.resistance(&pc.lubrication, l - pc.rsum);
         (c > 0.0).then_some((c, [r[0] / l, r[1] / l]))
-    }
-
-    /// [`Resistance::apply`] over the short-range pairs `cand` (ascending
-    /// indices into `pairs`): every group of lubricated pairs among them is
-    /// solved; the others' values kept.
-    #[allow(clippy::too_many_arguments)]
-    fn apply_over(
-        &mut self,
-        bbox: &SimBox,
-        pairs: &PairList,
-        consts: &[PairConst],
-        cand: &[u32],
-        x: &[[f64; 2]],
-        zeta: &[f64],
-        u: &mut [[f64; 2]],
-    ) {
-        self.active.clear();
-        for &k in cand {
-            let k = k as usize;
-            let [i, j] = pairs.pairs[k];
-            if let Some((c, n)) = self.coefficient(bbox, consts, k, x, i, j) {
-                self.active.push(Active { i, j, c, n });
-            }
-        }
-        self.solve_active(zeta, u);
     }
 
     /// The groups of the lubricated pairs in `self.active` (in ascending
@@ -480,27 +459,12 @@ impl std::fmt::Debug for Dense {
     }
 }
 
-impl Clone for Dense {
-    fn clone(&self) -> Self {
-        Dense::default()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::forces::lubrication::water_law;
     use crate::forces::{Pair, PairLaw};
     use crate::system::{Boundary, Particles};
-
-    fn law() -> Lubrication {
-        Lubrication {
-            six_pi_mu: 6.0 * std::f64::consts::PI * 1e-3,
-            min_gap: 4e-10,
-            range_factor: 1.0,
-            through_contact: false,
-            overlap_ramp: 4e-10,
-        }
-    }
 
     /// Particles of radius 100 nm at `x`, every pair short-range.
     fn setup(x: &[[f64; 2]]) -> (Particles, SimBox, PairList, Vec<PairConst>) {
@@ -514,7 +478,7 @@ mod tests {
             }
         }
         let pl = PairList::from_sets(n, &[], &all);
-        let l = law();
+        let l = water_law();
         let consts = pl
             .pairs
             .iter()
@@ -541,7 +505,7 @@ mod tests {
         let zeta = &p.zeta;
         let f = 1e-9;
         let mut u = [[f / zeta[0], 3e-3], [-f / zeta[1], 0.0]];
-        let mut r = Resistance::new(law(), 2);
+        let mut r = Resistance::new(water_law(), 2);
         r.apply(&bbox, &pl, &consts, &x, zeta, &mut u);
         let c = 6.0 * std::f64::consts::PI * 1e-3 * 5e-8 * 5e-8 / d;
         let want = 2.0 * f / zeta[0] / (1.0 + 2.0 * c / zeta[0]);
@@ -560,7 +524,7 @@ mod tests {
         let (p, bbox, pl, consts) = setup(&x);
         let u0 = [[0.1, 0.2], [0.3, -0.4], [1.0 / 3.0, 0.7]];
         let mut u = u0;
-        let mut r = Resistance::new(law(), 3);
+        let mut r = Resistance::new(water_law(), 3);
         r.apply(&bbox, &pl, &consts, &x, &p.zeta, &mut u);
         assert_eq!(u[2], u0[2]);
         assert_ne!(u[0], u0[0]);
@@ -579,10 +543,10 @@ mod tests {
         let (p, bbox, pl, consts) = setup(&x);
         let u0 = [[0.1, 0.2], [0.3, -0.4], [-0.2, 0.5]];
         let mut v = u0;
-        let mut r = Resistance::new(law(), 3);
+        let mut r = Resistance::new(water_law(), 3);
         r.apply(&bbox, &pl, &consts, &x, &p.zeta, &mut v);
         assert_eq!(r.stats.group_max, 3);
-        let l = law();
+        let l = water_law();
         let mut zv = [[0.0; 2]; 3];
         for i in 0..3 {
             zv[i] = [p.zeta[i] * v[i][0], p.zeta[i] * v[i][1]];

@@ -135,24 +135,26 @@ impl PairLaw for Lubrication {
     }
 }
 
+/// Tests: water (6πμ with μ = 1 mPa s), a floor and a ramp of 1 nm, the
+/// range one reduced radius.
+#[cfg(test)]
+pub(crate) fn water_law() -> Lubrication {
+    Lubrication {
+        six_pi_mu: 6.0 * std::f64::consts::PI * 1e-3,
+        min_gap: 1e-9,
+        range_factor: 1.0,
+        through_contact: false,
+        overlap_ramp: 1e-9,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Water, a floor and a ramp of 1 nm, the range one reduced radius.
-    fn law() -> Lubrication {
-        Lubrication {
-            six_pi_mu: 6.0 * std::f64::consts::PI * 1e-3,
-            min_gap: 1e-9,
-            range_factor: 1.0,
-            through_contact: false,
-            overlap_ramp: 1e-9,
-        }
-    }
-
     #[test]
     fn coefficient_at_floor_and_range() {
-        let l = law();
+        let l = water_law();
         let r = 5e-8;
         let lc = LubConst {
             prefactor: l.six_pi_mu * r * r,
@@ -176,7 +178,7 @@ mod tests {
 
     #[test]
     fn the_resistance_ramps_through_the_first_floor_of_overlap() {
-        let l = law();
+        let l = water_law();
         let lc = LubConst {
             prefactor: l.six_pi_mu * 2.5e-15,
             range: 5e-8,

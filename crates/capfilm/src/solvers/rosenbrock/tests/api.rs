@@ -412,14 +412,21 @@ fn a_full_mass_matrix_is_multiplied_whole() {
     for scheme in [Scheme::Ros34pw2, Scheme::Rodas4] {
         let mut s = Rosenbrock::new(scheme, 1e-9, f64::INFINITY, 0.0, None);
         let mut y = [1.0, 0.0];
-        run(&mut s, &mut FullMass, &mut y, 0.0, 1.0);
+        // bounded: a solve that multiplied by M's diagonal alone is
+        // inconsistent, and its step size collapses without end
+        let (mut t, mut steps) = (0.0, 0);
+        while t < 1.0 && steps < 10_000 {
+            s.step(&mut FullMass, &mut t, &mut y, 1.0).expect("step");
+            steps += 1;
+        }
+        assert_eq!(t, 1.0, "{scheme:?}: {steps} steps reached t = {t}");
         let e = exact(1.0);
         for q in 0..2 {
-            // rtol 1e-9 over ~1/h steps: well inside 1e-7; a solve that
-            // multiplied by M's diagonal alone would be inconsistent
-            // (O(1) errors)
+            // the global error within 10 tolerances (measured at this
+            // commit: ROS34PW2 1.3e-10 in 1202 steps, RODAS4 2.1e-11 in 188;
+            // with the diagonal alone 10 000 steps reach t = 5e-18)
             assert!(
-                (y[q] - e[q]).abs() < 1e-7,
+                (y[q] - e[q]).abs() < 1e-8,
                 "{scheme:?} y{q}: {} against {}",
                 y[q],
                 e[q]
